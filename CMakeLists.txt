@@ -1,0 +1,136 @@
+cmake_minimum_required(VERSION 3.22)
+# C is enabled because FindHDF5 compiles a C test program.
+project(advshield VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(ADVSHIELD_WITH_TORCH "Build the libtorch learning stack (learn/, train commands)" ON)
+option(ADVSHIELD_WERROR "Treat compiler warnings as errors" OFF)
+option(ADVSHIELD_NATIVE "Compile for the host CPU (-march=native)" ON)
+option(ADVSHIELD_SANITIZE "Build with AddressSanitizer and UBSan (needs ADVSHIELD_WITH_TORCH=OFF)" OFF)
+option(ADVSHIELD_BENCH "Build the Google Benchmark programs in bench/" ON)
+
+# -Wno-maybe-uninitialized: GCC 12 reports false positives inside Eigen's AVX-512 kernels.
+add_compile_options(-Wall -Wextra -Wno-maybe-uninitialized)
+if(ADVSHIELD_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(ADVSHIELD_NATIVE)
+  add_compile_options(-march=native)
+endif()
+if(ADVSHIELD_SANITIZE)
+  if(ADVSHIELD_WITH_TORCH)
+    message(FATAL_ERROR "ADVSHIELD_SANITIZE=ON needs -DADVSHIELD_WITH_TORCH=OFF (libtorch is not sanitizer-built)")
+  endif()
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(TBB REQUIRED)
+find_package(NLopt REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(mujoco REQUIRED)
+find_package(Boost REQUIRED)
+find_package(Threads REQUIRED)
+find_package(GTest REQUIRED)
+if(ADVSHIELD_WITH_TORCH)
+  find_package(Torch REQUIRED)
+endif()
+
+# Where the shipped data (MJCF models, tables) lives; found at run time relative to the
+# executable or through this compiled-in source path, never through environment variables.
+set(ADVSHIELD_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data")
+
+# ---- core library: everything except libtorch ------------------------------------------
+file(GLOB_RECURSE ADVSHIELD_SOURCES CONFIGURE_DEPENDS src/advshield/*.cc)
+list(FILTER ADVSHIELD_SOURCES EXCLUDE REGEX ".*/src/advshield/learn/.*")
+add_library(advshield STATIC ${ADVSHIELD_SOURCES})
+target_include_directories(advshield PUBLIC src)
+target_compile_definitions(advshield PUBLIC ADVSHIELD_DATA_DIR="${ADVSHIELD_DATA_DIR}"
+                                            ADVSHIELD_VERSION="${PROJECT_VERSION}")
+target_link_libraries(advshield PUBLIC Eigen3::Eigen TBB::tbb NLopt::nlopt ${HDF5_C_LIBRARIES}
+                      yaml-cpp nlohmann_json::nlohmann_json fmt::fmt mujoco::mujoco Boost::boost
+                      Threads::Threads)
+target_include_directories(advshield SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
+
+# ---- learning library (libtorch) ----------------------------------------------------------
+if(ADVSHIELD_WITH_TORCH)
+  file(GLOB_RECURSE ADVSHIELD_LEARN_SOURCES CONFIGURE_DEPENDS src/advshield/learn/*.cc)
+  if(ADVSHIELD_LEARN_SOURCES)
+    add_library(advshield_learn STATIC ${ADVSHIELD_LEARN_SOURCES})
+    target_link_libraries(advshield_learn PUBLIC advshield ${TORCH_LIBRARIES})
+    target_compile_definitions(advshield_learn PUBLIC ADVSHIELD_HAVE_TORCH=1)
+  endif()
+endif()
+
+# ---- command-line program ------------------------------------------------------------------
+file(GLOB ADVSHIELD_APP_SOURCES CONFIGURE_DEPENDS apps/advshield/*.cc)
+if(ADVSHIELD_WITH_TORCH AND TARGET advshield_learn)
+  file(GLOB ADVSHIELD_APP_TORCH_SOURCES CONFIGURE_DEPENDS apps/advshield/torch/*.cc)
+  list(APPEND ADVSHIELD_APP_SOURCES ${ADVSHIELD_APP_TORCH_SOURCES})
+endif()
+add_executable(advshield_cli ${ADVSHIELD_APP_SOURCES})
+set_target_properties(advshield_cli PROPERTIES OUTPUT_NAME advshield RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+target_include_directories(advshield_cli PRIVATE apps)
+target_link_libraries(advshield_cli PRIVATE advshield CLI11::CLI11)
+if(TARGET advshield_learn)
+  target_link_libraries(advshield_cli PRIVATE advshield_learn)
+endif()
+
+# ---- tests ---------------------------------------------------------------------------------
+enable_testing()
+include(GoogleTest)
+file(GLOB_RECURSE ADVSHIELD_TEST_SOURCES CONFIGURE_DEPENDS tests/*_test.cc)
+list(FILTER ADVSHIELD_TEST_SOURCES EXCLUDE REGEX ".*/tests/learn/.*")
+add_executable(advshield_tests ${ADVSHIELD_TEST_SOURCES})
+target_link_libraries(advshield_tests PRIVATE advshield GTest::gtest GTest::gtest_main)
+target_compile_definitions(advshield_tests PRIVATE
+  ADVSHIELD_CLI_PATH="$<TARGET_FILE:advshield_cli>"
+  ADVSHIELD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+add_dependencies(advshield_tests advshield_cli)
+gtest_discover_tests(advshield_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+if(TARGET advshield_learn)
+  file(GLOB_RECURSE ADVSHIELD_LEARN_TEST_SOURCES CONFIGURE_DEPENDS tests/learn/*_test.cc)
+  if(ADVSHIELD_LEARN_TEST_SOURCES)
+    add_executable(advshield_learn_tests ${ADVSHIELD_LEARN_TEST_SOURCES})
+    target_link_libraries(advshield_learn_tests PRIVATE advshield_learn GTest::gtest GTest::gtest_main)
+    target_compile_definitions(advshield_learn_tests PRIVATE
+      ADVSHIELD_CLI_PATH="$<TARGET_FILE:advshield_cli>"
+      ADVSHIELD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+    add_dependencies(advshield_learn_tests advshield_cli)
+    gtest_discover_tests(advshield_learn_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900)
+  endif()
+endif()
+
+# ---- benchmarks ----------------------------------------------------------------------------
+if(ADVSHIELD_BENCH)
+  find_package(benchmark REQUIRED)
+  file(GLOB ADVSHIELD_BENCH_SOURCES CONFIGURE_DEPENDS bench/*_bench.cc)
+  foreach(src ${ADVSHIELD_BENCH_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE advshield benchmark::benchmark)
+    set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+  endforeach()
+  file(GLOB ADVSHIELD_BENCH_TORCH_SOURCES CONFIGURE_DEPENDS bench/torch/*_bench.cc)
+  if(TARGET advshield_learn)
+    foreach(src ${ADVSHIELD_BENCH_TORCH_SOURCES})
+      get_filename_component(name ${src} NAME_WE)
+      add_executable(${name} ${src})
+      target_link_libraries(${name} PRIVATE advshield_learn benchmark::benchmark)
+      set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+    endforeach()
+  endif()
+endif()

@@ -1,0 +1,40 @@
+// Helpers shared by the subcommands: env/policy/spec resolution from flags, JSON numbers.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <memory>
+#include <string>
+
+#include "advshield/envs/env.h"
+#include "advshield/policy/policy.h"
+#include "advshield/spec/spec.h"
+
+namespace advshield::cli {
+
+/// Flags that select an environment and its safety spec.
+struct EnvFlags {
+  std::string env;
+  std::string env_options;   ///< "k=v,..." for --env-opt.
+  std::string spec = "default";  ///< Spec name or text.
+  double delta = 1.0;
+  std::string semantics = "paper";
+};
+
+/// Adds --env, --env-opt, --spec, --delta, --semantics to `app`.
+void AddEnvFlags(CLI::App& app, EnvFlags& flags, bool with_spec = true);
+/// Builds the env named by the flags (InputError on bad names or options).
+std::unique_ptr<Env> MakeEnvFromFlags(const EnvFlags& flags);
+/// Parses the spec named by the flags against the env's variables.
+Spec MakeSpecFromFlags(const EnvFlags& flags, const EnvSpec& spec);
+
+/// A double as JSON: the number when finite, else the string "inf", "-inf" or "nan".
+nlohmann::json JsonNumber(double v);
+/// A vector of doubles as a JSON array of JsonNumber.
+nlohmann::json JsonArray(std::span<const double> v);
+
+/// Formats "count/total = pct% [lo%, hi%]" for a rate.
+std::string FormatRate(int64_t count, int64_t total);
+
+}  // namespace advshield::cli

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Installs every Debian bookworm package advshield needs. Idempotent: packages already
+# present are left alone. Run as root (or with sudo available).
+set -euo pipefail
+
+PACKAGES=(
+  # toolchain
+  build-essential cmake ninja-build pkg-config git
+  # numerics and parallelism
+  libeigen3-dev libnlopt-cxx-dev libnlopt-dev libtbb-dev libopenblas-dev libopenblas0-openmp
+  # simulators (libqhull-dev: Debian's MuJoCo CMake config needs its include dir)
+  libmujoco-dev libqhull-dev
+  # learning (libtorch for training; python3-torch to make TorchScript test fixtures)
+  libtorch-dev
+  # io and cli
+  libhdf5-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libfmt-dev
+  # ODE integration for the F16 RK45 simulator
+  libboost-dev
+  # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev
+  # reports
+  gnuplot-nox
+  # python side: reference checks and file readers used by tests
+  python3 python3-numpy python3-h5py python3-sklearn python3-scipy python3-torch
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "setup: all ${#PACKAGES[@]} packages already installed"
+  exit 0
+fi
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+echo "setup: installing ${#missing[@]} packages: ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "setup: done"

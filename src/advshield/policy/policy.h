@@ -1,0 +1,56 @@
+// The controller contract: a black box from observation to action.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <span>
+#include <string>
+
+#include "advshield/core/rng.h"
+#include "advshield/core/types.h"
+
+namespace advshield {
+
+class Env;
+
+/// Per-episode mutable context handed to a policy: its random stream (for stochastic
+/// baselines) and counters a policy may update (the shield counts its interventions).
+struct ActContext {
+  Rng rng;
+  int64_t interventions = 0;  ///< Steps on which a shield switched to its auxiliary policy.
+};
+
+/// A controller o -> a. Act() is const and thread-safe: one Policy object serves every
+/// worker; all per-episode state lives in the ActContext.
+class Policy {
+ public:
+  virtual ~Policy() = default;
+  virtual int ObsDim() const = 0;
+  virtual int ActionDim() const = 0;
+  /// One line saying what the policy is (e.g. "lqr (DARE, saturated)").
+  virtual std::string Describe() const = 0;
+  /// Writes the action for `obs` (sizes ObsDim(), ActionDim()).
+  virtual void Act(std::span<const double> obs, std::span<double> action, ActContext& ctx) const = 0;
+  /// Actions for a batch: obs is ObsDim() x n (one column per observation), actions is
+  /// resized to ActionDim() x n. The default loops over Act().
+  virtual void ActBatch(const Mat& obs, Mat& actions, ActContext& ctx) const;
+};
+
+/// Always outputs zeros.
+std::unique_ptr<Policy> MakeZeroPolicy(int obs_dim, int action_dim);
+/// Uniform in the action box, drawn from the context's random stream.
+std::unique_ptr<Policy> MakeRandomPolicy(int obs_dim, const Box& action_bounds);
+/// u = clip(-K (obs - obs_ref), bounds): a linear state-feedback gain K (action x obs).
+std::unique_ptr<Policy> MakeLinearFeedbackPolicy(Mat gain, Vec obs_ref, Box action_bounds, std::string description);
+
+/// Loader of policy files by extension (".policy", ".pt"), registered by the modules that
+/// provide them; returns the policy checked against `env`.
+using PolicyLoader = std::function<std::unique_ptr<Policy>(const std::string& path, const Env& env)>;
+void RegisterPolicyLoader(const std::string& extension, PolicyLoader loader);
+
+/// Resolves a --policy argument: "zero", "random", a builtin of the env (e.g. "lqr"), or a
+/// file with a registered extension. Throws InputError listing what is accepted.
+std::unique_ptr<Policy> ResolvePolicy(const std::string& arg, const Env& env);
+
+}  // namespace advshield

@@ -1,0 +1,101 @@
+#include "advshield/rollout/rollout.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+
+#include "advshield/core/error.h"
+#include "advshield/envs/registry.h"
+
+namespace advshield {
+namespace {
+
+std::vector<EpisodeResult> RunBatch(const std::string& env_name, const std::string& policy_name, int threads,
+                               int64_t episodes = 64, RolloutOptions ro = {}) {
+  const auto env = MakeEnv(env_name);
+  const auto policy = ResolvePolicy(policy_name, *env);
+  const Spec spec = Spec::Parse(env->Spec().default_spec, env->Spec().variables);
+  BatchOptions opts;
+  opts.episodes = episodes;
+  opts.seed = 77;
+  opts.threads = threads;
+  opts.rollout = ro;
+  return RunEpisodes(*env, *policy, spec, opts);
+}
+
+TEST(Rollout, IdenticalForOneAndTwoThreads) {
+  for (const std::string policy : {"random", "lqr"}) {
+    const auto a = RunBatch("car-platoon-4", policy, 1);
+    const auto b = RunBatch("car-platoon-4", policy, 2);
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t i = 0; i < a.size(); ++i) {
+      EXPECT_EQ(a[i].ret, b[i].ret);
+      EXPECT_EQ(a[i].min_robustness, b[i].min_robustness);
+      EXPECT_EQ(a[i].steps, b[i].steps);
+      EXPECT_EQ(a[i].final_state, b[i].final_state);
+    }
+  }
+}
+
+TEST(Rollout, RandomPolicyEpisodesDifferButRepeat) {
+  const auto a = RunBatch("pendulum", "random", 1, 4);
+  const auto b = RunBatch("pendulum", "random", 1, 4);
+  EXPECT_NE(a[0].ret, a[1].ret);
+  EXPECT_EQ(a[0].ret, b[0].ret);
+}
+
+TEST(Rollout, StopAtViolationEndsAtFirstUnsafeState) {
+  RolloutOptions ro;
+  ro.stop_at_violation = true;
+  ro.record = true;
+  const auto full = RunBatch("pendulum", "zero", 1, 8, RolloutOptions{.record = true});
+  const auto cut = RunBatch("pendulum", "zero", 1, 8, ro);
+  for (size_t i = 0; i < full.size(); ++i) {
+    ASSERT_FALSE(full[i].safe);  // the zero-torque pendulum falls
+    EXPECT_EQ(cut[i].first_violation, full[i].first_violation);
+    EXPECT_EQ(cut[i].steps, full[i].first_violation);
+    EXPECT_EQ(full[i].steps, 200);
+    EXPECT_LE(cut[i].trajectory->robustness[cut[i].steps], 0.0);
+    EXPECT_GT(cut[i].trajectory->robustness.head(cut[i].steps).minCoeff(), 0.0);
+    // Robustness of the recorded states is the default spec at those states.
+    const RowMat& s = cut[i].trajectory->states;
+    const double r0 = std::min({0.5 - s(0, 0), s(0, 0) + 0.5, 0.5 - s(0, 1), s(0, 1) + 0.5});
+    EXPECT_DOUBLE_EQ(cut[i].trajectory->robustness[0], r0);
+  }
+}
+
+TEST(Rollout, InitStateIsUsedAndCheckedAndCallbackCounts) {
+  const auto env = MakeEnv("pendulum");
+  const auto policy = ResolvePolicy("zero", *env);
+  const Spec spec = Spec::Parse(env->Spec().default_spec, env->Spec().variables);
+  BatchOptions opts;
+  opts.episodes = 3;
+  opts.init_state = std::vector<double>{0.0, 0.0};
+  std::atomic<int> done{0};
+  opts.on_episode_done = [&] { ++done; };
+  const auto r = RunEpisodes(*env, *policy, spec, opts);
+  EXPECT_EQ(done.load(), 3);
+  for (const auto& e : r) {
+    EXPECT_TRUE(e.safe);  // the upright equilibrium stays put
+    EXPECT_DOUBLE_EQ(e.min_robustness, 0.5);
+    EXPECT_DOUBLE_EQ(e.ret, 0.0);
+  }
+  opts.init_state = std::vector<double>{0.0};
+  EXPECT_THROW(RunEpisodes(*env, *policy, spec, opts), InputError);
+}
+
+TEST(Rollout, PolicyDimensionMismatchIsReported) {
+  const auto env = MakeEnv("pendulum");
+  const auto other = MakeEnv("car-platoon-4");
+  const auto policy = ResolvePolicy("lqr", *other);
+  try {
+    CheckPolicyFits(*policy, env->Spec(), "lqr");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("7 observations to 4 actions"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(ResolvePolicy("nonsense", *env), InputError);
+}
+
+}  // namespace
+}  // namespace advshield
