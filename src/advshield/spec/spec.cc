@@ -276,11 +276,46 @@ Spec Spec::Parse(std::string_view text, const Names& variables, SpecOptions opti
   try {
     if (Trim(text).empty()) throw SyntaxError{0, "the spec is empty; write predicates such as 'x0 < 0.5 && x0 > -0.5'"};
     SpecParser parser(Lex(text), variables, spec);
-    spec.root_ = parser.ParseAll();
+    const int tree_root = parser.ParseAll();
+    const std::vector<Node> tree = std::move(spec.nodes_);
+    spec.nodes_.clear();
+    spec.root_ = spec.Compile(tree, tree_root);
   } catch (const SyntaxError& e) {
     ThrowInput("spec error at position {} of \"{}\": {}", e.pos + 1, text, e.message);
   }
   return spec;
+}
+
+void Spec::CollectChain(const std::vector<Node>& tree, int node, Op op, std::vector<int>& out) {
+  if (tree[node].op == op) {
+    CollectChain(tree, tree[node].a, op, out);
+    CollectChain(tree, tree[node].b, op, out);
+  } else {
+    out.push_back(Compile(tree, node));
+  }
+}
+
+int Spec::Compile(const std::vector<Node>& tree, int node) {
+  const Node& n = tree[node];
+  Node out = n;
+  if (n.op == Op::kAnd || n.op == Op::kOr) {
+    std::vector<int> kids;
+    CollectChain(tree, node, n.op, kids);
+    out.op = n.op == Op::kAnd ? Op::kAndN : Op::kOrN;
+    out.a = static_cast<int>(children_.size());
+    out.b = static_cast<int>(kids.size());
+    children_.insert(children_.end(), kids.begin(), kids.end());
+  } else if ((n.op == Op::kLt || n.op == Op::kGt) && tree[n.a].op == Op::kVar && tree[n.b].op == Op::kConst) {
+    out = Node{n.op == Op::kLt ? Op::kVarLtConst : Op::kVarGtConst, -1, -1, tree[n.a].var, tree[n.b].value};
+  } else if ((n.op == Op::kLt || n.op == Op::kGt) && tree[n.a].op == Op::kConst && tree[n.b].op == Op::kVar) {
+    // c < x is x > c; c > x is x < c.
+    out = Node{n.op == Op::kLt ? Op::kVarGtConst : Op::kVarLtConst, -1, -1, tree[n.b].var, tree[n.a].value};
+  } else {
+    if (n.a >= 0) out.a = Compile(tree, n.a);
+    if (n.b >= 0) out.b = Compile(tree, n.b);
+  }
+  nodes_.push_back(out);
+  return static_cast<int>(nodes_.size()) - 1;
 }
 
 double Spec::Eval(int index, const double* v) const {
@@ -322,6 +357,28 @@ double Spec::Eval(int index, const double* v) const {
       const double a = Eval(n.a, v), b = Eval(n.b, v);
       return (std::isnan(a) || std::isnan(b)) ? std::numeric_limits<double>::quiet_NaN() : std::max(a, b);
     }
+    case Op::kAndN: {
+      double m = std::numeric_limits<double>::infinity();
+      bool nan = false;
+      for (int k = n.a; k < n.a + n.b; ++k) {
+        const double c = Eval(children_[k], v);
+        nan = nan || std::isnan(c);
+        m = c < m ? c : m;
+      }
+      return nan ? std::numeric_limits<double>::quiet_NaN() : m;
+    }
+    case Op::kOrN: {
+      double m = -std::numeric_limits<double>::infinity();
+      bool nan = false;
+      for (int k = n.a; k < n.a + n.b; ++k) {
+        const double c = Eval(children_[k], v);
+        nan = nan || std::isnan(c);
+        m = c > m ? c : m;
+      }
+      return nan ? std::numeric_limits<double>::quiet_NaN() : m;
+    }
+    case Op::kVarLtConst: return n.value - v[n.var];
+    case Op::kVarGtConst: return v[n.var] - n.value;
   }
   return std::numeric_limits<double>::quiet_NaN();
 }

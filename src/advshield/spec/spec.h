@@ -52,7 +52,10 @@ class Spec {
 
   enum class Op : unsigned char {
     kConst, kVar, kNeg, kAdd, kSub, kMul, kDiv, kAbs, kMin, kMax, kSqrt, kSin, kCos,
-    kLt, kLe, kGt, kGe, kEq, kNe, kAnd, kOr
+    kLt, kLe, kGt, kGe, kEq, kNe, kAnd, kOr,
+    // Compiled forms (produced after parsing): n-ary and/or over children_[a, a + b), and
+    // fused "variable < constant" / "variable > constant" predicates.
+    kAndN, kOrN, kVarLtConst, kVarGtConst
   };
   struct Node {
     Op op;
@@ -64,8 +67,12 @@ class Spec {
 
  private:
   double Eval(int node, const double* vars) const;
+  // Rewrites the parse tree into the compiled forms (flattened and/or, fused predicates).
+  int Compile(const std::vector<Node>& tree, int node);
+  void CollectChain(const std::vector<Node>& tree, int node, Op op, std::vector<int>& out);
   std::string text_;
   std::vector<Node> nodes_;
+  std::vector<int> children_;
   int root_ = -1;
   int num_variables_ = 0;
   Names used_;
