@@ -16,13 +16,15 @@ option(ADVSHIELD_NATIVE "Compile for the host CPU (-march=native)" ON)
 option(ADVSHIELD_SANITIZE "Build with AddressSanitizer and UBSan (needs ADVSHIELD_WITH_TORCH=OFF)" OFF)
 option(ADVSHIELD_BENCH "Build the Google Benchmark programs in bench/" ON)
 
-# -Wno-maybe-uninitialized: GCC 12 reports false positives inside Eigen's AVX-512 kernels.
-add_compile_options(-Wall -Wextra -Wno-maybe-uninitialized)
+add_compile_options(-Wall -Wextra)
 if(ADVSHIELD_WERROR)
   add_compile_options(-Werror)
 endif()
 if(ADVSHIELD_NATIVE)
-  add_compile_options(-march=native)
+  # AVX2/FMA is what the hot loops need. AVX-512 is left out: GCC 12's own AVX-512 intrinsic
+  # headers trip -Wuninitialized when Eigen inlines them (GCC PR 105593), and the wider units
+  # gain little at our matrix sizes.
+  add_compile_options(-march=native -mno-avx512f)
 endif()
 if(ADVSHIELD_SANITIZE)
   if(ADVSHIELD_WITH_TORCH)

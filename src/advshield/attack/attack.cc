@@ -1,0 +1,270 @@
+#include "advshield/attack/attack.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+
+#include "advshield/core/error.h"
+#include "advshield/core/parallel.h"
+#include "advshield/core/rng.h"
+#include "advshield/core/stats.h"
+#include "advshield/core/timing.h"
+
+namespace advshield {
+
+int64_t AttackSet::UnsafeCount() const {
+  int64_t n = 0;
+  for (const auto& e : evals) n += e.unsafe ? 1 : 0;
+  return n;
+}
+
+int64_t AttackSet::DivergedCount() const {
+  int64_t n = 0;
+  for (const auto& e : evals) n += e.diverged ? 1 : 0;
+  return n;
+}
+
+NominalTrajectory MakeNominal(const Env& proto, const Policy& policy, const Spec& spec, uint64_t seed, int max_draws,
+                              int horizon) {
+  if (max_draws < 1) ThrowInput("nominal trajectory: max draws {} must be at least 1", max_draws);
+  const EnvSpec& es = proto.Spec();
+  const int T = horizon < 0 ? es.horizon : horizon;
+  auto env = proto.Clone();
+  RolloutWorkspace work(es);
+  NominalTrajectory nom;
+  for (int a = 0; a < max_draws; ++a) {
+    const uint64_t reset_seed = StreamSeed(seed, static_cast<uint64_t>(a));
+    env->Reset(reset_seed);
+    nom.snapshots.assign(static_cast<size_t>(T) + 1, SimState{});
+    // Step by step so that each state's exact snapshot is kept.
+    ActContext ctx;
+    ctx.rng.Seed(StreamSeed(seed + 1, static_cast<uint64_t>(a)));
+    RolloutOptions one;
+    one.steps = 1;
+    one.record = true;
+    Trajectory& tr = nom.trajectory;
+    tr.states.resize(T + 1, es.StateDim());
+    tr.obs.resize(T + 1, es.ObsDim());
+    tr.actions.resize(T, es.ActionDim());
+    tr.rewards.resize(T);
+    tr.robustness.resize(T + 1);
+    bool safe = true;
+    nom.ret = 0.0;
+    for (int t = 0; t <= T && safe; ++t) {
+      env->Save(nom.snapshots[static_cast<size_t>(t)]);
+      one.steps = t < T ? 1 : 0;
+      const EpisodeResult r = RunEpisode(*env, policy, spec, one, ctx, work);
+      const Trajectory& st = *r.trajectory;
+      tr.states.row(t) = st.states.row(0);
+      tr.obs.row(t) = st.obs.row(0);
+      tr.robustness[t] = st.robustness[0];
+      if (t < T) {
+        tr.actions.row(t) = st.actions.row(0);
+        tr.rewards[t] = st.rewards[0];
+        nom.ret += st.rewards[0];
+      }
+      safe = st.robustness[0] > 0.0 && !r.diverged;
+    }
+    nom.draws = a + 1;
+    if (safe) {
+      nom.reset_seed = reset_seed;
+      return nom;
+    }
+    ++nom.unsafe_draws;
+  }
+  ThrowInput("no safe nominal trajectory of env '{}' under policy '{}' in {} draws from the initial set: the victim "
+             "is unsafe without any attack; use a stronger controller, a larger --nominal-draws, or another --seed",
+             es.name, policy.Describe(), max_draws);
+}
+
+PerturbationBox MakeBox(const EnvSpec& spec, const Names& filter, double eps) {
+  if (!std::isfinite(eps) || eps <= 0.0) ThrowInput("--eps {} must be a finite number > 0", eps);
+  PerturbationBox box;
+  box.dims = ResolveAttackDims(spec, filter);
+  box.names = filter;
+  box.radius = Vec::Constant(static_cast<Eigen::Index>(filter.size()), eps);
+  return box;
+}
+
+PerturbationBox MakeBoxFromInitialSet(const EnvSpec& spec, const Names& filter) {
+  PerturbationBox box;
+  box.dims = ResolveAttackDims(spec, filter);
+  box.names = filter;
+  box.radius.resize(static_cast<Eigen::Index>(filter.size()));
+  for (size_t j = 0; j < filter.size(); ++j) {
+    const int s = IndexOf(spec.state_names, filter[j]);
+    if (s < 0) {
+      ThrowInput("--eps-from-initial-set: attack dim '{}' of env '{}' is not a state coordinate; give --eps instead",
+                 filter[j], spec.name);
+    }
+    const double half = 0.5 * (spec.initial_set.high[s] - spec.initial_set.low[s]);
+    if (!(half > 0.0) || !std::isfinite(half)) {
+      ThrowInput("--eps-from-initial-set: the initial set of env '{}' has zero width on '{}'; remove it from the "
+                 "filter or give --eps",
+                 spec.name, filter[j]);
+    }
+    box.radius[static_cast<Eigen::Index>(j)] = half;
+  }
+  return box;
+}
+
+PerturbationEvaluator::PerturbationEvaluator(const Env& env, const Policy& policy, const Spec& spec,
+                                             const NominalTrajectory& nominal, const PerturbationBox& box,
+                                             const AttackOptions& options)
+    : env_(env.Clone()), policy_(policy), spec_(spec), nominal_(nominal), box_(box), options_(options),
+      work_(env.Spec()) {}
+
+AttackEvaluation PerturbationEvaluator::Evaluate(int k, std::span<const double> delta, uint64_t rng_seed,
+                                                 std::span<double> perturbed_state, std::span<double> perturbed_obs,
+                                                 Trajectory* trajectory) {
+  ADVSHIELD_CHECK(k >= 0 && k < nominal_.Horizon() && static_cast<int>(delta.size()) == box_.Dim());
+  env_->Restore(nominal_.snapshots[static_cast<size_t>(k)]);
+  env_->Perturb(box_.dims, delta);
+  if (!perturbed_state.empty()) env_->GetState(perturbed_state);
+  if (!perturbed_obs.empty()) env_->Observe(perturbed_obs);
+  RolloutOptions ro;
+  const int remaining = nominal_.Horizon() - k;
+  ro.steps = options_.horizon < 0 ? remaining : options_.horizon;
+  ro.stop_at_violation = options_.stop_at_violation;
+  ro.record = trajectory != nullptr;
+  ActContext ctx;
+  ctx.rng.Seed(rng_seed);
+  EpisodeResult r = RunEpisode(*env_, policy_, spec_, ro, ctx, work_);
+  AttackEvaluation e;
+  e.k = k;
+  e.delta.assign(delta.begin(), delta.end());
+  e.robustness = r.min_robustness;
+  e.unsafe = !r.safe;
+  e.diverged = r.diverged;
+  e.steps = r.steps;
+  e.first_violation = r.first_violation;
+  e.ret = r.ret;
+  if (trajectory) *trajectory = std::move(*r.trajectory);
+  return e;
+}
+
+namespace {
+
+// Seed of the policy stream for evaluation i of an attack.
+uint64_t EvalRngSeed(uint64_t seed, int64_t i) { return StreamSeed(seed ^ 0xA5A5A5A5ULL, static_cast<uint64_t>(i)); }
+
+std::vector<std::unique_ptr<PerturbationEvaluator>> MakeEvaluators(int threads, const Env& env, const Policy& policy,
+                                                                   const Spec& spec, const NominalTrajectory& nominal,
+                                                                   const PerturbationBox& box,
+                                                                   const AttackOptions& options) {
+  std::vector<std::unique_ptr<PerturbationEvaluator>> ev;
+  for (int w = 0; w < threads; ++w) {
+    ev.push_back(std::make_unique<PerturbationEvaluator>(env, policy, spec, nominal, box, options));
+  }
+  return ev;
+}
+
+}  // namespace
+
+AttackSet RandomAttack(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
+                       const PerturbationBox& box, int64_t samples, const AttackOptions& options) {
+  if (samples < 1) ThrowInput("--samples {} must be at least 1", samples);
+  const Stopwatch clock;
+  const int threads = ResolveThreads(options.threads);
+  AttackSet set;
+  set.method = "random";
+  set.env = env.Spec().name;
+  set.policy = policy.Describe();
+  set.spec = spec.Text();
+  set.box = box;
+  set.options = options;
+  set.nominal = nominal;
+  set.evals.resize(static_cast<size_t>(samples));
+  const int T = nominal.Horizon();
+  auto evaluators = MakeEvaluators(threads, env, policy, spec, nominal, box, options);
+  std::vector<std::vector<double>> deltas(static_cast<size_t>(threads), std::vector<double>(box.dims.size()));
+  ParallelFor(samples, threads, [&](int w, int64_t i) {
+    Rng rng(StreamSeed(options.seed, static_cast<uint64_t>(i)));
+    const int k = static_cast<int>(rng.Below(static_cast<uint64_t>(T)));
+    auto& d = deltas[static_cast<size_t>(w)];
+    for (int j = 0; j < box.Dim(); ++j) d[j] = rng.Uniform(-box.radius[j], box.radius[j]);
+    set.evals[static_cast<size_t>(i)] = evaluators[static_cast<size_t>(w)]->Evaluate(k, d, EvalRngSeed(options.seed, i));
+    if (options.on_progress) options.on_progress(1);
+  });
+  for (const auto& e : set.evals) set.env_steps += e.steps;
+  CompleteAttackSet(env, policy, spec, set);
+  set.wall_seconds = clock.WallSeconds();
+  set.cpu_seconds = clock.CpuSeconds();
+  return set;
+}
+
+void CompleteAttackSet(const Env& env, const Policy& policy, const Spec& spec, AttackSet& set) {
+  const EnvSpec& es = env.Spec();
+  const int64_t n = static_cast<int64_t>(set.evals.size());
+  const int threads = ResolveThreads(set.options.threads);
+  set.perturbed_states.resize(n, es.StateDim());
+  set.perturbed_obs.resize(n, es.ObsDim());
+  set.unsafe_eval.clear();
+  for (int64_t i = 0; i < n; ++i) {
+    if (set.evals[static_cast<size_t>(i)].unsafe) set.unsafe_eval.push_back(i);
+  }
+  const bool record = set.options.record_unsafe;
+  std::vector<Trajectory> rollouts(record ? set.unsafe_eval.size() : 0);
+  std::vector<int64_t> slot(static_cast<size_t>(n), -1);
+  for (size_t r = 0; r < set.unsafe_eval.size(); ++r) slot[static_cast<size_t>(set.unsafe_eval[r])] = static_cast<int64_t>(r);
+  auto evaluators = MakeEvaluators(threads, env, policy, spec, set.nominal, set.box, set.options);
+  ParallelFor(n, threads, [&](int w, int64_t i) {
+    const AttackEvaluation& e = set.evals[static_cast<size_t>(i)];
+    const int64_t s = slot[static_cast<size_t>(i)];
+    Trajectory* traj = (record && s >= 0) ? &rollouts[static_cast<size_t>(s)] : nullptr;
+    const AttackEvaluation again = evaluators[static_cast<size_t>(w)]->Evaluate(
+        e.k, e.delta, EvalRngSeed(set.options.seed, i),
+        std::span<double>(set.perturbed_states.row(i).data(), static_cast<size_t>(es.StateDim())),
+        std::span<double>(set.perturbed_obs.row(i).data(), static_cast<size_t>(es.ObsDim())), traj);
+    ADVSHIELD_CHECK(again.robustness == e.robustness || (std::isnan(again.robustness) && std::isnan(e.robustness)),
+                    "replay of an attack evaluation differs: the env or policy is not deterministic");
+  });
+  if (!record) set.unsafe_eval.clear();
+  set.unsafe_offsets.assign(1, 0);
+  int64_t rows = 0;
+  for (const auto& t : rollouts) {
+    rows += t.states.rows();
+    set.unsafe_offsets.push_back(rows);
+  }
+  set.unsafe_states.resize(rows, es.StateDim());
+  set.unsafe_obs.resize(rows, es.ObsDim());
+  for (size_t r = 0; r < rollouts.size(); ++r) {
+    set.unsafe_states.middleRows(set.unsafe_offsets[r], rollouts[r].states.rows()) = rollouts[r].states;
+    set.unsafe_obs.middleRows(set.unsafe_offsets[r], rollouts[r].obs.rows()) = rollouts[r].obs;
+  }
+}
+
+std::string AttackMetricsJson(const AttackSet& set) {
+  const int64_t n = static_cast<int64_t>(set.evals.size());
+  const Rate rate = ClopperPearson(set.UnsafeCount(), n);
+  nlohmann::json j;
+  j["method"] = set.method;
+  j["env"] = set.env;
+  j["policy"] = set.policy;
+  j["spec"] = set.spec;
+  j["filter"] = set.box.names;
+  j["radius"] = std::vector<double>(set.box.radius.data(), set.box.radius.data() + set.box.radius.size());
+  const bool uniform = set.box.radius.size() > 0 && set.box.radius.maxCoeff() == set.box.radius.minCoeff();
+  j["eps"] = uniform ? nlohmann::json(set.box.radius[0]) : nlohmann::json("per-dim (see radius)");
+  j["evaluations"] = n;
+  j["unsafe"] = set.UnsafeCount();
+  j["diverged"] = set.DivergedCount();
+  j["rate"] = rate.value;
+  j["rate_ci95"] = {rate.lo, rate.hi};
+  j["env_steps"] = set.env_steps;
+  j["wall_seconds"] = set.wall_seconds;
+  j["cpu_seconds"] = set.cpu_seconds;
+  j["seed"] = set.options.seed;
+  j["horizon"] = set.options.horizon;
+  j["stop_at_violation"] = set.options.stop_at_violation;
+  j["threads"] = set.options.threads;
+  j["nominal"] = {{"horizon", set.nominal.Horizon()},
+                  {"return", set.nominal.ret},
+                  {"draws", set.nominal.draws},
+                  {"unsafe_draws", set.nominal.unsafe_draws},
+                  {"reset_seed", set.nominal.reset_seed}};
+  j["settings"] = nlohmann::json::parse(set.extra_json);
+  return j.dump(2) + "\n";
+}
+
+}  // namespace advshield

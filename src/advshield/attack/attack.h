@@ -1,0 +1,142 @@
+// Attacks on a victim policy (specs/method.md "Attacks"): a safe nominal trajectory, an
+// L-inf box of natural perturbations on the filtered dims around each of its states, and
+// rollouts of the victim from perturbed states. The random attack samples the boxes
+// uniformly; the BO attack (bo_attack.h) minimises the rollout robustness in each box.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "advshield/envs/env.h"
+#include "advshield/policy/policy.h"
+#include "advshield/rollout/rollout.h"
+#include "advshield/spec/spec.h"
+
+namespace advshield {
+
+/// A safe trajectory of the victim from the initial set, with exact snapshots.
+struct NominalTrajectory {
+  std::vector<SimState> snapshots;  ///< T + 1 snapshots; snapshots[k] = state at time k.
+  Trajectory trajectory;            ///< Recorded states, observations, actions, robustness.
+  double ret = 0.0;                 ///< Return of the nominal episode.
+  uint64_t reset_seed = 0;          ///< Seed passed to Env::Reset for the accepted draw.
+  int draws = 0;                    ///< Draws made (the accepted one included).
+  int unsafe_draws = 0;             ///< Draws rejected because they were unsafe.
+  int Horizon() const { return static_cast<int>(snapshots.size()) - 1; }
+};
+
+/// Draws initial states with Reset(StreamSeed(seed, a)), a = 0, 1, ..., until the victim's
+/// T-step trajectory is safe; throws InputError after `max_draws` unsafe draws (the victim is
+/// too weak to attack) naming the count.
+NominalTrajectory MakeNominal(const Env& env, const Policy& policy, const Spec& spec, uint64_t seed,
+                              int max_draws = 100, int horizon = -1);
+
+/// The perturbation box P_eps: attack dims and their radius (delta_j in [-radius_j, radius_j]).
+struct PerturbationBox {
+  std::vector<int> dims;  ///< Indices into EnvSpec::attack_dims.
+  Names names;            ///< Their names.
+  Vec radius;             ///< Per-dim radius (> 0).
+  int Dim() const { return static_cast<int>(dims.size()); }
+};
+
+/// Box of radius eps on every named dim (eps finite and > 0, else InputError).
+PerturbationBox MakeBox(const EnvSpec& spec, const Names& filter, double eps);
+/// The paper's "*": each dim's radius is the half-width of the env's initial set on that
+/// coordinate (attack dims must name state coordinates with non-zero width).
+PerturbationBox MakeBoxFromInitialSet(const EnvSpec& spec, const Names& filter);
+
+/// Settings shared by the attacks.
+struct AttackOptions {
+  int horizon = -1;                ///< Rollout window H; -1 = the remaining T - k steps.
+  bool stop_at_violation = true;   ///< Rollouts stop at the first unsafe state.
+  bool record_unsafe = true;       ///< Keep the states and observations of unsafe rollouts.
+  int threads = 1;                 ///< 0 = all cores; results do not depend on it.
+  uint64_t seed = 0;
+  std::function<void(int64_t)> on_progress;  ///< Called with the number of finished units.
+};
+
+/// One evaluated perturbation.
+struct AttackEvaluation {
+  int k = 0;                  ///< Time index on the nominal trajectory.
+  std::vector<double> delta;  ///< Perturbation on the box dims (original units).
+  double robustness = 0.0;    ///< L(phi) of the rollout from the perturbed state.
+  bool unsafe = false;        ///< robustness <= 0.
+  bool diverged = false;
+  int steps = 0;              ///< Steps simulated.
+  int first_violation = -1;   ///< Step index of the first unsafe state in the rollout.
+  double ret = 0.0;           ///< Return of the rollout.
+};
+
+/// Every evaluation of one attack run, in a deterministic order, plus the data for
+/// detector training. Stored in HDF5 by SaveAttackSet (schema: docs/attackset.md).
+struct AttackSet {
+  std::string method;      ///< "random" or "bo".
+  std::string env;
+  std::string policy;      ///< Policy description.
+  std::string spec;        ///< Spec text.
+  PerturbationBox box;
+  AttackOptions options;   ///< horizon, stop_at_violation, seed as used (threads informational).
+  NominalTrajectory nominal;
+  std::vector<AttackEvaluation> evals;
+  RowMat perturbed_states;  ///< evals.size() x StateDim: the perturbed start states.
+  RowMat perturbed_obs;     ///< evals.size() x ObsDim.
+  // Unsafe rollouts (ragged): rollout r belongs to evals[unsafe_eval[r]] and covers rows
+  // [unsafe_offsets[r], unsafe_offsets[r + 1]) of unsafe_states / unsafe_obs; its first row
+  // is the perturbed state, its last the first unsafe state (or the last simulated one).
+  std::vector<int64_t> unsafe_eval;
+  std::vector<int64_t> unsafe_offsets{0};
+  RowMat unsafe_states;
+  RowMat unsafe_obs;
+  int64_t env_steps = 0;
+  double wall_seconds = 0.0;
+  double cpu_seconds = 0.0;
+  std::string extra_json = "{}";  ///< Method-specific settings (e.g. BO options) as JSON.
+
+  int64_t UnsafeCount() const;
+  int64_t DivergedCount() const;
+};
+
+/// Evaluates perturbations of nominal states for one worker (owns an env clone).
+class PerturbationEvaluator {
+ public:
+  PerturbationEvaluator(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
+                        const PerturbationBox& box, const AttackOptions& options);
+  /// Rollout from s_k moved by `delta`; `rng_seed` seeds the policy's random stream. If
+  /// `perturbed_state`/`perturbed_obs` are non-empty they receive the start state and obs;
+  /// if `trajectory` is non-null the rollout is recorded into it.
+  AttackEvaluation Evaluate(int k, std::span<const double> delta, uint64_t rng_seed,
+                            std::span<double> perturbed_state = {}, std::span<double> perturbed_obs = {},
+                            Trajectory* trajectory = nullptr);
+
+ private:
+  std::unique_ptr<Env> env_;
+  const Policy& policy_;
+  const Spec& spec_;
+  const NominalTrajectory& nominal_;
+  const PerturbationBox& box_;
+  AttackOptions options_;
+  RolloutWorkspace work_;
+};
+
+/// Random attack: `samples` draws of k uniform in [0, T) and delta uniform in the box; draw i
+/// uses the stream StreamSeed(options.seed, i).
+AttackSet RandomAttack(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
+                       const PerturbationBox& box, int64_t samples, const AttackOptions& options);
+
+/// Fills perturbed states/obs and the unsafe rollouts of `set` by replaying its evaluations
+/// (deterministic; parallel over evaluations). Used by every attack after its search.
+void CompleteAttackSet(const Env& env, const Policy& policy, const Spec& spec, AttackSet& set);
+
+/// Writes `set` to an HDF5 file atomically.
+void SaveAttackSet(const AttackSet& set, const std::string& path);
+/// Reads an AttackSet written by SaveAttackSet (nominal snapshots are not stored; the nominal
+/// trajectory's recorded arrays are). Throws InputError naming the file on a bad file.
+AttackSet LoadAttackSet(const std::string& path);
+
+/// metrics.json content of an attack run: method, eps/radius, filter, evaluations, unsafe
+/// count, rate with 95% Clopper-Pearson interval, diverged count, env steps, wall/CPU seconds.
+std::string AttackMetricsJson(const AttackSet& set);
+
+}  // namespace advshield

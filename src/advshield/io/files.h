@@ -1,0 +1,26 @@
+// Atomic file output: results are written to a temporary beside the target and renamed
+// into place, so a killed run never leaves a half-written file.
+#pragma once
+
+#include <string>
+
+namespace advshield {
+
+/// Writes `content` to `path` atomically (temporary + fsync + rename). Throws InputError
+/// naming the path if it cannot be written.
+void WriteFileAtomic(const std::string& path, const std::string& content);
+
+/// The temporary path used while writing `path` (same directory, unique per process).
+std::string TempPathFor(const std::string& path);
+
+/// Renames `temp` over `path` (atomic on POSIX); throws InputError on failure.
+void CommitTemp(const std::string& temp, const std::string& path);
+
+/// Creates directory `dir` (and parents) if needed and checks that it is writable, before a
+/// long run starts. Throws InputError naming the directory.
+void EnsureWritableDirectory(const std::string& dir);
+
+/// Reads a whole file; throws InputError naming the path if it cannot be read.
+std::string ReadFile(const std::string& path);
+
+}  // namespace advshield
