@@ -9,6 +9,7 @@ const std::vector<EnvEntry>& EnvRegistry() {
   static const std::vector<EnvEntry> registry = [] {
     std::vector<EnvEntry> r;
     RegisterClassicEnvs(r);
+    RegisterF16Envs(r);
     return r;
   }();
   return registry;
