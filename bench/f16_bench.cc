@@ -25,13 +25,13 @@ void BM_ClosedLoopDerivative(benchmark::State& state) {
 }
 BENCHMARK(BM_ClosedLoopDerivative)->Arg(0)->Arg(1);
 
-// One episode per iteration; the counters give seconds of wall time per simulated second
+// One episode per iteration, as a monitored rollout runs it (observe, act, step, variables); the counters give seconds of wall time per simulated second
 // ("wall_per_sim_s", shown in s by Google Benchmark) and derivative evaluations per simulated second.
 void RunEpisodes(benchmark::State& state, const EnvOptions& options, int steps) {
   auto env = MakeEnv("f16-gcas", options);
   const auto policy = env->MakeBuiltinPolicy("lqr");
   auto& f16 = dynamic_cast<F16GcasEnv&>(*env);
-  std::vector<double> obs(8), act(3);
+  std::vector<double> obs(8), act(3), vars(env->Spec().NumVars());
   ActContext ctx;
   double sim_seconds = 0.0;
   const int64_t evals0 = f16.Evaluations();
@@ -41,6 +41,7 @@ void RunEpisodes(benchmark::State& state, const EnvOptions& options, int steps) 
       env->Observe(obs);
       policy->Act(obs, act, ctx);
       env->Step(act);
+      env->Variables(vars);  // what a monitored rollout also evaluates (Nz, ps rate)
     }
     sim_seconds += steps * 0.01;
   }

@@ -65,8 +65,13 @@ TEST(F16Gcas, EulerFromNominalMatchesTheOriginal) {
   EXPECT_NEAR(f.t_done, 8.0, 0.5);
   EXPECT_NEAR(f.min_h, 181.0, 2.0);
   EXPECT_NEAR(f.t_min_h, 8.0, 0.5);
-  RecordProperty("euler_min_h", std::to_string(f.min_h));
   std::printf("euler: pull %.2f done %.2f min_h %.3f at %.2f\n", f.t_pull, f.t_done, f.min_h, f.t_min_h);
+  // The authors' gym env rounds the state to float32 after every step: it barely matters.
+  const Flight g = Fly({{"sim", "euler"}, {"float32", "on"}}, 540.0, 2000);
+  EXPECT_TRUE(g.safe);
+  EXPECT_NEAR(g.t_pull, f.t_pull, 0.015);
+  EXPECT_NEAR(g.min_h, f.min_h, 0.5);
+  std::printf("euler float32: pull %.2f done %.2f min_h %.3f\n", g.t_pull, g.t_done, g.min_h);
 }
 
 TEST(F16Gcas, Rk45FromNominalMatchesTheOriginal) {
@@ -91,11 +96,12 @@ TEST(F16Gcas, Rk45FromNominalMatchesTheOriginal) {
 }
 
 TEST(F16Gcas, HigherAirspeedFailsOnAltitude) {
-  // Faster dives lose more height before the pull-up: with RK45 the boundary is near 560 ft/s.
+  // Faster dives lose more height before the pull-up: with RK45 the boundary is near 560 ft/s
+  // (measured: safe at 560, unsafe at 562), so safe at 555 and unsafe at 565 ft/s.
   const EnvOptions rk = {{"sim", "rk45"}, {"llc", "lqr"}};
-  const Flight slow = Fly(rk, 550.0, 1500);
-  const Flight fast = Fly(rk, 570.0, 1500);
-  std::printf("rk45 550: safe %d min_h %.2f; 570: safe %d min_h %.2f viol %.2f\n", slow.safe, slow.min_h, fast.safe,
+  const Flight slow = Fly(rk, 555.0, 1500);
+  const Flight fast = Fly(rk, 565.0, 1500);
+  std::printf("rk45 555: safe %d min_h %.2f; 565: safe %d min_h %.2f viol %.2f\n", slow.safe, slow.min_h, fast.safe,
               fast.min_h, fast.t_violation);
   EXPECT_TRUE(slow.safe);
   EXPECT_FALSE(fast.safe);

@@ -317,10 +317,7 @@ void F16GcasEnv::GetState(std::span<double> state) const {
   for (int i = 0; i < kStates; ++i) state[i] = x_[i];
 }
 
-bool F16GcasEnv::AdvanceEuler(const double* surfaces) {
-  double xd[kStates];
-  ++evals_;
-  ClosedLoopDerivatives(x_.data(), mode_, surfaces, config_, xd);
+bool F16GcasEnv::AdvanceEuler(const double* xd) {
   for (int i = 0; i < kStates; ++i) {
     const double v = x_[i] + config_.dt * xd[i];
     x_[i] = config_.float32 ? F32(v) : v;
@@ -328,11 +325,11 @@ bool F16GcasEnv::AdvanceEuler(const double* surfaces) {
   return AllFinite(x_.data(), kStates);
 }
 
-bool F16GcasEnv::AdvanceRk45Hold(const double* surfaces) {
+bool F16GcasEnv::AdvanceRk45Hold(const double* surfaces, const double* xd0) {
   const System sys{&config_, mode_, surfaces, &evals_};
   Controlled stepper = MakeControlled(config_);
   State x = x_, dxdt;
-  sys(x, dxdt, t_);
+  for (int i = 0; i < kStates; ++i) dxdt[i] = xd0[i];  // f(t, x) with this sample's action
   double h = dt_carry_ > 0.0 ? dt_carry_ : InitialStep(sys, t_, x, dxdt, config_);
   const double t_end = t_ + config_.dt;
   double t = t_;
@@ -388,7 +385,9 @@ StepResult F16GcasEnv::Step(std::span<const double> action) {
   const double* surf = use_action ? act : nullptr;
 
   // Outputs at the start of the step (reward and limit checks, as the authors' env does).
+  // xd0 is also the Euler step and the first RK stage of a held action.
   double xd0[kStates];
+  ++evals_;
   const ClosedLoopOutputs o0 = ClosedLoopDerivatives(x_.data(), mode_, surf, config_, xd0);
   const double ps_rate0 = has_prev_ ? (o0.ps - prev_ps_) / (t_ - prev_t_) / kDeg : 0.0;
   const std::array<double, kStates> x_old = x_;
@@ -396,9 +395,9 @@ StepResult F16GcasEnv::Step(std::span<const double> action) {
   bool ok = false;
   try {
     if (config_.sim == SimKind::kEuler) {
-      ok = AdvanceEuler(surf);
+      ok = AdvanceEuler(xd0);
     } else if (use_action) {
-      ok = AdvanceRk45Hold(surf);
+      ok = AdvanceRk45Hold(surf, xd0);
     } else {
       ok = AdvanceRk45Dense();
     }
@@ -463,6 +462,7 @@ void F16GcasEnv::Observe(std::span<double> obs) const {
 
 double F16GcasEnv::CurrentNz(double* ny) const {
   double xd[kStates];
+  ++evals_;
   const bool held = config_.llc == LowLevel::kPolicy && has_action_;
   const ClosedLoopOutputs o = ClosedLoopDerivatives(x_.data(), mode_, held ? last_action_.data() : nullptr, config_, xd);
   *ny = o.ny;

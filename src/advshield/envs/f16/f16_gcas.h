@@ -123,8 +123,8 @@ class F16GcasEnv final : public Env {
   struct Solver;  // Boost.Odeint dense-output stepper (RK45 with llc=lqr).
   void OnStateEdited();
   void Restart();
-  bool AdvanceEuler(const double* surfaces);
-  bool AdvanceRk45Hold(const double* surfaces);
+  bool AdvanceEuler(const double* xd);
+  bool AdvanceRk45Hold(const double* surfaces, const double* xd0);
   bool AdvanceRk45Dense();
   double CurrentNz(double* ny) const;
 
