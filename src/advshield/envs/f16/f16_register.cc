@@ -15,8 +15,8 @@ const std::map<std::string, std::string> kF16Options = {
     {"sim", "euler (default: forward Euler, dt = 0.01 s, the authors' gym env) | rk45 (adaptive Dormand-Prince, "
             "rtol 1e-3, atol 1e-6, the benchmark's RunF16Sim)"},
     {"llc", "policy (default: the action replaces -K x_ctrl, held over each 0.01 s sample) | lqr (the original LQR "
-            "inside the ODE right-hand side, action ignored; with sim=rk45 this is RunF16Sim exactly: dense output, "
-            "restart on mode change)"},
+            "inside the ODE right-hand side, action ignored; with sim=rk45 this is RunF16Sim's scheme: dense "
+            "output, restart on mode change)"},
     {"aero", "morelli (default: Morelli polynomials + damping table, as the benchmark) | stevens (look-up tables)"},
     {"init", "table-a2 (default: the paper's Table A.2 box) | box2 (nominal +-2%, falsification box) | nominal"},
     {"float32", "off (default) | on (round the state to float32 after each Euler step, as the authors' gym env)"},
