@@ -135,6 +135,14 @@ TEST(F16Gcas, ContractDimsNamesAndBuiltinPolicy) {
     EXPECT_GE(x[kVt], 491.0);
     EXPECT_LE(x[kVt], 545.0);
   }
+  // The +-2% box of the falsification script (spec §1.8).
+  const Box box2 = MakeEnv("f16-gcas", {{"init", "box2"}})->Spec().initial_set;
+  EXPECT_NEAR(box2.low[kVt], 529.2, 1e-9);
+  EXPECT_NEAR(box2.high[kVt], 550.8, 1e-9);
+  EXPECT_NEAR(box2.low[kTheta], -1.2817698, 1e-7);
+  EXPECT_NEAR(box2.high[kPow], 9.18, 1e-12);
+  EXPECT_DOUBLE_EQ(box2.low[kBeta], 0.0);
+  EXPECT_DOUBLE_EQ(box2.high[kBeta], 0.0);
   auto nominal = MakeEnv("f16-gcas", {{"init", "nominal"}});
   nominal->Reset(3);
   std::vector<double> x(16);
@@ -205,6 +213,52 @@ TEST(F16Gcas, DivergenceIsFlagged) {
     EXPECT_TRUE(diverged) << sim;
     EXPECT_FALSE(env->Healthy()) << sim;
   }
+}
+
+TEST(F16Gcas, ActionReplacesTheLqrUnlessLlcIsLqr) {
+  // llc=policy: zero deflection (trim surfaces only) flies differently from the LQR;
+  // llc=lqr: the action is ignored and the result equals the LQR policy's.
+  auto run = [](const EnvOptions& options, bool zero) {
+    auto env = MakeEnv("f16-gcas", options);
+    const auto lqr = env->MakeBuiltinPolicy("lqr");
+    env->SetState(NominalInitialState());
+    std::vector<double> obs(8), act(3, 0.0), x(16);
+    ActContext ctx;
+    for (int k = 0; k < 300; ++k) {
+      env->Observe(obs);
+      if (zero) {
+        std::fill(act.begin(), act.end(), 0.0);
+      } else {
+        lqr->Act(obs, act, ctx);
+      }
+      env->Step(act);
+    }
+    env->GetState(x);
+    return x;
+  };
+  const auto with_lqr = run({}, false);
+  const auto with_zero = run({}, true);
+  EXPECT_GT(std::abs(with_lqr[kPhi] - with_zero[kPhi]), 0.1);
+  const auto inside = run({{"llc", "lqr"}}, true);
+  // (equal up to rounding: the policy and the env sum K x in different orders)
+  for (int i = 0; i < 16; ++i) EXPECT_NEAR(inside[i], with_lqr[i], 1e-9 * std::max(1.0, std::abs(with_lqr[i]))) << i;
+  // Variables: ps_rate is 0 at the start of an episode, then a finite difference in deg/s^2.
+  auto env = MakeEnv("f16-gcas");
+  env->SetState(NominalInitialState());
+  const EnvSpec& s = env->Spec();
+  std::vector<double> vars(s.NumVars());
+  env->Variables(vars);
+  EXPECT_EQ(vars[IndexOf(s.variables, "ps_rate")], 0.0);
+  EXPECT_EQ(vars[IndexOf(s.variables, "mode")], 0.0);
+  EXPECT_NEAR(vars[IndexOf(s.variables, "alpha_deg")], 2.1215, 1e-12);
+  const double ps0 = vars[IndexOf(s.variables, "ps")];
+  const std::vector<double> act(3, 0.0);
+  for (int k = 0; k < 201; ++k) env->Step(act);
+  env->Variables(vars);
+  EXPECT_EQ(vars[IndexOf(s.variables, "mode")], 1.0);  // ROLL after t >= 2 s
+  EXPECT_NEAR(vars[IndexOf(s.variables, "time")], 2.01, 1e-9);
+  EXPECT_NE(vars[IndexOf(s.variables, "ps")], ps0);
+  EXPECT_TRUE(std::isfinite(vars[IndexOf(s.variables, "ps_rate")]));
 }
 
 TEST(F16Gcas, StevensOptionFliesTheManoeuvreSequence) {

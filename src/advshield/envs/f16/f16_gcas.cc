@@ -22,6 +22,7 @@ namespace {
 
 constexpr double kPiD = 3.141592653589793;
 constexpr double kDeg = kPiD / 180.0;  // numpy deg2rad factor
+constexpr double kRad2Deg = 180.0 / kPiD;  // numpy rad2deg factor
 constexpr double kCtrlLow[4] = {0.0, -25.0, -21.5, -30.0};
 constexpr double kCtrlHigh[4] = {1.0, 25.0, 21.5, 30.0};
 
@@ -136,7 +137,7 @@ ClosedLoopOutputs ClosedLoopDerivatives(const double* x, GcasMode mode, const do
 }
 
 bool FlightLimitsHold(const double* x, double nz, double ps_rate_deg) {
-  const double alpha_deg = x[kAlpha] / kDeg, beta_deg = x[kBeta] / kDeg;
+  const double alpha_deg = x[kAlpha] * kRad2Deg, beta_deg = x[kBeta] * kRad2Deg;
   return x[kVt] >= 300.0 && x[kVt] <= 2500.0 && alpha_deg >= -10.0 && alpha_deg <= 45.0 && beta_deg >= -30.0 &&
          beta_deg <= 30.0 && nz >= -2.0 && nz <= 9.0 && x[kH] >= 0.0 && x[kH] <= 45000.0 && ps_rate_deg >= -500.0 &&
          ps_rate_deg <= 500.0;
@@ -389,7 +390,7 @@ StepResult F16GcasEnv::Step(std::span<const double> action) {
   double xd0[kStates];
   ++evals_;
   const ClosedLoopOutputs o0 = ClosedLoopDerivatives(x_.data(), mode_, surf, config_, xd0);
-  const double ps_rate0 = has_prev_ ? (o0.ps - prev_ps_) / (t_ - prev_t_) / kDeg : 0.0;
+  const double ps_rate0 = has_prev_ ? (o0.ps - prev_ps_) / (t_ - prev_t_) * kRad2Deg : 0.0;
   const std::array<double, kStates> x_old = x_;
 
   bool ok = false;
@@ -483,9 +484,9 @@ void F16GcasEnv::Variables(std::span<double> vars) const {
   vars[k++] = static_cast<double>(static_cast<int>(mode_));
   vars[k++] = t_;
   vars[k++] = ps;
-  vars[k++] = has_prev_ ? (ps - prev_ps_) / (t_ - prev_t_) / kDeg : 0.0;
-  vars[k++] = x_[kAlpha] / kDeg;
-  vars[k++] = x_[kBeta] / kDeg;
+  vars[k++] = has_prev_ ? (ps - prev_ps_) / (t_ - prev_t_) * kRad2Deg : 0.0;
+  vars[k++] = x_[kAlpha] * kRad2Deg;
+  vars[k++] = x_[kBeta] * kRad2Deg;
 }
 
 namespace {
