@@ -1,14 +1,17 @@
 #!/usr/bin/env python3
 """Generates src/advshield/envs/f16/f16_tables.cc from the numeric tables in ../shared/data/.
 
-Usage: scripts/gen_f16_tables.py [DATA_DIR] > src/advshield/envs/f16/f16_tables.cc
+Usage: scripts/gen_f16_tables.py DATA_DIR > src/advshield/envs/f16/f16_tables.cc
+(DATA_DIR = the shared data folder, e.g. /work/shared/data)
 The numbers are copied verbatim (as decimal text) so the C++ arrays hold exactly the
 values of the data files; the provenance lines of each file are repeated in the output.
 """
 import os
 import sys
 
-DATA = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "../../../shared/data")
+if len(sys.argv) != 2:
+    sys.exit("usage: gen_f16_tables.py DATA_DIR > src/advshield/envs/f16/f16_tables.cc")
+DATA = sys.argv[1]
 
 
 def read(name):
