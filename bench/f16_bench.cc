@@ -25,8 +25,10 @@ void BM_ClosedLoopDerivative(benchmark::State& state) {
 }
 BENCHMARK(BM_ClosedLoopDerivative)->Arg(0)->Arg(1);
 
-// One episode per iteration, as a monitored rollout runs it (observe, act, step, variables); the counters give seconds of wall time per simulated second
-// ("cpu_per_sim_s": CPU seconds per simulated second, shown with a unit prefix) and derivative evaluations per simulated second.
+// One episode per iteration, as a monitored rollout runs it (observe, act, step, variables); the counters give seconds
+// of wall time per simulated second
+// ("cpu_per_sim_s": CPU seconds per simulated second, shown with a unit prefix) and derivative evaluations per
+// simulated second.
 void RunEpisodes(benchmark::State& state, const EnvOptions& options, int steps) {
   auto env = MakeEnv("f16-gcas", options);
   const auto policy = env->MakeBuiltinPolicy("lqr");
@@ -45,7 +47,8 @@ void RunEpisodes(benchmark::State& state, const EnvOptions& options, int steps) 
     }
     sim_seconds += steps * 0.01;
   }
-  state.counters["cpu_per_sim_s"] = benchmark::Counter(sim_seconds, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["cpu_per_sim_s"] =
+      benchmark::Counter(sim_seconds, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.counters["evals_per_sim_s"] = static_cast<double>(f16.Evaluations() - evals0) / sim_seconds;
 }
 

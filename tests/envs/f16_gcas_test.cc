@@ -1,12 +1,13 @@
 // The f16-gcas env against facts of the original AeroBench v1 model (issue 7 item 4) for
 // both simulators, plus the env contract (dims, Save/Restore replay, divergence).
+#include "advshield/envs/f16/f16_gcas.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
 
 #include "advshield/core/error.h"
-#include "advshield/envs/f16/f16_gcas.h"
 #include "advshield/envs/registry.h"
 #include "advshield/policy/policy.h"
 #include "advshield/spec/spec.h"
@@ -15,12 +16,12 @@ namespace advshield::f16 {
 namespace {
 
 struct Flight {
-  bool safe = true;            // flight limits held at every visited state
-  double min_h = 1e300;        // ft
-  double t_min_h = 0.0;        // s
-  double t_pull = -1.0;        // first time in PULL
-  double t_done = -1.0;        // first time in DONE
-  double t_violation = -1.0;   // first violating time
+  bool safe = true;           // flight limits held at every visited state
+  double min_h = 1e300;       // ft
+  double t_min_h = 0.0;       // s
+  double t_pull = -1.0;       // first time in PULL
+  double t_done = -1.0;       // first time in DONE
+  double t_violation = -1.0;  // first violating time
   int steps = 0;
 };
 

@@ -1,10 +1,11 @@
 // Unit checks of the F-16 plant pieces against hand-computed values and the trim point.
+#include "advshield/envs/f16/f16_model.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "advshield/envs/f16/f16_gcas.h"
-#include "advshield/envs/f16/f16_model.h"
 #include "advshield/envs/f16/f16_tables.h"
 
 namespace advshield::f16 {
@@ -31,7 +32,7 @@ TEST(F16Model, ThrottleGearingAndEngineLag) {
   EXPECT_NEAR(Rtau(30.0), 1.9 - 0.036 * 30.0, 1e-15);  // 0.82
   EXPECT_DOUBLE_EQ(Rtau(50.0), 0.1);
   // The four branches of pdot.
-  EXPECT_NEAR(Pdot(60.0, 70.0), 5.0 * 10.0, 1e-12);     // both >= 50: tau 5 toward cpow
+  EXPECT_NEAR(Pdot(60.0, 70.0), 5.0 * 10.0, 1e-12);           // both >= 50: tau 5 toward cpow
   EXPECT_NEAR(Pdot(40.0, 60.0), 1.0 * (60.0 - 40.0), 1e-12);  // afterburner request from below 50: toward 60
   EXPECT_NEAR(Pdot(10.0, 55.0), 0.1 * (60.0 - 10.0), 1e-12);  // dp = 50 -> rtau 0.1
   EXPECT_NEAR(Pdot(60.0, 30.0), 5.0 * (40.0 - 60.0), 1e-12);  // from above 50 toward 40
@@ -111,8 +112,8 @@ TEST(F16Model, TrimPointIsAnEquilibriumOfTheStevensModel) {
   EXPECT_NEAR(xd[kAlpha], 0.0, 1e-8);  // rad/s
   EXPECT_NEAR(xd[kQ], 0.0, 1e-8);      // rad/s^2
   EXPECT_NEAR(xd[kTheta], 0.0, 1e-15);
-  EXPECT_NEAR(xd[kH], 0.0, 1e-9);     // ft/s (gamma = theta - alpha = 0)
-  EXPECT_NEAR(xd[kPow], 0.0, 1e-6);   // tgear(throttle) = pow
+  EXPECT_NEAR(xd[kH], 0.0, 1e-9);    // ft/s (gamma = theta - alpha = 0)
+  EXPECT_NEAR(xd[kPow], 0.0, 1e-6);  // tgear(throttle) = pow
   for (int i : {kBeta, kPhi, kPsi, kP, kR}) EXPECT_NEAR(xd[i], 0.0, 1e-12) << i;
   EXPECT_NEAR(xd[kPn], 502.0, 1e-9);
   // The Morelli model is not trimmed there (different aerodynamics): alpha and q move.

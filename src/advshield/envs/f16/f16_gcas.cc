@@ -21,7 +21,7 @@ namespace odeint = boost::numeric::odeint;
 namespace {
 
 constexpr double kPiD = 3.141592653589793;
-constexpr double kDeg = kPiD / 180.0;  // numpy deg2rad factor
+constexpr double kDeg = kPiD / 180.0;      // numpy deg2rad factor
 constexpr double kRad2Deg = 180.0 / kPiD;  // numpy rad2deg factor
 constexpr double kCtrlLow[4] = {0.0, -25.0, -21.5, -30.0};
 constexpr double kCtrlHigh[4] = {1.0, 25.0, 21.5, 30.0};
@@ -105,8 +105,8 @@ void LqrSurfaces(const double* xc, double* surf) {
 
 double StabilityRollRate(const double* xc) { return xc[4] * std::cos(xc[0]) + xc[5] * std::sin(xc[0]); }
 
-ClosedLoopOutputs ClosedLoopDerivatives(const double* x, GcasMode mode, const double* surfaces,
-                                        const GcasConfig& cfg, double* xd) {
+ClosedLoopOutputs ClosedLoopDerivatives(const double* x, GcasMode mode, const double* surfaces, const GcasConfig& cfg,
+                                        double* xd) {
   ClosedLoopOutputs out;
   out.ref = GcasReferences(mode, x, AutopilotPi(cfg.float32));
   double xc[8];
@@ -279,7 +279,8 @@ void F16GcasEnv::Reset(uint64_t seed) {
   Rng rng(seed);
   const Box& init = Spec().initial_set;
   std::array<double, kStates> x;
-  for (int i = 0; i < kStates; ++i) x[i] = init.low[i] == init.high[i] ? init.low[i] : rng.Uniform(init.low[i], init.high[i]);
+  for (int i = 0; i < kStates; ++i)
+    x[i] = init.low[i] == init.high[i] ? init.low[i] : rng.Uniform(init.low[i], init.high[i]);
   SetState(x);
 }
 
@@ -465,7 +466,8 @@ double F16GcasEnv::CurrentNz(double* ny) const {
   double xd[kStates];
   ++evals_;
   const bool held = config_.llc == LowLevel::kPolicy && has_action_;
-  const ClosedLoopOutputs o = ClosedLoopDerivatives(x_.data(), mode_, held ? last_action_.data() : nullptr, config_, xd);
+  const ClosedLoopOutputs o =
+      ClosedLoopDerivatives(x_.data(), mode_, held ? last_action_.data() : nullptr, config_, xd);
   *ny = o.ny;
   return o.nz;
 }
@@ -493,7 +495,7 @@ namespace {
 // x (16), t, mode, prev_ps, prev_t, has_prev, last_action (3), has_action, healthy,
 // reward_sum, dt_carry, restart_t, restart_x (16), samples_since_restart.
 constexpr size_t kSaveSize = kStates + 13 + kStates + 1;
-}
+}  // namespace
 
 void F16GcasEnv::Save(SimState& out) const {
   out.data.resize(kSaveSize);

@@ -78,8 +78,8 @@ struct ClosedLoopOutputs {
 /// Derivative xd (16) of the closed loop at x (16) in `mode`: plant + integrators
 /// [Nz - Nz_ref, ps - ps_ref, Ny_r - Ny_r_ref]. `surfaces` (3, deg deviations) or nullptr
 /// for the LQR at x.
-ClosedLoopOutputs ClosedLoopDerivatives(const double* x, GcasMode mode, const double* surfaces,
-                                        const GcasConfig& cfg, double* xd);
+ClosedLoopOutputs ClosedLoopDerivatives(const double* x, GcasMode mode, const double* surfaces, const GcasConfig& cfg,
+                                        double* xd);
 
 /// True iff the flight limits of §1.6 hold (inclusive bounds: a value equal to a limit passes).
 bool FlightLimitsHold(const double* x, double nz, double ps_rate_deg);

@@ -162,8 +162,8 @@ AeroCoefficients Morelli(double alpha, double beta, double de, double da, double
   const double a1 = alpha, a2 = alpha * alpha, a3 = a2 * alpha, a4 = a3 * alpha, a5 = a4 * alpha;
   const double b2 = beta * beta, b3 = b2 * beta;
 
-  const double cx0 = c.a[0] + c.a[1] * a1 + c.a[2] * de * de + c.a[3] * de + c.a[4] * a1 * de + c.a[5] * a2 +
-                     c.a[6] * a3;
+  const double cx0 =
+      c.a[0] + c.a[1] * a1 + c.a[2] * de * de + c.a[3] * de + c.a[4] * a1 * de + c.a[5] * a2 + c.a[6] * a3;
   const double cxq = c.b[0] + c.b[1] * a1 + c.b[2] * a2 + c.b[3] * a3 + c.b[4] * a4;
   const double cy0 = c.c[0] * beta + c.c[1] * da + c.c[2] * dr;
   const double cyp = c.d[0] + c.d[1] * a1 + c.d[2] * a2 + c.d[3] * a3;
@@ -174,12 +174,12 @@ AeroCoefficients Morelli(double alpha, double beta, double de, double da, double
                      c.h[5] * a3 * beta + c.h[6] * a4 * beta + c.h[7] * a2 * b2;
   const double clp = c.i[0] + c.i[1] * a1 + c.i[2] * a2 + c.i[3] * a3;
   const double clr = c.j[0] + c.j[1] * a1 + c.j[2] * a2 + c.j[3] * a3 + c.j[4] * a4;
-  const double clda = c.k[0] + c.k[1] * a1 + c.k[2] * beta + c.k[3] * a2 + c.k[4] * a1 * beta +
-                      c.k[5] * a2 * beta + c.k[6] * a3;
-  const double cldr = c.l[0] + c.l[1] * a1 + c.l[2] * beta + c.l[3] * a1 * beta + c.l[4] * a2 * beta +
-                      c.l[5] * a3 * beta + c.l[6] * b2;
-  const double cm0 = c.m[0] + c.m[1] * a1 + c.m[2] * de + c.m[3] * a1 * de + c.m[4] * de * de +
-                     c.m[5] * a2 * de + c.m[6] * de * de * de + c.m[7] * a1 * de * de;
+  const double clda =
+      c.k[0] + c.k[1] * a1 + c.k[2] * beta + c.k[3] * a2 + c.k[4] * a1 * beta + c.k[5] * a2 * beta + c.k[6] * a3;
+  const double cldr =
+      c.l[0] + c.l[1] * a1 + c.l[2] * beta + c.l[3] * a1 * beta + c.l[4] * a2 * beta + c.l[5] * a3 * beta + c.l[6] * b2;
+  const double cm0 = c.m[0] + c.m[1] * a1 + c.m[2] * de + c.m[3] * a1 * de + c.m[4] * de * de + c.m[5] * a2 * de +
+                     c.m[6] * de * de * de + c.m[7] * a1 * de * de;
   const double cmq = c.n[0] + c.n[1] * a1 + c.n[2] * a2 + c.n[3] * a3 + c.n[4] * a4 + c.n[5] * a5;
   const double cn0 = c.o[0] * beta + c.o[1] * a1 * beta + c.o[2] * b2 + c.o[3] * a1 * b2 + c.o[4] * a2 * beta +
                      c.o[5] * a2 * b2 + c.o[6] * a3 * beta;
@@ -229,8 +229,8 @@ AeroCoefficients Stevens(double alpha_deg, double beta_deg, double el_deg, doubl
 PlantOutputs PlantDerivatives(const double* x, const double* u, AeroModel model, double* xd) {
   // Constants of Stevens & Lewis Appendix A as used by AeroBench v1.
   constexpr double s = 300.0, b = 30.0, cbar = 11.32, rm = 1.57e-3, xcgr = 0.35, xcg = 0.35, he = 160.0;
-  constexpr double c1 = -0.770, c2 = 0.02755, c3 = 1.055e-4, c4 = 1.642e-6, c5 = 0.9604, c6 = 1.759e-2,
-                   c7 = 1.792e-5, c8 = -0.7336, c9 = 1.587e-5;
+  constexpr double c1 = -0.770, c2 = 0.02755, c3 = 1.055e-4, c4 = 1.642e-6, c5 = 0.9604, c6 = 1.759e-2, c7 = 1.792e-5,
+                   c8 = -0.7336, c9 = 1.587e-5;
   constexpr double rtod = 57.29578, g = 32.17;
 
   const double thtlc = u[0], el = u[1], ail = u[2], rdr = u[3];
@@ -250,8 +250,8 @@ PlantOutputs PlantDerivatives(const double* x, const double* u, AeroModel model,
   if (model == AeroModel::kStevens) {
     c = Stevens(alpha, beta, el, ail, rdr);
   } else {
-    c = Morelli(alpha * kPi / 180.0, beta * kPi / 180.0, el * kPi / 180.0, ail * kPi / 180.0, rdr * kPi / 180.0, p,
-                q, r, cbar, b, vt, xcg, xcgr);
+    c = Morelli(alpha * kPi / 180.0, beta * kPi / 180.0, el * kPi / 180.0, ail * kPi / 180.0, rdr * kPi / 180.0, p, q,
+                r, cbar, b, vt, xcg, xcgr);
   }
 
   // Damping derivatives, added for both models (Morelli already has rate terms: the

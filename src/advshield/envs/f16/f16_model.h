@@ -8,7 +8,22 @@ namespace advshield::f16 {
 
 /// Plant state indices (13 states) and the three controller integrators.
 enum StateIndex : int {
-  kVt = 0, kAlpha, kBeta, kPhi, kTheta, kPsi, kP, kQ, kR, kPn, kPe, kH, kPow, kIntNz, kIntPs, kIntNyR,
+  kVt = 0,
+  kAlpha,
+  kBeta,
+  kPhi,
+  kTheta,
+  kPsi,
+  kP,
+  kQ,
+  kR,
+  kPn,
+  kPe,
+  kH,
+  kPow,
+  kIntNz,
+  kIntPs,
+  kIntNyR,
 };
 constexpr int kPlantStates = 13;
 constexpr int kStates = 16;

@@ -12,16 +12,19 @@ namespace {
 using namespace advshield::f16;
 
 const std::map<std::string, std::string> kF16Options = {
-    {"sim", "euler (default: forward Euler, dt = 0.01 s, the authors' gym env) | rk45 (adaptive Dormand-Prince, "
-            "rtol 1e-3, atol 1e-6, the benchmark's RunF16Sim)"},
-    {"llc", "policy (default: the action replaces -K x_ctrl, held over each 0.01 s sample) | lqr (the original LQR "
-            "inside the ODE right-hand side, action ignored; with sim=rk45 this is RunF16Sim's scheme: dense "
-            "output, restart on mode change)"},
+    {"sim",
+     "euler (default: forward Euler, dt = 0.01 s, the authors' gym env) | rk45 (adaptive Dormand-Prince, "
+     "rtol 1e-3, atol 1e-6, the benchmark's RunF16Sim)"},
+    {"llc",
+     "policy (default: the action replaces -K x_ctrl, held over each 0.01 s sample) | lqr (the original LQR "
+     "inside the ODE right-hand side, action ignored; with sim=rk45 this is RunF16Sim's scheme: dense "
+     "output, restart on mode change)"},
     {"aero", "morelli (default: Morelli polynomials + damping table, as the benchmark) | stevens (look-up tables)"},
     {"init", "table-a2 (default: the paper's Table A.2 box) | box2 (nominal +-2%, falsification box) | nominal"},
     {"float32", "off (default) | on (round the state to float32 after each Euler step, as the authors' gym env)"},
-    {"reward", "track (default: autopilot-command tracking reward, -10 outside the flight limits) | cg (the authors' "
-               "gym env reward)"},
+    {"reward",
+     "track (default: autopilot-command tracking reward, -10 outside the flight limits) | cg (the authors' "
+     "gym env reward)"},
 };
 
 // Flight limits of AeroBench FlightLimitsPFA; a value equal to a limit passes (fail iff < min or > max).
@@ -75,15 +78,15 @@ std::unique_ptr<Env> MakeF16Gcas(const EnvOptions& options) {
     ThrowInput("env 'f16-gcas': float32=on only applies to sim=euler (the authors' gym env); drop it or use sim=euler");
   }
   spec->options = {{"sim", sim}, {"llc", llc}, {"aero", aero}, {"init", init}, {"float32", f32}, {"reward", reward}};
-  spec->description = fmt::format(
-      "F-16 ground collision avoidance (AeroBench v1 GCAS autopilot + low-level controller), {} aero, {}",
-      aero, sim == "euler" ? "forward Euler dt = 0.01 s" : "Dormand-Prince RK45 sampled every 0.01 s");
+  spec->description =
+      fmt::format("F-16 ground collision avoidance (AeroBench v1 GCAS autopilot + low-level controller), {} aero, {}",
+                  aero, sim == "euler" ? "forward Euler dt = 0.01 s" : "Dormand-Prince RK45 sampled every 0.01 s");
   spec->notes =
       "state: vt ft/s, alpha/beta/phi/theta/psi rad, p/q/r rad/s, pn/pe/h ft, pow percent, int_nz g*s, int_ps rad, "
       "int_ny_r g*s; obs x_ctrl = [alpha-alpha_eq, q, int_nz, beta, p, r, int_ps, int_ny_r]; action = surface "
       "deflections (deg) replacing -K x_ctrl; time, mode and ps history in Save/Restore only; see docs/f16.md";
-  spec->state_names = {"vt", "alpha", "beta", "phi", "theta", "psi", "p", "q",
-                       "r", "pn", "pe", "h", "pow", "int_nz", "int_ps", "int_ny_r"};
+  spec->state_names = {"vt", "alpha", "beta", "phi", "theta", "psi",    "p",      "q",
+                       "r",  "pn",    "pe",   "h",   "pow",   "int_nz", "int_ps", "int_ny_r"};
   spec->obs_names = {"alpha_err", "q", "int_nz", "beta", "p", "r", "int_ps", "int_ny_r"};
   spec->action_names = {"elevator", "aileron", "rudder"};
   spec->action_bounds = Box{Vec{{-25.0, -21.5, -30.0}}, Vec{{25.0, 21.5, 30.0}}};
