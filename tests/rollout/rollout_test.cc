@@ -99,3 +99,23 @@ TEST(Rollout, PolicyDimensionMismatchIsReported) {
 
 }  // namespace
 }  // namespace advshield
+
+namespace advshield {
+namespace {
+
+TEST(ScaledPolicy, MultipliesTheInnerActions) {
+  const auto env = MakeEnv("pendulum");
+  const auto full = ResolvePolicy("lqr", *env);
+  const auto half = ResolvePolicy("0.5*lqr", *env);
+  ActContext ctx;
+  std::vector<double> obs{0.01, -0.02}, a(1), b(1);
+  full->Act(obs, a, ctx);
+  half->Act(obs, b, ctx);
+  EXPECT_DOUBLE_EQ(b[0], 0.5 * a[0]);
+  EXPECT_NE(half->Describe().find("0.5 x [lqr"), std::string::npos);
+  EXPECT_THROW(ResolvePolicy("abc*lqr", *env), InputError);
+  EXPECT_THROW(ResolvePolicy("0.5*nothing", *env), InputError);
+}
+
+}  // namespace
+}  // namespace advshield

@@ -1,10 +1,14 @@
 #include "advshield/policy/policy.h"
 
+#include <fmt/format.h>
+
+#include <cmath>
 #include <filesystem>
 #include <map>
 #include <mutex>
 
 #include "advshield/core/error.h"
+#include "advshield/core/parse.h"
 #include "advshield/envs/env.h"
 
 namespace advshield {
@@ -72,6 +76,22 @@ class LinearFeedbackPolicy final : public Policy {
   std::string description_;
 };
 
+class ScaledPolicy final : public Policy {
+ public:
+  ScaledPolicy(std::unique_ptr<Policy> inner, double factor) : inner_(std::move(inner)), factor_(factor) {}
+  int ObsDim() const override { return inner_->ObsDim(); }
+  int ActionDim() const override { return inner_->ActionDim(); }
+  std::string Describe() const override { return fmt::format("{} x [{}]", factor_, inner_->Describe()); }
+  void Act(std::span<const double> obs, std::span<double> action, ActContext& ctx) const override {
+    inner_->Act(obs, action, ctx);
+    for (double& a : action) a *= factor_;
+  }
+
+ private:
+  std::unique_ptr<Policy> inner_;
+  double factor_;
+};
+
 std::map<std::string, PolicyLoader>& Loaders() {
   static std::map<std::string, PolicyLoader> loaders;
   return loaders;
@@ -102,6 +122,11 @@ std::unique_ptr<Policy> MakeLinearFeedbackPolicy(Mat gain, Vec obs_ref, Box acti
                                                 std::move(description));
 }
 
+std::unique_ptr<Policy> MakeScaledPolicy(std::unique_ptr<Policy> inner, double factor) {
+  if (!std::isfinite(factor)) ThrowInput("policy scale factor {} must be finite", factor);
+  return std::make_unique<ScaledPolicy>(std::move(inner), factor);
+}
+
 void RegisterPolicyLoader(const std::string& extension, PolicyLoader loader) {
   std::lock_guard<std::mutex> lock(LoadersMutex());
   Loaders()[extension] = std::move(loader);
@@ -109,6 +134,10 @@ void RegisterPolicyLoader(const std::string& extension, PolicyLoader loader) {
 
 std::unique_ptr<Policy> ResolvePolicy(const std::string& arg, const Env& env) {
   const EnvSpec& spec = env.Spec();
+  if (const size_t star = arg.find('*'); star != std::string::npos) {
+    const double factor = ParseFinite(arg.substr(0, star), "policy scale factor in '" + arg + "'");
+    return MakeScaledPolicy(ResolvePolicy(arg.substr(star + 1), env), factor);
+  }
   if (arg == "zero") return MakeZeroPolicy(spec.ObsDim(), spec.ActionDim());
   if (arg == "random") return MakeRandomPolicy(spec.ObsDim(), spec.action_bounds);
   for (const auto& b : env.BuiltinPolicies()) {

@@ -44,13 +44,18 @@ std::unique_ptr<Policy> MakeRandomPolicy(int obs_dim, const Box& action_bounds);
 /// u = clip(-K (obs - obs_ref), bounds): a linear state-feedback gain K (action x obs).
 std::unique_ptr<Policy> MakeLinearFeedbackPolicy(Mat gain, Vec obs_ref, Box action_bounds, std::string description);
 
+/// pi'(o) = factor * pi(o): weakens (factor < 1) or strengthens a controller; the env still
+/// clips the result to its action bounds.
+std::unique_ptr<Policy> MakeScaledPolicy(std::unique_ptr<Policy> inner, double factor);
+
 /// Loader of policy files by extension (".policy", ".pt"), registered by the modules that
 /// provide them; returns the policy checked against `env`.
 using PolicyLoader = std::function<std::unique_ptr<Policy>(const std::string& path, const Env& env)>;
 void RegisterPolicyLoader(const std::string& extension, PolicyLoader loader);
 
 /// Resolves a --policy argument: "zero", "random", a builtin of the env (e.g. "lqr"), or a
-/// file with a registered extension. Throws InputError listing what is accepted.
+/// file with a registered extension; "F*P" (e.g. "0.5*lqr") scales P's actions by F.
+/// Throws InputError listing what is accepted.
 std::unique_ptr<Policy> ResolvePolicy(const std::string& arg, const Env& env);
 
 }  // namespace advshield
