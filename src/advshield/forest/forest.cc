@@ -1,0 +1,463 @@
+// Random forest fitting and prediction (algorithm in docs/forest.md).
+//
+// Fitting: every feature column is ranked once (equal values share a rank). A node's
+// candidate feature is sorted by (rank, sample id) keys with an LSD radix sort over the
+// node's rank range (std::sort for small nodes), then scanned left to right for the split
+// position with the lowest weighted Gini impurity of the two children. Thresholds are the
+// midpoint of the two adjacent distinct values, as in scikit-learn.
+#include "advshield/forest/forest.h"
+
+#include <algorithm>
+#include <bit>
+#include <cfloat>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "advshield/core/error.h"
+#include "advshield/core/parallel.h"
+#include "advshield/core/rng.h"
+
+namespace advshield::forest {
+
+ClassWeight ParseClassWeight(const std::string& text) {
+  if (text == "none" || text == "uniform") return ClassWeight::kUniform;
+  if (text == "balanced") return ClassWeight::kBalanced;
+  ThrowInput("class weight '{}' is unknown; use none or balanced", text);
+}
+
+namespace {
+
+using Node = RandomForest::Node;
+
+// Ranked copy of the training matrix shared by every tree.
+struct Presorted {
+  int64_t n = 0;
+  int d = 0;
+  std::vector<uint32_t> rank;                // d x n, column f at rank[f * n]
+  std::vector<std::vector<double>> values;   // distinct values of each feature, ascending
+};
+
+Presorted Presort(const RowMat& X, int threads) {
+  Presorted p;
+  p.n = X.rows();
+  p.d = static_cast<int>(X.cols());
+  p.rank.resize(static_cast<size_t>(p.n) * p.d);
+  p.values.resize(p.d);
+  ParallelFor(p.d, threads, [&](int, int64_t f) {
+    std::vector<std::pair<double, uint32_t>> col(p.n);
+    for (int64_t i = 0; i < p.n; ++i) col[i] = {X(i, f), static_cast<uint32_t>(i)};
+    std::sort(col.begin(), col.end());
+    uint32_t* rk = p.rank.data() + static_cast<size_t>(f) * p.n;
+    std::vector<double>& vals = p.values[f];
+    for (int64_t i = 0; i < p.n; ++i) {
+      if (i == 0 || col[i].first != col[i - 1].first) vals.push_back(col[i].first);
+      rk[col[i].second] = static_cast<uint32_t>(vals.size() - 1);
+    }
+  });
+  return p;
+}
+
+// One fitted tree with tree-local node and leaf indices.
+struct Tree {
+  std::vector<Node> nodes;
+  std::vector<double> leaf_value;  // leaves x K
+  std::vector<double> importance;  // d, normalised to sum 1 (or all 0 if no split)
+};
+
+// Reusable per-worker buffers.
+struct Workspace {
+  std::vector<double> weight;       // n: bootstrap count x class weight of each sample
+  std::vector<uint32_t> samples;    // in-bag sample ids, partitioned by node
+  std::vector<uint64_t> keys, best_keys, tmp;
+  std::vector<double> total, left, best_left;
+  std::vector<int> features;
+  std::vector<uint32_t> hist;
+  struct Item {
+    int64_t start, end;
+    int depth;
+    int32_t parent;
+    bool is_left;
+  };
+  std::vector<Item> stack;
+};
+
+constexpr uint64_t kIdMask = 0xFFFFFFFFULL;
+constexpr int kRadixBits = 11;
+constexpr int kSmallSort = 256;
+
+// Sorts keys[0, m) by their high 32 bits (ranks in [lo, hi]); stable LSD radix sort for
+// large m. The low 32 bits (sample ids) ride along; the order within equal ranks does not
+// influence any result.
+void SortKeys(Workspace& w, int64_t m, uint32_t lo, uint32_t hi) {
+  uint64_t* a = w.keys.data();
+  if (m <= kSmallSort) {
+    std::sort(a, a + m);
+    return;
+  }
+  const int bits = std::bit_width(hi - lo);
+  const int passes = (bits + kRadixBits - 1) / kRadixBits;
+  uint64_t* src = a;
+  uint64_t* dst = w.tmp.data();
+  const int digit_bits = (bits + passes - 1) / passes;
+  const uint32_t mask = (1u << digit_bits) - 1;
+  for (int pass = 0; pass < passes; ++pass) {
+    const int shift = pass * digit_bits;
+    uint32_t* h = w.hist.data();
+    std::fill(h, h + mask + 2, 0u);
+    for (int64_t i = 0; i < m; ++i) ++h[((static_cast<uint32_t>(src[i] >> 32) - lo) >> shift & mask) + 1];
+    for (uint32_t b = 0; b <= mask; ++b) h[b + 1] += h[b];
+    for (int64_t i = 0; i < m; ++i) dst[h[(static_cast<uint32_t>(src[i] >> 32) - lo) >> shift & mask]++] = src[i];
+    std::swap(src, dst);
+  }
+  if (src != a) std::swap(w.keys, w.tmp);
+}
+
+double Gini(const double* counts, int K, double total) {
+  double s = 0.0;
+  for (int k = 0; k < K; ++k) {
+    const double p = counts[k] / total;
+    s += p * p;
+  }
+  return 1.0 - s;
+}
+
+struct TreeParams {
+  int K;
+  int max_depth;  // 0 = unlimited
+  int min_split;
+  int min_leaf;
+  int max_features;
+  bool bootstrap;
+};
+
+Tree FitTree(const Presorted& ps, std::span<const int> y, std::span<const double> class_weight,
+             const TreeParams& tp, uint64_t seed, Workspace& w) {
+  const int64_t n = ps.n;
+  const int d = ps.d;
+  const int K = tp.K;
+  Rng rng(seed);
+
+  // bootstrap counts become sample weights; only samples with weight > 0 take part
+  w.weight.assign(n, 0.0);
+  if (tp.bootstrap) {
+    for (int64_t i = 0; i < n; ++i) w.weight[rng.Below(n)] += 1.0;
+  } else {
+    std::fill(w.weight.begin(), w.weight.end(), 1.0);
+  }
+  w.samples.clear();
+  for (int64_t i = 0; i < n; ++i) {
+    if (w.weight[i] > 0.0) {
+      w.weight[i] *= class_weight[y[i]];
+      w.samples.push_back(static_cast<uint32_t>(i));
+    }
+  }
+  const int64_t m_root = static_cast<int64_t>(w.samples.size());
+  w.keys.resize(m_root);
+  w.best_keys.resize(m_root);
+  w.tmp.resize(m_root);
+  w.total.assign(K, 0.0);
+  w.left.assign(K, 0.0);
+  w.best_left.assign(K, 0.0);
+  w.features.resize(d);
+  std::iota(w.features.begin(), w.features.end(), 0);
+  w.hist.resize((1u << kRadixBits) + 1);
+
+  Tree tree;
+  tree.importance.assign(d, 0.0);
+  w.stack.clear();
+  w.stack.push_back({0, m_root, 0, -1, false});
+  const double* sw = w.weight.data();
+  const int* yy = y.data();
+
+  while (!w.stack.empty()) {
+    const Workspace::Item item = w.stack.back();
+    w.stack.pop_back();
+    const int32_t id = static_cast<int32_t>(tree.nodes.size());
+    tree.nodes.emplace_back();
+    if (item.parent >= 0) {
+      if (item.is_left) {
+        tree.nodes[item.parent].left = id;
+      } else {
+        tree.nodes[item.parent].right = id;
+      }
+    }
+    const int64_t start = item.start, end = item.end, m = end - start;
+    uint32_t* samples = w.samples.data() + start;
+
+    // node class totals and impurity
+    std::fill(w.total.begin(), w.total.end(), 0.0);
+    for (int64_t s = 0; s < m; ++s) w.total[yy[samples[s]]] += sw[samples[s]];
+    double W = 0.0;
+    for (int k = 0; k < K; ++k) W += w.total[k];
+    const double impurity = Gini(w.total.data(), K, W);
+
+    bool is_leaf = (tp.max_depth > 0 && item.depth >= tp.max_depth) || m < tp.min_split ||
+                   m < 2 * static_cast<int64_t>(tp.min_leaf) || impurity <= DBL_EPSILON;
+
+    // best split over up to max_features non-constant features drawn without replacement
+    int best_feature = -1;
+    int64_t best_pos = 0;
+    uint32_t best_lo = 0, best_hi = 0;
+    if (!is_leaf) {
+      double best_proxy = -std::numeric_limits<double>::infinity();
+      int visited = 0;
+      for (int j = 0; j < d && visited < tp.max_features; ++j) {
+        const int r = j + static_cast<int>(rng.Below(static_cast<uint64_t>(d - j)));
+        std::swap(w.features[j], w.features[r]);
+        const int f = w.features[j];
+        const uint32_t* rk = ps.rank.data() + static_cast<size_t>(f) * n;
+        uint32_t lo = std::numeric_limits<uint32_t>::max(), hi = 0;
+        uint64_t* keys = w.keys.data();
+        for (int64_t s = 0; s < m; ++s) {
+          const uint32_t sid = samples[s];
+          const uint32_t rv = rk[sid];
+          lo = std::min(lo, rv);
+          hi = std::max(hi, rv);
+          keys[s] = (static_cast<uint64_t>(rv) << 32) | sid;
+        }
+        if (lo == hi) continue;  // constant in this node: does not count towards max_features
+        ++visited;
+        SortKeys(w, m, lo, hi);
+        keys = w.keys.data();
+
+        std::fill(w.left.begin(), w.left.end(), 0.0);
+        double wl = 0.0;
+        bool improved = false;
+        const int64_t last = m - tp.min_leaf;  // split positions p in [min_leaf, m - min_leaf]
+        for (int64_t p = 0; p < last; ++p) {
+          const uint32_t sid = static_cast<uint32_t>(keys[p] & kIdMask);
+          const double ws = sw[sid];
+          w.left[yy[sid]] += ws;
+          wl += ws;
+          if (p + 1 < tp.min_leaf || (keys[p] >> 32) == (keys[p + 1] >> 32)) continue;
+          const double wr = W - wl;
+          double sl = 0.0, sr = 0.0;
+          for (int k = 0; k < K; ++k) {
+            const double cl = w.left[k], cr = w.total[k] - cl;
+            sl += cl * cl;
+            sr += cr * cr;
+          }
+          const double proxy = sl / wl + sr / wr;
+          if (proxy > best_proxy) {
+            best_proxy = proxy;
+            best_feature = f;
+            best_pos = p + 1;
+            best_lo = static_cast<uint32_t>(keys[p] >> 32);
+            best_hi = static_cast<uint32_t>(keys[p + 1] >> 32);
+            std::copy(w.left.begin(), w.left.end(), w.best_left.begin());
+            improved = true;
+          }
+        }
+        if (improved) std::swap(w.keys, w.best_keys);
+      }
+      if (best_feature < 0) is_leaf = true;
+    }
+
+    if (is_leaf) {
+      Node& node = tree.nodes[id];
+      node.feature = -1;
+      node.left = static_cast<int32_t>(tree.leaf_value.size() / K);
+      node.right = -1;
+      for (int k = 0; k < K; ++k) tree.leaf_value.push_back(w.total[k] / W);
+      continue;
+    }
+
+    // split: the best feature's sorted order puts the left child first
+    const std::vector<double>& vals = ps.values[best_feature];
+    const double a = vals[best_lo], b = vals[best_hi];
+    double threshold = a / 2.0 + b / 2.0;
+    if (threshold == b || !std::isfinite(threshold)) threshold = a;
+    Node& node = tree.nodes[id];
+    node.feature = best_feature;
+    node.threshold = threshold;
+    for (int64_t s = 0; s < m; ++s) samples[s] = static_cast<uint32_t>(w.best_keys[s] & kIdMask);
+
+    double wl = 0.0;
+    for (int k = 0; k < K; ++k) wl += w.best_left[k];
+    const double wr = W - wl;
+    for (int k = 0; k < K; ++k) w.left[k] = w.total[k] - w.best_left[k];
+    const double gl = Gini(w.best_left.data(), K, wl), gr = Gini(w.left.data(), K, wr);
+    tree.importance[best_feature] += W * impurity - wl * gl - wr * gr;
+
+    w.stack.push_back({start + best_pos, end, item.depth + 1, id, false});
+    w.stack.push_back({start, start + best_pos, item.depth + 1, id, true});
+  }
+
+  const double sum = std::accumulate(tree.importance.begin(), tree.importance.end(), 0.0);
+  if (sum > 0.0) {
+    for (double& v : tree.importance) v /= sum;
+  }
+  return tree;
+}
+
+void CheckOptions(const ForestOptions& o, int d) {
+  if (o.n_trees < 1) ThrowInput("forest n_trees = {} must be at least 1", o.n_trees);
+  if (o.max_depth < 0) ThrowInput("forest max_depth = {} is negative; use 0 (unlimited) or a positive depth", o.max_depth);
+  if (o.min_samples_split < 2) ThrowInput("forest min_samples_split = {} must be at least 2", o.min_samples_split);
+  if (o.min_samples_leaf < 1) ThrowInput("forest min_samples_leaf = {} must be at least 1", o.min_samples_leaf);
+  if (o.max_features < -1 || o.max_features > d) {
+    ThrowInput("forest max_features = {} is out of range; use -1 (sqrt of d), 0 (all) or 1..{}", o.max_features, d);
+  }
+  if (o.n_classes < 0) ThrowInput("forest n_classes = {} is negative; use 0 (max label + 1) or K >= 1", o.n_classes);
+  if (o.threads < 0) ThrowInput("forest threads = {} is negative; use 0 (all cores) or a positive count", o.threads);
+}
+
+}  // namespace
+
+RandomForest RandomForest::Fit(const RowMat& X, std::span<const int> y, const ForestOptions& options,
+                               uint64_t seed) {
+  const int64_t n = X.rows();
+  const int d = static_cast<int>(X.cols());
+  if (n == 0) ThrowInput("forest training set is empty; need at least one sample");
+  if (d == 0) ThrowInput("forest training set has 0 features; need at least one column");
+  if (n >= (int64_t{1} << 31)) ThrowInput("forest training set has {} samples; at most 2^31 - 1 are supported", n);
+  if (static_cast<int64_t>(y.size()) != n) {
+    ThrowInput("forest labels: {} labels for {} samples; pass one label per row of X", y.size(), n);
+  }
+  CheckOptions(options, d);
+  if (!X.allFinite()) ThrowInput("forest training set contains NaN or infinite values; clean the data first");
+  int max_label = -1;
+  for (int64_t i = 0; i < n; ++i) {
+    if (y[i] < 0) ThrowInput("forest label {} of sample {} is negative; labels are classes 0..K-1", y[i], i);
+    max_label = std::max(max_label, y[i]);
+  }
+  const int K = options.n_classes > 0 ? options.n_classes : max_label + 1;
+  if (max_label >= K) ThrowInput("forest label {} is not below n_classes = {}", max_label, K);
+
+  // class weights
+  std::vector<double> class_weight(K, 1.0);
+  if (options.class_weight == ClassWeight::kBalanced) {
+    std::vector<int64_t> count(K, 0);
+    for (int64_t i = 0; i < n; ++i) ++count[y[i]];
+    for (int k = 0; k < K; ++k) {
+      if (count[k] > 0) class_weight[k] = static_cast<double>(n) / (static_cast<double>(K) * count[k]);
+    }
+  }
+
+  TreeParams tp;
+  tp.K = K;
+  tp.max_depth = options.max_depth;
+  tp.min_split = options.min_samples_split;
+  tp.min_leaf = options.min_samples_leaf;
+  tp.max_features = options.max_features == 0    ? d
+                    : options.max_features < 0 ? std::max(1, static_cast<int>(std::sqrt(static_cast<double>(d))))
+                                               : options.max_features;
+  tp.bootstrap = options.bootstrap;
+
+  const int threads = ResolveThreads(options.threads);
+  const Presorted ps = Presort(X, threads);
+  std::vector<Tree> trees(options.n_trees);
+  std::vector<Workspace> work(threads);
+  ParallelFor(options.n_trees, threads, [&](int worker, int64_t t) {
+    trees[t] = FitTree(ps, y, class_weight, tp, StreamSeed(seed, static_cast<uint64_t>(t)), work[worker]);
+  });
+
+  // flatten
+  RandomForest rf;
+  rf.n_features_ = d;
+  rf.n_classes_ = K;
+  rf.options_ = options;
+  rf.options_.n_classes = K;
+  int64_t total_nodes = 0, total_leaves = 0;
+  for (const Tree& t : trees) {
+    total_nodes += static_cast<int64_t>(t.nodes.size());
+    total_leaves += static_cast<int64_t>(t.leaf_value.size()) / K;
+  }
+  if (total_nodes >= (int64_t{1} << 31)) ThrowInput("forest has {} nodes; at most 2^31 - 1 are supported, reduce n_trees or max_depth", total_nodes);
+  rf.nodes_.reserve(total_nodes);
+  rf.leaf_value_.reserve(total_leaves * K);
+  rf.importances_ = Vec::Zero(d);
+  int splitting_trees = 0;
+  for (const Tree& t : trees) {
+    const int32_t node_offset = static_cast<int32_t>(rf.nodes_.size());
+    const int32_t leaf_offset = static_cast<int32_t>(rf.leaf_value_.size() / K);
+    rf.tree_root_.push_back(node_offset);
+    for (Node node : t.nodes) {
+      if (node.feature >= 0) {
+        node.left += node_offset;
+        node.right += node_offset;
+      } else {
+        node.left += leaf_offset;
+      }
+      rf.nodes_.push_back(node);
+    }
+    rf.leaf_value_.insert(rf.leaf_value_.end(), t.leaf_value.begin(), t.leaf_value.end());
+    if (t.nodes.size() > 1) {
+      ++splitting_trees;
+      for (int f = 0; f < d; ++f) rf.importances_[f] += t.importance[f];
+    }
+  }
+  const double sum = rf.importances_.sum();
+  if (splitting_trees > 0 && sum > 0.0) rf.importances_ /= sum;
+  return rf;
+}
+
+void RandomForest::PredictProba(std::span<const double> x, std::span<double> proba) const {
+  if (static_cast<int>(x.size()) != n_features_) {
+    ThrowInput("forest input has {} features but the forest was trained on {}", x.size(), n_features_);
+  }
+  if (static_cast<int>(proba.size()) != n_classes_) {
+    ThrowInput("forest output has room for {} classes but the forest has {}", proba.size(), n_classes_);
+  }
+  const int K = n_classes_;
+  std::fill(proba.begin(), proba.end(), 0.0);
+  const Node* nodes = nodes_.data();
+  const double* xs = x.data();
+  for (const int32_t root : tree_root_) {
+    int32_t i = root;
+    while (nodes[i].feature >= 0) i = xs[nodes[i].feature] <= nodes[i].threshold ? nodes[i].left : nodes[i].right;
+    const double* v = leaf_value_.data() + static_cast<size_t>(nodes[i].left) * K;
+    for (int k = 0; k < K; ++k) proba[k] += v[k];
+  }
+  const double scale = 1.0 / static_cast<double>(tree_root_.size());
+  for (double& p : proba) p *= scale;
+}
+
+RowMat RandomForest::PredictProba(const RowMat& X, int threads) const {
+  if (X.cols() != n_features_) {
+    ThrowInput("forest input has {} features (columns) but the forest was trained on {}", X.cols(), n_features_);
+  }
+  RowMat out(X.rows(), n_classes_);
+  constexpr int64_t kChunk = 512;
+  const int64_t chunks = (X.rows() + kChunk - 1) / kChunk;
+  ParallelFor(chunks, threads, [&](int, int64_t c) {
+    const int64_t end = std::min<int64_t>(X.rows(), (c + 1) * kChunk);
+    for (int64_t i = c * kChunk; i < end; ++i) {
+      PredictProba(std::span<const double>(X.row(i).data(), n_features_),
+                   std::span<double>(out.row(i).data(), n_classes_));
+    }
+  });
+  return out;
+}
+
+std::vector<int> RandomForest::Predict(const RowMat& X, int threads) const {
+  const RowMat p = PredictProba(X, threads);
+  std::vector<int> out(p.rows());
+  for (int64_t i = 0; i < p.rows(); ++i) {
+    Eigen::Index k;
+    p.row(i).maxCoeff(&k);  // first maximum
+    out[i] = static_cast<int>(k);
+  }
+  return out;
+}
+
+int64_t RandomForest::NumSplits() const {
+  return std::count_if(nodes_.begin(), nodes_.end(), [](const Node& n) { return n.feature >= 0; });
+}
+
+int RandomForest::MaxDepth() const {
+  // children always come after their parent, so one forward pass assigns every depth
+  std::vector<int> depth(nodes_.size(), 0);
+  int best = 0;
+  for (size_t i = 0; i < nodes_.size(); ++i) {
+    best = std::max(best, depth[i]);
+    if (nodes_[i].feature >= 0) {
+      depth[nodes_[i].left] = depth[i] + 1;
+      depth[nodes_[i].right] = depth[i] + 1;
+    }
+  }
+  return best;
+}
+
+}  // namespace advshield::forest
