@@ -69,6 +69,9 @@ struct Tree {
 struct Workspace {
   std::vector<double> weight;       // n: bootstrap count x class weight of each sample
   std::vector<uint32_t> samples;    // in-bag sample ids, partitioned by node
+  std::vector<uint32_t> samples_tmp;
+  std::vector<double> lw, lw1;      // node-local weight, weight if class 1 (K = 2)
+  std::vector<int32_t> ly;          // node-local class
   std::vector<uint64_t> keys, best_keys, tmp;
   std::vector<double> total, left, best_left;
   std::vector<int> features;
@@ -84,7 +87,7 @@ struct Workspace {
 
 constexpr uint64_t kIdMask = 0xFFFFFFFFULL;
 constexpr int kRadixBits = 11;
-constexpr int kSmallSort = 256;
+constexpr int kSmallSort = 64;
 
 // Sorts keys[0, m) by their high 32 bits (ranks in [lo, hi]); stable LSD radix sort for
 // large m. The low 32 bits (sample ids) ride along; the order within equal ranks does not
@@ -122,6 +125,59 @@ double Gini(const double* counts, int K, double total) {
   return 1.0 - s;
 }
 
+// Best split position of one sorted feature: keys[0, m) are (rank << 32 | local index),
+// lw/ly/lw1 the node-local weights and classes. Updates best_* when a candidate beats
+// best_proxy (strictly) and returns whether it did. kTwo: K = 2 fast path.
+template <bool kTwo>
+bool ScanSplits(const uint64_t* keys, int64_t m, int min_leaf, const double* lw, const int32_t* ly,
+                const double* lw1, const double* total, int K, double W, double* left, double& best_proxy,
+                int64_t& best_pos, double* best_left) {
+  bool improved = false;
+  const int64_t last = m - min_leaf;  // split positions p + 1 in [min_leaf, m - min_leaf]
+  double wl = 0.0;
+  if constexpr (kTwo) {
+    const double t0 = total[0], t1 = total[1];
+    double l1 = 0.0;
+    for (int64_t p = 0; p < last; ++p) {
+      const uint32_t j = static_cast<uint32_t>(keys[p] & kIdMask);
+      wl += lw[j];
+      l1 += lw1[j];
+      if (p + 1 < min_leaf || (keys[p] >> 32) == (keys[p + 1] >> 32)) continue;
+      const double l0 = wl - l1, r0 = t0 - l0, r1 = t1 - l1;
+      const double proxy = (l0 * l0 + l1 * l1) / wl + (r0 * r0 + r1 * r1) / (W - wl);
+      if (proxy > best_proxy) {
+        best_proxy = proxy;
+        best_pos = p + 1;
+        best_left[0] = l0;
+        best_left[1] = l1;
+        improved = true;
+      }
+    }
+  } else {
+    std::fill(left, left + K, 0.0);
+    for (int64_t p = 0; p < last; ++p) {
+      const uint32_t j = static_cast<uint32_t>(keys[p] & kIdMask);
+      left[ly[j]] += lw[j];
+      wl += lw[j];
+      if (p + 1 < min_leaf || (keys[p] >> 32) == (keys[p + 1] >> 32)) continue;
+      double sl = 0.0, sr = 0.0;
+      for (int k = 0; k < K; ++k) {
+        const double cl = left[k], cr = total[k] - cl;
+        sl += cl * cl;
+        sr += cr * cr;
+      }
+      const double proxy = sl / wl + sr / (W - wl);
+      if (proxy > best_proxy) {
+        best_proxy = proxy;
+        best_pos = p + 1;
+        std::copy(left, left + K, best_left);
+        improved = true;
+      }
+    }
+  }
+  return improved;
+}
+
 struct TreeParams {
   int K;
   int max_depth;  // 0 = unlimited
@@ -153,6 +209,10 @@ Tree FitTree(const Presorted& ps, std::span<const int> y, std::span<const double
     }
   }
   const int64_t m_root = static_cast<int64_t>(w.samples.size());
+  w.samples_tmp.resize(m_root);
+  w.lw.resize(m_root);
+  w.lw1.resize(m_root);
+  w.ly.resize(m_root);
   w.keys.resize(m_root);
   w.best_keys.resize(m_root);
   w.tmp.resize(m_root);
@@ -185,9 +245,16 @@ Tree FitTree(const Presorted& ps, std::span<const int> y, std::span<const double
     const int64_t start = item.start, end = item.end, m = end - start;
     uint32_t* samples = w.samples.data() + start;
 
-    // node class totals and impurity
+    // node-local copies of weights and classes; class totals and impurity
     std::fill(w.total.begin(), w.total.end(), 0.0);
-    for (int64_t s = 0; s < m; ++s) w.total[yy[samples[s]]] += sw[samples[s]];
+    for (int64_t s = 0; s < m; ++s) {
+      const uint32_t sid = samples[s];
+      const int c = yy[sid];
+      w.lw[s] = sw[sid];
+      w.ly[s] = c;
+      w.lw1[s] = c == 1 ? sw[sid] : 0.0;
+      w.total[c] += sw[sid];
+    }
     double W = 0.0;
     for (int k = 0; k < K; ++k) W += w.total[k];
     const double impurity = Gini(w.total.data(), K, W);
@@ -214,40 +281,22 @@ Tree FitTree(const Presorted& ps, std::span<const int> y, std::span<const double
           const uint32_t rv = rk[sid];
           lo = std::min(lo, rv);
           hi = std::max(hi, rv);
-          keys[s] = (static_cast<uint64_t>(rv) << 32) | sid;
+          keys[s] = (static_cast<uint64_t>(rv) << 32) | static_cast<uint64_t>(s);
         }
         if (lo == hi) continue;  // constant in this node: does not count towards max_features
         ++visited;
         SortKeys(w, m, lo, hi);
         keys = w.keys.data();
 
-        std::fill(w.left.begin(), w.left.end(), 0.0);
-        double wl = 0.0;
-        bool improved = false;
-        const int64_t last = m - tp.min_leaf;  // split positions p in [min_leaf, m - min_leaf]
-        for (int64_t p = 0; p < last; ++p) {
-          const uint32_t sid = static_cast<uint32_t>(keys[p] & kIdMask);
-          const double ws = sw[sid];
-          w.left[yy[sid]] += ws;
-          wl += ws;
-          if (p + 1 < tp.min_leaf || (keys[p] >> 32) == (keys[p + 1] >> 32)) continue;
-          const double wr = W - wl;
-          double sl = 0.0, sr = 0.0;
-          for (int k = 0; k < K; ++k) {
-            const double cl = w.left[k], cr = w.total[k] - cl;
-            sl += cl * cl;
-            sr += cr * cr;
-          }
-          const double proxy = sl / wl + sr / wr;
-          if (proxy > best_proxy) {
-            best_proxy = proxy;
-            best_feature = f;
-            best_pos = p + 1;
-            best_lo = static_cast<uint32_t>(keys[p] >> 32);
-            best_hi = static_cast<uint32_t>(keys[p + 1] >> 32);
-            std::copy(w.left.begin(), w.left.end(), w.best_left.begin());
-            improved = true;
-          }
+        const bool improved =
+            K == 2 ? ScanSplits<true>(keys, m, tp.min_leaf, w.lw.data(), w.ly.data(), w.lw1.data(), w.total.data(), K,
+                                      W, w.left.data(), best_proxy, best_pos, w.best_left.data())
+                   : ScanSplits<false>(keys, m, tp.min_leaf, w.lw.data(), w.ly.data(), w.lw1.data(), w.total.data(), K,
+                                       W, w.left.data(), best_proxy, best_pos, w.best_left.data());
+        if (improved) {
+          best_feature = f;
+          best_lo = static_cast<uint32_t>(keys[best_pos - 1] >> 32);
+          best_hi = static_cast<uint32_t>(keys[best_pos] >> 32);
         }
         if (improved) std::swap(w.keys, w.best_keys);
       }
@@ -271,7 +320,8 @@ Tree FitTree(const Presorted& ps, std::span<const int> y, std::span<const double
     Node& node = tree.nodes[id];
     node.feature = best_feature;
     node.threshold = threshold;
-    for (int64_t s = 0; s < m; ++s) samples[s] = static_cast<uint32_t>(w.best_keys[s] & kIdMask);
+    for (int64_t s = 0; s < m; ++s) w.samples_tmp[s] = samples[w.best_keys[s] & kIdMask];
+    std::copy(w.samples_tmp.begin(), w.samples_tmp.begin() + m, samples);
 
     double wl = 0.0;
     for (int k = 0; k < K; ++k) wl += w.best_left[k];
