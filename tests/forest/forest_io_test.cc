@@ -137,11 +137,11 @@ TEST_F(ForestFileTest, VersionAndShapeMismatchesAreInputErrors) {
   // a child pointing backwards would loop forever: rejected
   ExpectLoadError(SavedAndEdited("c.h5",
                                  [](hid_t f) {
-                                   std::vector<int32_t> left = ReadInt32Dataset(f, "left");
-                                   left[0] = 0;
-                                   ReplaceInt32Dataset(f, "left", left);
+                                   std::vector<int32_t> child = ReadInt32Dataset(f, "child");
+                                   child[0] = 0;
+                                   ReplaceInt32Dataset(f, "child", child);
                                  }),
-                  "node 0 has children 0");
+                  "node 0 has right child 0 outside (1, ");
   ExpectLoadError(SavedAndEdited("f.h5",
                                  [](hid_t f) {
                                    std::vector<int32_t> feature = ReadInt32Dataset(f, "feature");

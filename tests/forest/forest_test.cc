@@ -144,6 +144,13 @@ TEST(RandomForest, ProbabilitiesSumToOneAndPredictIsTheArgmax) {
   }
   EXPECT_NEAR(rf.FeatureImportances().sum(), 1.0, 1e-12);
   EXPECT_GE(rf.FeatureImportances().minCoeff(), 0.0);
+  // the batched path (rows in lockstep, 2 threads) gives bit-identical rows
+  const RowMat p2 = rf.PredictProba(Xt, 2);
+  double one[3];
+  for (int64_t i = 0; i < Xt.rows(); ++i) {
+    rf.PredictProba(std::span<const double>(Xt.row(i).data(), 5), one);
+    for (int k = 0; k < 3; ++k) ASSERT_EQ(one[k], p2(i, k)) << i;
+  }
 }
 
 TEST(RandomForest, DeterministicForASeedAndIndependentOfThreads) {

@@ -237,9 +237,9 @@ Tree FitTree(const Presorted& ps, std::span<const int> y, std::span<const double
     tree.nodes.emplace_back();
     if (item.parent >= 0) {
       if (item.is_left) {
-        tree.nodes[item.parent].left = id;
+        ADVSHIELD_CHECK(id == item.parent + 1, "the left child must follow its parent");
       } else {
-        tree.nodes[item.parent].right = id;
+        tree.nodes[item.parent].child = id;
       }
     }
     const int64_t start = item.start, end = item.end, m = end - start;
@@ -306,8 +306,7 @@ Tree FitTree(const Presorted& ps, std::span<const int> y, std::span<const double
     if (is_leaf) {
       Node& node = tree.nodes[id];
       node.feature = -1;
-      node.left = static_cast<int32_t>(tree.leaf_value.size() / K);
-      node.right = -1;
+      node.child = static_cast<int32_t>(tree.leaf_value.size() / K);
       for (int k = 0; k < K; ++k) tree.leaf_value.push_back(w.total[k] / W);
       continue;
     }
@@ -424,12 +423,7 @@ RandomForest RandomForest::Fit(const RowMat& X, std::span<const int> y, const Fo
     const int32_t leaf_offset = static_cast<int32_t>(rf.leaf_value_.size() / K);
     rf.tree_root_.push_back(node_offset);
     for (Node node : t.nodes) {
-      if (node.feature >= 0) {
-        node.left += node_offset;
-        node.right += node_offset;
-      } else {
-        node.left += leaf_offset;
-      }
+      node.child += node.feature >= 0 ? node_offset : leaf_offset;
       rf.nodes_.push_back(node);
     }
     rf.leaf_value_.insert(rf.leaf_value_.end(), t.leaf_value.begin(), t.leaf_value.end());
@@ -454,13 +448,37 @@ void RandomForest::PredictProba(std::span<const double> x, std::span<double> pro
   std::fill(proba.begin(), proba.end(), 0.0);
   const Node* nodes = nodes_.data();
   const double* xs = x.data();
-  for (const int32_t root : tree_root_) {
-    int32_t i = root;
-    while (nodes[i].feature >= 0) i = xs[nodes[i].feature] <= nodes[i].threshold ? nodes[i].left : nodes[i].right;
-    const double* v = leaf_value_.data() + static_cast<size_t>(nodes[i].left) * K;
+  const int32_t* roots = tree_root_.data();
+  const int T = static_cast<int>(tree_root_.size());
+  auto add_leaf = [&](int32_t leaf) {
+    const double* v = leaf_value_.data() + static_cast<size_t>(leaf) * K;
     for (int k = 0; k < K; ++k) proba[k] += v[k];
+  };
+  // walk kLanes trees in lockstep: their independent memory accesses overlap
+  constexpr int kLanes = 8;
+  int t = 0;
+  for (; t + kLanes <= T; t += kLanes) {
+    int32_t at[kLanes];
+    for (int g = 0; g < kLanes; ++g) at[g] = roots[t + g];
+    bool active = true;
+    while (active) {
+      active = false;
+      for (int g = 0; g < kLanes; ++g) {
+        const Node& node = nodes[at[g]];
+        if (node.feature >= 0) {
+          at[g] = xs[node.feature] <= node.threshold ? at[g] + 1 : node.child;
+          active = true;
+        }
+      }
+    }
+    for (int g = 0; g < kLanes; ++g) add_leaf(nodes[at[g]].child);
   }
-  const double scale = 1.0 / static_cast<double>(tree_root_.size());
+  for (; t < T; ++t) {
+    int32_t i = roots[t];
+    while (nodes[i].feature >= 0) i = xs[nodes[i].feature] <= nodes[i].threshold ? i + 1 : nodes[i].child;
+    add_leaf(nodes[i].child);
+  }
+  const double scale = 1.0 / static_cast<double>(T);
   for (double& p : proba) p *= scale;
 }
 
@@ -468,15 +486,45 @@ RowMat RandomForest::PredictProba(const RowMat& X, int threads) const {
   if (X.cols() != n_features_) {
     ThrowInput("forest input has {} features (columns) but the forest was trained on {}", X.cols(), n_features_);
   }
-  RowMat out(X.rows(), n_classes_);
-  constexpr int64_t kChunk = 512;
-  const int64_t chunks = (X.rows() + kChunk - 1) / kChunk;
-  ParallelFor(chunks, threads, [&](int, int64_t c) {
-    const int64_t end = std::min<int64_t>(X.rows(), (c + 1) * kChunk);
-    for (int64_t i = c * kChunk; i < end; ++i) {
-      PredictProba(std::span<const double>(X.row(i).data(), n_features_),
-                   std::span<double>(out.row(i).data(), n_classes_));
+  const int K = n_classes_, T = NumTrees(), d = n_features_;
+  RowMat out = RowMat::Zero(X.rows(), K);
+  // blocks of rows walk one tree after the other, so each tree stays in cache for the block
+  constexpr int64_t kBlock = 64;
+  const int64_t blocks = (X.rows() + kBlock - 1) / kBlock;
+  const Node* nodes = nodes_.data();
+  ParallelFor(blocks, threads, [&](int, int64_t b) {
+    const int64_t begin = b * kBlock, end = std::min<int64_t>(X.rows(), begin + kBlock);
+    for (int t = 0; t < T; ++t) {
+      const int32_t root = tree_root_[t];
+      // kLanes rows walk the tree in lockstep so that their memory accesses overlap
+      constexpr int kLanes = 8;
+      for (int64_t r0 = begin; r0 < end; r0 += kLanes) {
+        const int lanes = static_cast<int>(std::min<int64_t>(kLanes, end - r0));
+        int32_t at[kLanes];
+        const double* xs[kLanes];
+        for (int g = 0; g < lanes; ++g) {
+          at[g] = root;
+          xs[g] = X.data() + (r0 + g) * d;
+        }
+        bool active = true;
+        while (active) {
+          active = false;
+          for (int g = 0; g < lanes; ++g) {
+            const Node& node = nodes[at[g]];
+            if (node.feature >= 0) {
+              at[g] = xs[g][node.feature] <= node.threshold ? at[g] + 1 : node.child;
+              active = true;
+            }
+          }
+        }
+        for (int g = 0; g < lanes; ++g) {
+          const double* v = leaf_value_.data() + static_cast<size_t>(nodes[at[g]].child) * K;
+          double* o = out.data() + (r0 + g) * K;
+          for (int k = 0; k < K; ++k) o[k] += v[k];
+        }
+      }
     }
+    out.middleRows(begin, end - begin) *= 1.0 / static_cast<double>(T);  // as in the single-row path
   });
   return out;
 }
@@ -503,8 +551,8 @@ int RandomForest::MaxDepth() const {
   for (size_t i = 0; i < nodes_.size(); ++i) {
     best = std::max(best, depth[i]);
     if (nodes_[i].feature >= 0) {
-      depth[nodes_[i].left] = depth[i] + 1;
-      depth[nodes_[i].right] = depth[i] + 1;
+      depth[i + 1] = depth[i] + 1;
+      depth[nodes_[i].child] = depth[i] + 1;
     }
   }
   return best;

@@ -77,13 +77,13 @@ class RandomForest {
   /// Throws InputError naming the file and the problem.
   static RandomForest Load(const std::string& path);
 
-  /// One tree node. Split: x[feature] <= threshold goes to `left`, else `right` (forest-global
-  /// node indices). Leaf: feature = -1 and `left` indexes the leaf class fractions.
+  /// One tree node (16 bytes). Split: x[feature] <= threshold goes to the left child, which
+  /// is always the next node (this index + 1), else to `child` (forest-global index).
+  /// Leaf: feature = -1 and `child` is the leaf's row of class fractions.
   struct Node {
     double threshold = 0.0;
     int32_t feature = -1;
-    int32_t left = 0;
-    int32_t right = 0;
+    int32_t child = 0;
   };
 
  private:

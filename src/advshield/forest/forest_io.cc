@@ -188,19 +188,17 @@ void RandomForest::Save(const std::string& path) const {
       w.StringAttr("opt_class_weight", ClassWeightName(options_.class_weight));
 
       const size_t N = nodes_.size();
-      std::vector<int32_t> feature(N), left(N), right(N);
+      std::vector<int32_t> feature(N), child(N);
       std::vector<double> threshold(N);
       for (size_t i = 0; i < N; ++i) {
         feature[i] = nodes_[i].feature;
-        left[i] = nodes_[i].left;
-        right[i] = nodes_[i].right;
+        child[i] = nodes_[i].child;
         threshold[i] = nodes_[i].threshold;
       }
       w.Dataset("tree_root", H5T_NATIVE_INT32, tree_root_.data(), tree_root_.size());
       w.Dataset("feature", H5T_NATIVE_INT32, feature.data(), N);
       w.Dataset("threshold", H5T_NATIVE_DOUBLE, threshold.data(), N);
-      w.Dataset("left", H5T_NATIVE_INT32, left.data(), N);
-      w.Dataset("right", H5T_NATIVE_INT32, right.data(), N);
+      w.Dataset("child", H5T_NATIVE_INT32, child.data(), N);
       w.Dataset("leaf_value", H5T_NATIVE_DOUBLE, leaf_value_.data(), leaf_value_.size() / n_classes_, n_classes_);
       w.Dataset("importances", H5T_NATIVE_DOUBLE, importances_.data(), n_features_);
       if (H5Fflush(file.get(), H5F_SCOPE_LOCAL) < 0) w.Fail("the file");
@@ -257,17 +255,16 @@ RandomForest RandomForest::Load(const std::string& path) {
     rf.options_.class_weight = r.StringAttr("opt_class_weight") == "balanced" ? ClassWeight::kBalanced : ClassWeight::kUniform;
   }
 
-  std::vector<int32_t> feature, left, right;
+  std::vector<int32_t> feature, child;
   std::vector<double> threshold, importances;
   r.Dataset("tree_root", H5T_NATIVE_INT32, T, 0, rf.tree_root_);
   r.Dataset("feature", H5T_NATIVE_INT32, N, 0, feature);
   r.Dataset("threshold", H5T_NATIVE_DOUBLE, N, 0, threshold);
-  r.Dataset("left", H5T_NATIVE_INT32, N, 0, left);
-  r.Dataset("right", H5T_NATIVE_INT32, N, 0, right);
+  r.Dataset("child", H5T_NATIVE_INT32, N, 0, child);
   r.Dataset("leaf_value", H5T_NATIVE_DOUBLE, L, K, rf.leaf_value_);
   r.Dataset("importances", H5T_NATIVE_DOUBLE, d, 0, importances);
   rf.nodes_.resize(N);
-  for (int64_t i = 0; i < N; ++i) rf.nodes_[i] = Node{threshold[i], feature[i], left[i], right[i]};
+  for (int64_t i = 0; i < N; ++i) rf.nodes_[i] = Node{threshold[i], feature[i], child[i]};
   rf.importances_ = Eigen::Map<const Vec>(importances.data(), d);
   rf.Validate(path);
   return rf;
@@ -287,15 +284,16 @@ void RandomForest::Validate(const std::string& where) const {
     for (int64_t i = begin; i < end; ++i) {
       const Node& node = nodes_[i];
       if (node.feature >= 0) {
-        // children lie after their parent inside the same tree, so every path terminates
+        // both children (i + 1 and child) lie after their parent inside the same tree, so
+        // every path terminates
         if (node.feature >= n_features_) bad(fmt::format("node {} splits on feature {} of {}", i, node.feature, n_features_));
-        if (node.left <= i || node.left >= end || node.right <= i || node.right >= end) {
-          bad(fmt::format("node {} has children {}, {} outside its tree [{}, {})", i, node.left, node.right, begin, end));
+        if (i + 1 >= end || node.child <= i + 1 || node.child >= end) {
+          bad(fmt::format("node {} has right child {} outside ({}, {}) of its tree", i, node.child, i + 1, end));
         }
         if (std::isnan(node.threshold)) bad(fmt::format("node {} has a NaN threshold", i));
       } else {
         if (node.feature != -1) bad(fmt::format("node {} has feature {}", i, node.feature));
-        if (node.left < 0 || node.left >= L) bad(fmt::format("leaf node {} refers to leaf {} of {}", i, node.left, L));
+        if (node.child < 0 || node.child >= L) bad(fmt::format("leaf node {} refers to leaf {} of {}", i, node.child, L));
         ++leaves;
       }
     }
