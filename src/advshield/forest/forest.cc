@@ -454,7 +454,8 @@ void RandomForest::PredictProba(std::span<const double> x, std::span<double> pro
     const double* v = leaf_value_.data() + static_cast<size_t>(leaf) * K;
     for (int k = 0; k < K; ++k) proba[k] += v[k];
   };
-  // walk kLanes trees in lockstep: their independent memory accesses overlap
+  // walk kLanes trees in lockstep: their independent cache misses overlap (one call touches
+  // every tree once, so trees are rarely in cache)
   constexpr int kLanes = 8;
   int t = 0;
   for (; t + kLanes <= T; t += kLanes) {
@@ -488,40 +489,30 @@ RowMat RandomForest::PredictProba(const RowMat& X, int threads) const {
   }
   const int K = n_classes_, T = NumTrees(), d = n_features_;
   RowMat out = RowMat::Zero(X.rows(), K);
-  // blocks of rows walk one tree after the other, so each tree stays in cache for the block
-  constexpr int64_t kBlock = 64;
+  // blocks of rows walk one tree after the other, so each tree stays in cache for the block;
+  // a plain branchy walk lets the branch predictor run ahead (faster here than lockstep walks)
+  constexpr int64_t kBlock = 256;
   const int64_t blocks = (X.rows() + kBlock - 1) / kBlock;
   const Node* nodes = nodes_.data();
   ParallelFor(blocks, threads, [&](int, int64_t b) {
     const int64_t begin = b * kBlock, end = std::min<int64_t>(X.rows(), begin + kBlock);
     for (int t = 0; t < T; ++t) {
       const int32_t root = tree_root_[t];
-      // kLanes rows walk the tree in lockstep so that their memory accesses overlap
-      constexpr int kLanes = 8;
-      for (int64_t r0 = begin; r0 < end; r0 += kLanes) {
-        const int lanes = static_cast<int>(std::min<int64_t>(kLanes, end - r0));
-        int32_t at[kLanes];
-        const double* xs[kLanes];
-        for (int g = 0; g < lanes; ++g) {
-          at[g] = root;
-          xs[g] = X.data() + (r0 + g) * d;
-        }
-        bool active = true;
-        while (active) {
-          active = false;
-          for (int g = 0; g < lanes; ++g) {
-            const Node& node = nodes[at[g]];
-            if (node.feature >= 0) {
-              at[g] = xs[g][node.feature] <= node.threshold ? at[g] + 1 : node.child;
-              active = true;
-            }
+      for (int64_t r = begin; r < end; ++r) {
+        const double* xs = X.data() + r * d;
+        int32_t i = root;
+        int32_t f = nodes[i].feature;
+        while (f >= 0) {
+          if (xs[f] <= nodes[i].threshold) {
+            ++i;
+          } else {
+            i = nodes[i].child;
           }
+          f = nodes[i].feature;
         }
-        for (int g = 0; g < lanes; ++g) {
-          const double* v = leaf_value_.data() + static_cast<size_t>(nodes[at[g]].child) * K;
-          double* o = out.data() + (r0 + g) * K;
-          for (int k = 0; k < K; ++k) o[k] += v[k];
-        }
+        const double* v = leaf_value_.data() + static_cast<size_t>(nodes[i].child) * K;
+        double* o = out.data() + r * K;
+        for (int k = 0; k < K; ++k) o[k] += v[k];
       }
     }
     out.middleRows(begin, end - begin) *= 1.0 / static_cast<double>(T);  // as in the single-row path
