@@ -1,7 +1,7 @@
 // Random forest fitting and prediction (algorithm in docs/forest.md).
 //
 // Fitting: every feature column is ranked once (equal values share a rank). A node's
-// candidate feature is sorted by (rank, sample id) keys with an LSD radix sort over the
+// candidate feature is sorted by (rank, local index) keys with an LSD radix sort over the
 // node's rank range (std::sort for small nodes), then scanned left to right for the split
 // position with the lowest weighted Gini impurity of the two children. Thresholds are the
 // midpoint of the two adjacent distinct values, as in scikit-learn.
@@ -90,7 +90,7 @@ constexpr int kRadixBits = 11;
 constexpr int kSmallSort = 64;
 
 // Sorts keys[0, m) by their high 32 bits (ranks in [lo, hi]); stable LSD radix sort for
-// large m. The low 32 bits (sample ids) ride along; the order within equal ranks does not
+// large m. The low 32 bits (node-local indices) ride along; the order within equal ranks does not
 // influence any result.
 void SortKeys(Workspace& w, int64_t m, uint32_t lo, uint32_t hi) {
   uint64_t* a = w.keys.data();

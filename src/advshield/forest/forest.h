@@ -72,6 +72,8 @@ class RandomForest {
 
   /// Writes the forest to an HDF5 file (format in docs/forest.md), atomically: a temporary
   /// file next to `path` renamed into place. Throws InputError if it cannot be written.
+  /// Save and Load call the (not thread-safe) HDF5 library: do not run them concurrently
+  /// with other HDF5 calls.
   void Save(const std::string& path) const;
   /// Reads a file written by Save; checks the format tag, version and every shape and index.
   /// Throws InputError naming the file and the problem.
