@@ -29,7 +29,8 @@ struct Dataset {
 // Uniform features in [-1, 1], values rounded to float32 (scikit-learn trains on float32,
 // so both sides then see identical numbers); label = [a . x + N(0, 0.3^2) > 0]. The
 // weights decrease, so the importances are clearly ranked; zero weights are pure noise.
-Dataset MakeLinear(int64_t n, const std::vector<double>& a, uint64_t seed) {
+// A positive `offset` makes class 1 rarer (label = [a . x + noise > offset]).
+Dataset MakeLinear(int64_t n, const std::vector<double>& a, uint64_t seed, double offset = 0.0) {
   Rng rng(seed);
   const int d = static_cast<int>(a.size());
   Dataset ds{RowMat(n, d), std::vector<int>(n)};
@@ -39,7 +40,7 @@ Dataset MakeLinear(int64_t n, const std::vector<double>& a, uint64_t seed) {
       ds.X(i, j) = static_cast<float>(rng.Uniform(-1.0, 1.0));
       s += a[j] * ds.X(i, j);
     }
-    ds.y[i] = s > 0.0 ? 1 : 0;
+    ds.y[i] = s > offset ? 1 : 0;
   }
   return ds;
 }
@@ -91,8 +92,9 @@ class SklearnTest : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  // Runs the reference script; nullopt (with *skip set) if python3 or sklearn is missing.
-  std::optional<nlohmann::json> RunSklearn(const Dataset& train, const Dataset& test, const std::string& args,
+  // Runs the reference script; one JSON object per fit (line of output); nullopt (with
+  // *skip set) if python3 or sklearn is missing.
+  std::optional<std::vector<nlohmann::json>> RunSklearn(const Dataset& train, const Dataset& test, const std::string& args,
                                            std::string* skip) {
     if (!fs::exists("/usr/bin/python3")) {
       *skip = "/usr/bin/python3 is not installed (scripts/setup.sh installs it)";
@@ -122,7 +124,15 @@ class SklearnTest : public ::testing::Test {
       ADD_FAILURE() << cmd << " exited with " << code << ": " << out;
       return std::nullopt;
     }
-    return nlohmann::json::parse(out);
+    std::vector<nlohmann::json> fits;
+    size_t begin = 0;
+    while (begin < out.size()) {
+      size_t end = out.find('\n', begin);
+      if (end == std::string::npos) end = out.size();
+      if (end > begin) fits.push_back(nlohmann::json::parse(out.substr(begin, end - begin)));
+      begin = end + 1;
+    }
+    return fits;
   }
 
   fs::path dir_;
@@ -137,8 +147,9 @@ TEST_F(SklearnTest, ImportancesRankLikeSklearnAndAccuracyIsComparable) {
     if (!skip.empty()) GTEST_SKIP() << skip;
     return;
   }
-  const std::vector<double> sk = (*ref)["importances"].get<std::vector<double>>();
-  const double sk_acc = (*ref)["test_accuracy"].get<double>();
+  ASSERT_EQ(ref->size(), 1u);
+  const std::vector<double> sk = (*ref)[0]["importances"].get<std::vector<double>>();
+  const double sk_acc = (*ref)[0]["test_accuracy"].get<double>();
   ForestOptions o;
   o.threads = 2;
   const RandomForest rf = RandomForest::Fit(train.X, train.y, o, 123);
@@ -159,43 +170,52 @@ TEST_F(SklearnTest, SingleTreeWithoutRandomnessMatchesSklearn) {
   // One tree, no bootstrap, every feature tried: CART is deterministic up to exact ties
   // between features (which scikit-learn breaks by a random feature order). With
   // min_samples_leaf = 1 and continuous data ties are absent here, so the trees must be
-  // identical. With min_samples_leaf = 20 many nodes have tied candidates (any feature that
-  // puts the same few minority samples in a 20-sample child), so only the node count, the
-  // accuracy and the importances to within a few 1e-3 agree.
+  // identical, with uniform and with balanced class weights (class 1 is about 20% of the
+  // data). With min_samples_leaf = 20 many nodes have tied candidates (any feature that
+  // puts the same few minority samples in a 20-sample child), so that case only requires the
+  // node count, and the accuracy and the importances to within 5e-3.
   const std::vector<double> a = {3, -2, 1, 0.5, 0};
-  const Dataset train = MakeLinear(2000, a, 3), test = MakeLinear(1000, a, 4);
+  const Dataset train = MakeLinear(2000, a, 3, 1.5), test = MakeLinear(1000, a, 4, 1.5);
   struct Case {
     int max_depth, min_leaf;
+    bool balanced;
     double importance_tol, accuracy_tol;
   };
-  for (const Case c : {Case{5, 1, 1e-12, 0.0}, Case{7, 20, 5e-3, 5e-3}}) {
-    std::string skip;
-    const auto ref = RunSklearn(train, test,
-                                fmt::format("--trees 1 --no-bootstrap --max-features all --max-depth {} "
-                                            "--min-samples-leaf {}",
-                                            c.max_depth, c.min_leaf),
-                                &skip);
-    if (!ref) {
-      if (!skip.empty()) GTEST_SKIP() << skip;
-      return;
-    }
+  const std::vector<Case> cases = {{5, 1, false, 1e-12, 0.0}, {5, 1, true, 1e-12, 0.0}, {7, 20, false, 5e-3, 5e-3}};
+  std::string args = "--trees 1 --no-bootstrap --max-features all";
+  for (const Case& c : cases) {
+    args += fmt::format(" --config max_depth={},min_samples_leaf={},class_weight={}", c.max_depth, c.min_leaf,
+                        c.balanced ? "balanced" : "none");
+  }
+  std::string skip;
+  const auto fits = RunSklearn(train, test, args, &skip);
+  if (!fits) {
+    if (!skip.empty()) GTEST_SKIP() << skip;
+    return;
+  }
+  ASSERT_EQ(fits->size(), cases.size());
+  for (size_t ci = 0; ci < cases.size(); ++ci) {
+    const Case& c = cases[ci];
+    const nlohmann::json& ref = (*fits)[ci];
     ForestOptions o;
     o.n_trees = 1;
     o.bootstrap = false;
     o.max_features = 0;
     o.max_depth = c.max_depth;
     o.min_samples_leaf = c.min_leaf;
+    o.class_weight = c.balanced ? ClassWeight::kBalanced : ClassWeight::kUniform;
     const RandomForest rf = RandomForest::Fit(train.X, train.y, o, 0);
-    const std::vector<double> sk = (*ref)["importances"].get<std::vector<double>>();
+    const std::vector<double> sk = ref["importances"].get<std::vector<double>>();
     const Vec theirs = Eigen::Map<const Vec>(sk.data(), sk.size());
-    std::cout << "max_depth " << c.max_depth << " min_samples_leaf " << c.min_leaf << ": importances ours "
+    std::cout << "max_depth " << c.max_depth << " min_samples_leaf " << c.min_leaf << " balanced " << c.balanced
+              << ": importances ours "
               << rf.FeatureImportances().transpose() << " sklearn " << theirs.transpose() << "; accuracy ours "
-              << Accuracy(rf, test) << " sklearn " << (*ref)["test_accuracy"].get<double>() << "\n";
-    EXPECT_EQ(rf.NumNodes(), (*ref)["n_nodes"].get<int64_t>()) << "max_depth " << c.max_depth;
+              << Accuracy(rf, test) << " sklearn " << ref["test_accuracy"].get<double>() << "\n";
+    EXPECT_EQ(rf.NumNodes(), ref["n_nodes"].get<int64_t>()) << "max_depth " << c.max_depth;
     for (int j = 0; j < rf.NumFeatures(); ++j) {
       EXPECT_NEAR(rf.FeatureImportances()[j], sk[j], c.importance_tol) << "feature " << j << ", max_depth " << c.max_depth;
     }
-    EXPECT_NEAR(Accuracy(rf, test), (*ref)["test_accuracy"].get<double>(), c.accuracy_tol);
+    EXPECT_NEAR(Accuracy(rf, test), ref["test_accuracy"].get<double>(), c.accuracy_tol);
   }
 }
 
