@@ -125,6 +125,31 @@ TEST(RandomForest, FullyGrownTreeFitsSeparableDataPerfectly) {
   EXPECT_EQ(Accuracy(rf.Predict(X), y), 1.0);
 }
 
+TEST(RandomForest, KeepsDrawingFeaturesWhileAllDrawnAreConstant) {
+  // Only feature 2 varies; with max_features = 1 a splitter that stopped after one draw
+  // would leave most roots unsplit. scikit-learn's rule keeps drawing until a non-constant
+  // feature is examined, so every tree separates the classes at x2 <= 0.5.
+  RowMat X(40, 4);
+  std::vector<int> y(40);
+  for (int i = 0; i < 40; ++i) {
+    X.row(i) << 1.0, -2.0, i < 20 ? 0.0 : 1.0, 3.0;
+    y[i] = i < 20 ? 0 : 1;
+  }
+  ForestOptions o;
+  o.n_trees = 20;
+  o.max_features = 1;
+  o.bootstrap = false;
+  const RandomForest rf = RandomForest::Fit(X, y, o, 4);
+  EXPECT_EQ(rf.NumNodes(), 20 * 3);
+  EXPECT_EQ(rf.FeatureImportances()[2], 1.0);
+  double p[2];
+  const double a[4] = {0, 0, 0.5, 0}, b[4] = {0, 0, 0.5000001, 0};
+  rf.PredictProba(a, p);
+  EXPECT_EQ(p[0], 1.0);
+  rf.PredictProba(b, p);
+  EXPECT_EQ(p[1], 1.0);
+}
+
 TEST(RandomForest, ProbabilitiesSumToOneAndPredictIsTheArgmax) {
   const RowMat X = UniformPoints(600, 5, 2);
   std::vector<int> y(X.rows());

@@ -262,14 +262,16 @@ Tree FitTree(const Presorted& ps, std::span<const int> y, std::span<const double
     bool is_leaf = (tp.max_depth > 0 && item.depth >= tp.max_depth) || m < tp.min_split ||
                    m < 2 * static_cast<int64_t>(tp.min_leaf) || impurity <= DBL_EPSILON;
 
-    // best split over up to max_features non-constant features drawn without replacement
+    // best split over max_features features drawn without replacement
     int best_feature = -1;
     int64_t best_pos = 0;
     uint32_t best_lo = 0, best_hi = 0;
     if (!is_leaf) {
       double best_proxy = -std::numeric_limits<double>::infinity();
-      int visited = 0;
-      for (int j = 0; j < d && visited < tp.max_features; ++j) {
+      // as scikit-learn: constant features count towards max_features, but drawing goes on
+      // until at least one non-constant feature has been examined
+      int non_constant = 0;
+      for (int j = 0; j < d && (j < tp.max_features || non_constant == 0); ++j) {
         const int r = j + static_cast<int>(rng.Below(static_cast<uint64_t>(d - j)));
         std::swap(w.features[j], w.features[r]);
         const int f = w.features[j];
@@ -283,8 +285,8 @@ Tree FitTree(const Presorted& ps, std::span<const int> y, std::span<const double
           hi = std::max(hi, rv);
           keys[s] = (static_cast<uint64_t>(rv) << 32) | static_cast<uint64_t>(s);
         }
-        if (lo == hi) continue;  // constant in this node: does not count towards max_features
-        ++visited;
+        if (lo == hi) continue;  // constant in this node: no split possible
+        ++non_constant;
         SortKeys(w, m, lo, hi);
         keys = w.keys.data();
 
