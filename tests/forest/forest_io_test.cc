@@ -31,6 +31,7 @@ class ForestFileTest : public ::testing::Test {
     o.class_weight = ClassWeight::kBalanced;
     o.min_samples_leaf = 2;
     rf_ = RandomForest::Fit(X_, y_, o, 42);
+    rf_.SetMetadata(R"({"env": "pendulum", "inputs": ["theta", "omega"]})");
   }
   void TearDown() override { fs::remove_all(dir_); }
 
@@ -101,6 +102,7 @@ TEST_F(ForestFileTest, SaveLoadRoundTripIsExact) {
   EXPECT_EQ(back.MaxDepth(), rf_.MaxDepth());
   EXPECT_EQ(back.Options().min_samples_leaf, 2);
   EXPECT_EQ(back.Options().class_weight, ClassWeight::kBalanced);
+  EXPECT_EQ(back.Metadata(), rf_.Metadata());
   EXPECT_TRUE((back.FeatureImportances().array() == rf_.FeatureImportances().array()).all());
   Rng rng(9);
   RowMat Xt(2000, 4);

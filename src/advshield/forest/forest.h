@@ -69,6 +69,10 @@ class RandomForest {
   int MaxDepth() const;
   /// Options used to fit the forest (informational after Load).
   const ForestOptions& Options() const { return options_; }
+  /// Free-form text stored with the forest (e.g. JSON naming the env and the observation
+  /// variables of a detector, so that a caller can reject a forest trained for another env).
+  const std::string& Metadata() const { return metadata_; }
+  void SetMetadata(std::string text) { metadata_ = std::move(text); }
 
   /// Writes the forest to an HDF5 file (format in docs/forest.md), atomically: a temporary
   /// file next to `path` renamed into place. Throws InputError if it cannot be written.
@@ -99,6 +103,7 @@ class RandomForest {
   std::vector<int32_t> tree_root_;   // root node index of each tree (size T)
   std::vector<double> leaf_value_;   // leaves x K class fractions
   Vec importances_;                  // d
+  std::string metadata_;
 };
 
 /// A parsed feature selector: keep the top `k` features, or the top `percent` % of them.

@@ -161,6 +161,11 @@ const char* ClassWeightName(ClassWeight w) { return w == ClassWeight::kBalanced 
 
 void RandomForest::Save(const std::string& path) const {
   if (tree_root_.empty()) ThrowInput("cannot save forest to '{}': the forest is empty (call Fit first)", path);
+  constexpr size_t kMaxMetadata = 60000;  // HDF5 keeps attributes below 64 KiB
+  if (metadata_.size() > kMaxMetadata) {
+    ThrowInput("cannot save forest to '{}': metadata is {} bytes, at most {} are supported", path, metadata_.size(),
+               kMaxMetadata);
+  }
   namespace fs = std::filesystem;
   const fs::path target(path);
   const fs::path tmp = target.parent_path() / (target.filename().string() + ".tmp." + std::to_string(getpid()));
@@ -186,6 +191,7 @@ void RandomForest::Save(const std::string& path) const {
       w.IntAttr("opt_max_features", options_.max_features);
       w.IntAttr("opt_bootstrap", options_.bootstrap ? 1 : 0);
       w.StringAttr("opt_class_weight", ClassWeightName(options_.class_weight));
+      w.StringAttr("metadata", metadata_);
 
       const size_t N = nodes_.size();
       std::vector<int32_t> feature(N), child(N);
@@ -254,6 +260,8 @@ RandomForest RandomForest::Load(const std::string& path) {
   if (r.HasAttr("opt_class_weight")) {
     rf.options_.class_weight = r.StringAttr("opt_class_weight") == "balanced" ? ClassWeight::kBalanced : ClassWeight::kUniform;
   }
+
+  if (r.HasAttr("metadata")) rf.metadata_ = r.StringAttr("metadata");
 
   std::vector<int32_t> feature, child;
   std::vector<double> threshold, importances;
