@@ -39,6 +39,7 @@ struct ForestOptions {
 /// Prediction is allocation-free and thread-safe (the object is immutable after Fit/Load).
 class RandomForest {
  public:
+  /// An empty forest (no trees); use Fit or Load.
   RandomForest() = default;
 
   /// Fits the forest. X: n x d (row = sample), finite; y: n labels in [0, K) (binary use:
@@ -50,7 +51,8 @@ class RandomForest {
   /// Mean over trees of the leaf class fractions: proba[k] = P(class k | x), size K, sums to 1.
   /// x has size NumFeatures(). Allocation-free; throws InputError on size mismatch.
   void PredictProba(std::span<const double> x, std::span<double> proba) const;
-  /// PredictProba for every row of X (n x d); returns n x K. Rows run in parallel.
+  /// PredictProba for every row of X (n x d); returns n x K, bit-identical to the one-row
+  /// call. Blocks of rows run in parallel on `threads` (0 = all cores).
   RowMat PredictProba(const RowMat& X, int threads = 1) const;
   /// Most probable class of each row of X (ties: lowest class index).
   std::vector<int> Predict(const RowMat& X, int threads = 1) const;
@@ -62,9 +64,9 @@ class RandomForest {
 
   int NumFeatures() const { return n_features_; }  ///< d.
   int NumClasses() const { return n_classes_; }    ///< K.
-  int NumTrees() const { return static_cast<int>(tree_root_.size()); }
+  int NumTrees() const { return static_cast<int>(tree_root_.size()); }  ///< T.
   int64_t NumNodes() const { return static_cast<int64_t>(nodes_.size()); }  ///< All trees.
-  int64_t NumLeaves() const { return NumNodes() - NumSplits(); }
+  int64_t NumLeaves() const { return NumNodes() - NumSplits(); }  ///< Leaves of all trees.
   /// Depth of the deepest leaf over all trees (root = 0).
   int MaxDepth() const;
   /// Options used to fit the forest (informational after Load).
@@ -72,6 +74,7 @@ class RandomForest {
   /// Free-form text stored with the forest (e.g. JSON naming the env and the observation
   /// variables of a detector, so that a caller can reject a forest trained for another env).
   const std::string& Metadata() const { return metadata_; }
+  /// Sets the text Metadata() returns and Save stores (at most 60,000 bytes).
   void SetMetadata(std::string text) { metadata_ = std::move(text); }
 
   /// Writes the forest to an HDF5 file (format in docs/forest.md), atomically: a temporary
@@ -108,7 +111,7 @@ class RandomForest {
 
 /// A parsed feature selector: keep the top `k` features, or the top `percent` % of them.
 struct FeatureSelector {
-  bool by_percent = false;
+  bool by_percent = false;  ///< top-pct (true) or top-k (false).
   int k = 0;             ///< "top-k:K" (K >= 1).
   double percent = 0.0;  ///< "top-pct:P" (0 < P <= 100).
 
