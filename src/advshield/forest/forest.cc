@@ -299,8 +299,8 @@ Tree FitTree(const Presorted& ps, std::span<const int> y, std::span<const double
           best_feature = f;
           best_lo = static_cast<uint32_t>(keys[best_pos - 1] >> 32);
           best_hi = static_cast<uint32_t>(keys[best_pos] >> 32);
+          std::swap(w.keys, w.best_keys);  // keep this feature's order for the partition
         }
-        if (improved) std::swap(w.keys, w.best_keys);
       }
       if (best_feature < 0) is_leaf = true;
     }
