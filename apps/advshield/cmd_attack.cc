@@ -47,11 +47,16 @@ int RunAttackCommand(AttackFlags& f) {
   const NominalTrajectory nominal = MakeNominal(*env, *policy, spec, f.request.options.seed, f.request.nominal_draws);
   Progress progress(f.request.method + " attack", AttackWorkUnits(f.request, nominal), !f.quiet);
   f.request.options.on_progress = [&progress](int64_t n) { progress.Tick(n); };
-  const AttackSet set = RunAttack(*env, *policy, spec, nominal, f.request);
+  const AttackRun run = RunAttack(*env, *policy, spec, nominal, f.request);
+  const AttackSet& set = run.set;
   progress.Finish();
 
   const std::string h5 = (std::filesystem::path(f.out) / ("attack_" + set.method + ".h5")).string();
   SaveAttackSet(set, h5);
+  if (run.stage1) {
+    SaveAttackSet(*run.stage1, (std::filesystem::path(f.out) / ("attack_" + set.method + "_all_dims.h5")).string());
+    WriteFileAtomic((std::filesystem::path(f.out) / "features.json").string(), FeaturesJson(run, f.request.features));
+  }
   const std::string metrics_path = (std::filesystem::path(f.out) / "metrics.json").string();
   nlohmann::json metrics = nlohmann::json::object();
   if (std::filesystem::exists(metrics_path)) {
@@ -62,10 +67,20 @@ int RunAttackCommand(AttackFlags& f) {
     }
   }
   metrics["attack_" + set.method] = nlohmann::json::parse(AttackMetricsJson(set));
+  if (run.stage1) metrics["attack_" + set.method + "_all_dims"] = nlohmann::json::parse(AttackMetricsJson(*run.stage1));
   WriteFileAtomic(metrics_path, metrics.dump(2) + "\n");
 
   fmt::print("{} attack on {} ({}), {} dims, nominal return {:.6g} after {} draw(s)\n", set.method, es.name,
              policy->Describe(), set.box.Dim(), nominal.ret, nominal.draws);
+  if (run.stage1) {
+    fmt::print("stage 1 (all {} dims): unsafe {}\n", run.stage1->box.Dim(),
+               FormatRate(run.stage1->UnsafeCount(), static_cast<int64_t>(run.stage1->evals.size())));
+    fmt::print("dim importance:");
+    for (int j = 0; j < run.stage1->box.Dim(); ++j) fmt::print(" {}={:.3f}", run.stage1->box.names[j], run.importance[j]);
+    fmt::print("\nstage 2 keeps:");
+    for (const auto& n : set.box.names) fmt::print(" {}", n);
+    fmt::print("\n");
+  }
   fmt::print("unsafe: {}  diverged: {}\nenv steps: {}  wall {:.2f} s  cpu {:.2f} s\nwrote {} and {}\n",
              FormatRate(set.UnsafeCount(), static_cast<int64_t>(set.evals.size())), set.DivergedCount(),
              set.env_steps, set.wall_seconds, set.cpu_seconds, h5, metrics_path);
@@ -91,6 +106,8 @@ RegisterCommand reg("attack", "Find natural adversarial states of a victim (rand
                           ->capture_default_str();
                       app.add_option("--initial", f->request.bo_initial, "BO: random initial points per state")
                           ->capture_default_str();
+                      app.add_option("--features", f->request.features,
+                                     "Two-stage attack keeping top-k:K or top-pct:P dims ranked by a random forest");
                       app.add_option("--horizon", f->request.options.horizon,
                                      "Rollout window H in steps (-1 = the remaining T - k)")
                           ->capture_default_str();

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 
+#include "advshield/attack/attack_runner.h"
 #include "advshield/attack/eps_search.h"
 #include "advshield/core/error.h"
 #include "advshield/envs/registry.h"
@@ -186,6 +187,43 @@ TEST(EpsSearch, StopsAtTheFirstEpsWhereEveryVictimFails) {
   EXPECT_EQ(s.unsafe, r.unsafe);
   o.step = 0.0;
   EXPECT_THROW(EpsSearch(*f.env, {f.policy.get()}, f.spec, f.env->Spec().default_filter, o), InputError);
+}
+
+}  // namespace
+}  // namespace advshield
+
+namespace advshield {
+namespace {
+
+TEST(FeatureSelection, RanksTheDimThatBreaksSafetyFirst) {
+  // Platoon with LQR and radius 0.4 on every dim: only the relative speed x2 (safe bound
+  // 0.35 < 0.4) can leave the safe set at once, so it must rank first and be kept.
+  auto env = MakeEnv("car-platoon-4");
+  const auto policy = ResolvePolicy("lqr", *env);
+  const Spec spec = Spec::Parse(env->Spec().default_spec, env->Spec().variables);
+  const NominalTrajectory nom = MakeNominal(*env, *policy, spec, 3);
+  AttackRequest r;
+  r.method = "random";
+  r.box = MakeBox(env->Spec(), env->Spec().default_filter, 0.4);
+  r.samples = 3000;
+  r.features = "top-k:1";
+  r.options.seed = 8;
+  r.options.threads = 2;
+  r.forest.n_trees = 30;
+  const AttackRun run = RunAttack(*env, *policy, spec, nom, r);
+  ASSERT_TRUE(run.stage1.has_value());
+  EXPECT_GT(run.stage1->UnsafeCount(), 0);
+  Eigen::Index best;
+  run.importance.maxCoeff(&best);
+  EXPECT_EQ(best, 2);
+  EXPECT_EQ(run.set.box.names, (Names{"x2"}));
+  EXPECT_NEAR(run.importance.sum(), 1.0, 1e-9);
+  // Attacking x2 alone finds unsafe states at least as often as attacking all dims.
+  EXPECT_GE(run.set.UnsafeCount() * 10, run.stage1->UnsafeCount() * 9);
+  r.features = "top-k:9";
+  EXPECT_THROW(RunAttack(*env, *policy, spec, nom, r), InputError);
+  r.features = "best-three";
+  EXPECT_THROW(RunAttack(*env, *policy, spec, nom, r), InputError);
 }
 
 }  // namespace

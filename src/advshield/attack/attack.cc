@@ -108,6 +108,10 @@ PerturbationBox MakeBoxFromInitialSet(const EnvSpec& spec, const Names& filter) 
   return box;
 }
 
+uint64_t AttackEvalRngSeed(uint64_t seed, int64_t i) {
+  return StreamSeed(seed ^ 0xA5A5A5A5ULL, static_cast<uint64_t>(i));
+}
+
 PerturbationEvaluator::PerturbationEvaluator(const Env& env, const Policy& policy, const Spec& spec,
                                              const NominalTrajectory& nominal, const PerturbationBox& box,
                                              const AttackOptions& options)
@@ -145,9 +149,6 @@ AttackEvaluation PerturbationEvaluator::Evaluate(int k, std::span<const double> 
 
 namespace {
 
-// Seed of the policy stream for evaluation i of an attack.
-uint64_t EvalRngSeed(uint64_t seed, int64_t i) { return StreamSeed(seed ^ 0xA5A5A5A5ULL, static_cast<uint64_t>(i)); }
-
 std::vector<std::unique_ptr<PerturbationEvaluator>> MakeEvaluators(int threads, const Env& env, const Policy& policy,
                                                                    const Spec& spec, const NominalTrajectory& nominal,
                                                                    const PerturbationBox& box,
@@ -183,7 +184,7 @@ AttackSet RandomAttack(const Env& env, const Policy& policy, const Spec& spec, c
     const int k = static_cast<int>(rng.Below(static_cast<uint64_t>(T)));
     auto& d = deltas[static_cast<size_t>(w)];
     for (int j = 0; j < box.Dim(); ++j) d[j] = rng.Uniform(-box.radius[j], box.radius[j]);
-    set.evals[static_cast<size_t>(i)] = evaluators[static_cast<size_t>(w)]->Evaluate(k, d, EvalRngSeed(options.seed, i));
+    set.evals[static_cast<size_t>(i)] = evaluators[static_cast<size_t>(w)]->Evaluate(k, d, AttackEvalRngSeed(options.seed, i));
     if (options.on_progress) options.on_progress(1);
   });
   for (const auto& e : set.evals) set.env_steps += e.steps;
@@ -213,7 +214,7 @@ void CompleteAttackSet(const Env& env, const Policy& policy, const Spec& spec, A
     const int64_t s = slot[static_cast<size_t>(i)];
     Trajectory* traj = (record && s >= 0) ? &rollouts[static_cast<size_t>(s)] : nullptr;
     const AttackEvaluation again = evaluators[static_cast<size_t>(w)]->Evaluate(
-        e.k, e.delta, EvalRngSeed(set.options.seed, i),
+        e.k, e.delta, AttackEvalRngSeed(set.options.seed, i),
         std::span<double>(set.perturbed_states.row(i).data(), static_cast<size_t>(es.StateDim())),
         std::span<double>(set.perturbed_obs.row(i).data(), static_cast<size_t>(es.ObsDim())), traj);
     ADVSHIELD_CHECK(again.robustness == e.robustness || (std::isnan(again.robustness) && std::isnan(e.robustness)),

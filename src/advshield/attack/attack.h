@@ -120,6 +120,9 @@ class PerturbationEvaluator {
   RolloutWorkspace work_;
 };
 
+/// Seed of the victim's random stream for evaluation number `i` (flat index) of an attack.
+uint64_t AttackEvalRngSeed(uint64_t seed, int64_t i);
+
 /// Random attack: `samples` draws of k uniform in [0, T) and delta uniform in the box; draw i
 /// uses the stream StreamSeed(options.seed, i).
 AttackSet RandomAttack(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,

@@ -1,5 +1,7 @@
 #include "advshield/attack/attack_runner.h"
 
+#include <nlohmann/json.hpp>
+
 #include "advshield/core/error.h"
 
 namespace advshield {
@@ -22,19 +24,78 @@ void ValidateAttackRequest(const AttackRequest& r, const EnvSpec& spec) {
     ThrowInput("--horizon {} must be -1 (the remaining steps) or a positive step count", r.options.horizon);
   }
   if (r.nominal_draws < 1) ThrowInput("--nominal-draws {} must be at least 1", r.nominal_draws);
+  if (!r.features.empty()) {
+    const forest::FeatureSelector sel = forest::ParseFeatureSelector(r.features);
+    if (!sel.by_percent && sel.k > r.box.Dim()) {
+      ThrowInput("--features {} keeps more dims than the filter has ({})", r.features, r.box.Dim());
+    }
+  }
 }
 
 int64_t AttackWorkUnits(const AttackRequest& r, const NominalTrajectory& nominal) {
-  if (r.method == "random") return r.samples;
-  const int64_t states = (nominal.Horizon() + r.stride - 1) / r.stride;
-  return states * r.bo_calls;
+  int64_t one = r.samples;
+  if (r.method != "random") one = ((nominal.Horizon() + r.stride - 1) / r.stride) * static_cast<int64_t>(r.bo_calls);
+  return r.features.empty() ? one : 2 * one;
 }
 
-AttackSet RunAttack(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
-                    const AttackRequest& r) {
-  ValidateAttackRequest(r, env.Spec());
+AttackSet RunAttackStage(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
+                         const AttackRequest& r) {
   if (r.method == "random") return RandomAttack(env, policy, spec, nominal, r.box, r.samples, r.options);
   ThrowInput("--method bo is not available in this build yet");
+}
+
+AttackRun RunAttack(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
+                    const AttackRequest& r) {
+  ValidateAttackRequest(r, env.Spec());
+  AttackRun run;
+  if (r.features.empty()) {
+    run.set = RunAttackStage(env, policy, spec, nominal, r);
+    return run;
+  }
+  run.stage1 = RunAttackStage(env, policy, spec, nominal, r);
+  const AttackSet& s1 = *run.stage1;
+  // Rank dims by how well the perturbation (in units of the radius) separates unsafe from safe.
+  const int d = r.box.Dim();
+  RowMat X(static_cast<Eigen::Index>(s1.evals.size()), d);
+  std::vector<int> y(s1.evals.size());
+  for (size_t i = 0; i < s1.evals.size(); ++i) {
+    for (int j = 0; j < d; ++j) X(static_cast<Eigen::Index>(i), j) = s1.evals[i].delta[j] / r.box.radius[j];
+    y[i] = s1.evals[i].unsafe ? 1 : 0;
+  }
+  forest::ForestOptions fo = r.forest;
+  fo.n_classes = 2;
+  fo.threads = r.options.threads;
+  const forest::RandomForest rf = forest::RandomForest::Fit(X, y, fo, r.options.seed);
+  run.importance = rf.FeatureImportances();
+  run.kept = forest::TopFeatures(run.importance, r.features);
+  AttackRequest second = r;
+  second.features.clear();
+  second.box.dims.clear();
+  second.box.names.clear();
+  second.box.radius.resize(static_cast<Eigen::Index>(run.kept.size()));
+  for (size_t j = 0; j < run.kept.size(); ++j) {
+    second.box.dims.push_back(r.box.dims[static_cast<size_t>(run.kept[j])]);
+    second.box.names.push_back(r.box.names[static_cast<size_t>(run.kept[j])]);
+    second.box.radius[static_cast<Eigen::Index>(j)] = r.box.radius[run.kept[j]];
+  }
+  run.set = RunAttackStage(env, policy, spec, nominal, second);
+  return run;
+}
+
+std::string FeaturesJson(const AttackRun& run, const std::string& selector) {
+  nlohmann::json j;
+  const AttackSet& s1 = *run.stage1;
+  j["selector"] = selector;
+  j["dims"] = s1.box.names;
+  j["importance"] = std::vector<double>(run.importance.data(), run.importance.data() + run.importance.size());
+  Names kept;
+  for (int k : run.kept) kept.push_back(s1.box.names[static_cast<size_t>(k)]);
+  j["kept"] = kept;
+  j["stage1_unsafe"] = s1.UnsafeCount();
+  j["stage1_evaluations"] = s1.evals.size();
+  j["stage2_unsafe"] = run.set.UnsafeCount();
+  j["stage2_evaluations"] = run.set.evals.size();
+  return j.dump(2) + "\n";
 }
 
 }  // namespace advshield

@@ -1,9 +1,11 @@
 // One entry point for every attack method, shared by the CLI and the pipeline.
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "advshield/attack/attack.h"
+#include "advshield/forest/forest.h"
 
 namespace advshield {
 
@@ -17,14 +19,35 @@ struct AttackRequest {
   int bo_calls = 40;        ///< BO evaluations per attacked state (paper: 40).
   int bo_initial = 10;      ///< BO random initial points per state (paper: 10).
   int nominal_draws = 100;  ///< Initial states to try for a safe nominal trajectory.
+  /// Two-stage attack when set: "top-k:K" or "top-pct:P" dims kept after ranking the stage-1
+  /// attack's perturbations with a random forest (method.md "Feature selection").
+  std::string features;
+  forest::ForestOptions forest;  ///< Forest of the feature ranking (class_weight balanced by default).
+  AttackRequest() { forest.class_weight = forest::ClassWeight::kBalanced; }
 };
+
+/// Outcome of RunAttack: the attack set and, for a two-stage attack, the stage-1 attack on
+/// every filtered dim with the importance of each dim.
+struct AttackRun {
+  AttackSet set;                   ///< Final attack (stage 2 when features are selected).
+  std::optional<AttackSet> stage1; ///< Attack on all filtered dims (two-stage only).
+  Vec importance;                  ///< MDI importance per filtered dim (two-stage only).
+  std::vector<int> kept;           ///< Indices into the stage-1 box of the dims kept.
+};
+
+/// Runs one stage: the request's method on the request's box.
+AttackSet RunAttackStage(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
+                         const AttackRequest& request);
+
+/// features.json content of a two-stage run: dims, importance, kept dims, selector.
+std::string FeaturesJson(const AttackRun& run, const std::string& selector);
 
 /// Checks the request against the env; throws InputError naming the bad value.
 void ValidateAttackRequest(const AttackRequest& request, const EnvSpec& spec);
-/// Units of work RunAttack reports through options.on_progress (evaluations).
+/// Units of work RunAttack reports through options.on_progress (evaluations, both stages).
 int64_t AttackWorkUnits(const AttackRequest& request, const NominalTrajectory& nominal);
-/// Runs the requested attack from `nominal`.
-AttackSet RunAttack(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
+/// Runs the requested attack from `nominal` (one or two stages).
+AttackRun RunAttack(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
                     const AttackRequest& request);
 
 }  // namespace advshield

@@ -13,6 +13,8 @@ using Vec = Eigen::VectorXd;   ///< Column vector of doubles.
 using Mat = Eigen::MatrixXd;   ///< Column-major matrix of doubles.
 using VecF = Eigen::VectorXf;  ///< Column vector of floats (policy inference).
 using MatF = Eigen::MatrixXf;  ///< Column-major matrix of floats.
+/// Row-major matrix of doubles: one row per sample or time step.
+using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 /// Axis-aligned box [low, high] in R^n (inclusive bounds; +-inf allowed).
 struct Box {

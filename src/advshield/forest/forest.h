@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "advshield/core/types.h"
-#include "advshield/rollout/rollout.h"  // RowMat
+#include "advshield/core/types.h"
 
 namespace advshield::forest {
 

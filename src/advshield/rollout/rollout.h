@@ -13,9 +13,6 @@
 
 namespace advshield {
 
-/// Row-major matrix: one row per time step.
-using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-
 /// Per-step records of one episode. Row t of states/obs/robustness is the state before
 /// step t (row 0 = start state, last row = final state): steps + 1 rows; actions and
 /// rewards have `steps` rows.
