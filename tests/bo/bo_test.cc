@@ -1,0 +1,170 @@
+#include "advshield/bo/bo.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "advshield/bo/test_functions.h"
+#include "advshield/core/error.h"
+
+namespace advshield::bo {
+namespace {
+
+Objective Wrap(const TestFunction& t) {
+  return [&t](std::span<const double> x) { return t(x); };
+}
+
+TEST(Minimize, FindsTheBraninMinimumForMostSeeds) {
+  const TestFunction branin = MakeTestFunction("branin");
+  int hits = 0;
+  for (uint64_t seed = 0; seed < 10; ++seed) {
+    const BoResult r = Minimize(Wrap(branin), branin.low, branin.high, BoOptions{}, seed);
+    ASSERT_EQ(r.evaluations.size(), 40u);
+    ASSERT_GE(r.best, 0);
+    const double best = r.evaluations[r.best].y;
+    EXPECT_GE(best, branin.optimum - 1e-9);
+    hits += best - branin.optimum < 1e-2 ? 1 : 0;
+  }
+  EXPECT_GE(hits, 7);
+}
+
+TEST(Minimize, IsDeterministicForASeedAndSharesInitialPointsWithRandomSearch) {
+  const TestFunction h6 = MakeTestFunction("hartmann6");
+  BoOptions o;
+  o.n_calls = 14;
+  o.n_candidates = 2000;
+  const BoResult a = Minimize(Wrap(h6), h6.low, h6.high, o, 42);
+  const BoResult b = Minimize(Wrap(h6), h6.low, h6.high, o, 42);
+  const BoResult c = Minimize(Wrap(h6), h6.low, h6.high, o, 43);
+  const BoResult rnd = MinimizeRandom(Wrap(h6), h6.low, h6.high, 14, 42);
+  ASSERT_EQ(a.evaluations.size(), 14u);
+  for (size_t i = 0; i < a.evaluations.size(); ++i) {
+    EXPECT_EQ(a.evaluations[i].x, b.evaluations[i].x) << i;
+    EXPECT_EQ(a.evaluations[i].y, b.evaluations[i].y) << i;
+    EXPECT_EQ(a.evaluations[i].y, h6(std::span<const double>(a.evaluations[i].x.data(), 6)));
+    EXPECT_TRUE((a.evaluations[i].x.array() >= h6.low.array()).all() &&
+                (a.evaluations[i].x.array() <= h6.high.array()).all());
+    if (i < 10) {
+      EXPECT_EQ(a.evaluations[i].x, rnd.evaluations[i].x) << i;
+    }
+  }
+  EXPECT_NE(a.evaluations[0].x, c.evaluations[0].x);
+  EXPECT_NE(a.evaluations[12].x, rnd.evaluations[12].x);
+  EXPECT_GT(a.likelihood_evaluations, 0);
+  EXPECT_GT(a.acquisition_evaluations, 0);
+  EXPECT_GT(a.cpu_seconds, 0.0);
+}
+
+TEST(Minimize, BestIndexIsTheMinimum) {
+  const TestFunction branin = MakeTestFunction("branin");
+  const BoResult r = MinimizeRandom(Wrap(branin), branin.low, branin.high, 50, 3);
+  int best = 0;
+  for (int i = 1; i < 50; ++i) best = r.evaluations[i].y < r.evaluations[best].y ? i : best;
+  EXPECT_EQ(r.best, best);
+}
+
+TEST(Minimize, SurvivesNonFiniteObjectiveValues) {
+  // A "diverging simulation": NaN on one half of the box, +inf on a strip, Branin elsewhere.
+  const TestFunction branin = MakeTestFunction("branin");
+  int calls = 0;
+  auto f = [&](std::span<const double> x) {
+    ++calls;
+    if (x[0] > 5.0) return std::numeric_limits<double>::quiet_NaN();
+    if (x[1] > 13.0) return std::numeric_limits<double>::infinity();
+    if (x[1] < 0.5) return -std::numeric_limits<double>::infinity();
+    return branin(x);
+  };
+  BoOptions o;
+  o.n_calls = 25;
+  o.n_candidates = 2000;
+  const BoResult r = Minimize(f, branin.low, branin.high, o, 7);
+  EXPECT_EQ(calls, 25);
+  ASSERT_EQ(r.evaluations.size(), 25u);
+  ASSERT_GE(r.best, 0);
+  EXPECT_FALSE(std::isnan(r.evaluations[r.best].y));
+  // All values non-finite: still runs to completion.
+  const BoResult all_nan =
+      Minimize([](std::span<const double>) { return std::nan(""); }, branin.low, branin.high, o, 7);
+  EXPECT_EQ(all_nan.evaluations.size(), 25u);
+}
+
+TEST(Minimize, CallbackStopsEarly) {
+  const TestFunction branin = MakeTestFunction("branin");
+  int seen = 0;
+  const BoResult r = Minimize(Wrap(branin), branin.low, branin.high, BoOptions{}, 1,
+                              [&](const Evaluation& e, int i) {
+                                EXPECT_EQ(i, seen);
+                                EXPECT_EQ(e.x.size(), 2);
+                                ++seen;
+                                return i < 11;
+                              });
+  EXPECT_EQ(seen, 12);
+  EXPECT_EQ(r.evaluations.size(), 12u);
+}
+
+TEST(Minimize, AvoidDuplicatesNeverRepeatsAPoint) {
+  // A function with a flat plateau, where plain EI tends to re-propose the same point.
+  auto f = [](std::span<const double> x) { return std::max(0.0, x[0] - 0.2) + 0.0 * x[1]; };
+  BoOptions o;
+  o.n_calls = 25;
+  o.n_candidates = 1000;
+  o.avoid_duplicates = true;
+  o.duplicate_tol = 1e-3;
+  const Vec low = Vec::Zero(2), high = Vec::Ones(2);
+  const BoResult r = Minimize(f, low, high, o, 2);
+  for (size_t i = 0; i < r.evaluations.size(); ++i) {
+    for (size_t k = 0; k < i; ++k) {
+      EXPECT_GE((r.evaluations[i].x - r.evaluations[k].x).cwiseAbs().maxCoeff(), 1e-3) << i << " " << k;
+    }
+  }
+}
+
+TEST(Minimize, WarmStartedHyperParametersStillFindBranin) {
+  const TestFunction branin = MakeTestFunction("branin");
+  BoOptions o;
+  o.warm_start_hyper = true;
+  o.n_hyper_restarts = 0;
+  int hits = 0;
+  for (uint64_t seed = 0; seed < 5; ++seed) {
+    const BoResult r = Minimize(Wrap(branin), branin.low, branin.high, o, seed);
+    hits += r.evaluations[r.best].y - branin.optimum < 1e-2 ? 1 : 0;
+  }
+  EXPECT_GE(hits, 3);
+}
+
+void ExpectInputError(const std::function<void()>& fn, const std::string& fragment) {
+  try {
+    fn();
+    ADD_FAILURE() << "no InputError; expected one mentioning '" << fragment << "'";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+  }
+}
+
+TEST(Minimize, RejectsBadOptionsNamingTheValue) {
+  auto f = [](std::span<const double> x) { return x[0]; };
+  const Vec low = Vec::Zero(2), high = Vec::Ones(2);
+  auto run = [&](BoOptions o, Vec lo, Vec hi) { return [=] { Minimize(f, lo, hi, o, 0); }; };
+  BoOptions o;
+  o.n_calls = 5;
+  ExpectInputError(run(o, low, high), "n_calls 5 is below n_initial 10");
+  o = {};
+  o.n_initial = 0;
+  ExpectInputError(run(o, low, high), "n_initial 0");
+  o = {};
+  o.xi = -0.1;
+  ExpectInputError(run(o, low, high), "xi -0.1");
+  o = {};
+  o.n_candidates = 0;
+  ExpectInputError(run(o, low, high), "n_candidates 0");
+  ExpectInputError(run({}, Vec{{0.0, 1.0}}, Vec{{1.0, 1.0}}), "dimension 1 has low 1 >= high 1");
+  ExpectInputError(run({}, Vec{{0.0, -INFINITY}}, Vec{{1.0, 1.0}}), "non-finite");
+  ExpectInputError(run({}, Vec(0), Vec(0)), "dimension 0");
+  ExpectInputError(run({}, Vec::Zero(2), Vec::Ones(3)), "2 lower and 3 upper");
+  ExpectInputError([&] { MinimizeRandom(f, low, high, 0, 0); }, "n_calls 0");
+}
+
+}  // namespace
+}  // namespace advshield::bo
