@@ -23,6 +23,7 @@ using NloptPtr = std::unique_ptr<std::remove_pointer_t<nlopt_opt>, NloptDeleter>
 
 struct RefineContext {
   Gp* gp;
+  nlopt_opt opt;
   double y_best;
   double xi;
   Vec best_x;
@@ -35,7 +36,14 @@ double NegEi(unsigned n, const double* x, double* grad, void* data) {
   const double ei = ExpectedImprovementAt(*c->gp, std::span<const double>(x, n), c->y_best, c->xi, grad);
   ++c->evaluations;
   if (grad) {
-    for (unsigned j = 0; j < n; ++j) grad[j] = -grad[j];
+    // Negate, and apply scipy's stopping test max |projected gradient| <= pgtol = 1e-5 on [0, 1]^d.
+    double pg = 0.0;
+    for (unsigned j = 0; j < n; ++j) {
+      grad[j] = -grad[j];
+      const double gj = grad[j] < 0.0 ? std::max(x[j] - 1.0, grad[j]) : std::min(x[j], grad[j]);
+      pg = std::max(pg, std::abs(gj));
+    }
+    if (pg <= 1e-5) nlopt_force_stop(c->opt);
   }
   if (-ei < c->best) {
     c->best = -ei;
@@ -149,7 +157,7 @@ Proposal MaximizeEi(Gp& gp, double y_best, const AcquisitionOptions& o, Rng& rng
   Vec x(d);
   std::vector<std::pair<double, Vec>> results;
   for (int i = 0; i < found; ++i) {
-    RefineContext ctx{&gp, y_best, o.xi, top_u.col(i), -top_ei[i], 0};
+    RefineContext ctx{&gp, opt.get(), y_best, o.xi, top_u.col(i), -top_ei[i], 0};
     nlopt_set_min_objective(opt.get(), NegEi, &ctx);
     x = top_u.col(i);
     double f = 0.0;

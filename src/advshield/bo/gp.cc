@@ -40,6 +40,46 @@ void ProfileInPlace(Kernel kernel, double amp, A&& r2, B&& r) {
   }
 }
 
+// m(r) and h(r) = -m'(r)/r of every squared distance in r2 (vectorised); e is scratch.
+template <typename A, typename M, typename H, typename E>
+void ProfileArrays(Kernel kernel, const A& r2, M&& m, H&& h, E&& e) {
+  switch (kernel) {
+    case Kernel::kMatern52:
+      m = r2.sqrt();  // r
+      e = (-kSqrt5 * m).exp();
+      h = (5.0 / 3.0) * (1.0 + kSqrt5 * m) * e;
+      m = (1.0 + kSqrt5 * m + (5.0 / 3.0) * r2) * e;
+      break;
+    case Kernel::kMatern32:
+      m = r2.sqrt();
+      e = (-kSqrt3 * m).exp();
+      h = 3.0 * e;
+      m = (1.0 + kSqrt3 * m) * e;
+      break;
+    case Kernel::kRbf:
+      m = (-0.5 * r2).exp();
+      h = m;
+      break;
+  }
+}
+
+// inv = L^-1 for a lower-triangular L (n x n), by column-oriented forward substitution on the
+// identity that skips the known zeros (n^3/6 multiply-adds).
+template <typename L>
+void InvertLower(const L& l, Vec* dinv, Mat* inv) {
+  const Eigen::Index n = l.rows();
+  *dinv = l.diagonal().cwiseInverse();  // n divisions instead of n^2 / 2
+  inv->setZero();
+  for (Eigen::Index j = 0; j < n; ++j) {
+    auto x = inv->col(j);
+    x[j] = (*dinv)[j];
+    for (Eigen::Index k = j; k + 1 < n; ++k) {
+      x.segment(k + 1, n - k - 1) -= x[k] * l.col(k).segment(k + 1, n - k - 1);
+      x[k + 1] *= (*dinv)[k + 1];
+    }
+  }
+}
+
 }  // namespace
 
 const char* KernelName(Kernel kernel) {
@@ -127,6 +167,7 @@ void Gp::SetData(const Eigen::Ref<const Mat>& u, const Eigen::Ref<const Vec>& y)
   w_h_.resize(pairs);
   w_g_.resize(pairs);
   w_gl_.resize(d_);
+  w_dinv_.resize(n_);
   w_k_.resize(n_, n_);
   w_linv_.resize(n_, n_);
   w_kinv_.resize(n_, n_);
@@ -157,7 +198,7 @@ double Gp::LogMarginalLikelihood(const Vec& theta, Vec* grad) {
 
   // Squared scaled distances of all pairs, then the correlations m and h = -m'/r.
   w_r2_.noalias() = pair_sq_ * w_gl_;
-  for (int p = 0; p < pairs; ++p) KernelProfile(options_.kernel, std::sqrt(w_r2_[p]), &w_m_[p], &w_h_[p]);
+  ProfileArrays(options_.kernel, w_r2_.array(), w_m_.array(), w_h_.array(), w_g_.array());
   w_k_.diagonal().setConstant(amp + noise + options_.alpha);
   for (int p = 0; p < pairs; ++p) w_k_(pair_a_[p], pair_b_[p]) = amp * w_m_[p];
   w_llt_.compute(w_k_);  // reads the lower triangle only
@@ -172,9 +213,10 @@ double Gp::LogMarginalLikelihood(const Vec& theta, Vec* grad) {
   if (!grad) return lml;
 
   // d lml / d theta_k = 0.5 tr((alpha alpha^T - K^-1) dK/dtheta_k).
-  w_linv_.setIdentity();
-  w_llt_.matrixL().solveInPlace(w_linv_);
-  w_kinv_.noalias() = w_linv_.transpose() * w_linv_;
+  // K^-1 = L^-T L^-1; only its lower triangle is needed: Kinv_ab = sum_{k >= a} Linv_ka Linv_kb (a >= b).
+  InvertLower(l, &w_dinv_, &w_linv_);
+  w_kinv_.setZero();
+  w_kinv_.selfadjointView<Eigen::Lower>().rankUpdate(w_linv_.transpose());
   grad->resize(NumHyper());
   double diag_w = 0.0;
   for (int a = 0; a < n_; ++a) diag_w += w_alpha_[a] * w_alpha_[a] - w_kinv_(a, a);
@@ -199,8 +241,22 @@ double Gp::LogMarginalLikelihood(const Vec& theta, Vec* grad) {
 
 namespace {
 
+// scipy L-BFGS-B's stopping test: max_i |projected gradient_i| <= pgtol.
+double ProjectedGradientNorm(unsigned n, const double* x, const double* g, const double* lo, const double* hi) {
+  double m = 0.0;
+  for (unsigned i = 0; i < n; ++i) {
+    const double gi = g[i] < 0.0 ? std::max(x[i] - hi[i], g[i]) : std::min(x[i] - lo[i], g[i]);
+    m = std::max(m, std::abs(gi));
+  }
+  return m;
+}
+
 struct FitContext {
   Gp* gp;
+  nlopt_opt opt;
+  const double* lo;
+  const double* hi;
+  double pgtol;
   Vec theta;
   Vec grad;
   Vec best_theta;
@@ -223,6 +279,7 @@ double NegLml(unsigned n, const double* x, double* grad, void* data) {
   }
   if (grad) {
     for (unsigned i = 0; i < n; ++i) grad[i] = -c->grad[i];
+    if (ProjectedGradientNorm(n, x, grad, c->lo, c->hi) <= c->pgtol) nlopt_force_stop(c->opt);
   }
   return -lml;
 }
@@ -238,7 +295,8 @@ double Gp::Fit(const std::vector<Vec>& starts, int* evaluations) {
   nlopt_set_maxeval(opt.get(), options_.fit_maxeval);
   nlopt_set_ftol_rel(opt.get(), options_.fit_ftol_rel);
   nlopt_set_vector_storage(opt.get(), 10);
-  FitContext ctx{this, Vec(p), Vec(p), Vec(), -std::numeric_limits<double>::infinity(), 0};
+  FitContext ctx{this, opt.get(), lower_.data(), upper_.data(), options_.fit_pgtol, Vec(p), Vec(p), Vec(),
+                 -std::numeric_limits<double>::infinity(), 0};
   nlopt_set_min_objective(opt.get(), NegLml, &ctx);
   Vec x(p);
   for (const Vec& s : starts) {
@@ -279,7 +337,9 @@ bool Gp::ComputePosterior() {
   }
   ADVSHIELD_CHECK(llt_.info() == Eigen::Success, "GP kernel matrix is not positive definite after jitter");
   alpha_ = llt_.solve(y_);
-  kinv_ = llt_.solve(Mat::Identity(n_, n_));
+  linv_ = Mat::Identity(n_, n_);
+  llt_.matrixL().solveInPlace(linv_);
+  kinv_.noalias() = linv_.transpose() * linv_;
   return clean;
 }
 
@@ -336,9 +396,9 @@ void Gp::PredictBlock(const Eigen::Ref<const Mat>& c, Eigen::Ref<Vec> mu, Eigen:
   ProfileInPlace(options_.kernel, amp_, k.array(), tmp.array());
   mu.head(rows).noalias() = k * alpha_;
   mu.head(rows).array() = y_mean_ + y_std_ * mu.head(rows).array();
-  tmp.noalias() = k * kinv_;
-  sigma.head(rows).array() =
-      y_std_ * (amp_ - (k.array() * tmp.array()).rowwise().sum()).max(0.0).sqrt();
+  // k^T K^-1 k = |L^-1 k|^2: one triangular product (half the flops of k K^-1).
+  tmp.noalias() = k * linv_.transpose().triangularView<Eigen::Upper>();
+  sigma.head(rows).array() = y_std_ * (amp_ - tmp.rowwise().squaredNorm().array()).max(0.0).sqrt();
 }
 
 }  // namespace advshield::bo

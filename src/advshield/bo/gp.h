@@ -43,6 +43,7 @@ struct GpOptions {
   double noise_high = 1e5;
   int fit_maxeval = 15000;      ///< Evaluation cap of each L-BFGS run of the likelihood fit.
   double fit_ftol_rel = 2.220446049250313e-09;  ///< scipy's factr = 1e7 times machine epsilon.
+  double fit_pgtol = 1e-5;      ///< Stop when the projected gradient's max-norm is below this (scipy pgtol).
 };
 
 /// A GP posterior over d-dimensional inputs u in [0,1]^d.
@@ -74,7 +75,8 @@ class Gp {
   /// `grad` is non-null (resized to NumHyper()). Returns -inf when K is not positive definite.
   double LogMarginalLikelihood(const Vec& theta, Vec* grad);
 
-  /// Maximises the log marginal likelihood with one bounded L-BFGS run (NLopt LD_LBFGS) from each
+  /// Maximises the log marginal likelihood with one bounded L-BFGS run (NLopt LD_LBFGS, stopped by
+  /// scipy's tests: relative decrease fit_ftol_rel or projected gradient fit_pgtol) from each
   /// start (clipped to the bounds); keeps the best theta and computes the posterior. Returns the
   /// best log marginal likelihood. `evaluations` (optional) receives the likelihood evaluations.
   double Fit(const std::vector<Vec>& starts, int* evaluations = nullptr);
@@ -129,10 +131,11 @@ class Gp {
   Vec inv_l2_;       // 1 / l_j^2
   Eigen::LLT<Mat> llt_;
   Vec alpha_;        // K^-1 y (standardised)
+  Mat linv_;         // L^-1 (lower triangular), K = L L^T
   Mat kinv_;         // K^-1
 
   // Work buffers of the likelihood.
-  Vec w_r2_, w_m_, w_h_, w_g_, w_alpha_, w_gl_;
+  Vec w_r2_, w_m_, w_h_, w_g_, w_alpha_, w_gl_, w_dinv_;
   Mat w_k_, w_linv_, w_kinv_;
   Eigen::LLT<Mat> w_llt_;
   // Work buffers of the predictions.
