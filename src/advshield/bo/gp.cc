@@ -63,20 +63,20 @@ void ProfileArrays(Kernel kernel, const A& r2, M&& m, H&& h, E&& e) {
   }
 }
 
-// inv = L^-1 for a lower-triangular L (n x n), by column-oriented forward substitution on the
-// identity that skips the known zeros (n^3/6 multiply-adds).
+// m = L^-T (upper triangular) for a lower-triangular L (n x n), one column at a time:
+// column i = (e_i - m(0:i, 0:i) L(i, 0:i)^T) / L_ii. Each column is one matrix-vector product, so
+// there is no long chain of dependent operations (unlike column-wise forward substitution).
 template <typename L>
-void InvertLower(const L& l, Vec* dinv, Mat* inv) {
+void InvertLowerTransposed(const L& l, Vec* dinv, Mat* m) {
   const Eigen::Index n = l.rows();
-  *dinv = l.diagonal().cwiseInverse();  // n divisions instead of n^2 / 2
-  inv->setZero();
-  for (Eigen::Index j = 0; j < n; ++j) {
-    auto x = inv->col(j);
-    x[j] = (*dinv)[j];
-    for (Eigen::Index k = j; k + 1 < n; ++k) {
-      x.segment(k + 1, n - k - 1) -= x[k] * l.col(k).segment(k + 1, n - k - 1);
-      x[k + 1] *= (*dinv)[k + 1];
+  *dinv = l.diagonal().cwiseInverse();
+  m->setZero();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (i > 0) {
+      m->col(i).head(i).noalias() = m->topLeftCorner(i, i) * l.row(i).head(i).transpose();
+      m->col(i).head(i) *= -(*dinv)[i];
     }
+    (*m)(i, i) = (*dinv)[i];
   }
 }
 
@@ -214,9 +214,9 @@ double Gp::LogMarginalLikelihood(const Vec& theta, Vec* grad) {
 
   // d lml / d theta_k = 0.5 tr((alpha alpha^T - K^-1) dK/dtheta_k).
   // K^-1 = L^-T L^-1; only its lower triangle is needed: Kinv_ab = sum_{k >= a} Linv_ka Linv_kb (a >= b).
-  InvertLower(l, &w_dinv_, &w_linv_);
+  InvertLowerTransposed(l, &w_dinv_, &w_linv_);  // w_linv_ = L^-T
   w_kinv_.setZero();
-  w_kinv_.selfadjointView<Eigen::Lower>().rankUpdate(w_linv_.transpose());
+  w_kinv_.selfadjointView<Eigen::Lower>().rankUpdate(w_linv_);
   grad->resize(NumHyper());
   double diag_w = 0.0;
   for (int a = 0; a < n_; ++a) diag_w += w_alpha_[a] * w_alpha_[a] - w_kinv_(a, a);
