@@ -47,6 +47,7 @@ struct BenchBoFlags {
   std::string method = "bo";
   int candidates = 10000;
   int acq_restarts = 5;
+  int acq_maxiter = 20;
   int hyper_restarts = 2;
   double xi = 0.01;
   std::string noise = "gaussian";
@@ -84,6 +85,7 @@ int RunBenchBo(const BenchBoFlags& f) {
   o.xi = f.xi;
   o.n_candidates = f.candidates;
   o.n_acq_restarts = f.acq_restarts;
+  o.acq_maxiter = f.acq_maxiter;
   o.n_hyper_restarts = f.hyper_restarts;
   o.kernel = bo::ParseKernel(f.kernel);
   o.warm_start_hyper = f.warm_start;
@@ -146,6 +148,7 @@ int RunBenchBo(const BenchBoFlags& f) {
     j["options"] = {{"xi", o.xi},
                     {"candidates", o.n_candidates},
                     {"acq_restarts", o.n_acq_restarts},
+                    {"acq_maxiter", o.acq_maxiter},
                     {"hyper_restarts", o.n_hyper_restarts},
                     {"noise", f.noise},
                     {"kernel", f.kernel},
@@ -184,6 +187,7 @@ RegisterBenchCommand reg_bo("bo", "Bayesian optimisation (or random search) on a
   app.add_option("--candidates", f->candidates, "Acquisition candidates per iteration")->capture_default_str();
   app.add_option("--acq-restarts", f->acq_restarts, "L-BFGS refinements of the best candidates")
       ->capture_default_str();
+  app.add_option("--acq-maxiter", f->acq_maxiter, "Iteration budget of each refinement")->capture_default_str();
   app.add_option("--hyper-restarts", f->hyper_restarts, "Extra random starts of the likelihood fit")
       ->capture_default_str();
   app.add_option("--xi", f->xi, "EI exploration margin (original y units)")->capture_default_str();
