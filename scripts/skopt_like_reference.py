@@ -4,7 +4,7 @@ parts skopt uses (scikit-learn's GaussianProcessRegressor and scipy's fmin_l_bfg
 /work/shared/specs/bo-skopt-reference.md. skopt itself is not installable on this machine; this
 script gives a like-for-like quality and CPU-time reference for `advshield bench bo`.
 
-Usage: /usr/bin/python3 scripts/skopt_like_reference.py branin|hartmann6 SEEDS [CALLS] [INITIAL]
+Usage: /usr/bin/python3 scripts/skopt_like_reference.py branin|hartmann6 SEEDS [CALLS] [INITIAL] [SEED_BASE]
 Prints one line per seed (best value, CPU seconds) and the median and quartiles."""
 import sys
 import time
@@ -118,9 +118,10 @@ def main():
     name, seeds = sys.argv[1], int(sys.argv[2])
     calls = int(sys.argv[3]) if len(sys.argv) > 3 else 40
     initial = int(sys.argv[4]) if len(sys.argv) > 4 else 10
+    base = int(sys.argv[5]) if len(sys.argv) > 5 else 0
     func, low, high, opt = FUNCS[name]
     best, cpu = [], []
-    for s in range(seeds):
+    for s in range(base, base + seeds):
         t0 = time.process_time()
         b = gp_minimize(func, low, high, calls, initial, s)
         cpu.append(time.process_time() - t0)

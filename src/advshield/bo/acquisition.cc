@@ -35,19 +35,21 @@ double NegEi(unsigned n, const double* x, double* grad, void* data) {
   auto* c = static_cast<RefineContext*>(data);
   const double ei = ExpectedImprovementAt(*c->gp, std::span<const double>(x, n), c->y_best, c->xi, grad);
   ++c->evaluations;
+  // scipy tests max |projected gradient| <= pgtol = 1e-5 at its iterates (the start and accepted
+  // points), never at line-search trials; here: at the start and at every new best point.
+  const bool iterate = c->evaluations == 1 || -ei < c->best;
+  if (-ei < c->best) {
+    c->best = -ei;
+    c->best_x = Eigen::Map<const Vec>(x, n);
+  }
   if (grad) {
-    // Negate, and apply scipy's stopping test max |projected gradient| <= pgtol = 1e-5 on [0, 1]^d.
     double pg = 0.0;
     for (unsigned j = 0; j < n; ++j) {
       grad[j] = -grad[j];
       const double gj = grad[j] < 0.0 ? std::max(x[j] - 1.0, grad[j]) : std::min(x[j], grad[j]);
       pg = std::max(pg, std::abs(gj));
     }
-    if (pg <= 1e-5) nlopt_force_stop(c->opt);
-  }
-  if (-ei < c->best) {
-    c->best = -ei;
-    c->best_x = Eigen::Map<const Vec>(x, n);
+    if (iterate && pg <= 1e-5) nlopt_force_stop(c->opt);
   }
   return -ei;
 }

@@ -262,6 +262,7 @@ struct FitContext {
   Vec best_theta;
   double best = -std::numeric_limits<double>::infinity();
   int evaluations = 0;
+  double run_best = -std::numeric_limits<double>::infinity();  // best of the current L-BFGS run
 };
 
 double NegLml(unsigned n, const double* x, double* grad, void* data) {
@@ -273,13 +274,17 @@ double NegLml(unsigned n, const double* x, double* grad, void* data) {
     if (grad) std::fill(grad, grad + n, 0.0);
     return 1e30;
   }
+  // scipy's projected-gradient test applies to its iterates, not to line-search trials: test
+  // only points that improve on the best seen in this run (the start always does).
+  const bool iterate = lml > c->run_best;
+  c->run_best = std::max(c->run_best, lml);
   if (lml > c->best) {
     c->best = lml;
     c->best_theta = c->theta;
   }
   if (grad) {
     for (unsigned i = 0; i < n; ++i) grad[i] = -c->grad[i];
-    if (ProjectedGradientNorm(n, x, grad, c->lo, c->hi) <= c->pgtol) nlopt_force_stop(c->opt);
+    if (iterate && ProjectedGradientNorm(n, x, grad, c->lo, c->hi) <= c->pgtol) nlopt_force_stop(c->opt);
   }
   return -lml;
 }
@@ -302,6 +307,7 @@ double Gp::Fit(const std::vector<Vec>& starts, int* evaluations) {
   for (const Vec& s : starts) {
     ADVSHIELD_CHECK(s.size() == p);
     x = s.cwiseMax(lower_).cwiseMin(upper_);
+    ctx.run_best = -std::numeric_limits<double>::infinity();
     double f = 0.0;
     nlopt_optimize(opt.get(), x.data(), &f);  // failures leave ctx.best from the evaluations seen
   }
@@ -367,8 +373,11 @@ void Gp::Predict(std::span<const double> u, double* mu, double* sigma, double* d
     }
   }
   *mu = y_mean_ + y_std_ * p_k_.dot(alpha_);
-  p_q_.noalias() = kinv_ * p_k_;
-  const double var = amp_ - p_k_.dot(p_q_);
+  // k^T K^-1 k as |L^-1 k|^2 (as in PredictBlock): with c near 1000 and close points, the
+  // explicit-inverse form loses the small difference c - k^T K^-1 k to cancellation.
+  p_tmp_.noalias() = linv_.triangularView<Eigen::Lower>() * p_k_;
+  const double var = amp_ - p_tmp_.squaredNorm();
+  if (grads) p_q_.noalias() = linv_.transpose().triangularView<Eigen::Upper>() * p_tmp_;  // K^-1 k
   const double sd = var > 0.0 ? std::sqrt(var) : 0.0;
   *sigma = y_std_ * sd;
   if (!grads) return;
