@@ -345,7 +345,6 @@ bool Gp::ComputePosterior() {
   alpha_ = llt_.solve(y_);
   linv_ = Mat::Identity(n_, n_);
   llt_.matrixL().solveInPlace(linv_);
-  kinv_.noalias() = linv_.transpose() * linv_;
   return clean;
 }
 

@@ -132,7 +132,6 @@ class Gp {
   Eigen::LLT<Mat> llt_;
   Vec alpha_;        // K^-1 y (standardised)
   Mat linv_;         // L^-1 (lower triangular), K = L L^T
-  Mat kinv_;         // K^-1
 
   // Work buffers of the likelihood.
   Vec w_r2_, w_m_, w_h_, w_g_, w_alpha_, w_gl_, w_dinv_;
