@@ -105,20 +105,24 @@ TEST(Minimize, CallbackStopsEarly) {
 }
 
 TEST(Minimize, AvoidDuplicatesNeverRepeatsAPoint) {
-  // A function with a flat plateau, where plain EI tends to re-propose the same point.
-  auto f = [](std::span<const double> x) { return std::max(0.0, x[0] - 0.2) + 0.0 * x[1]; };
+  // A linear function: its minimum is the corner (0, 0), where plain EI (with the fitted noise,
+  // sigma > 0 at evaluated points) re-proposes an evaluated point for this seed.
+  auto f = [](std::span<const double> x) { return x[0] + x[1]; };
+  auto count_duplicates = [](const BoResult& r) {
+    int dups = 0;
+    for (size_t i = 0; i < r.evaluations.size(); ++i) {
+      for (size_t k = 0; k < i; ++k) dups += (r.evaluations[i].x - r.evaluations[k].x).cwiseAbs().maxCoeff() < 1e-3;
+    }
+    return dups;
+  };
   BoOptions o;
   o.n_calls = 25;
   o.n_candidates = 1000;
-  o.avoid_duplicates = true;
   o.duplicate_tol = 1e-3;
   const Vec low = Vec::Zero(2), high = Vec::Ones(2);
-  const BoResult r = Minimize(f, low, high, o, 2);
-  for (size_t i = 0; i < r.evaluations.size(); ++i) {
-    for (size_t k = 0; k < i; ++k) {
-      EXPECT_GE((r.evaluations[i].x - r.evaluations[k].x).cwiseAbs().maxCoeff(), 1e-3) << i << " " << k;
-    }
-  }
+  EXPECT_GE(count_duplicates(Minimize(f, low, high, o, 2)), 1);
+  o.avoid_duplicates = true;
+  EXPECT_EQ(count_duplicates(Minimize(f, low, high, o, 2)), 0);
 }
 
 TEST(Minimize, WarmStartedHyperParametersStillFindBranin) {
@@ -132,6 +136,24 @@ TEST(Minimize, WarmStartedHyperParametersStillFindBranin) {
     hits += r.evaluations[r.best].y - branin.optimum < 1e-2 ? 1 : 0;
   }
   EXPECT_GE(hits, 3);
+}
+
+TEST(Minimize, HandlesOneInitialPointOneDimensionAndAConstantObjective) {
+  BoOptions o;
+  o.n_initial = 1;
+  o.n_calls = 8;
+  o.n_candidates = 500;
+  const Vec low = Vec::Constant(1, -2.0), high = Vec::Constant(1, 3.0);
+  const BoResult r = Minimize([](std::span<const double> x) { return (x[0] - 1.0) * (x[0] - 1.0); }, low, high, o, 4);
+  ASSERT_EQ(r.evaluations.size(), 8u);
+  EXPECT_LT(r.evaluations[r.best].y, 0.05);  // a 1-d parabola is found within 7 guided calls
+  const BoResult flat = Minimize([](std::span<const double>) { return 2.5; }, low, high, o, 4);
+  ASSERT_EQ(flat.evaluations.size(), 8u);
+  EXPECT_EQ(flat.evaluations[flat.best].y, 2.5);
+  // Huge finite values are clamped for the GP and do not overflow the standardisation.
+  const BoResult huge = Minimize([](std::span<const double> x) { return x[0] > 0 ? 1e300 : -x[0]; }, low, high, o, 4);
+  ASSERT_EQ(huge.evaluations.size(), 8u);
+  EXPECT_LE(huge.evaluations[huge.best].y, 2.0);
 }
 
 void ExpectInputError(const std::function<void()>& fn, const std::string& fragment) {

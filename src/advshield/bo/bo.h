@@ -67,7 +67,8 @@ void ValidateOptions(const Vec& low, const Vec& high, const BoOptions& options);
 /// likelihood restarts). Non-finite values are kept as returned in the result; the GP sees NaN and
 /// +inf as the largest finite value observed so far, -inf as the smallest (0 if none is finite),
 /// and finite values clamped to [-1e100, 1e100].
-/// Throws InputError (ValidateOptions) on bad options.
+/// Throws InputError (ValidateOptions) on bad options; exceptions thrown by f or the callback
+/// propagate unchanged. Thread-safe: concurrent calls share no state.
 BoResult Minimize(const Objective& f, const Vec& low, const Vec& high, const BoOptions& options, uint64_t seed,
                   const Callback& callback = {});
 
