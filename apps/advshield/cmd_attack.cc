@@ -102,12 +102,16 @@ RegisterCommand reg("attack", "Find natural adversarial states of a victim (rand
                           ->capture_default_str();
                       app.add_option("--stride", f->request.stride, "BO attack: attack every s-th nominal state")
                           ->capture_default_str();
-                      app.add_option("--calls", f->request.bo_calls, "BO: evaluations per attacked state")
+                      app.add_option("--calls", f->request.bo.n_calls, "BO: evaluations per attacked state")
                           ->capture_default_str();
-                      app.add_option("--initial", f->request.bo_initial, "BO: random initial points per state")
+                      app.add_option("--initial", f->request.bo.n_initial, "BO: random initial points per state")
                           ->capture_default_str();
                       app.add_option("--features", f->request.features,
                                      "Two-stage attack keeping top-k:K or top-pct:P dims ranked by a random forest");
+                      app.add_option("--candidates", f->request.bo.n_candidates, "BO: acquisition candidates")
+                          ->capture_default_str();
+                      app.add_flag("--warm-start", f->request.bo.warm_start_hyper,
+                                   "BO: warm-start the GP hyper-parameters (faster; not skopt's behaviour)");
                       app.add_option("--horizon", f->request.options.horizon,
                                      "Rollout window H in steps (-1 = the remaining T - k)")
                           ->capture_default_str();

@@ -176,6 +176,8 @@ AttackSet RandomAttack(const Env& env, const Policy& policy, const Spec& spec, c
   set.options = options;
   set.nominal = nominal;
   set.evals.resize(static_cast<size_t>(samples));
+  set.perturbed_states.resize(samples, env.Spec().StateDim());
+  set.perturbed_obs.resize(samples, env.Spec().ObsDim());
   const int T = nominal.Horizon();
   auto evaluators = MakeEvaluators(threads, env, policy, spec, nominal, box, options);
   std::vector<std::vector<double>> deltas(static_cast<size_t>(threads), std::vector<double>(box.dims.size()));
@@ -184,44 +186,42 @@ AttackSet RandomAttack(const Env& env, const Policy& policy, const Spec& spec, c
     const int k = static_cast<int>(rng.Below(static_cast<uint64_t>(T)));
     auto& d = deltas[static_cast<size_t>(w)];
     for (int j = 0; j < box.Dim(); ++j) d[j] = rng.Uniform(-box.radius[j], box.radius[j]);
-    set.evals[static_cast<size_t>(i)] = evaluators[static_cast<size_t>(w)]->Evaluate(k, d, AttackEvalRngSeed(options.seed, i));
+    set.evals[static_cast<size_t>(i)] = evaluators[static_cast<size_t>(w)]->Evaluate(
+        k, d, AttackEvalRngSeed(options.seed, i),
+        std::span<double>(set.perturbed_states.row(i).data(), static_cast<size_t>(set.perturbed_states.cols())),
+        std::span<double>(set.perturbed_obs.row(i).data(), static_cast<size_t>(set.perturbed_obs.cols())));
     if (options.on_progress) options.on_progress(1);
   });
   for (const auto& e : set.evals) set.env_steps += e.steps;
-  CompleteAttackSet(env, policy, spec, set);
+  RecordUnsafeRollouts(env, policy, spec, set);
   set.wall_seconds = clock.WallSeconds();
   set.cpu_seconds = clock.CpuSeconds();
   return set;
 }
 
-void CompleteAttackSet(const Env& env, const Policy& policy, const Spec& spec, AttackSet& set) {
+void RecordUnsafeRollouts(const Env& env, const Policy& policy, const Spec& spec, AttackSet& set) {
   const EnvSpec& es = env.Spec();
   const int64_t n = static_cast<int64_t>(set.evals.size());
-  const int threads = ResolveThreads(set.options.threads);
-  set.perturbed_states.resize(n, es.StateDim());
-  set.perturbed_obs.resize(n, es.ObsDim());
+  ADVSHIELD_CHECK(set.perturbed_states.rows() == n && set.perturbed_obs.rows() == n);
   set.unsafe_eval.clear();
+  set.unsafe_offsets.assign(1, 0);
+  set.unsafe_states.resize(0, es.StateDim());
+  set.unsafe_obs.resize(0, es.ObsDim());
+  if (!set.options.record_unsafe) return;
   for (int64_t i = 0; i < n; ++i) {
     if (set.evals[static_cast<size_t>(i)].unsafe) set.unsafe_eval.push_back(i);
   }
-  const bool record = set.options.record_unsafe;
-  std::vector<Trajectory> rollouts(record ? set.unsafe_eval.size() : 0);
-  std::vector<int64_t> slot(static_cast<size_t>(n), -1);
-  for (size_t r = 0; r < set.unsafe_eval.size(); ++r) slot[static_cast<size_t>(set.unsafe_eval[r])] = static_cast<int64_t>(r);
+  const int threads = ResolveThreads(set.options.threads);
+  std::vector<Trajectory> rollouts(set.unsafe_eval.size());
   auto evaluators = MakeEvaluators(threads, env, policy, spec, set.nominal, set.box, set.options);
-  ParallelFor(n, threads, [&](int w, int64_t i) {
+  ParallelFor(static_cast<int64_t>(set.unsafe_eval.size()), threads, [&](int w, int64_t r) {
+    const int64_t i = set.unsafe_eval[static_cast<size_t>(r)];
     const AttackEvaluation& e = set.evals[static_cast<size_t>(i)];
-    const int64_t s = slot[static_cast<size_t>(i)];
-    Trajectory* traj = (record && s >= 0) ? &rollouts[static_cast<size_t>(s)] : nullptr;
     const AttackEvaluation again = evaluators[static_cast<size_t>(w)]->Evaluate(
-        e.k, e.delta, AttackEvalRngSeed(set.options.seed, i),
-        std::span<double>(set.perturbed_states.row(i).data(), static_cast<size_t>(es.StateDim())),
-        std::span<double>(set.perturbed_obs.row(i).data(), static_cast<size_t>(es.ObsDim())), traj);
-    ADVSHIELD_CHECK(again.robustness == e.robustness || (std::isnan(again.robustness) && std::isnan(e.robustness)),
+        e.k, e.delta, AttackEvalRngSeed(set.options.seed, i), {}, {}, &rollouts[static_cast<size_t>(r)]);
+    ADVSHIELD_CHECK(again.robustness == e.robustness,
                     "replay of an attack evaluation differs: the env or policy is not deterministic");
   });
-  if (!record) set.unsafe_eval.clear();
-  set.unsafe_offsets.assign(1, 0);
   int64_t rows = 0;
   for (const auto& t : rollouts) {
     rows += t.states.rows();

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "advshield/bo/bo.h"
 #include "advshield/envs/env.h"
 #include "advshield/policy/policy.h"
 #include "advshield/rollout/rollout.h"
@@ -128,9 +129,16 @@ uint64_t AttackEvalRngSeed(uint64_t seed, int64_t i);
 AttackSet RandomAttack(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
                        const PerturbationBox& box, int64_t samples, const AttackOptions& options);
 
-/// Fills perturbed states/obs and the unsafe rollouts of `set` by replaying its evaluations
-/// (deterministic; parallel over evaluations). Used by every attack after its search.
-void CompleteAttackSet(const Env& env, const Policy& policy, const Spec& spec, AttackSet& set);
+/// BO attack: for k = 0, stride, 2 stride, ... < T, minimise the rollout robustness over the
+/// box with GP-EI (bo::Minimize seeded with StreamSeed(options.seed, k)); every evaluation is
+/// recorded, grouped by k in increasing order, each group in call order. Parallel over k.
+AttackSet BoAttack(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
+                   const PerturbationBox& box, int stride, const bo::BoOptions& bo_options,
+                   const AttackOptions& options);
+
+/// Fills the unsafe rollouts of `set` (when options.record_unsafe) by replaying its unsafe
+/// evaluations (deterministic; parallel). Used by every attack after its search.
+void RecordUnsafeRollouts(const Env& env, const Policy& policy, const Spec& spec, AttackSet& set);
 
 /// Writes `set` to an HDF5 file atomically.
 void SaveAttackSet(const AttackSet& set, const std::string& path);

@@ -16,10 +16,11 @@ void ValidateAttackRequest(const AttackRequest& r, const EnvSpec& spec) {
   }
   if (r.samples < 1) ThrowInput("--samples {} must be at least 1", r.samples);
   if (r.stride < 1) ThrowInput("--stride {} must be at least 1", r.stride);
-  if (r.bo_initial < 1) ThrowInput("--initial {} must be at least 1", r.bo_initial);
-  if (r.bo_calls < r.bo_initial) {
-    ThrowInput("--calls {} is less than --initial {}; BO needs calls >= initial points", r.bo_calls, r.bo_initial);
+  if (r.bo.n_initial < 1) ThrowInput("--initial {} must be at least 1", r.bo.n_initial);
+  if (r.bo.n_calls < r.bo.n_initial) {
+    ThrowInput("--calls {} is less than --initial {}; BO needs calls >= initial points", r.bo.n_calls, r.bo.n_initial);
   }
+  if (r.method == "bo") bo::ValidateOptions(-r.box.radius, r.box.radius, r.bo);
   if (r.options.horizon < -1 || r.options.horizon == 0) {
     ThrowInput("--horizon {} must be -1 (the remaining steps) or a positive step count", r.options.horizon);
   }
@@ -34,14 +35,14 @@ void ValidateAttackRequest(const AttackRequest& r, const EnvSpec& spec) {
 
 int64_t AttackWorkUnits(const AttackRequest& r, const NominalTrajectory& nominal) {
   int64_t one = r.samples;
-  if (r.method != "random") one = ((nominal.Horizon() + r.stride - 1) / r.stride) * static_cast<int64_t>(r.bo_calls);
+  if (r.method != "random") one = ((nominal.Horizon() + r.stride - 1) / r.stride) * static_cast<int64_t>(r.bo.n_calls);
   return r.features.empty() ? one : 2 * one;
 }
 
 AttackSet RunAttackStage(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
                          const AttackRequest& r) {
   if (r.method == "random") return RandomAttack(env, policy, spec, nominal, r.box, r.samples, r.options);
-  ThrowInput("--method bo is not available in this build yet");
+  return BoAttack(env, policy, spec, nominal, r.box, r.stride, r.bo, r.options);
 }
 
 AttackRun RunAttack(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,

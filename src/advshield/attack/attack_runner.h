@@ -16,8 +16,7 @@ struct AttackRequest {
   AttackOptions options;
   int64_t samples = 40000;  ///< Random attack: number of samples (paper: 40,000).
   int stride = 1;           ///< BO attack: attack every stride-th nominal state.
-  int bo_calls = 40;        ///< BO evaluations per attacked state (paper: 40).
-  int bo_initial = 10;      ///< BO random initial points per state (paper: 10).
+  bo::BoOptions bo;         ///< BO settings (defaults: skopt gp_minimize, 10 + 30 calls).
   int nominal_draws = 100;  ///< Initial states to try for a safe nominal trajectory.
   /// Two-stage attack when set: "top-k:K" or "top-pct:P" dims kept after ranking the stage-1
   /// attack's perturbations with a random forest (method.md "Feature selection").
