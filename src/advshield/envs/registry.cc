@@ -9,6 +9,7 @@ const std::vector<EnvEntry>& EnvRegistry() {
   static const std::vector<EnvEntry> registry = [] {
     std::vector<EnvEntry> r;
     RegisterClassicEnvs(r);
+    RegisterMujocoEnvs(r);
     return r;
   }();
   return registry;

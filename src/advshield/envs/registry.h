@@ -47,5 +47,6 @@ class OptionReader {
 
 // Registration functions of each env family (called once by EnvRegistry()).
 void RegisterClassicEnvs(std::vector<EnvEntry>& registry);
+void RegisterMujocoEnvs(std::vector<EnvEntry>& registry);
 
 }  // namespace advshield

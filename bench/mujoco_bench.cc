@@ -1,0 +1,251 @@
+// Throughput of the MuJoCo envs (docs/benchmarks.md "MuJoCo"). Per robot, in one run:
+//   raw/<threads>  : the bare simulator, frame_skip x mj_step per env step, replaying the exact
+//                    actions and start states of the env+MLP episodes (same visited states);
+//   env/<threads>  : advshield::RunEpisodes with a fixed-weight 2x256 tanh float MLP in the
+//                    loop (Observe, Act, Step, Variables + spec robustness every step);
+//   mlp            : one policy forward alone.
+// Counters: env_steps_per_s (wall clock) and env_steps_per_cpu_s (process CPU time, all
+// threads). A summary with the ratios (env/raw, 2 threads/1 thread) is printed at the end.
+//   build/bench/mujoco_bench [--benchmark_filter=hopper]
+// GCC 12 reports a false -Wuninitialized inside Eigen's AVX-512 float tanh (pmin/pmax).
+#pragma GCC diagnostic ignored "-Wuninitialized"
+
+#include <benchmark/benchmark.h>
+#include <fmt/format.h>
+
+#include <Eigen/Core>
+#include <cstring>
+#include <ctime>
+#include <map>
+#include <mutex>
+
+#include "advshield/core/parallel.h"
+#include "advshield/core/rng.h"
+#include "advshield/envs/mujoco/mujoco_env.h"
+#include "advshield/envs/registry.h"
+#include "advshield/policy/policy.h"
+#include "advshield/rollout/rollout.h"
+
+namespace advshield {
+namespace {
+
+constexpr int kEpisodes = 16;  // per benchmark iteration
+constexpr int kSteps = 250;    // env steps per episode
+constexpr uint64_t kSeed = 2024;
+
+// Fixed random weights, obs -> 256 -> 256 -> actions, tanh hidden and output (scaled to the
+// action bounds). Float Eigen, no allocation in Act (fixed-capacity vectors on the stack).
+class BenchMlp final : public Policy {
+ public:
+  static constexpr int kMaxObs = 512;
+  static constexpr int kHidden = 256;
+  BenchMlp(int obs_dim, const Box& bounds) : obs_dim_(obs_dim), scale_(bounds.high.cast<float>()) {
+    Rng rng(7);
+    auto init = [&rng](MatF& w, int rows, int cols) {
+      w.resize(rows, cols);
+      const double s = 1.0 / std::sqrt(static_cast<double>(cols));
+      for (Eigen::Index i = 0; i < w.size(); ++i) w.data()[i] = static_cast<float>(rng.Uniform(-s, s));
+    };
+    init(w1_, kHidden, obs_dim);
+    init(w2_, kHidden, kHidden);
+    init(w3_, static_cast<int>(scale_.size()), kHidden);
+    b1_ = VecF::Constant(kHidden, 0.01f);
+    b2_ = VecF::Constant(kHidden, -0.01f);
+    b3_ = VecF::Zero(scale_.size());
+  }
+  int ObsDim() const override { return obs_dim_; }
+  int ActionDim() const override { return static_cast<int>(scale_.size()); }
+  std::string Describe() const override { return "bench MLP 2x256 tanh (fixed random weights, float)"; }
+  void Act(std::span<const double> obs, std::span<double> action, ActContext& /*ctx*/) const override {
+    Eigen::Matrix<float, Eigen::Dynamic, 1, Eigen::ColMajor, kMaxObs, 1> x(obs_dim_);
+    for (int i = 0; i < obs_dim_; ++i) x[i] = static_cast<float>(obs[i]);
+    Eigen::Matrix<float, kHidden, 1> h1, h2;
+    h1.noalias() = w1_ * x;
+    h1 = (h1 + b1_).array().tanh();
+    h2.noalias() = w2_ * h1;
+    h2 = (h2 + b2_).array().tanh();
+    Eigen::Matrix<float, Eigen::Dynamic, 1, Eigen::ColMajor, 64, 1> out(scale_.size());
+    out.noalias() = w3_ * h2;
+    for (Eigen::Index j = 0; j < out.size(); ++j) action[j] = scale_[j] * std::tanh(out[j] + b3_[j]);
+  }
+
+ private:
+  int obs_dim_;
+  VecF scale_;
+  MatF w1_, w2_, w3_;
+  VecF b1_, b2_, b3_;
+};
+
+double CpuSeconds() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+// Everything one robot's benchmarks share: the env, the policy, the spec and the recorded
+// episodes (start state and actions) that the raw simulator replays.
+struct Robot {
+  std::unique_ptr<Env> env;
+  std::unique_ptr<BenchMlp> policy;
+  std::unique_ptr<Spec> spec;
+  std::vector<EpisodeResult> recorded;
+};
+
+Robot& GetRobot(const std::string& name) {
+  static std::map<std::string, Robot> robots;
+  static std::mutex mu;
+  std::lock_guard<std::mutex> lock(mu);
+  Robot& r = robots[name];
+  if (!r.env) {
+    r.env = MakeEnv(name);
+    const EnvSpec& s = r.env->Spec();
+    r.policy = std::make_unique<BenchMlp>(s.ObsDim(), s.action_bounds);
+    r.spec = std::make_unique<Spec>(Spec::Parse(s.default_spec, s.variables));
+    BatchOptions o;
+    o.episodes = kEpisodes;
+    o.seed = kSeed;
+    o.threads = 1;
+    o.rollout.steps = kSteps;
+    o.rollout.record = true;
+    r.recorded = RunEpisodes(*r.env, *r.policy, *r.spec, o);
+  }
+  return r;
+}
+
+struct Summary {
+  double raw[3] = {0, 0, 0}, env[3] = {0, 0, 0}, raw_cpu[3] = {0, 0, 0}, env_cpu[3] = {0, 0, 0};
+  double mlp_us = 0;
+  bool replay_exact = true;
+};
+std::map<std::string, Summary>& Summaries() {
+  static std::map<std::string, Summary> s;
+  return s;
+}
+
+// Raw simulator: replay the recorded episodes with frame_skip x mj_step, one mjData per worker.
+void BM_Raw(benchmark::State& state, std::string name) {
+  Robot& r = GetRobot(name);
+  const auto* mj = dynamic_cast<const MujocoEnv*>(r.env.get());
+  const mjModel* m = &mj->Model();
+  const int fs = mj->Setup().frame_skip;
+  const int threads = static_cast<int>(state.range(0));
+  std::vector<mjData*> data(threads);
+  for (auto& d : data) d = mj_makeData(m);
+  bool exact = true;
+  double cpu = 0, steps = 0;
+  for (auto _ : state) {
+    const double c0 = CpuSeconds();
+    ParallelFor(kEpisodes, threads, [&](int worker, int64_t i) {
+      mjData* d = data[worker];
+      const EpisodeResult& e = r.recorded[static_cast<size_t>(i)];
+      const Trajectory& t = *e.trajectory;
+      mj_resetData(m, d);
+      std::memcpy(d->qpos, t.states.row(0).data(), sizeof(double) * m->nq);
+      std::memcpy(d->qvel, t.states.row(0).data() + m->nq, sizeof(double) * m->nv);
+      mj_forward(m, d);
+      for (Eigen::Index k = 0; k < t.actions.rows(); ++k) {
+        std::memcpy(d->ctrl, t.actions.row(k).data(), sizeof(double) * m->nu);
+        for (int j = 0; j < fs; ++j) mj_step(m, d);
+      }
+      if (std::memcmp(d->qpos, e.final_state.data(), sizeof(double) * m->nq) != 0) exact = false;
+    });
+    cpu += CpuSeconds() - c0;
+    steps += kEpisodes * kSteps;
+  }
+  for (auto& d : data) mj_deleteData(d);
+  Summary& s = Summaries()[name];
+  s.replay_exact = s.replay_exact && exact;
+  state.counters["env_steps_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
+  state.counters["env_steps_per_cpu_s"] = benchmark::Counter(steps / cpu);
+  state.counters["mj_steps_per_s"] = benchmark::Counter(steps * fs, benchmark::Counter::kIsRate);
+  s.raw_cpu[threads] = steps / cpu;
+}
+
+// The env with the MLP in the loop, through RunEpisodes.
+void BM_Env(benchmark::State& state, std::string name) {
+  Robot& r = GetRobot(name);
+  const int threads = static_cast<int>(state.range(0));
+  BatchOptions o;
+  o.episodes = kEpisodes;
+  o.seed = kSeed;
+  o.threads = threads;
+  o.rollout.steps = kSteps;
+  double cpu = 0, steps = 0;
+  for (auto _ : state) {
+    const double c0 = CpuSeconds();
+    auto res = RunEpisodes(*r.env, *r.policy, *r.spec, o);
+    benchmark::DoNotOptimize(res.data());
+    cpu += CpuSeconds() - c0;
+    steps += kEpisodes * kSteps;
+  }
+  state.counters["env_steps_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
+  state.counters["env_steps_per_cpu_s"] = benchmark::Counter(steps / cpu);
+  Summaries()[name].env_cpu[threads] = steps / cpu;
+}
+
+void BM_Mlp(benchmark::State& state, std::string name) {
+  Robot& r = GetRobot(name);
+  std::vector<double> obs(r.env->Spec().ObsDim(), 0.1), act(r.env->Spec().ActionDim());
+  ActContext ctx;
+  for (auto _ : state) {
+    r.policy->Act(obs, act, ctx);
+    benchmark::DoNotOptimize(act.data());
+    obs[0] += 1e-6;
+  }
+}
+
+// Captures wall-clock rates (Google Benchmark computes kIsRate counters after the run).
+class SummaryReporter : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const Run& run : runs) {
+      const std::string n = run.benchmark_name();
+      const size_t a = n.find('/');
+      if (a == std::string::npos) continue;
+      const std::string kind = n.substr(0, a);
+      const size_t b = n.find('/', a + 1);
+      const std::string robot = n.substr(a + 1, b == std::string::npos ? std::string::npos : b - a - 1);
+      Summary& s = Summaries()[robot];
+      auto rate = [&run] {
+        auto it = run.counters.find("env_steps_per_s");
+        return it == run.counters.end() ? 0.0 : static_cast<double>(it->second);
+      };
+      if (kind == "mlp") s.mlp_us = run.GetAdjustedCPUTime() * 1e-3;  // ns -> us
+      if (b != std::string::npos) {
+        const int threads = std::stoi(n.substr(b + 1));
+        if (kind == "raw") s.raw[threads] = rate();
+        if (kind == "env") s.env[threads] = rate();
+      }
+    }
+    ConsoleReporter::ReportRuns(runs);
+  }
+};
+
+}  // namespace
+}  // namespace advshield
+
+int main(int argc, char** argv) {
+  using namespace advshield;
+  for (const char* name : {"hopper", "half-cheetah", "ant", "humanoid"}) {
+    const std::string n = name;
+    benchmark::RegisterBenchmark(("raw/" + n).c_str(), BM_Raw, n)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("env/" + n).c_str(), BM_Env, n)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("mlp/" + n).c_str(), BM_Mlp, n)->Unit(benchmark::kMicrosecond);
+  }
+  benchmark::Initialize(&argc, argv);
+  SummaryReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  fmt::print("\nMuJoCo summary (env steps/s; wall clock, and per CPU-second in brackets)\n");
+  fmt::print("{:<13} {:>20} {:>20} {:>8} {:>20} {:>7} {:>7} {:>7} {:>7}\n", "robot", "raw 1 thread",
+             "env+MLP 1 thread", "env/raw", "env+MLP 2 threads", "env 2/1", "raw 2/1", "MLP us", "replay");
+  for (const auto& [robot, s] : Summaries()) {
+    if (s.raw[1] == 0 && s.env[1] == 0) continue;
+    fmt::print("{:<13} {:>9.0f} [{:>8.0f}] {:>9.0f} [{:>8.0f}] {:>7.1f}% {:>9.0f} [{:>8.0f}] {:>6.2f}x {:>6.2f}x {:>7.2f} {:>7}\n",
+               robot, s.raw[1], s.raw_cpu[1], s.env[1], s.env_cpu[1],
+               s.raw[1] > 0 ? 100.0 * s.env[1] / s.raw[1] : 0.0, s.env[2], s.env_cpu[2],
+               s.env[1] > 0 ? s.env[2] / s.env[1] : 0.0, s.raw[1] > 0 ? s.raw[2] / s.raw[1] : 0.0, s.mlp_us,
+               s.replay_exact ? "exact" : "DIFFERS");
+  }
+  benchmark::Shutdown();
+  return 0;
+}
