@@ -142,7 +142,8 @@ void BM_Raw(benchmark::State& state, std::string name) {
       mj_resetData(m, d);
       std::memcpy(d->qpos, t.states.row(0).data(), sizeof(double) * m->nq);
       std::memcpy(d->qvel, t.states.row(0).data() + m->nq, sizeof(double) * m->nv);
-      mj_forward(m, d);
+      mj_forward(m, d);  // as Reset does, keeping the recorded (normalised) qpos bit for bit
+      std::memcpy(d->qpos, t.states.row(0).data(), sizeof(double) * m->nq);
       for (Eigen::Index k = 0; k < t.actions.rows(); ++k) {
         std::memcpy(d->ctrl, t.actions.row(k).data(), sizeof(double) * m->nu);
         for (int j = 0; j < fs; ++j) mj_step(m, d);
@@ -210,7 +211,7 @@ class SummaryReporter : public benchmark::ConsoleReporter {
         auto it = run.counters.find("env_steps_per_s");
         return it == run.counters.end() ? 0.0 : static_cast<double>(it->second);
       };
-      if (kind == "mlp") s.mlp_us = run.GetAdjustedCPUTime() * 1e-3;  // ns -> us
+      if (kind == "mlp") s.mlp_us = run.GetAdjustedCPUTime();  // in the run's unit, us
       if (b != std::string::npos) {
         const int threads = std::stoi(n.substr(b + 1));
         if (kind == "raw") s.raw[threads] = rate();
@@ -235,17 +236,24 @@ int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   SummaryReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
-  fmt::print("\nMuJoCo summary (env steps/s; wall clock, and per CPU-second in brackets)\n");
-  fmt::print("{:<13} {:>20} {:>20} {:>8} {:>20} {:>7} {:>7} {:>7} {:>7}\n", "robot", "raw 1 thread",
-             "env+MLP 1 thread", "env/raw", "env+MLP 2 threads", "env 2/1", "raw 2/1", "MLP us", "replay");
+  // CPU-normalised numbers are what an idle machine gives: the wall clock on a shared box
+  // measures the scheduler's share (with autogroup scheduling a busy neighbour session caps a
+  // process at its share whatever its thread count), the CPU clock measures the work.
+  fmt::print("\nMuJoCo summary: env steps per CPU-second (per wall-second in brackets)\n");
+  fmt::print("{:<13} {:>18} {:>18} {:>8} {:>8} {:>7} {:>18} {:>10} {:>9} {:>9} {:>7}\n", "robot", "raw, 1 thread",
+             "env+MLP, 1 thread", "env/raw", "(wall)", "MLP us", "env+MLP, 2 thr", "cores 1/2", "2t/1t", "(wall)",
+             "replay");
   for (const auto& [robot, s] : Summaries()) {
-    if (s.raw[1] == 0 && s.env[1] == 0) continue;
-    fmt::print("{:<13} {:>9.0f} [{:>8.0f}] {:>9.0f} [{:>8.0f}] {:>7.1f}% {:>9.0f} [{:>8.0f}] {:>6.2f}x {:>6.2f}x {:>7.2f} {:>7}\n",
-               robot, s.raw[1], s.raw_cpu[1], s.env[1], s.env_cpu[1],
-               s.raw[1] > 0 ? 100.0 * s.env[1] / s.raw[1] : 0.0, s.env[2], s.env_cpu[2],
-               s.env[1] > 0 ? s.env[2] / s.env[1] : 0.0, s.raw[1] > 0 ? s.raw[2] / s.raw[1] : 0.0, s.mlp_us,
+    if (s.raw_cpu[1] == 0 || s.env_cpu[1] == 0) continue;
+    const double cores1 = s.env[1] / s.env_cpu[1], cores2 = s.env_cpu[2] > 0 ? s.env[2] / s.env_cpu[2] : 0.0;
+    fmt::print("{:<13} {:>8.0f} [{:>7.0f}] {:>8.0f} [{:>7.0f}] {:>7.1f}% {:>7.1f}% {:>7.2f} {:>8.0f} [{:>7.0f}] {:>4.2f}/{:<4.2f} {:>8.2f}x {:>8.2f}x {:>7}\n",
+               robot, s.raw_cpu[1], s.raw[1], s.env_cpu[1], s.env[1], 100.0 * s.env_cpu[1] / s.raw_cpu[1],
+               s.raw[1] > 0 ? 100.0 * s.env[1] / s.raw[1] : 0.0, s.mlp_us, s.env_cpu[2], s.env[2], cores1, cores2,
+               2.0 * s.env_cpu[2] / s.env_cpu[1], s.env[1] > 0 ? s.env[2] / s.env[1] : 0.0,
                s.replay_exact ? "exact" : "DIFFERS");
   }
+  fmt::print("2t/1t = 2 x (per-CPU rate with 2 threads) / (per-CPU rate with 1 thread): the speed-up on two idle "
+             "cores; (wall) = measured wall-clock ratio on this machine; cores = CPU-seconds per wall-second.\n");
   benchmark::Shutdown();
   return 0;
 }

@@ -349,11 +349,23 @@ void MujocoEnv::Forward(bool keep_warmstart) const {
   mj_forward(m_, d_);
   std::memcpy(d_->qpos, keep_qpos_.data(), sizeof(double) * m_->nq);
   if (keep_warmstart) std::memcpy(d_->qacc_warmstart, keep_warm_.data(), sizeof(double) * m_->nv);
-  derived_fresh_ = true;
+  derived_fresh_ = positions_fresh_ = true;
 }
 
 void MujocoEnv::EnsureDerived() const {
   if (!derived_fresh_) Forward(true);
+}
+
+void MujocoEnv::EnsurePositions() const {
+  if (positions_fresh_) return;
+  // The position stage of mj_forward that the spec variables depend on (body poses and the
+  // contact list); velocities, forces and the constraint solve are not needed for them.
+  std::memcpy(keep_qpos_.data(), d_->qpos, sizeof(double) * m_->nq);
+  mj_kinematics(m_, d_);
+  mj_comPos(m_, d_);
+  mj_collision(m_, d_);
+  std::memcpy(d_->qpos, keep_qpos_.data(), sizeof(double) * m_->nq);
+  positions_fresh_ = true;
 }
 
 void MujocoEnv::Refresh(bool keep_warmstart) {
@@ -498,7 +510,7 @@ StepResult MujocoEnv::Step(std::span<const double> action) {
   std::memset(d_->warning, 0, sizeof(d_->warning));
   const double time_before = d_->time;
   for (int k = 0; k < s.frame_skip; ++k) mj_step(m_, d_);
-  derived_fresh_ = false;
+  derived_fresh_ = positions_fresh_ = false;
   // MuJoCo answers a bad value with a warning and mj_resetData (time back to 0).
   int bad = d_->time < time_before ? 1 : 0;
   for (int w : {mjWARN_BADQPOS, mjWARN_BADQVEL, mjWARN_BADQACC, mjWARN_BADCTRL, mjWARN_CONTACTFULL, mjWARN_CNSTRFULL}) {
@@ -539,7 +551,7 @@ void MujocoEnv::Observe(std::span<double> obs) const {
 
 void MujocoEnv::Variables(std::span<double> vars) const {
   ADVSHIELD_CHECK(static_cast<int>(vars.size()) == Spec().NumVars());
-  EnsureDerived();
+  EnsurePositions();
   const MujocoSetup& s = *setup_;
   size_t k = 0;
   double roll, pitch, yaw;
@@ -621,7 +633,7 @@ void MujocoEnv::Perturb(std::span<const int> dims, std::span<const double> delta
   }
   if (!any) return;  // exactly the unperturbed state, observation and reward reference
   // Keep the forward-reward reference continuous: shift it by the position change.
-  EnsureDerived();
+  EnsurePositions();
   const double position_before = ForwardPosition();
   std::fill(dq_.begin(), dq_.end(), 0.0);
   for (size_t k = 0; k < dims.size(); ++k) {

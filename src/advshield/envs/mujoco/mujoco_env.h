@@ -96,7 +96,8 @@ class MujocoEnv final : public Env {
   StepResult Step(std::span<const double> action) override;
   /// The Gymnasium v5 observation (computed by the last Step/Reset/SetState/Perturb).
   void Observe(std::span<double> obs) const override;
-  /// The spec variables of the current state, from derived data recomputed by mj_forward.
+  /// The spec variables of the current state. After a Step, the position stage of mj_forward
+  /// (mj_kinematics, mj_comPos, mj_collision) is rerun first: poses and contacts are current.
   void Variables(std::span<double> vars) const override;
   /// time, qpos, qvel, act, qacc_warmstart, ctrl plus the env's bookkeeping (forward-reward
   /// reference, divergence flag, observation): Restore(Save()) replays bit-exactly.
@@ -129,7 +130,8 @@ class MujocoEnv final : public Env {
   // mj_forward with qpos and (if keep_warmstart) qacc_warmstart restored afterwards, so the
   // state that the next mj_step sees is untouched.
   void Forward(bool keep_warmstart) const;
-  void EnsureDerived() const;
+  void EnsureDerived() const;    // full mj_forward if stale
+  void EnsurePositions() const;  // kinematics + com + collision if stale
   // After the state changed outside Step: forward (+ contact forces), observation, reference.
   void Refresh(bool keep_warmstart);
   void ComputeObs();
@@ -142,7 +144,8 @@ class MujocoEnv final : public Env {
   std::vector<double> obs_;
   double x_before_ = 0.0;
   bool diverged_ = false;
-  mutable bool derived_fresh_ = false;
+  mutable bool derived_fresh_ = false;    // everything mj_forward computes is current
+  mutable bool positions_fresh_ = false;  // poses and contacts are current
   mutable std::vector<double> keep_qpos_, keep_warm_;  // Forward() scratch
   std::vector<double> dq_;                             // Perturb scratch (nv)
   std::vector<double> attack_;                         // SetAttackVector scratch
