@@ -6,7 +6,7 @@
 //   mlp            : one policy forward alone.
 // Counters: env_steps_per_s (wall clock) and env_steps_per_cpu_s (process CPU time, all
 // threads). A summary with the ratios (env/raw, 2 threads/1 thread) is printed at the end.
-//   build/bench/mujoco_bench [--benchmark_filter=hopper]
+//   build/bench/mujoco_bench [--benchmark_filter=hopper] [--benchmark_repetitions=3]
 // GCC 12 reports a false -Wuninitialized inside Eigen's AVX-512 float tanh (pmin/pmax).
 #pragma GCC diagnostic ignored "-Wuninitialized"
 
@@ -82,6 +82,12 @@ double CpuSeconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
+double ThreadCpuSeconds() {
+  timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 // Everything one robot's benchmarks share: the env, the policy, the spec and the recorded
 // episodes (start state and actions) that the raw simulator replays.
 struct Robot {
@@ -115,6 +121,7 @@ Robot& GetRobot(const std::string& name) {
 struct Summary {
   double raw[3] = {0, 0, 0}, env[3] = {0, 0, 0}, raw_cpu[3] = {0, 0, 0}, env_cpu[3] = {0, 0, 0};
   double mlp_us = 0;
+  double paired_ratio = 0;  // env+MLP / raw, CPU time of interleaved episodes
   bool replay_exact = true;
 };
 std::map<std::string, Summary>& Summaries() {
@@ -159,7 +166,6 @@ void BM_Raw(benchmark::State& state, std::string name) {
   state.counters["env_steps_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
   state.counters["env_steps_per_cpu_s"] = benchmark::Counter(steps / cpu);
   state.counters["mj_steps_per_s"] = benchmark::Counter(steps * fs, benchmark::Counter::kIsRate);
-  s.raw_cpu[threads] = steps / cpu;
 }
 
 // The env with the MLP in the loop, through RunEpisodes.
@@ -181,7 +187,51 @@ void BM_Env(benchmark::State& state, std::string name) {
   }
   state.counters["env_steps_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
   state.counters["env_steps_per_cpu_s"] = benchmark::Counter(steps / cpu);
-  Summaries()[name].env_cpu[threads] = steps / cpu;
+}
+
+// Interleaved on one thread: raw replay of episode i, then the env+MLP episode i, each timed on
+// the thread CPU clock. Load drift on a shared machine hits both halves alike, so the ratio
+// is the robust number.
+void BM_Paired(benchmark::State& state, std::string name) {
+  Robot& r = GetRobot(name);
+  const auto* mj = dynamic_cast<const MujocoEnv*>(r.env.get());
+  const mjModel* m = &mj->Model();
+  const int fs = mj->Setup().frame_skip;
+  mjData* d = mj_makeData(m);
+  auto env = r.env->Clone();
+  RolloutWorkspace work(r.env->Spec());
+  RolloutOptions ro;
+  ro.steps = kSteps;
+  double t_raw = 0, t_env = 0;
+  for (auto _ : state) {
+    for (int i = 0; i < kEpisodes; ++i) {
+      const Trajectory& t = *r.recorded[static_cast<size_t>(i)].trajectory;
+      double c0 = ThreadCpuSeconds();
+      mj_resetData(m, d);
+      std::memcpy(d->qpos, t.states.row(0).data(), sizeof(double) * m->nq);
+      std::memcpy(d->qvel, t.states.row(0).data() + m->nq, sizeof(double) * m->nv);
+      mj_forward(m, d);
+      std::memcpy(d->qpos, t.states.row(0).data(), sizeof(double) * m->nq);
+      for (Eigen::Index k = 0; k < t.actions.rows(); ++k) {
+        std::memcpy(d->ctrl, t.actions.row(k).data(), sizeof(double) * m->nu);
+        for (int j = 0; j < fs; ++j) mj_step(m, d);
+      }
+      double c1 = ThreadCpuSeconds();
+      env->Reset(StreamSeed(kSeed, static_cast<uint64_t>(i)));
+      ActContext ctx;
+      ctx.rng.Seed(StreamSeed(kSeed + 1, static_cast<uint64_t>(i)));
+      const EpisodeResult e = RunEpisode(*env, *r.policy, *r.spec, ro, ctx, work);
+      benchmark::DoNotOptimize(e.ret);
+      double c2 = ThreadCpuSeconds();
+      t_raw += c1 - c0;
+      t_env += c2 - c1;
+    }
+  }
+  mj_deleteData(d);
+  const double steps = static_cast<double>(state.iterations()) * kEpisodes * kSteps;
+  state.counters["raw_steps_per_cpu_s"] = benchmark::Counter(steps / t_raw);
+  state.counters["env_steps_per_cpu_s"] = benchmark::Counter(steps / t_env);
+  state.counters["env_over_raw"] = benchmark::Counter(t_raw / t_env);
 }
 
 void BM_Mlp(benchmark::State& state, std::string name) {
@@ -200,6 +250,9 @@ class SummaryReporter : public benchmark::ConsoleReporter {
  public:
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const Run& run : runs) {
+      // With --benchmark_repetitions the median aggregate (reported after the repetitions)
+      // is the one that stays.
+      if (run.run_type == Run::RT_Aggregate && run.aggregate_name != "median") continue;
       const std::string n = run.benchmark_name();
       const size_t a = n.find('/');
       if (a == std::string::npos) continue;
@@ -207,15 +260,22 @@ class SummaryReporter : public benchmark::ConsoleReporter {
       const size_t b = n.find('/', a + 1);
       const std::string robot = n.substr(a + 1, b == std::string::npos ? std::string::npos : b - a - 1);
       Summary& s = Summaries()[robot];
-      auto rate = [&run] {
-        auto it = run.counters.find("env_steps_per_s");
+      auto counter = [&run](const char* key) {
+        auto it = run.counters.find(key);
         return it == run.counters.end() ? 0.0 : static_cast<double>(it->second);
       };
       if (kind == "mlp") s.mlp_us = run.GetAdjustedCPUTime();  // in the run's unit, us
+      if (kind == "paired") s.paired_ratio = counter("env_over_raw");
       if (b != std::string::npos) {
         const int threads = std::stoi(n.substr(b + 1));
-        if (kind == "raw") s.raw[threads] = rate();
-        if (kind == "env") s.env[threads] = rate();
+        if (kind == "raw") {
+          s.raw[threads] = counter("env_steps_per_s");
+          s.raw_cpu[threads] = counter("env_steps_per_cpu_s");
+        }
+        if (kind == "env") {
+          s.env[threads] = counter("env_steps_per_s");
+          s.env_cpu[threads] = counter("env_steps_per_cpu_s");
+        }
       }
     }
     ConsoleReporter::ReportRuns(runs);
@@ -231,6 +291,7 @@ int main(int argc, char** argv) {
     const std::string n = name;
     benchmark::RegisterBenchmark(("raw/" + n).c_str(), BM_Raw, n)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("env/" + n).c_str(), BM_Env, n)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("paired/" + n).c_str(), BM_Paired, n)->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("mlp/" + n).c_str(), BM_Mlp, n)->Unit(benchmark::kMicrosecond);
   }
   benchmark::Initialize(&argc, argv);
@@ -241,17 +302,19 @@ int main(int argc, char** argv) {
   // process at its share whatever its thread count), the CPU clock measures the work.
   fmt::print("\nMuJoCo summary: env steps per CPU-second (per wall-second in brackets)\n");
   fmt::print("{:<13} {:>18} {:>18} {:>8} {:>8} {:>7} {:>18} {:>10} {:>9} {:>9} {:>7}\n", "robot", "raw, 1 thread",
-             "env+MLP, 1 thread", "env/raw", "(wall)", "MLP us", "env+MLP, 2 thr", "cores 1/2", "2t/1t", "(wall)",
+             "env+MLP, 1 thread", "env/raw", "paired", "MLP us", "env+MLP, 2 thr", "cores 1/2", "2t/1t", "(wall)",
              "replay");
   for (const auto& [robot, s] : Summaries()) {
     if (s.raw_cpu[1] == 0 || s.env_cpu[1] == 0) continue;
     const double cores1 = s.env[1] / s.env_cpu[1], cores2 = s.env_cpu[2] > 0 ? s.env[2] / s.env_cpu[2] : 0.0;
     fmt::print("{:<13} {:>8.0f} [{:>7.0f}] {:>8.0f} [{:>7.0f}] {:>7.1f}% {:>7.1f}% {:>7.2f} {:>8.0f} [{:>7.0f}] {:>4.2f}/{:<4.2f} {:>8.2f}x {:>8.2f}x {:>7}\n",
                robot, s.raw_cpu[1], s.raw[1], s.env_cpu[1], s.env[1], 100.0 * s.env_cpu[1] / s.raw_cpu[1],
-               s.raw[1] > 0 ? 100.0 * s.env[1] / s.raw[1] : 0.0, s.mlp_us, s.env_cpu[2], s.env[2], cores1, cores2,
+               100.0 * s.paired_ratio, s.mlp_us, s.env_cpu[2], s.env[2], cores1, cores2,
                2.0 * s.env_cpu[2] / s.env_cpu[1], s.env[1] > 0 ? s.env[2] / s.env[1] : 0.0,
                s.replay_exact ? "exact" : "DIFFERS");
   }
+  fmt::print("env/raw = ratio of the separate runs; paired = ratio of interleaved raw/env episodes (thread CPU "
+             "clock), the robust one on a loaded machine.\n");
   fmt::print("2t/1t = 2 x (per-CPU rate with 2 threads) / (per-CPU rate with 1 thread): the speed-up on two idle "
              "cores; (wall) = measured wall-clock ratio on this machine; cores = CPU-seconds per wall-second.\n");
   benchmark::Shutdown();
