@@ -16,6 +16,7 @@
 #include <Eigen/Core>
 #include <cstring>
 #include <ctime>
+#include <chrono>
 #include <map>
 #include <mutex>
 
@@ -82,6 +83,29 @@ double CpuSeconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
+// Replays one recorded episode's actions (single-threaded use in BM_Paired only): the env
+// loop without policy cost, on exactly the states the MLP episode visits.
+class ReplayPolicy final : public Policy {
+ public:
+  ReplayPolicy(int obs_dim, int action_dim) : obs_dim_(obs_dim), action_dim_(action_dim) {}
+  void Start(const RowMat* actions) {
+    actions_ = actions;
+    next_ = 0;
+  }
+  int ObsDim() const override { return obs_dim_; }
+  int ActionDim() const override { return action_dim_; }
+  std::string Describe() const override { return "replay of recorded actions"; }
+  void Act(std::span<const double> /*obs*/, std::span<double> action, ActContext& /*ctx*/) const override {
+    const double* a = actions_->row(next_++).data();
+    std::copy(a, a + action_dim_, action.begin());
+  }
+
+ private:
+  int obs_dim_, action_dim_;
+  const RowMat* actions_ = nullptr;
+  mutable Eigen::Index next_ = 0;
+};
+
 double ThreadCpuSeconds() {
   timespec t;
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
@@ -122,6 +146,8 @@ struct Summary {
   double raw[3] = {0, 0, 0}, env[3] = {0, 0, 0}, raw_cpu[3] = {0, 0, 0}, env_cpu[3] = {0, 0, 0};
   double mlp_us = 0;
   double paired_ratio = 0;  // env+MLP / raw, CPU time of interleaved episodes
+  double raw_us = 0, env_us = 0, policy_us = 0;  // per env step, from BM_Paired
+  double thread_cpu_eff = 0, thread_wall = 0, cores1 = 0, cores2 = 0;  // from BM_Threads
   bool replay_exact = true;
 };
 std::map<std::string, Summary>& Summaries() {
@@ -202,7 +228,8 @@ void BM_Paired(benchmark::State& state, std::string name) {
   RolloutWorkspace work(r.env->Spec());
   RolloutOptions ro;
   ro.steps = kSteps;
-  double t_raw = 0, t_env = 0;
+  ReplayPolicy replay(r.env->Spec().ObsDim(), r.env->Spec().ActionDim());
+  double t_raw = 0, t_env = 0, t_replay = 0;
   for (auto _ : state) {
     for (int i = 0; i < kEpisodes; ++i) {
       const Trajectory& t = *r.recorded[static_cast<size_t>(i)].trajectory;
@@ -223,8 +250,14 @@ void BM_Paired(benchmark::State& state, std::string name) {
       const EpisodeResult e = RunEpisode(*env, *r.policy, *r.spec, ro, ctx, work);
       benchmark::DoNotOptimize(e.ret);
       double c2 = ThreadCpuSeconds();
+      env->Reset(StreamSeed(kSeed, static_cast<uint64_t>(i)));
+      replay.Start(&t.actions);
+      const EpisodeResult e2 = RunEpisode(*env, replay, *r.spec, ro, ctx, work);
+      benchmark::DoNotOptimize(e2.ret);
+      double c3 = ThreadCpuSeconds();
       t_raw += c1 - c0;
       t_env += c2 - c1;
+      t_replay += c3 - c2;
     }
   }
   mj_deleteData(d);
@@ -232,6 +265,36 @@ void BM_Paired(benchmark::State& state, std::string name) {
   state.counters["raw_steps_per_cpu_s"] = benchmark::Counter(steps / t_raw);
   state.counters["env_steps_per_cpu_s"] = benchmark::Counter(steps / t_env);
   state.counters["env_over_raw"] = benchmark::Counter(t_raw / t_env);
+  state.counters["env_us"] = benchmark::Counter(1e6 * (t_replay - t_raw) / steps);     // env overhead per step
+  state.counters["policy_us"] = benchmark::Counter(1e6 * (t_env - t_replay) / steps);  // MLP + its obs/act copies
+  state.counters["raw_us"] = benchmark::Counter(1e6 * t_raw / steps);
+}
+
+// Interleaved RunEpisodes with 1 and 2 threads. Reports the wall-clock speed-up, the CPU
+// efficiency (env steps per CPU-second with 2 threads over that with 1) and the cores the
+// process actually got; 2 x efficiency is the speed-up on two idle cores.
+void BM_Threads(benchmark::State& state, std::string name) {
+  Robot& r = GetRobot(name);
+  BatchOptions o;
+  o.episodes = kEpisodes;
+  o.seed = kSeed;
+  o.rollout.steps = kSteps;
+  double wall[3] = {0, 0, 0}, cpu[3] = {0, 0, 0};
+  for (auto _ : state) {
+    for (int threads : {1, 2}) {
+      o.threads = threads;
+      const double c0 = CpuSeconds();
+      const auto w0 = std::chrono::steady_clock::now();
+      auto res = RunEpisodes(*r.env, *r.policy, *r.spec, o);
+      benchmark::DoNotOptimize(res.data());
+      wall[threads] += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+      cpu[threads] += CpuSeconds() - c0;
+    }
+  }
+  state.counters["speedup_wall"] = benchmark::Counter(wall[1] / wall[2]);
+  state.counters["cpu_efficiency"] = benchmark::Counter(cpu[1] / cpu[2]);
+  state.counters["cores_1t"] = benchmark::Counter(cpu[1] / wall[1]);
+  state.counters["cores_2t"] = benchmark::Counter(cpu[2] / wall[2]);
 }
 
 void BM_Mlp(benchmark::State& state, std::string name) {
@@ -253,7 +316,7 @@ class SummaryReporter : public benchmark::ConsoleReporter {
       // With --benchmark_repetitions the median aggregate (reported after the repetitions)
       // is the one that stays.
       if (run.run_type == Run::RT_Aggregate && run.aggregate_name != "median") continue;
-      const std::string n = run.benchmark_name();
+      const std::string n = run.run_name.str();  // without the aggregate suffix
       const size_t a = n.find('/');
       if (a == std::string::npos) continue;
       const std::string kind = n.substr(0, a);
@@ -265,7 +328,18 @@ class SummaryReporter : public benchmark::ConsoleReporter {
         return it == run.counters.end() ? 0.0 : static_cast<double>(it->second);
       };
       if (kind == "mlp") s.mlp_us = run.GetAdjustedCPUTime();  // in the run's unit, us
-      if (kind == "paired") s.paired_ratio = counter("env_over_raw");
+      if (kind == "paired") {
+        s.paired_ratio = counter("env_over_raw");
+        s.raw_us = counter("raw_us");
+        s.env_us = counter("env_us");
+        s.policy_us = counter("policy_us");
+      }
+      if (kind == "threads") {
+        s.thread_cpu_eff = counter("cpu_efficiency");
+        s.thread_wall = counter("speedup_wall");
+        s.cores1 = counter("cores_1t");
+        s.cores2 = counter("cores_2t");
+      }
       if (b != std::string::npos) {
         const int threads = std::stoi(n.substr(b + 1));
         if (kind == "raw") {
@@ -292,6 +366,7 @@ int main(int argc, char** argv) {
     benchmark::RegisterBenchmark(("raw/" + n).c_str(), BM_Raw, n)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("env/" + n).c_str(), BM_Env, n)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("paired/" + n).c_str(), BM_Paired, n)->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("threads/" + n).c_str(), BM_Threads, n)->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("mlp/" + n).c_str(), BM_Mlp, n)->Unit(benchmark::kMicrosecond);
   }
   benchmark::Initialize(&argc, argv);
@@ -306,17 +381,21 @@ int main(int argc, char** argv) {
              "replay");
   for (const auto& [robot, s] : Summaries()) {
     if (s.raw_cpu[1] == 0 || s.env_cpu[1] == 0) continue;
-    const double cores1 = s.env[1] / s.env_cpu[1], cores2 = s.env_cpu[2] > 0 ? s.env[2] / s.env_cpu[2] : 0.0;
     fmt::print("{:<13} {:>8.0f} [{:>7.0f}] {:>8.0f} [{:>7.0f}] {:>7.1f}% {:>7.1f}% {:>7.2f} {:>8.0f} [{:>7.0f}] {:>4.2f}/{:<4.2f} {:>8.2f}x {:>8.2f}x {:>7}\n",
                robot, s.raw_cpu[1], s.raw[1], s.env_cpu[1], s.env[1], 100.0 * s.env_cpu[1] / s.raw_cpu[1],
-               100.0 * s.paired_ratio, s.mlp_us, s.env_cpu[2], s.env[2], cores1, cores2,
-               2.0 * s.env_cpu[2] / s.env_cpu[1], s.env[1] > 0 ? s.env[2] / s.env[1] : 0.0,
-               s.replay_exact ? "exact" : "DIFFERS");
+               100.0 * s.paired_ratio, s.mlp_us, s.env_cpu[2], s.env[2], s.cores1, s.cores2,
+               2.0 * s.thread_cpu_eff, s.thread_wall, s.replay_exact ? "exact" : "DIFFERS");
+  }
+  fmt::print("\nPer env step (interleaved, thread CPU clock): simulator | env overhead (obs, reward, variables, "
+             "spec, rollout loop) | policy\n");
+  for (const auto& [robot, s] : Summaries()) {
+    if (s.raw_us > 0) fmt::print("{:<13} {:8.2f} us | {:6.2f} us | {:6.2f} us\n", robot, s.raw_us, s.env_us, s.policy_us);
   }
   fmt::print("env/raw = ratio of the separate runs; paired = ratio of interleaved raw/env episodes (thread CPU "
              "clock), the robust one on a loaded machine.\n");
-  fmt::print("2t/1t = 2 x (per-CPU rate with 2 threads) / (per-CPU rate with 1 thread): the speed-up on two idle "
-             "cores; (wall) = measured wall-clock ratio on this machine; cores = CPU-seconds per wall-second.\n");
+  fmt::print("threads/*: 2t/1t = 2 x (env steps per CPU-second with 2 threads) / (with 1 thread), interleaved: the "
+             "speed-up on two idle cores; (wall) = measured wall-clock speed-up on this machine; cores 1/2 = "
+             "CPU-seconds per wall-second the process got with 1 and 2 threads.\n");
   benchmark::Shutdown();
   return 0;
 }
