@@ -12,6 +12,7 @@
 #include <numbers>
 
 #include "advshield/core/error.h"
+#include "advshield/core/rng.h"
 
 namespace advshield {
 

@@ -20,7 +20,6 @@
 #include <string>
 #include <vector>
 
-#include "advshield/core/rng.h"
 #include "advshield/envs/env.h"
 
 namespace advshield {
