@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <numeric>
@@ -365,6 +366,11 @@ TEST(MujocoEnvs, DivergenceIsDetectedAndReported) {
     env->Reset(2);
     EXPECT_TRUE(env->Healthy());
     EXPECT_FALSE(env->Step(zero).diverged);
+    // A NaN action is flagged too (MuJoCo's bad-control or bad-acceleration warning).
+    std::vector<double> nan_action(s.ActionDim(), 0.0);
+    nan_action[0] = std::nan("");
+    EXPECT_TRUE(env->Step(nan_action).diverged);
+    EXPECT_FALSE(env->Healthy());
   }
 }
 
@@ -563,6 +569,17 @@ TEST(MujocoEnvs, LoadErrorsCarryMujocosMessage) {
   }
   std::remove(path.c_str());
   EXPECT_THROW(FindDataFile("mujoco/no_such_robot.xml"), InputError);
+  // The executable-relative fallback works on its own: with the usual build directory
+  // <source>/build, this test binary's <exe>/../data is the source tree's data/ directory.
+  const std::vector<std::string> dirs = DataSearchDirs();
+  ASSERT_EQ(dirs.size(), 4u);
+  EXPECT_EQ(dirs[0], ADVSHIELD_DATA_DIR);
+  const std::filesystem::path exe_dir = std::filesystem::read_symlink("/proc/self/exe").parent_path();
+  if (exe_dir == std::filesystem::path(ADVSHIELD_SOURCE_DIR "/build").lexically_normal()) {
+    EXPECT_EQ(dirs[3], std::filesystem::path(ADVSHIELD_SOURCE_DIR "/data").lexically_normal().string());
+    std::ifstream via_exe(dirs[3] + "/mujoco/hopper.xml");
+    EXPECT_TRUE(via_exe.good()) << dirs[3];
+  }
   EXPECT_NE(FindDataFile("mujoco/hopper.xml").find("data/mujoco/hopper.xml"), std::string::npos);
 }
 
