@@ -317,7 +317,6 @@ MujocoEnv::MujocoEnv(std::shared_ptr<const EnvSpec> spec, std::shared_ptr<const 
   keep_qpos_.resize(m_->nq);
   keep_warm_.resize(m_->nv);
   dq_.resize(m_->nv);
-  attack_.resize(static_cast<size_t>(2 * m_->nv));
   mj_forward(m_, d_);
   Refresh(false);
 }
@@ -331,8 +330,7 @@ MujocoEnv::MujocoEnv(const MujocoEnv& other)
       diverged_(other.diverged_),
       keep_qpos_(other.keep_qpos_),
       keep_warm_(other.keep_warm_),
-      dq_(other.dq_),
-      attack_(other.attack_) {
+      dq_(other.dq_) {
   d_ = mj_makeData(m_);
   ADVSHIELD_CHECK(d_ != nullptr, "mj_makeData failed");
   SimState s;

@@ -147,7 +147,6 @@ class MujocoEnv final : public Env {
   mutable bool positions_fresh_ = false;  // poses and contacts are current
   mutable std::vector<double> keep_qpos_, keep_warm_;  // Forward() scratch
   std::vector<double> dq_;                             // Perturb scratch (nv)
-  std::vector<double> attack_;                         // SetAttackVector scratch
 };
 
 }  // namespace advshield
