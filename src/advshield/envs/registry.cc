@@ -10,6 +10,7 @@ const std::vector<EnvEntry>& EnvRegistry() {
     std::vector<EnvEntry> r;
     RegisterClassicEnvs(r);
     RegisterF16Envs(r);
+    RegisterMujocoEnvs(r);
     return r;
   }();
   return registry;
