@@ -6,6 +6,7 @@
 
 #include "advshield/core/error.h"
 #include "advshield/envs/env.h"
+#include "advshield/policy/mlp_policy.h"
 
 namespace advshield {
 
@@ -116,18 +117,25 @@ std::unique_ptr<Policy> ResolvePolicy(const std::string& arg, const Env& env) {
   }
   const std::string ext = std::filesystem::path(arg).extension().string();
   PolicyLoader loader;
-  std::string exts;
+  std::string exts = "*.policy";
+  if (ext == ".policy") {
+    // Registered here rather than by a static registrar, which the linker would drop from
+    // the static library.
+    if (!std::filesystem::exists(arg)) ThrowInput("policy file '{}' does not exist", arg);
+    return LoadMlpPolicy(arg, env);
+  }
   {
     std::lock_guard<std::mutex> lock(LoadersMutex());
     auto it = Loaders().find(ext);
     if (it != Loaders().end()) loader = it->second;
-    for (const auto& [e, l] : Loaders()) exts += (exts.empty() ? "" : ", ") + std::string("*") + e;
+    for (const auto& [e, l] : Loaders()) {
+      if (e != ".policy") exts += ", *" + e;
+    }
   }
   std::string builtins = "zero, random";
   for (const auto& b : env.BuiltinPolicies()) builtins += ", " + b;
   if (!loader) {
-    ThrowInput("unknown policy '{}' for env '{}'; accepted: {}{}{}", arg, spec.name, builtins,
-               exts.empty() ? "" : ", or a file ", exts);
+    ThrowInput("unknown policy '{}' for env '{}'; accepted: {}, or a file {}", arg, spec.name, builtins, exts);
   }
   if (!std::filesystem::exists(arg)) ThrowInput("policy file '{}' does not exist", arg);
   return loader(arg, env);
