@@ -1,0 +1,107 @@
+#include "advshield/learn/nets.h"
+
+#include <cmath>
+
+#include "advshield/core/error.h"
+
+namespace advshield::learn {
+
+MlpImpl::MlpImpl(int in, std::vector<int> hidden, int out, Activation activation) : activation_(activation) {
+  int prev = in;
+  hidden.push_back(out);
+  for (size_t k = 0; k < hidden.size(); ++k) {
+    std::string name = "l";
+    name += std::to_string(k);
+    layers_.push_back(register_module(name, torch::nn::Linear(prev, hidden[k])));
+    prev = hidden[k];
+  }
+}
+
+torch::Tensor MlpImpl::forward(torch::Tensor x) {
+  for (size_t k = 0; k < layers_.size(); ++k) {
+    x = layers_[k]->forward(x);
+    if (k + 1 < layers_.size()) {
+      if (activation_ == Activation::kTanh) {
+        x = torch::tanh(x);
+      } else if (activation_ == Activation::kRelu) {
+        x = torch::relu(x);
+      }
+    }
+  }
+  return x;
+}
+
+void ExportMlp(const MlpImpl& net, MlpPolicyData& data, int out_rows) {
+  torch::NoGradGuard no_grad;
+  data.weights.clear();
+  data.biases.clear();
+  data.activations.clear();
+  const auto& layers = net.Layers();
+  for (size_t k = 0; k < layers.size(); ++k) {
+    torch::Tensor w = layers[k]->weight.detach().to(torch::kFloat32).contiguous();
+    torch::Tensor b = layers[k]->bias.detach().to(torch::kFloat32).contiguous();
+    if (k + 1 == layers.size() && out_rows > 0) {
+      w = w.slice(0, 0, out_rows).contiguous();
+      b = b.slice(0, 0, out_rows).contiguous();
+    }
+    const int64_t rows = w.size(0), cols = w.size(1);
+    using RowMatF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    data.weights.push_back(Eigen::Map<const RowMatF>(w.data_ptr<float>(), rows, cols));
+    data.biases.push_back(Eigen::Map<const VecF>(b.data_ptr<float>(), rows));
+    data.activations.push_back(k + 1 < layers.size() ? net.HiddenActivation() : Activation::kIdentity);
+  }
+}
+
+torch::Tensor PpoClippedLoss(const torch::Tensor& logp, const torch::Tensor& old_logp, const torch::Tensor& adv,
+                             double clip_range) {
+  const torch::Tensor ratio = torch::exp(logp - old_logp);
+  const torch::Tensor l1 = ratio * adv;
+  const torch::Tensor l2 = torch::clamp(ratio, 1.0 - clip_range, 1.0 + clip_range) * adv;
+  return -torch::min(l1, l2).mean();
+}
+
+torch::Tensor PpoValueLoss(const torch::Tensor& values, const torch::Tensor& old_values, const torch::Tensor& returns,
+                           double clip_range_vf) {
+  torch::Tensor v = values;
+  if (clip_range_vf > 0.0) v = old_values + torch::clamp(values - old_values, -clip_range_vf, clip_range_vf);
+  return (returns - v).pow(2).mean();
+}
+
+torch::Tensor GaussianLogProb(const torch::Tensor& x, const torch::Tensor& mean, const torch::Tensor& log_std) {
+  const torch::Tensor z = (x - mean) * torch::exp(-log_std);
+  return (-0.5 * z.pow(2) - log_std - 0.5 * std::log(2.0 * M_PI)).sum(-1);
+}
+
+void PolyakUpdate(torch::nn::Module& target, const torch::nn::Module& source, double tau) {
+  torch::NoGradGuard no_grad;
+  auto tp = target.parameters();
+  const auto sp = source.parameters();
+  ADVSHIELD_CHECK(tp.size() == sp.size());
+  for (size_t i = 0; i < tp.size(); ++i) tp[i].mul_(1.0 - tau).add_(sp[i], tau);
+}
+
+torch::Tensor SacAlphaLoss(const torch::Tensor& log_alpha, const torch::Tensor& logp, double target_entropy) {
+  return -(log_alpha * (logp + target_entropy).detach()).mean();
+}
+
+torch::Tensor Td3SmoothedAction(const torch::Tensor& target_action, const torch::Tensor& eps, double noise_std,
+                                double noise_clip) {
+  const torch::Tensor noise = torch::clamp(eps * noise_std, -noise_clip, noise_clip);
+  return torch::clamp(target_action + noise, -1.0, 1.0);
+}
+
+std::pair<torch::Tensor, torch::Tensor> SquashedGaussianSample(const torch::Tensor& mean, const torch::Tensor& log_std,
+                                                               const torch::Tensor& eps) {
+  const torch::Tensor u = mean + torch::exp(log_std) * eps;
+  const torch::Tensor a = torch::tanh(u);
+  // log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2u))
+  const torch::Tensor corr = (2.0 * (std::log(2.0) - u - torch::softplus(-2.0 * u))).sum(-1);
+  return {a, GaussianLogProb(u, mean, log_std) - corr};
+}
+
+torch::Tensor FromRows(const std::vector<float>& data, int64_t rows, int64_t cols) {
+  ADVSHIELD_CHECK(static_cast<int64_t>(data.size()) >= rows * cols);
+  return torch::from_blob(const_cast<float*>(data.data()), {rows, cols}, torch::kFloat32).clone();
+}
+
+}  // namespace advshield::learn

@@ -1,0 +1,61 @@
+// libtorch networks and the loss/update building blocks of the algorithms, each a small
+// function so it can be tested against a hand computation.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <string>
+#include <vector>
+
+#include "advshield/policy/mlp_policy.h"
+
+namespace advshield::learn {
+
+/// Fully connected network in -> hidden... -> out with one activation for the hidden layers
+/// and an identity output layer. Input [batch, in], output [batch, out], float32.
+class MlpImpl : public torch::nn::Module {
+ public:
+  MlpImpl(int in, std::vector<int> hidden, int out, Activation activation);
+  torch::Tensor forward(torch::Tensor x);
+  /// The affine layers in order.
+  const std::vector<torch::nn::Linear>& Layers() const { return layers_; }
+  Activation HiddenActivation() const { return activation_; }
+
+ private:
+  std::vector<torch::nn::Linear> layers_;
+  Activation activation_;
+};
+TORCH_MODULE(Mlp);
+
+/// Copies the network's weights into MlpPolicyData's layer fields (weights, biases,
+/// activations); `out_rows` > 0 keeps only the first out_rows outputs of the last layer
+/// (the mean half of a SAC actor's [mean, log_std] head).
+void ExportMlp(const MlpImpl& net, MlpPolicyData& data, int out_rows = -1);
+
+/// PPO's clipped surrogate loss: -mean(min(r A, clip(r, 1-eps, 1+eps) A)), r = exp(logp - old_logp).
+/// All tensors [batch]; returns a scalar.
+torch::Tensor PpoClippedLoss(const torch::Tensor& logp, const torch::Tensor& old_logp, const torch::Tensor& adv,
+                             double clip_range);
+/// Value loss mean((returns - v)^2), with v = old + clamp(values - old, -clip, clip) when
+/// clip_range_vf > 0 (rl-baselines3's form); tensors [batch].
+torch::Tensor PpoValueLoss(const torch::Tensor& values, const torch::Tensor& old_values, const torch::Tensor& returns,
+                           double clip_range_vf);
+/// Log density of a diagonal Gaussian, summed over the last dim: [batch, dim] -> [batch].
+torch::Tensor GaussianLogProb(const torch::Tensor& x, const torch::Tensor& mean, const torch::Tensor& log_std);
+/// target <- tau * source + (1 - tau) * target for every parameter (no gradient).
+void PolyakUpdate(torch::nn::Module& target, const torch::nn::Module& source, double tau);
+/// SAC temperature loss: -mean(log_alpha * (logp + target_entropy)) with logp detached.
+torch::Tensor SacAlphaLoss(const torch::Tensor& log_alpha, const torch::Tensor& logp, double target_entropy);
+/// TD3 target policy smoothing in normalised action units:
+/// clamp(a + clamp(noise_std * eps, -noise_clip, noise_clip), -1, 1), eps standard normal.
+torch::Tensor Td3SmoothedAction(const torch::Tensor& target_action, const torch::Tensor& eps, double noise_std,
+                                double noise_clip);
+/// Tanh-squashed Gaussian sample u = mean + std * eps, a = tanh(u), and its log density
+/// log N(u) - sum log(1 - tanh(u)^2) (stable form). Returns {a, logp[batch]}.
+std::pair<torch::Tensor, torch::Tensor> SquashedGaussianSample(const torch::Tensor& mean, const torch::Tensor& log_std,
+                                                               const torch::Tensor& eps);
+
+/// Copies a [rows, cols] float buffer (row-major) into a new tensor.
+torch::Tensor FromRows(const std::vector<float>& data, int64_t rows, int64_t cols);
+
+}  // namespace advshield::learn

@@ -1,0 +1,259 @@
+// Known-answer tests of the learning building blocks that need no libtorch in this file,
+// and end-to-end determinism/resume tests of the trainers (tiny networks, few steps).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "../cli/cli_test_util.h"
+#include "advshield/core/error.h"
+#include "advshield/envs/registry.h"
+#include "advshield/learn/gae.h"
+#include "advshield/learn/replay_buffer.h"
+#include "advshield/learn/train.h"
+
+namespace advshield::learn {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(Gae, MatchesHandComputation) {
+  // Steps 0,1 of one episode that terminates after step 1; step 2 starts a new episode that
+  // is truncated after step 2 (bootstrap from V(s3) = 4, but no recursion past it); step 3
+  // is the last of the rollout (bootstrap from next value 5).
+  const double g = 0.9, l = 0.8;
+  const std::vector<double> r = {1.0, 2.0, 3.0, -1.0};
+  const std::vector<double> v = {0.5, 1.0, 2.0, 1.5};
+  const std::vector<double> nv = {1.0, 7.0, 4.0, 5.0};
+  const std::vector<bool> term = {false, true, false, false};
+  const std::vector<bool> end = {false, true, true, false};
+  const GaeResult res = ComputeGae(r, v, nv, term, end, g, l);
+  const double d3 = -1.0 + g * 5.0 - 1.5;       // 1.0
+  const double d2 = 3.0 + g * 4.0 - 2.0;        // 4.6
+  const double d1 = 2.0 - 1.0;                  // terminal: no bootstrap -> 1.0
+  const double d0 = 1.0 + g * 1.0 - 0.5;        // 1.4
+  const double a3 = d3, a2 = d2, a1 = d1, a0 = d0 + g * l * a1;
+  EXPECT_NEAR(res.advantages[3], a3, 1e-12);
+  EXPECT_NEAR(res.advantages[2], a2, 1e-12);
+  EXPECT_NEAR(res.advantages[1], a1, 1e-12);
+  EXPECT_NEAR(res.advantages[0], a0, 1e-12);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(res.returns[i], res.advantages[i] + v[i], 1e-12);
+  // lambda = 1 and V = 0 gives discounted Monte-Carlo returns within the episode.
+  const GaeResult mc = ComputeGae(r, std::vector<double>(4, 0.0), std::vector<double>(4, 0.0), term, end, g, 1.0);
+  EXPECT_NEAR(mc.returns[0], 1.0 + g * 2.0, 1e-12);
+  EXPECT_NEAR(mc.returns[3], -1.0, 1e-12);
+}
+
+TEST(RunningMeanStd, MatchesBatchStatistics) {
+  Rng rng(5);
+  Mat data(2, 1000);
+  for (int j = 0; j < 1000; ++j) {
+    data(0, j) = 3.0 + 2.0 * rng.Normal();
+    data(1, j) = -1.0 + 0.5 * rng.Uniform();
+  }
+  RunningMeanStd rms(2);
+  for (int start = 0; start < 1000; start += 100) rms.Update(Mat(data.middleCols(start, 100)));
+  const Vec mean = data.rowwise().mean();
+  const Vec var = (data.colwise() - mean).array().square().rowwise().mean();
+  // count starts at 1e-4 with mean 0, var 1: the prior's weight is 1e-7 of the data's.
+  EXPECT_NEAR(rms.mean[0], mean[0], 1e-5);
+  EXPECT_NEAR(rms.mean[1], mean[1], 1e-5);
+  EXPECT_NEAR(rms.var[0], var[0], 1e-4);
+  EXPECT_NEAR(rms.var[1], var[1], 1e-5);
+  EXPECT_NEAR(rms.count, 1000.0001, 1e-9);
+  // Single-sample updates agree with the batch form.
+  RunningMeanStd one(2);
+  for (int j = 0; j < 1000; ++j) one.Update(std::span<const double>(data.col(j).data(), 2));
+  EXPECT_NEAR(one.mean[0], rms.mean[0], 1e-9);
+  EXPECT_NEAR(one.var[0], rms.var[0], 1e-8);
+}
+
+TEST(ReplayBuffer, RingOverwriteAndUniformSampling) {
+  ReplayBuffer buf(1, 1, 4);
+  for (int i = 0; i < 6; ++i) {
+    const double o = i, a = -i, no = i + 1;
+    buf.Add(std::span<const double>(&o, 1), std::span<const double>(&a, 1), 10.0 * i, std::span<const double>(&no, 1), i == 5);
+  }
+  ASSERT_EQ(buf.Size(), 4);
+  EXPECT_EQ(buf.Position(), 2);
+  // Slots 0,1 hold transitions 4,5; slots 2,3 still hold 2,3.
+  EXPECT_EQ(buf.Obs(), (std::vector<float>{4, 5, 2, 3}));
+  EXPECT_EQ(buf.NextObs(), (std::vector<float>{5, 6, 3, 4}));
+  EXPECT_EQ(buf.Actions(), (std::vector<float>{-4, -5, -2, -3}));
+  EXPECT_EQ(buf.Rewards(), (std::vector<float>{40, 50, 20, 30}));
+  EXPECT_EQ(buf.Terminated(), (std::vector<float>{0, 1, 0, 0}));
+  // 40000 draws: each slot's count is Binomial(40000, 1/4): mean 10000, std ~87.
+  Rng rng(1);
+  const auto idx = buf.SampleIndices(40000, rng);
+  int counts[4] = {0, 0, 0, 0};
+  for (auto i : idx) {
+    ASSERT_GE(i, 0);
+    ASSERT_LT(i, 4);
+    ++counts[i];
+  }
+  for (int c : counts) EXPECT_NEAR(c, 10000, 450);
+  Rng a(9), b(9);
+  EXPECT_EQ(buf.SampleIndices(50, a), buf.SampleIndices(50, b));
+}
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(HyperParams, StrictYaml) {
+  const HyperParams hp = ParseHyperParams("ppo", "n_steps: 128\nbatch_size: 32\nhidden: [16, 8]\nactivation: relu\n", "t");
+  EXPECT_EQ(hp.n_steps, 128);
+  EXPECT_EQ(hp.batch_size, 32);
+  EXPECT_EQ(hp.hidden, (std::vector<int>{16, 8}));
+  EXPECT_EQ(hp.activation, "relu");
+  EXPECT_EQ(hp.learning_rate, 3e-4);  // default kept
+  EXPECT_NE(ErrorOf([] { ParseHyperParams("ppo", "n_stepz: 5\n", "cfg.yaml"); })
+                .find("cfg.yaml: unknown key 'n_stepz' for algorithm ppo; accepted:"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([] { ParseHyperParams("sac", "clip_range: 0.1\n", "c"); }).find("unknown key 'clip_range'"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([] { ParseHyperParams("ppo", "n_steps: many\n", "c"); }).find("key 'n_steps' must be an integer, got 'many'"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([] { ParseHyperParams("td3", "gamma: 1.5\n", "c"); }).find("gamma = 1.5 must be in [0, 1]"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([] { DefaultHyperParams("dqn"); }).find("unknown algorithm 'dqn'"), std::string::npos);
+  const HyperParams sac = ParseHyperParams("sac", "ent_coef: 0.2\n", "c");
+  EXPECT_FALSE(sac.auto_entropy);
+  EXPECT_EQ(sac.ent_coef, 0.2);
+  EXPECT_TRUE(ParseHyperParams("sac", "ent_coef: auto\n", "c").auto_entropy);
+  // The YAML writer round-trips.
+  const HyperParams td3 = ParseHyperParams("td3", "hidden: [32]\npolicy_delay: 3\n", "c");
+  const HyperParams back = ParseHyperParams("td3", HyperParamsYaml("td3", td3), "c");
+  EXPECT_EQ(back.hidden, td3.hidden);
+  EXPECT_EQ(back.policy_delay, 3);
+  EXPECT_EQ(back.learning_rate, td3.learning_rate);
+}
+
+fs::path TempDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("advshield_train_test_" + std::to_string(getpid()) + "_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+/// Tiny, fast settings per algorithm.
+std::string TinyConfig(const std::string& algo) {
+  if (algo == "ppo") return "n_steps: 64\nbatch_size: 32\nn_epochs: 2\nhidden: [8]\nnormalize_obs: true\nnormalize_reward: true\n";
+  if (algo == "a2c") return "n_steps: 8\nhidden: [8]\nnormalize_obs: true\nlog_interval: 64\n";
+  return "hidden: [8]\nbatch_size: 16\nlearning_starts: 50\nlog_interval: 64\n";
+}
+
+std::vector<CurvePoint> TrainTiny(const std::string& algo, uint64_t seed, const fs::path& dir, int64_t steps) {
+  const auto env = MakeEnv("pendulum");
+  TrainOptions opt;
+  opt.algo = algo;
+  opt.steps = steps;
+  opt.seed = seed;
+  opt.out = (dir / (algo + std::to_string(seed) + ".policy")).string();
+  return Train(*env, ParseHyperParams(algo, TinyConfig(algo), "tiny"), opt).curve;
+}
+
+TEST(Train, SameSeedSameCurveForEveryAlgorithm) {
+  const fs::path dir = TempDir("determinism");
+  for (const std::string algo : {"ppo", "a2c", "ddpg", "td3", "sac"}) {
+    const auto a = TrainTiny(algo, 3, dir / "a", 256);
+    const auto b = TrainTiny(algo, 3, dir / "b", 256);
+    const auto c = TrainTiny(algo, 4, dir / "c", 256);
+    ASSERT_EQ(a.size(), b.size()) << algo;
+    ASSERT_GE(a.size(), 3u) << algo;
+    bool differs = false;
+    for (size_t i = 0; i < a.size(); ++i) {
+      EXPECT_EQ(a[i].steps, b[i].steps) << algo;
+      EXPECT_EQ(a[i].episodes, b[i].episodes) << algo;
+      EXPECT_EQ(a[i].gradient_steps, b[i].gradient_steps) << algo;
+      if (!std::isnan(a[i].mean_return)) {
+        EXPECT_EQ(a[i].mean_return, b[i].mean_return) << algo << " row " << i;
+      }
+      if (i < c.size() && !(a[i].mean_return == c[i].mean_return) && !std::isnan(a[i].mean_return)) differs = true;
+    }
+    EXPECT_TRUE(differs) << algo << ": another seed should give another curve";
+    EXPECT_GT(a.back().gradient_steps, 0) << algo;
+    // The written policy loads for the env.
+    const auto env = MakeEnv("pendulum");
+    const auto p = LoadMlpPolicy((dir / "a" / (algo + "3.policy")).string(), *env);
+    EXPECT_EQ(p->Data().algorithm, algo);
+    EXPECT_EQ(p->Data().training_steps, a.back().steps);
+  }
+  fs::remove_all(dir);
+}
+
+std::string CurveWithoutWall(const std::string& path) {
+  std::ifstream in(path);
+  std::string line, out;
+  while (std::getline(in, line)) out += line.substr(0, line.rfind(',')) + "\n";
+  return out;
+}
+
+TEST(Train, KilledRunResumesFromItsCheckpoint) {
+  const fs::path dir = TempDir("resume");
+  for (const std::string algo : {"ppo", "sac"}) {
+    const std::string cfg = (dir / (algo + ".yaml")).string();
+    std::ofstream(cfg) << TinyConfig(algo) << "checkpoint_interval: 128\n";
+    const std::string full = (dir / (algo + "_full.policy")).string();
+    const std::string part = (dir / (algo + "_part.policy")).string();
+    const std::string common = "train --env pendulum --algo " + algo + " --steps 512 --seed 7 --quiet --config " + cfg;
+    auto r = testing::RunCli(common + " --out " + full);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    // Killed right after its second checkpoint (step 256 of 512).
+    r = testing::RunCli(common + " --out " + part + " --abort-after-checkpoints 2");
+    ASSERT_EQ(r.exit_code, 3) << r.err;
+    ASSERT_TRUE(fs::exists(part + ".ckpt"));
+    EXPECT_FALSE(fs::exists(part + ".ckpt.tmp"));
+    const std::string before = CurveWithoutWall(part + ".curve.csv");
+    EXPECT_EQ(CurveWithoutWall(full + ".curve.csv").substr(0, before.size()), before);
+    r = testing::RunCli(common + " --out " + part + " --resume");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(CurveWithoutWall(part + ".curve.csv"), CurveWithoutWall(full + ".curve.csv")) << algo;
+    // Same final weights: identical actions.
+    const auto env = MakeEnv("pendulum");
+    const auto pf = LoadMlpPolicy(full, *env), pp = LoadMlpPolicy(part, *env);
+    ActContext ctx;
+    double af = 0, ap = 0;
+    const double o[2] = {0.1, -0.2};
+    pf->Act(o, std::span<double>(&af, 1), ctx);
+    pp->Act(o, std::span<double>(&ap, 1), ctx);
+    EXPECT_EQ(af, ap) << algo;
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Train, CliTrainsAndRollsOutAndRejectsBadInput) {
+  const fs::path dir = TempDir("cli");
+  const std::string out = (dir / "p.policy").string();
+  const std::string cfg = (dir / "hp.yaml").string();
+  std::ofstream(cfg) << TinyConfig("ppo");
+  auto r = testing::RunCli("train --env pendulum --algo ppo --steps 128 --seed 1 --config " + cfg + " --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("env steps/s"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("mean return"), std::string::npos) << r.out;
+  EXPECT_TRUE(fs::exists(out + ".hp.yaml"));
+  r = testing::RunCli("rollout --env pendulum --policy " + out + " --episodes 2 --quiet");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("ppo on pendulum, 128 steps"), std::string::npos) << r.out;
+  std::ofstream(dir / "bad.yaml") << "n_stepz: 5\n";
+  r = testing::RunCli("train --env pendulum --algo ppo --steps 10 --out " + out + " --config " + (dir / "bad.yaml").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("unknown key 'n_stepz'"), std::string::npos) << r.err;
+  r = testing::RunCli("train --env pendulum --algo dqn --steps 10 --out " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("unknown algorithm 'dqn'"), std::string::npos) << r.err;
+  r = testing::RunCli("train --env pendulum --algo ppo --steps 10 --out " + (dir / "nope.policy").string() + " --resume");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("does not exist"), std::string::npos) << r.err;
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace advshield::learn
