@@ -24,6 +24,10 @@
 #include "advshield/learn/nets.h"
 #include "advshield/learn/replay_buffer.h"
 
+// OpenBLAS's own thread count (libtorch's at::set_num_threads does not reach the pthread
+// build); weak so that another BLAS links too.
+extern "C" void openblas_set_num_threads(int) __attribute__((weak));
+
 namespace advshield::learn {
 namespace {
 
@@ -650,6 +654,7 @@ TrainResult Train(const Env& env, const HyperParams& hp, const TrainOptions& opt
   if (opt.out.empty()) ThrowInput("training needs an output file (--out FILE.policy)");
   if (opt.steps < 1) ThrowInput("--steps {} must be at least 1", opt.steps);
   at::set_num_threads(1);
+  if (openblas_set_num_threads != nullptr) openblas_set_num_threads(1);
   torch::manual_seed(opt.seed);
   const std::string ckpt = opt.checkpoint.empty() ? opt.out + ".ckpt" : opt.checkpoint;
   const std::string curve_path = opt.curve.empty() ? opt.out + ".curve.csv" : opt.curve;
