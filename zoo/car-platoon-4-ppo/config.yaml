@@ -9,5 +9,5 @@ gae_lambda: 0.95
 learning_rate: 3.0e-4
 normalize_obs: true
 normalize_reward: true
-log_std_init: -0.5
+log_std_init: -1.5
 checkpoint_interval: 40960

@@ -119,6 +119,7 @@ std::vector<Field> FieldsFor(const std::string& algo) {
     f.push_back(Bool("normalize_advantage", &HyperParams::normalize_advantage));
     f.push_back(Bool("normalize_reward", &HyperParams::normalize_reward));
     f.push_back(Real("log_std_init", &HyperParams::log_std_init, -20.0, 5.0));
+    f.push_back(Bool("ortho_init", &HyperParams::ortho_init));
     f.push_back({"optimizer",
                  [](const YAML::Node& n, HyperParams& hp, const std::string& where) {
                    const std::string v = As<std::string>(n, where, "optimizer", "adam or rmsprop");

@@ -219,6 +219,17 @@ class Runner {
   std::deque<double> recent_;
 };
 
+/// rl-baselines3's on-policy initialisation: orthogonal weights with gain sqrt(2) in the
+/// hidden layers and `out_gain` in the last one, zero biases.
+void OrthogonalInit(MlpImpl& net, double out_gain) {
+  torch::NoGradGuard ng;
+  const auto& layers = net.Layers();
+  for (size_t k = 0; k < layers.size(); ++k) {
+    torch::nn::init::orthogonal_(layers[k]->weight, k + 1 == layers.size() ? out_gain : std::sqrt(2.0));
+    layers[k]->bias.zero_();
+  }
+}
+
 Activation ActOf(const HyperParams& hp) { return ParseActivation(hp.activation, "activation"); }
 
 std::vector<torch::Tensor> Params(std::initializer_list<const torch::nn::Module*> modules) {
@@ -274,6 +285,10 @@ class OnPolicy final : public Algorithm {
  public:
   OnPolicy(bool ppo, const HyperParams& hp, int n, int m, uint64_t seed)
       : ppo_(ppo), hp_(hp), n_(n), m_(m), seed_(seed), actor_(n, hp.hidden, m, ActOf(hp)), critic_(n, hp.hidden, 1, ActOf(hp)) {
+    if (hp.ortho_init) {
+      OrthogonalInit(*actor_, 0.01);
+      OrthogonalInit(*critic_, 1.0);
+    }
     log_std_ = torch::full({m}, hp.log_std_init, torch::requires_grad());
     auto params = Params({actor_.get(), critic_.get()});
     params.push_back(log_std_);
@@ -552,7 +567,9 @@ class OffPolicy final : public Algorithm {
 
     double alpha = hp_.ent_coef;
     if (sac_ && hp_.auto_entropy) {
-      // Temperature first (rl-baselines3's order), with the current policy's log-probabilities.
+      // The losses below use the temperature from before this step's temperature update, which
+      // comes first (rl-baselines3's order), with the current policy's log-probabilities.
+      alpha = std::exp(log_alpha_.item<double>());
       torch::Tensor logp;
       {
         torch::NoGradGuard ng;
@@ -563,7 +580,6 @@ class OffPolicy final : public Algorithm {
       alpha_opt_->zero_grad();
       alpha_loss.backward();
       alpha_opt_->step();
-      alpha = std::exp(log_alpha_.item<double>());
     }
 
     torch::Tensor y;

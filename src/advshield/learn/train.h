@@ -38,6 +38,7 @@ struct HyperParams {
   bool normalize_advantage = true;
   bool normalize_reward = false;       ///< Scale rewards by the std of the discounted return.
   double log_std_init = 0.0;           ///< Initial log std of the Gaussian policy.
+  bool ortho_init = true;              ///< Orthogonal init (gains sqrt 2 hidden, 0.01 policy out, 1 value out), zero biases.
   std::string optimizer = "adam";      ///< adam | rmsprop (A2C's default).
   double rms_alpha = 0.99;             ///< RMSprop smoothing.
   double optimizer_eps = 1e-8;         ///< Adam/RMSprop epsilon.

@@ -111,8 +111,8 @@ std::string MlpPolicy::Describe() const {
     arch += fmt::format("-{}", data_.weights[k].rows());
     if (data_.activations[k] != Activation::kIdentity) arch += ActivationName(data_.activations[k]);
   }
-  return fmt::format("mlp {} ({}{}, output {}, {} on {}, {} steps, seed {})", arch,
-                     data_.normalize_obs ? "obs normalised" : "raw obs", "", OutputSquashName(data_.squash),
+  return fmt::format("mlp {} ({}, output {}, {} on {}, {} steps, seed {})", arch,
+                     data_.normalize_obs ? "obs normalised" : "raw obs", OutputSquashName(data_.squash),
                      data_.algorithm.empty() ? "?" : data_.algorithm, data_.env.empty() ? "?" : data_.env,
                      data_.training_steps, data_.seed);
 }
