@@ -351,7 +351,7 @@ bool Gp::ComputePosterior() {
 double Gp::KernelValue(std::span<const double> u, std::span<const double> v, double* grad_u) const {
   double r2 = 0.0;
   for (int j = 0; j < d_; ++j) r2 += (u[j] - v[j]) * (u[j] - v[j]) * inv_l2_[j];
-  double m, h;
+  double m = 0.0, h = 0.0;
   KernelProfile(options_.kernel, std::sqrt(r2), &m, &h);
   if (grad_u) {
     for (int j = 0; j < d_; ++j) grad_u[j] = -amp_ * h * (u[j] - v[j]) * inv_l2_[j];
@@ -364,7 +364,7 @@ void Gp::Predict(std::span<const double> u, double* mu, double* sigma, double* d
   for (int i = 0; i < n_; ++i) {
     double r2 = 0.0;
     for (int j = 0; j < d_; ++j) r2 += (u[j] - u_(j, i)) * (u[j] - u_(j, i)) * inv_l2_[j];
-    double m, h;
+    double m = 0.0, h = 0.0;
     KernelProfile(options_.kernel, std::sqrt(r2), &m, &h);
     p_k_[i] = amp_ * m;
     if (grads) {
