@@ -273,3 +273,49 @@ TEST(BoAttack, EvaluatesEveryStrideStateDeterministicallyAndBeatsItsRandomStart)
 
 }  // namespace
 }  // namespace advshield
+
+namespace advshield {
+namespace {
+
+// The schema in docs/attackset.md is readable with h5py alone.
+TEST(AttackSetIo, PythonReaderOfTheDocumentedSchemaAgrees) {
+  if (std::system("/usr/bin/python3 -c 'import h5py, numpy' >/dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "python3-h5py/numpy not installed (scripts/setup.sh installs them)";
+  }
+  const auto f = Make("car-platoon-4", "lqr");
+  const NominalTrajectory nom = MakeNominal(*f.env, *f.policy, f.spec, 3);
+  AttackOptions o;
+  o.seed = 5;
+  const AttackSet a = RandomAttack(*f.env, *f.policy, f.spec, nom, MakeBox(f.env->Spec(), {"x2", "x4"}, 0.4), 500, o);
+  ASSERT_GT(a.UnsafeCount(), 0);
+  const std::string dir = ::testing::TempDir() + "/attackset_py";
+  std::filesystem::create_directories(dir);
+  const std::string path = dir + "/a.h5";
+  SaveAttackSet(a, path);
+  const std::string script = dir + "/read.py";
+  {
+    FILE* fp = fopen(script.c_str(), "w");
+    fputs("import h5py, json, sys\n"
+          "f = h5py.File(sys.argv[1], 'r')\n"
+          "assert f.attrs['format'] == 'advshield.attackset' or f.attrs['format'] == b'advshield.attackset'\n"
+          "unsafe = f['evals/unsafe'][:].astype(bool)\n"
+          "off = f['unsafe_rollouts/offsets'][:].astype(int)\n"
+          "idx = f['unsafe_rollouts/eval_index'][:]\n"
+          "first = f['unsafe_rollouts/states'][off[0]:off[1]]\n"
+          "same = bool((first[0] == f['evals/perturbed_state'][idx[0]]).all())\n"
+          "print(int(unsafe.sum()), unsafe.size, len(idx), json.loads(f.attrs['filter'])[1], same)\n",
+          fp);
+    fclose(fp);
+  }
+  const std::string cmd = "/usr/bin/python3 " + script + " " + path;
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  char buf[256] = {0};
+  const size_t n = fread(buf, 1, sizeof(buf) - 1, p);
+  ASSERT_EQ(pclose(p), 0) << buf;
+  const std::string expect = std::to_string(a.UnsafeCount()) + " 500 " + std::to_string(a.UnsafeCount()) + " x4 True\n";
+  EXPECT_EQ(std::string(buf, n), expect);
+}
+
+}  // namespace
+}  // namespace advshield
