@@ -151,19 +151,14 @@ void Node::SetAttr(const std::string& name, const std::string& value) const {
   if (st < 0) ThrowInput("cannot write attribute '{}' in '{}'", name, file_);
 }
 
-void Node::SetAttr(const std::string& name, double value) const {
-  const hid_t space = H5Screate(H5S_SCALAR);
-  const hid_t a = H5Acreate2(id_, name.c_str(), H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT);
-  const herr_t st = a < 0 ? -1 : H5Awrite(a, H5T_NATIVE_DOUBLE, &value);
-  if (a >= 0) H5Aclose(a);
-  H5Sclose(space);
-  if (st < 0) ThrowInput("cannot write attribute '{}' in '{}'", name, file_);
-}
+void Node::SetAttr(const std::string& name, double value) const { WriteScalarAttr(name, H5T_NATIVE_DOUBLE, &value); }
 
-void Node::SetAttr(const std::string& name, int64_t value) const {
+void Node::SetAttr(const std::string& name, int64_t value) const { WriteScalarAttr(name, H5T_NATIVE_INT64, &value); }
+
+void Node::WriteScalarAttr(const std::string& name, hid_t type, const void* value) const {
   const hid_t space = H5Screate(H5S_SCALAR);
-  const hid_t a = H5Acreate2(id_, name.c_str(), H5T_NATIVE_INT64, space, H5P_DEFAULT, H5P_DEFAULT);
-  const herr_t st = a < 0 ? -1 : H5Awrite(a, H5T_NATIVE_INT64, &value);
+  const hid_t a = H5Acreate2(id_, name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT);
+  const herr_t st = a < 0 ? -1 : H5Awrite(a, type, value);
   if (a >= 0) H5Aclose(a);
   H5Sclose(space);
   if (st < 0) ThrowInput("cannot write attribute '{}' in '{}'", name, file_);
@@ -198,23 +193,23 @@ std::string Node::GetString(const std::string& name) const {
   return out;
 }
 
-double Node::GetDouble(const std::string& name) const {
+void Node::ReadScalarAttr(const std::string& name, hid_t type, void* value, const char* kind) const {
   if (!HasAttr(name)) ThrowInput("'{}' has no attribute '{}'", file_, name);
-  double v = 0;
   const hid_t a = H5Aopen(id_, name.c_str(), H5P_DEFAULT);
-  const herr_t st = H5Aread(a, H5T_NATIVE_DOUBLE, &v);
+  const herr_t st = H5Aread(a, type, value);
   H5Aclose(a);
-  if (st < 0) ThrowInput("attribute '{}' in '{}' is not a number", name, file_);
+  if (st < 0) ThrowInput("attribute '{}' in '{}' is not {}", name, file_, kind);
+}
+
+double Node::GetDouble(const std::string& name) const {
+  double v = 0;
+  ReadScalarAttr(name, H5T_NATIVE_DOUBLE, &v, "a number");
   return v;
 }
 
 int64_t Node::GetInt(const std::string& name) const {
-  if (!HasAttr(name)) ThrowInput("'{}' has no attribute '{}'", file_, name);
   int64_t v = 0;
-  const hid_t a = H5Aopen(id_, name.c_str(), H5P_DEFAULT);
-  const herr_t st = H5Aread(a, H5T_NATIVE_INT64, &v);
-  H5Aclose(a);
-  if (st < 0) ThrowInput("attribute '{}' in '{}' is not an integer", name, file_);
+  ReadScalarAttr(name, H5T_NATIVE_INT64, &v, "an integer");
   return v;
 }
 

@@ -50,6 +50,9 @@ class Node {
 
  private:
   void Close();
+  // Scalar attribute of HDF5 memory type `type` at `value`.
+  void WriteScalarAttr(const std::string& name, hid_t type, const void* value) const;
+  void ReadScalarAttr(const std::string& name, hid_t type, void* value, const char* kind) const;
   hid_t id_ = -1;
   std::string file_;
   std::string path_;

@@ -15,9 +15,9 @@ RolloutWorkspace::RolloutWorkspace(const EnvSpec& spec)
 
 namespace {
 
-// Robustness of the env's current state; -inf when the simulator is unhealthy.
-double StateRobustness(const Env& env, const Spec& spec, RolloutWorkspace& w) {
-  if (!env.Healthy()) return -std::numeric_limits<double>::infinity();
+// Robustness of the env's current state; -inf when the simulator is broken.
+double StateRobustness(const Env& env, const Spec& spec, bool broken, RolloutWorkspace& w) {
+  if (broken) return -std::numeric_limits<double>::infinity();
   env.Variables(w.vars);
   return spec.Robustness(w.vars);
 }
@@ -46,9 +46,9 @@ EpisodeResult RunEpisode(Env& env, const Policy& policy, const Spec& spec, const
     traj->robustness.resize(steps + 1);
   }
   const int64_t interventions_before = ctx.interventions;
-  double rob = StateRobustness(env, spec, w);
-  r.min_robustness = rob;
   r.diverged = !env.Healthy();
+  double rob = StateRobustness(env, spec, r.diverged, w);
+  r.min_robustness = rob;
   if (rob <= 0.0) r.first_violation = 0;
   if (traj) {
     env.Observe(w.obs);
@@ -62,7 +62,8 @@ EpisodeResult RunEpisode(Env& env, const Policy& policy, const Spec& spec, const
       policy.Act(w.obs, w.action, ctx);
       const StepResult sr = env.Step(w.action);
       r.ret += sr.reward;
-      rob = (sr.diverged || !env.Healthy()) ? -std::numeric_limits<double>::infinity() : StateRobustness(env, spec, w);
+      const bool broken = sr.diverged || !env.Healthy();
+      rob = StateRobustness(env, spec, broken, w);
       if (traj) {
         for (size_t j = 0; j < w.action.size(); ++j) traj->actions(t, static_cast<Eigen::Index>(j)) = w.action[j];
         traj->rewards[t] = sr.reward;
@@ -71,7 +72,7 @@ EpisodeResult RunEpisode(Env& env, const Policy& policy, const Spec& spec, const
       }
       if (rob < r.min_robustness) r.min_robustness = rob;
       if (rob <= 0.0 && r.first_violation < 0) r.first_violation = t + 1;
-      if (sr.diverged || !env.Healthy()) {
+      if (broken) {
         r.diverged = true;
         ++t;
         break;
