@@ -1,0 +1,38 @@
+// Training of MLP detectors with libtorch (specs/method.md "Detector"): obs x 128 x 128 x 128
+// x 2 (ReLU), cross-entropy with balanced class weights, Adam, and the paper's small
+// hyper-parameter search on a validation split. The result runs through the Eigen path.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "advshield/shield/detector.h"
+
+namespace advshield::learn {
+
+struct DetectorTrainOptions {
+  std::vector<int> hidden = {128, 128, 128};           ///< Hidden widths (ReLU).
+  std::vector<double> learning_rates = {1e-3, 1e-4};   ///< Searched (paper: 1e-4 .. 1e-3).
+  std::vector<int> batch_sizes = {64, 1024};           ///< Searched (paper: 64 .. 1024).
+  int min_epochs = 5;                                  ///< Epoch range searched (paper: 5 .. 50):
+  int max_epochs = 50;                                 ///< the best validation epoch in it is kept.
+  int patience = 10;                                   ///< Stop a setting after this many epochs without improvement.
+  double validation_fraction = 0.2;                    ///< Of the training rows (stratified).
+  bool balanced = true;                                ///< Class weights n / (2 n_k).
+  uint64_t seed = 0;
+};
+
+struct DetectorTrainResult {
+  std::unique_ptr<Detector> detector;
+  double learning_rate = 0.0;    ///< Chosen setting.
+  int batch_size = 0;
+  int epochs = 0;
+  double validation_loss = 0.0;  ///< Balanced cross-entropy of the chosen setting.
+  double wall_seconds = 0.0;
+};
+
+/// Trains on `train` with one intra-op thread; the same seed gives the same detector.
+DetectorTrainResult TrainMlpDetector(const DetectorDataset& train, const DetectorTrainOptions& options);
+
+}  // namespace advshield::learn
