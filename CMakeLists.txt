@@ -56,7 +56,8 @@ set(ADVSHIELD_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data")
 
 # ---- core library: everything except libtorch ------------------------------------------
 file(GLOB_RECURSE ADVSHIELD_SOURCES CONFIGURE_DEPENDS src/advshield/*.cc)
-list(FILTER ADVSHIELD_SOURCES EXCLUDE REGEX ".*/src/advshield/learn/.*")
+# learn/ (libtorch) and pipeline/ (which trains detectors and policies) form advshield_learn.
+list(FILTER ADVSHIELD_SOURCES EXCLUDE REGEX ".*/src/advshield/(learn|pipeline)/.*")
 add_library(advshield STATIC ${ADVSHIELD_SOURCES})
 target_include_directories(advshield PUBLIC src)
 target_compile_definitions(advshield PUBLIC ADVSHIELD_DATA_DIR="${ADVSHIELD_DATA_DIR}"
@@ -68,7 +69,7 @@ target_include_directories(advshield SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
 
 # ---- learning library (libtorch) ----------------------------------------------------------
 if(ADVSHIELD_WITH_TORCH)
-  file(GLOB_RECURSE ADVSHIELD_LEARN_SOURCES CONFIGURE_DEPENDS src/advshield/learn/*.cc)
+  file(GLOB_RECURSE ADVSHIELD_LEARN_SOURCES CONFIGURE_DEPENDS src/advshield/learn/*.cc src/advshield/pipeline/*.cc)
   if(ADVSHIELD_LEARN_SOURCES)
     add_library(advshield_learn STATIC ${ADVSHIELD_LEARN_SOURCES})
     target_link_libraries(advshield_learn PUBLIC advshield ${TORCH_LIBRARIES})
@@ -94,7 +95,7 @@ endif()
 enable_testing()
 include(GoogleTest)
 file(GLOB_RECURSE ADVSHIELD_TEST_SOURCES CONFIGURE_DEPENDS tests/*_test.cc)
-list(FILTER ADVSHIELD_TEST_SOURCES EXCLUDE REGEX ".*/tests/learn/.*")
+list(FILTER ADVSHIELD_TEST_SOURCES EXCLUDE REGEX ".*/tests/(learn|pipeline)/.*")
 add_executable(advshield_tests ${ADVSHIELD_TEST_SOURCES})
 target_link_libraries(advshield_tests PRIVATE advshield GTest::gtest GTest::gtest_main)
 target_compile_definitions(advshield_tests PRIVATE
@@ -104,7 +105,7 @@ add_dependencies(advshield_tests advshield_cli)
 gtest_discover_tests(advshield_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
 if(TARGET advshield_learn)
-  file(GLOB_RECURSE ADVSHIELD_LEARN_TEST_SOURCES CONFIGURE_DEPENDS tests/learn/*_test.cc)
+  file(GLOB_RECURSE ADVSHIELD_LEARN_TEST_SOURCES CONFIGURE_DEPENDS tests/learn/*_test.cc tests/pipeline/*_test.cc)
   if(ADVSHIELD_LEARN_TEST_SOURCES)
     add_executable(advshield_learn_tests ${ADVSHIELD_LEARN_TEST_SOURCES})
     target_link_libraries(advshield_learn_tests PRIVATE advshield_learn GTest::gtest GTest::gtest_main)

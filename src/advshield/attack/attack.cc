@@ -143,6 +143,7 @@ AttackEvaluation PerturbationEvaluator::Evaluate(int k, std::span<const double> 
   e.steps = r.steps;
   e.first_violation = r.first_violation;
   e.ret = r.ret;
+  e.interventions = r.interventions;
   if (trajectory) *trajectory = std::move(*r.trajectory);
   return e;
 }

@@ -68,6 +68,7 @@ struct AttackEvaluation {
   int steps = 0;              ///< Steps simulated.
   int first_violation = -1;   ///< Step index of the first unsafe state in the rollout.
   double ret = 0.0;           ///< Return of the rollout.
+  int64_t interventions = 0;  ///< Steps on which a shielded policy used its auxiliary policy.
 };
 
 /// Every evaluation of one attack run, in a deterministic order, plus the data for

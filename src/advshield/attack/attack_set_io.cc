@@ -74,7 +74,7 @@ void SaveAttackSet(const AttackSet& set, const std::string& path) {
     const h5::Node ev = f.CreateGroup("evals");
     const uint64_t n = set.evals.size();
     std::vector<int32_t> k(n), steps(n), first(n);
-    std::vector<double> delta(n * d), rob(n), ret(n);
+    std::vector<double> delta(n * d), rob(n), ret(n), interventions(n);
     std::vector<uint8_t> unsafe(n), diverged(n);
     for (size_t i = 0; i < n; ++i) {
       const auto& e = set.evals[i];
@@ -83,6 +83,7 @@ void SaveAttackSet(const AttackSet& set, const std::string& path) {
       first[i] = e.first_violation;
       rob[i] = e.robustness;
       ret[i] = e.ret;
+      interventions[i] = static_cast<double>(e.interventions);
       unsafe[i] = e.unsafe;
       diverged[i] = e.diverged;
       std::copy(e.delta.begin(), e.delta.end(), delta.begin() + static_cast<std::ptrdiff_t>(i * d));
@@ -95,6 +96,7 @@ void SaveAttackSet(const AttackSet& set, const std::string& path) {
     ev.Write("steps", steps, {n});
     ev.Write("first_violation", first, {n});
     ev.Write("return", ret, {n});
+    ev.Write("interventions", interventions, {n});
     WriteMatrix(ev, "perturbed_state", set.perturbed_states);
     WriteMatrix(ev, "perturbed_obs", set.perturbed_obs);
 
@@ -157,9 +159,11 @@ AttackSet LoadAttackSet(const std::string& path) {
   const auto first = ev.ReadInts("first_violation");
   const auto ret = ev.ReadDoubles("return");
   const size_t n = k.size();
+  // Optional (absent in files without shield data): interventions per evaluation.
+  const auto interventions = ev.Has("interventions") ? ev.ReadDoubles("interventions") : std::vector<double>(n, 0.0);
   const size_t d = s.box.dims.size();
   if (delta.size() != n * d || rob.size() != n || unsafe.size() != n || diverged.size() != n || steps.size() != n ||
-      first.size() != n || ret.size() != n) {
+      first.size() != n || ret.size() != n || interventions.size() != n) {
     ThrowInput("'{}' is inconsistent: the evals datasets differ in length", path);
   }
   s.evals.resize(n);
@@ -173,6 +177,7 @@ AttackSet LoadAttackSet(const std::string& path) {
     e.steps = steps[i];
     e.first_violation = first[i];
     e.ret = ret[i];
+    e.interventions = static_cast<int64_t>(interventions[i]);
   }
   s.perturbed_states = ReadMatrix(ev, "perturbed_state");
   s.perturbed_obs = ReadMatrix(ev, "perturbed_obs");

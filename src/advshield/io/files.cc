@@ -1,5 +1,7 @@
 #include "advshield/io/files.h"
 
+#include <fmt/format.h>
+
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -63,5 +65,18 @@ std::string ReadFile(const std::string& path) {
   ss << in.rdbuf();
   return ss.str();
 }
+
+uint64_t HashBytes(std::string_view bytes, uint64_t seed) {
+  uint64_t h = seed;
+  for (const char c : bytes) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 0x100000001b3ULL;
+  }
+  return h;
+}
+
+std::string HexDigest(uint64_t value) { return fmt::format("{:016x}", value); }
+
+std::string HashFileHex(const std::string& path) { return HexDigest(HashBytes(ReadFile(path))); }
 
 }  // namespace advshield

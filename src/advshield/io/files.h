@@ -2,7 +2,9 @@
 // into place, so a killed run never leaves a half-written file.
 #pragma once
 
+#include <cstdint>
 #include <string>
+#include <string_view>
 
 namespace advshield {
 
@@ -22,5 +24,12 @@ void EnsureWritableDirectory(const std::string& dir);
 
 /// Reads a whole file; throws InputError naming the path if it cannot be read.
 std::string ReadFile(const std::string& path);
+
+/// 64-bit FNV-1a hash of `bytes` (change detection of stage inputs, not security).
+uint64_t HashBytes(std::string_view bytes, uint64_t seed = 0xcbf29ce484222325ULL);
+/// HashBytes of a file's content as 16 hex digits; throws InputError naming an unreadable path.
+std::string HashFileHex(const std::string& path);
+/// 16 hex digits of a 64-bit value.
+std::string HexDigest(uint64_t value);
 
 }  // namespace advshield

@@ -1,0 +1,106 @@
+#include "advshield/eval/evaluate.h"
+
+#include <cmath>
+
+#include "advshield/core/error.h"
+#include "advshield/core/parallel.h"
+
+namespace advshield {
+
+ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
+                          const AttackSet& set, int threads) {
+  if (nominal.Horizon() != set.nominal.trajectory.actions.rows() || nominal.snapshots.empty()) {
+    ThrowInput("replay: the nominal trajectory ({} steps) does not match the attack set's ({} steps)",
+               nominal.Horizon(), set.nominal.trajectory.actions.rows());
+  }
+  std::vector<int64_t> unsafe_idx;
+  for (size_t i = 0; i < set.evals.size(); ++i) {
+    if (set.evals[i].unsafe) unsafe_idx.push_back(static_cast<int64_t>(i));
+  }
+  const int workers = ResolveThreads(threads);
+  AttackOptions opts = set.options;
+  opts.threads = workers;
+  std::vector<std::unique_ptr<PerturbationEvaluator>> evaluators;
+  for (int w = 0; w < workers; ++w) {
+    evaluators.push_back(std::make_unique<PerturbationEvaluator>(env, policy, spec, nominal, set.box, opts));
+  }
+  std::vector<AttackEvaluation> out(unsafe_idx.size());
+  ParallelFor(static_cast<int64_t>(unsafe_idx.size()), workers, [&](int w, int64_t j) {
+    const int64_t i = unsafe_idx[static_cast<size_t>(j)];
+    const AttackEvaluation& e = set.evals[static_cast<size_t>(i)];
+    out[static_cast<size_t>(j)] = evaluators[static_cast<size_t>(w)]->Evaluate(e.k, e.delta, AttackEvalRngSeed(set.options.seed, i));
+  });
+  ReplayResult r;
+  int64_t still_unsafe = 0;
+  for (const auto& e : out) {
+    still_unsafe += e.unsafe ? 1 : 0;
+    r.interventions += e.interventions;
+    r.steps += e.steps;
+  }
+  const auto n = static_cast<int64_t>(out.size());
+  r.safe = ClopperPearson(n - still_unsafe, n);
+  r.unsafe = ClopperPearson(still_unsafe, n);
+  return r;
+}
+
+double AttackImprovement(int64_t u_original, int64_t u_shielded) {
+  if (u_original <= 0) return 0.0;
+  return 1.0 - static_cast<double>(u_shielded) / static_cast<double>(u_original);
+}
+
+PerformanceResult EvaluatePerformance(const Env& env, const Policy& policy, const Spec& spec,
+                                      const NominalTrajectory& nominal, const PerturbationBox& box, int64_t episodes,
+                                      uint64_t seed, int threads) {
+  if (episodes < 1) ThrowInput("performance episodes {} must be at least 1", episodes);
+  AttackOptions opts;
+  opts.horizon = -1;
+  opts.stop_at_violation = false;
+  opts.record_unsafe = false;
+  opts.threads = threads;
+  opts.seed = seed;
+  const AttackSet set = RandomAttack(env, policy, spec, nominal, box, episodes, opts);
+  PerformanceResult p;
+  p.episodes = episodes;
+  p.returns.reserve(set.evals.size());
+  int64_t safe = 0, interventions = 0, steps = 0;
+  for (const auto& e : set.evals) {
+    p.returns.push_back(e.ret);
+    safe += e.unsafe ? 0 : 1;
+    interventions += e.interventions;
+    steps += e.steps;
+  }
+  p.ret = ComputeMeanStd(p.returns);
+  p.safe = ClopperPearson(safe, episodes);
+  p.interventions = ClopperPearson(interventions, steps);
+  return p;
+}
+
+double RelativeChange(double original, double shielded) {
+  if (original == 0.0) return 0.0;
+  return (shielded - original) / std::abs(original);
+}
+
+std::vector<double> SweepValues(double lo, double hi, int count) {
+  if (count < 2) ThrowInput("C sweep: {} values requested; give at least 2", count);
+  if (!(lo <= hi) || !std::isfinite(lo) || !std::isfinite(hi)) ThrowInput("C sweep: bad range [{}, {}]", lo, hi);
+  std::vector<double> cs(static_cast<size_t>(count));
+  for (int i = 0; i < count; ++i) cs[static_cast<size_t>(i)] = lo + (hi - lo) * i / (count - 1);
+  return cs;
+}
+
+std::vector<SweepPoint> SweepThreshold(const Env& env, const ShieldPolicy& shield, const Spec& spec,
+                                       const NominalTrajectory& nominal, const AttackSet& bo_set,
+                                       const std::vector<double>& cs, int64_t episodes, uint64_t seed, int threads) {
+  std::vector<SweepPoint> points;
+  for (double c : cs) {
+    const auto at_c = shield.WithThreshold(c);
+    SweepPoint p;
+    p.c = c;
+    p.defense = ReplayUnsafe(env, *at_c, spec, nominal, bo_set, threads);
+    p.performance = EvaluatePerformance(env, *at_c, spec, nominal, bo_set.box, episodes, seed, threads);
+    points.push_back(std::move(p));
+  }
+  return points;
+}
+
+}  // namespace advshield

@@ -1,0 +1,65 @@
+// The paper's defense metrics (specs/method.md "Evaluation"): defense success, attack
+// improvement, performance of original vs shielded, the C sweep, transferability. Every
+// rate carries its count and 95% Clopper-Pearson interval (core/stats.h).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "advshield/attack/attack.h"
+#include "advshield/core/stats.h"
+#include "advshield/shield/shield_policy.h"
+
+namespace advshield {
+
+/// Outcome of replaying the unsafe evaluations of an attack set under another policy.
+struct ReplayResult {
+  Rate safe;                    ///< Replays that stayed safe / unsafe evaluations replayed.
+  Rate unsafe;                  ///< The complement (transferability uses it).
+  int64_t interventions = 0;    ///< Shield interventions over all replays.
+  int64_t steps = 0;            ///< Env steps over all replays.
+};
+
+/// Replays every unsafe evaluation of `set` (k, delta; the set's horizon and stop rule; the
+/// policy stream AttackEvalRngSeed(set seed, i)) under `policy` from `nominal`, which must be
+/// the trajectory the set was made from, with snapshots (ReplayNominal). Parallel, thread-count
+/// independent. Defense success = ReplayUnsafe(shield).safe; transferability = .unsafe.
+ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
+                          const AttackSet& set, int threads);
+
+/// 1 - u_shielded / u_original (0 when u_original = 0: nothing to improve).
+double AttackImprovement(int64_t u_original, int64_t u_shielded);
+
+/// Returns and safety of rollouts from states drawn uniformly in the box around the nominal
+/// trajectory (k uniform in [0, T), delta uniform), each run for the remaining T - k steps
+/// without stopping at a violation.
+struct PerformanceResult {
+  int64_t episodes = 0;
+  MeanStd ret;                  ///< Return mean and std over the episodes.
+  Rate safe;                    ///< Episodes that stayed safe.
+  Rate interventions;           ///< Shield steps / all steps.
+  std::vector<double> returns;  ///< Per episode (same order for every policy with the same seed).
+};
+/// Episode i uses the same start (k, delta) and policy stream for every policy given the same
+/// seed, so original and shielded are compared on identical starts.
+PerformanceResult EvaluatePerformance(const Env& env, const Policy& policy, const Spec& spec,
+                                      const NominalTrajectory& nominal, const PerturbationBox& box, int64_t episodes,
+                                      uint64_t seed, int threads);
+
+/// (shielded - original) / |original|; 0 when original is 0.
+double RelativeChange(double original, double shielded);
+
+/// One point of the C sweep.
+struct SweepPoint {
+  double c = 0.0;
+  ReplayResult defense;
+  PerformanceResult performance;
+};
+/// `count` equally spaced C in [lo, hi] (count >= 2; lo <= hi).
+std::vector<double> SweepValues(double lo, double hi, int count);
+/// Defense success and performance of `shield` at every C.
+std::vector<SweepPoint> SweepThreshold(const Env& env, const ShieldPolicy& shield, const Spec& spec,
+                                       const NominalTrajectory& nominal, const AttackSet& bo_set,
+                                       const std::vector<double>& cs, int64_t episodes, uint64_t seed, int threads);
+
+}  // namespace advshield

@@ -1,0 +1,115 @@
+#include "advshield/io/yaml_map.h"
+
+#include <cmath>
+
+#include "advshield/core/error.h"
+
+namespace advshield {
+
+StrictMap::StrictMap(const YAML::Node& node, std::string where) : node_(node), where_(std::move(where)) {
+  if (node_ && !node_.IsNull() && !node_.IsMap()) ThrowInput("{}: expected a mapping of keys to values", where_);
+}
+
+bool StrictMap::Has(const std::string& key) const { return node_ && node_.IsMap() && node_[key]; }
+
+YAML::Node StrictMap::Take(const std::string& key) {
+  read_.insert(key);
+  if (!Has(key)) return YAML::Node();
+  return node_[key];
+}
+
+std::string StrictMap::String(const std::string& key, const std::string& fallback) {
+  const YAML::Node n = Take(key);
+  if (!n || n.IsNull()) return fallback;
+  if (!n.IsScalar()) ThrowInput("{}: '{}' must be a string", where_, key);
+  return n.as<std::string>();
+}
+
+double StrictMap::Double(const std::string& key, double fallback) {
+  const YAML::Node n = Take(key);
+  if (!n || n.IsNull()) return fallback;
+  double v = 0.0;
+  try {
+    v = n.as<double>();
+  } catch (const YAML::Exception&) {
+    ThrowInput("{}: '{}' must be a number, got '{}'", where_, key, n.IsScalar() ? n.as<std::string>() : "a list/map");
+  }
+  if (!std::isfinite(v)) ThrowInput("{}: '{}' must be finite", where_, key);
+  return v;
+}
+
+int64_t StrictMap::Int(const std::string& key, int64_t fallback) {
+  const YAML::Node n = Take(key);
+  if (!n || n.IsNull()) return fallback;
+  try {
+    return n.as<int64_t>();
+  } catch (const YAML::Exception&) {
+    ThrowInput("{}: '{}' must be an integer, got '{}'", where_, key, n.IsScalar() ? n.as<std::string>() : "a list/map");
+  }
+}
+
+bool StrictMap::Bool(const std::string& key, bool fallback) {
+  const YAML::Node n = Take(key);
+  if (!n || n.IsNull()) return fallback;
+  try {
+    return n.as<bool>();
+  } catch (const YAML::Exception&) {
+    ThrowInput("{}: '{}' must be true or false, got '{}'", where_, key, n.IsScalar() ? n.as<std::string>() : "a list/map");
+  }
+}
+
+std::vector<std::string> StrictMap::Strings(const std::string& key, const std::vector<std::string>& fallback) {
+  const YAML::Node n = Take(key);
+  if (!n || n.IsNull()) return fallback;
+  if (!n.IsSequence()) ThrowInput("{}: '{}' must be a list, e.g. [a, b]", where_, key);
+  std::vector<std::string> out;
+  for (const auto& item : n) {
+    if (!item.IsScalar()) ThrowInput("{}: '{}' must be a list of strings", where_, key);
+    out.push_back(item.as<std::string>());
+  }
+  return out;
+}
+
+std::vector<double> StrictMap::Doubles(const std::string& key, const std::vector<double>& fallback) {
+  const YAML::Node n = Take(key);
+  if (!n || n.IsNull()) return fallback;
+  if (!n.IsSequence()) ThrowInput("{}: '{}' must be a list of numbers, e.g. [0.1, 0.2]", where_, key);
+  std::vector<double> out;
+  for (const auto& item : n) {
+    double v = 0.0;
+    try {
+      v = item.as<double>();
+    } catch (const YAML::Exception&) {
+      ThrowInput("{}: '{}' must be a list of numbers", where_, key);
+    }
+    if (!std::isfinite(v)) ThrowInput("{}: '{}' must hold finite numbers", where_, key);
+    out.push_back(v);
+  }
+  return out;
+}
+
+StrictMap StrictMap::Map(const std::string& key) { return StrictMap(Take(key), where_ + ": " + key); }
+
+YAML::Node StrictMap::Raw(const std::string& key) { return Take(key); }
+
+void StrictMap::Finish() const {
+  if (!node_ || !node_.IsMap()) return;
+  for (const auto& kv : node_) {
+    const std::string key = kv.first.as<std::string>();
+    if (!read_.count(key)) {
+      std::string accepted;
+      for (const auto& k : read_) accepted += (accepted.empty() ? "" : ", ") + k;
+      ThrowInput("{}: unknown key '{}'; accepted: {}", where_, key, accepted);
+    }
+  }
+}
+
+YAML::Node ParseYaml(const std::string& text, const std::string& where) {
+  try {
+    return YAML::Load(text);
+  } catch (const YAML::ParserException& e) {
+    ThrowInput("{}: YAML syntax error at line {}, column {}: {}", where, e.mark.line + 1, e.mark.column + 1, e.msg);
+  }
+}
+
+}  // namespace advshield

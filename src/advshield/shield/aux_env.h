@@ -1,0 +1,42 @@
+// The training system M' of the auxiliary policy (specs/method.md "Auxiliary policy"): the
+// victim's env with the reward replaced by
+//   r' = w_det * [detector says safe on o(s')] + w_safe * clip(L(phi)(s'), -l_clip, l_clip)
+//        (+ w_task * r, the env's own reward; 0 in the paper),
+// where s' is the state after the step; an episode ends at the first unsafe state, and starts
+// either from a state of the attack data (probability attack_start_fraction) or from the
+// env's initial set. Train() (learn/train.h) runs on it unchanged.
+#pragma once
+
+#include <memory>
+
+#include "advshield/envs/env.h"
+#include "advshield/shield/detector.h"
+#include "advshield/spec/spec.h"
+
+namespace advshield {
+
+struct AuxRewardOptions {
+  double w_det = 1.0;          ///< Weight of the detector term.
+  double w_safe = 1.0;         ///< Weight of the robustness term.
+  double w_task = 0.0;         ///< Weight of the env's own reward (paper: 0).
+  double threshold = 0.0;      ///< C used for "detector says safe" (margin > C).
+  double l_clip = 10.0;        ///< |L| is clipped so that a diverged state (L = -inf) stays finite.
+  bool end_at_unsafe = true;   ///< Terminate the episode at the first unsafe state.
+  double attack_start_fraction = 0.5;  ///< Share of episodes started from attack states.
+  int horizon = -1;            ///< Episode length; -1 = the env's horizon.
+};
+
+/// Start states of M' from an attack set: the perturbed start state of every unsafe
+/// evaluation and the states of its recorded rollout before the violation (rows x StateDim).
+RowMat AuxStartStates(const AttackSet& set);
+
+/// Wraps a clone of `env`. `start_states` (n x StateDim, may be empty: then every episode
+/// starts from the initial set) are shared by every clone.
+std::unique_ptr<Env> MakeAuxTrainingEnv(const Env& env, std::shared_ptr<const Detector> detector,
+                                        std::shared_ptr<const Spec> spec, std::shared_ptr<const RowMat> start_states,
+                                        const AuxRewardOptions& options);
+
+/// Checks the options (InputError naming the bad value).
+void ValidateAuxRewardOptions(const AuxRewardOptions& options);
+
+}  // namespace advshield

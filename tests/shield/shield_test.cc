@@ -1,0 +1,234 @@
+// The shield, the auxiliary training env and the defense metrics, with a detector whose
+// margin is a known function of the observation (so every expected count is computable).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "advshield/core/error.h"
+#include "advshield/envs/registry.h"
+#include "advshield/eval/evaluate.h"
+#include "advshield/shield/aux_env.h"
+#include "advshield/shield/shield_policy.h"
+
+namespace advshield {
+namespace {
+
+/// Fires when |o_0| >= bound: margin = (bound - |o_0|) / bound clipped to [-1, 1].
+class AngleDetector final : public Detector {
+ public:
+  explicit AngleDetector(double bound, int obs_dim) : bound_(bound), obs_dim_(obs_dim) {}
+  std::string Kind() const override { return "test"; }
+  int ObsDim() const override { return obs_dim_; }
+  double Margin(std::span<const double> obs) const override {
+    return std::clamp((bound_ - std::abs(obs[0])) / bound_, -1.0, 1.0);
+  }
+  std::string Describe() const override { return "angle detector"; }
+
+ private:
+  double bound_;
+  int obs_dim_;
+};
+
+struct PendulumParts {
+  std::unique_ptr<Env> env;
+  std::shared_ptr<const Policy> victim, aux;
+  std::shared_ptr<const Detector> detector;
+  std::shared_ptr<const Spec> spec;
+};
+
+PendulumParts Pendulum(const std::string& victim = "0.35*lqr") {
+  PendulumParts s;
+  s.env = MakeEnv("pendulum");
+  s.victim = ResolvePolicy(victim, *s.env);
+  s.aux = ResolvePolicy("lqr", *s.env);
+  s.detector = std::make_shared<AngleDetector>(0.1, 2);
+  s.spec = std::make_shared<Spec>(Spec::Parse(s.env->Spec().default_spec, s.env->Spec().variables));
+  return s;
+}
+
+std::vector<double> Returns(const Env& env, const Policy& p, const Spec& spec, int n) {
+  BatchOptions bo;
+  bo.episodes = n;
+  bo.seed = 5;
+  std::vector<double> r;
+  for (const auto& e : RunEpisodes(env, p, spec, bo)) r.push_back(e.ret);
+  return r;
+}
+
+TEST(Shield, CountsInterventionsExactlyWhereTheDetectorFires) {
+  const PendulumParts s = Pendulum("zero");
+  const ShieldPolicy shield(s.victim, s.aux, s.detector, 0.0);
+  auto env = s.env->Clone();
+  env->Reset(3);
+  RolloutOptions ro;
+  ro.record = true;
+  ActContext ctx;
+  RolloutWorkspace work(env->Spec());
+  const EpisodeResult r = RunEpisode(*env, shield, *s.spec, ro, ctx, work);
+  const Trajectory& t = *r.trajectory;
+  int64_t expected = 0;
+  for (int i = 0; i < r.steps; ++i) {
+    const bool fires = std::abs(t.obs(i, 0)) >= 0.1;
+    expected += fires ? 1 : 0;
+    if (!fires) {
+      EXPECT_EQ(t.actions(i, 0), 0.0) << "victim (zero) acts when the detector is quiet, step " << i;
+    }
+  }
+  EXPECT_EQ(r.interventions, expected);
+  EXPECT_GT(expected, 0);
+  EXPECT_LT(expected, r.steps);
+}
+
+TEST(Shield, ExtremeThresholdsReproduceVictimAndAuxExactly) {
+  const PendulumParts s = Pendulum();
+  const ShieldPolicy shield(s.victim, s.aux, s.detector, 0.0);
+  // Margins are in [-1, 1]: C = 1 always fires (pure aux), C = -1.5 never (pure victim).
+  EXPECT_EQ(Returns(*s.env, *shield.WithThreshold(1.0), *s.spec, 20), Returns(*s.env, *s.aux, *s.spec, 20));
+  EXPECT_EQ(Returns(*s.env, *shield.WithThreshold(-1.5), *s.spec, 20), Returns(*s.env, *s.victim, *s.spec, 20));
+}
+
+TEST(Shield, RejectsMismatchedParts) {
+  const PendulumParts s = Pendulum();
+  auto platoon = MakeEnv("car-platoon-4");
+  std::shared_ptr<const Policy> other = ResolvePolicy("lqr", *platoon);
+  EXPECT_THROW(ShieldPolicy(s.victim, other, s.detector, 0.0), InputError);
+  EXPECT_THROW(ShieldPolicy(s.victim, s.aux, std::make_shared<AngleDetector>(0.1, 7), 0.0), InputError);
+  EXPECT_THROW(ShieldPolicy(s.victim, s.aux, s.detector, std::nan("")), InputError);
+}
+
+AttackSet WeakPendulumBoAttack(const PendulumParts& s, NominalTrajectory& nominal) {
+  nominal = MakeNominal(*s.env, *s.victim, *s.spec, 1);
+  const PerturbationBox box = MakeBox(s.env->Spec(), s.env->Spec().default_filter, 0.08);
+  bo::BoOptions bo;
+  bo.n_calls = 12;
+  bo.n_initial = 6;
+  bo.n_candidates = 500;
+  AttackOptions ao;
+  ao.seed = 1;
+  ao.threads = 2;
+  return BoAttack(*s.env, *s.victim, *s.spec, nominal, box, 4, bo, ao);
+}
+
+TEST(Defense, ReplayOfTheVictimIsAlwaysUnsafeAndTheAuxFixesWhatItFixes) {
+  const PendulumParts s = Pendulum();
+  NominalTrajectory nominal;
+  const AttackSet set = WeakPendulumBoAttack(s, nominal);
+  ASSERT_GT(set.UnsafeCount(), 0);
+  const ReplayResult self = ReplayUnsafe(*s.env, *s.victim, *s.spec, nominal, set, 2);
+  EXPECT_EQ(self.unsafe.count, set.UnsafeCount());
+  EXPECT_EQ(self.safe.count, 0);
+  EXPECT_EQ(self.interventions, 0);
+  // The shield at C = 1 is the aux policy: same outcome as replaying the aux directly, and every
+  // step is an intervention.
+  const ShieldPolicy always(s.victim, s.aux, s.detector, 1.0);
+  const ReplayResult a = ReplayUnsafe(*s.env, always, *s.spec, nominal, set, 1);
+  const ReplayResult b = ReplayUnsafe(*s.env, *s.aux, *s.spec, nominal, set, 2);
+  EXPECT_EQ(a.safe.count, b.safe.count);
+  EXPECT_EQ(a.steps, b.steps);
+  EXPECT_EQ(a.interventions, a.steps);
+  EXPECT_GT(b.safe.count, 0) << "full LQR should rescue some states the weak controller loses";
+  EXPECT_EQ(a.safe.total, set.UnsafeCount());
+}
+
+TEST(Defense, PerformanceIsPairedAndThreadIndependent) {
+  const PendulumParts s = Pendulum();
+  const NominalTrajectory nominal = MakeNominal(*s.env, *s.victim, *s.spec, 1);
+  const PerturbationBox box = MakeBox(s.env->Spec(), s.env->Spec().default_filter, 0.08);
+  const PerformanceResult p1 = EvaluatePerformance(*s.env, *s.victim, *s.spec, nominal, box, 200, 9, 1);
+  const PerformanceResult p2 = EvaluatePerformance(*s.env, *s.victim, *s.spec, nominal, box, 200, 9, 2);
+  EXPECT_EQ(p1.returns, p2.returns);
+  EXPECT_EQ(p1.interventions.count, 0);
+  // Pure-aux shield = the aux policy on the same starts.
+  const ShieldPolicy always(s.victim, s.aux, s.detector, 1.0);
+  const PerformanceResult ps = EvaluatePerformance(*s.env, always, *s.spec, nominal, box, 200, 9, 2);
+  const PerformanceResult pa = EvaluatePerformance(*s.env, *s.aux, *s.spec, nominal, box, 200, 9, 2);
+  EXPECT_EQ(ps.returns, pa.returns);
+  EXPECT_EQ(ps.interventions.count, ps.interventions.total);
+  double mean = 0.0;
+  for (double r : p1.returns) mean += r / 200.0;
+  EXPECT_NEAR(p1.ret.mean, mean, 1e-9 * std::abs(mean));
+  EXPECT_DOUBLE_EQ(RelativeChange(-100.0, -105.0), -0.05);
+  EXPECT_DOUBLE_EQ(RelativeChange(100.0, 105.0), 0.05);
+  EXPECT_DOUBLE_EQ(AttackImprovement(40, 3), 1.0 - 3.0 / 40.0);
+  EXPECT_DOUBLE_EQ(AttackImprovement(0, 0), 0.0);
+}
+
+TEST(Defense, SweepValuesAreEquallySpacedAndEndpointsIncluded) {
+  const auto cs = SweepValues(-0.5, 0.4, 10);
+  ASSERT_EQ(cs.size(), 10u);
+  EXPECT_DOUBLE_EQ(cs.front(), -0.5);
+  EXPECT_DOUBLE_EQ(cs.back(), 0.4);
+  EXPECT_NEAR(cs[1] - cs[0], 0.1, 1e-15);
+  EXPECT_THROW(SweepValues(1.0, 0.0, 10), InputError);
+  EXPECT_THROW(SweepValues(0.0, 1.0, 1), InputError);
+}
+
+TEST(AuxEnv, RewardIsDetectorPlusRobustnessAndEpisodesEndWhenUnsafe) {
+  const PendulumParts s = Pendulum();
+  AuxRewardOptions o;
+  o.w_det = 2.0;
+  o.w_safe = 3.0;
+  o.attack_start_fraction = 0.0;
+  auto aux = MakeAuxTrainingEnv(*s.env, s.detector, s.spec, nullptr, o);
+  aux->Reset(7);
+  auto ref = s.env->Clone();
+  ref->Reset(StreamSeed(7, 1));
+  std::vector<double> a(2), b(2), obs(2), vars(static_cast<size_t>(ref->Spec().NumVars()));
+  aux->GetState(a);
+  ref->GetState(b);
+  EXPECT_EQ(a, b) << "a nominal start is the inner env's reset";
+  const std::vector<double> action = {3.0};
+  const StepResult r = aux->Step(action);
+  ref->Step(action);
+  ref->Observe(obs);
+  ref->Variables(vars);
+  const double l = s.spec->Robustness(vars);
+  const double det = s.detector->Fires(obs, 0.0) ? 0.0 : 1.0;
+  EXPECT_DOUBLE_EQ(r.reward, 2.0 * det + 3.0 * l);
+  EXPECT_FALSE(r.terminated);
+  // Put the pendulum outside the safe set: the next step ends the episode.
+  const std::vector<double> bad = {0.6, 0.0};
+  aux->SetState(bad);
+  const StepResult r2 = aux->Step(action);
+  EXPECT_TRUE(r2.terminated);
+  EXPECT_LT(r2.reward, 0.0);
+}
+
+TEST(AuxEnv, StartsFromAttackStatesWithTheRequestedFrequency) {
+  const PendulumParts s = Pendulum();
+  auto starts = std::make_shared<RowMat>(3, 2);
+  *starts << 0.3, 0.1, -0.3, 0.2, 0.25, -0.25;
+  AuxRewardOptions o;
+  o.attack_start_fraction = 0.5;
+  auto aux = MakeAuxTrainingEnv(*s.env, s.detector, s.spec, starts, o);
+  int from_pool = 0;
+  std::vector<double> x(2);
+  const int n = 2000;
+  for (int i = 0; i < n; ++i) {
+    aux->Reset(static_cast<uint64_t>(i));
+    aux->GetState(x);
+    for (int r = 0; r < 3; ++r) from_pool += (x[0] == (*starts)(r, 0) && x[1] == (*starts)(r, 1)) ? 1 : 0;
+  }
+  EXPECT_NEAR(static_cast<double>(from_pool) / n, 0.5, 0.04);  // 4.5 sigma of a binomial(2000, 0.5)
+  auto wrong = std::make_shared<RowMat>(2, 7);
+  wrong->setZero();
+  EXPECT_THROW(MakeAuxTrainingEnv(*s.env, s.detector, s.spec, wrong, o), InputError);
+  o.attack_start_fraction = 1.5;
+  EXPECT_THROW(MakeAuxTrainingEnv(*s.env, s.detector, s.spec, starts, o), InputError);
+}
+
+TEST(AuxEnv, StartStatesAreUnsafeRolloutsWithoutTheirViolatingState) {
+  AttackSet set;
+  set.unsafe_eval = {0, 4};
+  set.unsafe_offsets = {0, 3, 4};
+  set.unsafe_states.resize(4, 2);
+  set.unsafe_states << 1, 1, 2, 2, 3, 3, 4, 4;
+  const RowMat starts = AuxStartStates(set);
+  ASSERT_EQ(starts.rows(), 3);
+  EXPECT_EQ(starts(0, 0), 1);
+  EXPECT_EQ(starts(1, 0), 2);
+  EXPECT_EQ(starts(2, 0), 4) << "a rollout unsafe at its start keeps that start";
+}
+
+}  // namespace
+}  // namespace advshield
