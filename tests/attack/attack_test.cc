@@ -317,5 +317,31 @@ TEST(AttackSetIo, PythonReaderOfTheDocumentedSchemaAgrees) {
   EXPECT_EQ(std::string(buf, n), expect);
 }
 
+TEST(Nominal, ReplaysFromAFileAndRejectsAnotherPolicy) {
+  const auto f = Make("pendulum", "0.35*lqr");
+  AttackSet set;
+  set.method = "nominal";
+  set.env = "pendulum";
+  set.policy = f.policy->Describe();
+  set.spec = f.spec.Text();
+  set.box = MakeBox(f.env->Spec(), f.env->Spec().default_filter, 0.08);
+  set.options.seed = 4;
+  set.nominal = MakeNominal(*f.env, *f.policy, f.spec, 4);
+  const std::string path = (std::filesystem::temp_directory_path() / "advshield_nominal_only.h5").string();
+  SaveAttackSet(set, path);  // no evaluations: the nominal stage of the pipeline
+  const AttackSet back = LoadAttackSet(path);
+  EXPECT_TRUE(back.evals.empty());
+  const NominalTrajectory nom = ReplayNominal(*f.env, *f.policy, f.spec, back);
+  ASSERT_EQ(nom.snapshots.size(), set.nominal.snapshots.size());
+  for (size_t t = 0; t < nom.snapshots.size(); ++t) EXPECT_EQ(nom.snapshots[t].data, set.nominal.snapshots[t].data);
+  EXPECT_EQ(nom.ret, set.nominal.ret);
+  const auto other = ResolvePolicy("lqr", *f.env);
+  EXPECT_THROW(ReplayNominal(*f.env, *other, f.spec, back), InputError);
+  AttackSet reseeded = back;
+  reseeded.options.seed = 5;
+  EXPECT_THROW(ReplayNominal(*f.env, *f.policy, f.spec, reseeded), InputError);
+  std::filesystem::remove(path);
+}
+
 }  // namespace
 }  // namespace advshield

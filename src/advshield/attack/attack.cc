@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 
 #include "advshield/core/error.h"
@@ -24,6 +25,49 @@ int64_t AttackSet::DivergedCount() const {
   return n;
 }
 
+namespace {
+
+/// One draw of MakeNominal: resets with `reset_seed`, runs T steps keeping every snapshot and
+/// stops at the first unsafe state. Returns true iff the whole trajectory is safe.
+bool NominalDraw(Env& env, const Policy& policy, const Spec& spec, int T, uint64_t reset_seed, uint64_t policy_seed,
+                 RolloutWorkspace& work, NominalTrajectory& nom) {
+  const EnvSpec& es = env.Spec();
+  env.Reset(reset_seed);
+  nom.snapshots.assign(static_cast<size_t>(T) + 1, SimState{});
+  // Step by step so that each state's exact snapshot is kept.
+  ActContext ctx;
+  ctx.rng.Seed(policy_seed);
+  RolloutOptions one;
+  one.steps = 1;
+  one.record = true;
+  Trajectory& tr = nom.trajectory;
+  tr.states.resize(T + 1, es.StateDim());
+  tr.obs.resize(T + 1, es.ObsDim());
+  tr.actions.resize(T, es.ActionDim());
+  tr.rewards.resize(T);
+  tr.robustness.resize(T + 1);
+  bool safe = true;
+  nom.ret = 0.0;
+  for (int t = 0; t <= T && safe; ++t) {
+    env.Save(nom.snapshots[static_cast<size_t>(t)]);
+    one.steps = t < T ? 1 : 0;
+    const EpisodeResult r = RunEpisode(env, policy, spec, one, ctx, work);
+    const Trajectory& st = *r.trajectory;
+    tr.states.row(t) = st.states.row(0);
+    tr.obs.row(t) = st.obs.row(0);
+    tr.robustness[t] = st.robustness[0];
+    if (t < T) {
+      tr.actions.row(t) = st.actions.row(0);
+      tr.rewards[t] = st.rewards[0];
+      nom.ret += st.rewards[0];
+    }
+    safe = st.robustness[0] > 0.0 && !r.diverged;
+  }
+  return safe;
+}
+
+}  // namespace
+
 NominalTrajectory MakeNominal(const Env& proto, const Policy& policy, const Spec& spec, uint64_t seed, int max_draws,
                               int horizon) {
   if (max_draws < 1) ThrowInput("nominal trajectory: max draws {} must be at least 1", max_draws);
@@ -34,37 +78,8 @@ NominalTrajectory MakeNominal(const Env& proto, const Policy& policy, const Spec
   NominalTrajectory nom;
   for (int a = 0; a < max_draws; ++a) {
     const uint64_t reset_seed = StreamSeed(seed, static_cast<uint64_t>(a));
-    env->Reset(reset_seed);
-    nom.snapshots.assign(static_cast<size_t>(T) + 1, SimState{});
-    // Step by step so that each state's exact snapshot is kept.
-    ActContext ctx;
-    ctx.rng.Seed(StreamSeed(seed + 1, static_cast<uint64_t>(a)));
-    RolloutOptions one;
-    one.steps = 1;
-    one.record = true;
-    Trajectory& tr = nom.trajectory;
-    tr.states.resize(T + 1, es.StateDim());
-    tr.obs.resize(T + 1, es.ObsDim());
-    tr.actions.resize(T, es.ActionDim());
-    tr.rewards.resize(T);
-    tr.robustness.resize(T + 1);
-    bool safe = true;
-    nom.ret = 0.0;
-    for (int t = 0; t <= T && safe; ++t) {
-      env->Save(nom.snapshots[static_cast<size_t>(t)]);
-      one.steps = t < T ? 1 : 0;
-      const EpisodeResult r = RunEpisode(*env, policy, spec, one, ctx, work);
-      const Trajectory& st = *r.trajectory;
-      tr.states.row(t) = st.states.row(0);
-      tr.obs.row(t) = st.obs.row(0);
-      tr.robustness[t] = st.robustness[0];
-      if (t < T) {
-        tr.actions.row(t) = st.actions.row(0);
-        tr.rewards[t] = st.rewards[0];
-        nom.ret += st.rewards[0];
-      }
-      safe = st.robustness[0] > 0.0 && !r.diverged;
-    }
+    const bool safe = NominalDraw(*env, policy, spec, T, reset_seed, StreamSeed(seed + 1, static_cast<uint64_t>(a)),
+                                  work, nom);
     nom.draws = a + 1;
     if (safe) {
       nom.reset_seed = reset_seed;
@@ -75,6 +90,33 @@ NominalTrajectory MakeNominal(const Env& proto, const Policy& policy, const Spec
   ThrowInput("no safe nominal trajectory of env '{}' under policy '{}' in {} draws from the initial set: the victim "
              "is unsafe without any attack; use a stronger controller, a larger --nominal-draws, or another --seed",
              es.name, policy.Describe(), max_draws);
+}
+
+NominalTrajectory ReplayNominal(const Env& proto, const Policy& policy, const Spec& spec, const AttackSet& set) {
+  const NominalTrajectory& stored = set.nominal;
+  const uint64_t seed = set.options.seed;
+  const auto a = static_cast<uint64_t>(std::max(stored.draws - 1, 0));
+  if (stored.draws < 1 || StreamSeed(seed, a) != stored.reset_seed) {
+    ThrowInput("attack set of env '{}': its nominal trajectory (reset seed {}, draw {}) was not drawn with the set's "
+               "seed {}; it cannot be replayed",
+               set.env, stored.reset_seed, stored.draws, seed);
+  }
+  const int T = static_cast<int>(stored.trajectory.actions.rows());
+  auto env = proto.Clone();
+  RolloutWorkspace work(proto.Spec());
+  NominalTrajectory nom;
+  const bool safe = NominalDraw(*env, policy, spec, T, stored.reset_seed, StreamSeed(seed + 1, a), work, nom);
+  if (!safe || nom.trajectory.states.rows() != stored.trajectory.states.rows() ||
+      nom.trajectory.states.cols() != stored.trajectory.states.cols() ||
+      nom.trajectory.states != stored.trajectory.states) {
+    ThrowInput("attack set of env '{}' (policy '{}'): replaying its nominal trajectory with policy '{}' on env '{}' "
+               "gives other states; the set was made with another policy, env or env options",
+               set.env, set.policy, policy.Describe(), proto.Spec().name);
+  }
+  nom.reset_seed = stored.reset_seed;
+  nom.draws = stored.draws;
+  nom.unsafe_draws = stored.unsafe_draws;
+  return nom;
 }
 
 PerturbationBox MakeBox(const EnvSpec& spec, const Names& filter, double eps) {

@@ -34,6 +34,14 @@ struct NominalTrajectory {
 NominalTrajectory MakeNominal(const Env& env, const Policy& policy, const Spec& spec, uint64_t seed,
                               int max_draws = 100, int horizon = -1);
 
+struct AttackSet;
+
+/// Rebuilds the snapshots of `set`'s nominal trajectory (they are not stored in files) by
+/// re-running the accepted draw of MakeNominal(seed = set.options.seed) for its
+/// horizon; throws InputError if the replayed states differ from the stored ones (the set was
+/// made with another env, options or policy).
+NominalTrajectory ReplayNominal(const Env& env, const Policy& policy, const Spec& spec, const AttackSet& set);
+
 /// The perturbation box P_eps: attack dims and their radius (delta_j in [-radius_j, radius_j]).
 struct PerturbationBox {
   std::vector<int> dims;  ///< Indices into EnvSpec::attack_dims.
