@@ -42,18 +42,6 @@ Spec MakeSpecFromFlags(const EnvFlags& flags, const EnvSpec& spec) {
   return Spec::Parse(spec.SpecText(flags.spec), spec.variables, options);
 }
 
-nlohmann::json JsonNumber(double v) {
-  if (std::isfinite(v)) return v;
-  if (std::isnan(v)) return "nan";
-  return v > 0 ? "inf" : "-inf";
-}
-
-nlohmann::json JsonArray(std::span<const double> v) {
-  nlohmann::json a = nlohmann::json::array();
-  for (double x : v) a.push_back(JsonNumber(x));
-  return a;
-}
-
 std::string FormatRate(int64_t count, int64_t total) {
   const Rate r = ClopperPearson(count, total);
   return fmt::format("{}/{} = {:.2f}% [95% CI {:.2f}%, {:.2f}%]", count, total, 100.0 * r.value, 100.0 * r.lo,

@@ -4,10 +4,12 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <functional>
 #include <memory>
 #include <string>
 
 #include "advshield/envs/env.h"
+#include "advshield/eval/eval_json.h"
 #include "advshield/policy/policy.h"
 #include "advshield/spec/spec.h"
 
@@ -29,10 +31,11 @@ std::unique_ptr<Env> MakeEnvFromFlags(const EnvFlags& flags);
 /// Parses the spec named by the flags against the env's variables.
 Spec MakeSpecFromFlags(const EnvFlags& flags, const EnvSpec& spec);
 
-/// A double as JSON: the number when finite, else the string "inf", "-inf" or "nan".
-nlohmann::json JsonNumber(double v);
-/// A vector of doubles as a JSON array of JsonNumber.
-nlohmann::json JsonArray(std::span<const double> v);
+
+/// The report writer the pipeline calls after writing metrics.json (docs/report.md).
+std::function<void(const std::string& dir, bool figures)> WriteReportHook();
+/// Prints the headline numbers of a run directory (its metrics.json) to stdout.
+void PrintRunSummary(const std::string& dir);
 
 /// Formats "count/total = pct% [lo%, hi%]" for a rate.
 std::string FormatRate(int64_t count, int64_t total);

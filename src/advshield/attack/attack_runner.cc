@@ -54,33 +54,41 @@ AttackRun RunAttack(const Env& env, const Policy& policy, const Spec& spec, cons
     return run;
   }
   run.stage1 = RunAttackStage(env, policy, spec, nominal, r);
-  const AttackSet& s1 = *run.stage1;
-  // Rank dims by how well the perturbation (in units of the radius) separates unsafe from safe.
-  const int d = r.box.Dim();
-  RowMat X(static_cast<Eigen::Index>(s1.evals.size()), d);
-  std::vector<int> y(s1.evals.size());
-  for (size_t i = 0; i < s1.evals.size(); ++i) {
-    for (int j = 0; j < d; ++j) X(static_cast<Eigen::Index>(i), j) = s1.evals[i].delta[j] / r.box.radius[j];
-    y[i] = s1.evals[i].unsafe ? 1 : 0;
-  }
-  forest::ForestOptions fo = r.forest;
-  fo.n_classes = 2;
-  fo.threads = r.options.threads;
-  const forest::RandomForest rf = forest::RandomForest::Fit(X, y, fo, r.options.seed);
-  run.importance = rf.FeatureImportances();
+  run.importance = RankAttackDims(*run.stage1, r.forest, r.options.seed, r.options.threads);
   run.kept = forest::TopFeatures(run.importance, r.features);
   AttackRequest second = r;
   second.features.clear();
-  second.box.dims.clear();
-  second.box.names.clear();
-  second.box.radius.resize(static_cast<Eigen::Index>(run.kept.size()));
-  for (size_t j = 0; j < run.kept.size(); ++j) {
-    second.box.dims.push_back(r.box.dims[static_cast<size_t>(run.kept[j])]);
-    second.box.names.push_back(r.box.names[static_cast<size_t>(run.kept[j])]);
-    second.box.radius[static_cast<Eigen::Index>(j)] = r.box.radius[run.kept[j]];
-  }
+  second.box = SubBox(r.box, run.kept);
   run.set = RunAttackStage(env, policy, spec, nominal, second);
   return run;
+}
+
+Vec RankAttackDims(const AttackSet& set, const forest::ForestOptions& options, uint64_t seed, int threads) {
+  // Rank dims by how well the perturbation (in units of the radius) separates unsafe from safe.
+  const int d = set.box.Dim();
+  RowMat X(static_cast<Eigen::Index>(set.evals.size()), d);
+  std::vector<int> y(set.evals.size());
+  for (size_t i = 0; i < set.evals.size(); ++i) {
+    for (int j = 0; j < d; ++j) X(static_cast<Eigen::Index>(i), j) = set.evals[i].delta[j] / set.box.radius[j];
+    y[i] = set.evals[i].unsafe ? 1 : 0;
+  }
+  forest::ForestOptions fo = options;
+  fo.n_classes = 2;
+  fo.threads = threads;
+  return forest::RandomForest::Fit(X, y, fo, seed).FeatureImportances();
+}
+
+PerturbationBox SubBox(const PerturbationBox& box, const std::vector<int>& kept) {
+  PerturbationBox out;
+  out.radius.resize(static_cast<Eigen::Index>(kept.size()));
+  for (size_t j = 0; j < kept.size(); ++j) {
+    const auto k = static_cast<size_t>(kept[j]);
+    ADVSHIELD_CHECK(k < box.dims.size());
+    out.dims.push_back(box.dims[k]);
+    out.names.push_back(box.names[k]);
+    out.radius[static_cast<Eigen::Index>(j)] = box.radius[kept[j]];
+  }
+  return out;
 }
 
 std::string FeaturesJson(const AttackRun& run, const std::string& selector) {

@@ -38,6 +38,12 @@ struct AttackRun {
 AttackSet RunAttackStage(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
                          const AttackRequest& request);
 
+/// MDI importance (sums to 1) of each box dim for separating the set's unsafe from its safe
+/// evaluations: a random forest on the perturbations in units of the radius (seeded).
+Vec RankAttackDims(const AttackSet& set, const forest::ForestOptions& options, uint64_t seed, int threads);
+/// The box restricted to the dims `kept` (indices into box.dims, in that order).
+PerturbationBox SubBox(const PerturbationBox& box, const std::vector<int>& kept);
+
 /// features.json content of a two-stage run: dims, importance, kept dims, selector.
 std::string FeaturesJson(const AttackRun& run, const std::string& selector);
 

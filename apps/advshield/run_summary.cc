@@ -1,0 +1,53 @@
+// Shared by `run` and `report`: the report hook of the pipeline and the headline printout.
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "advshield/core/error.h"
+#include "advshield/io/files.h"
+#include "cli_util.h"
+
+namespace advshield::cli {
+namespace {
+
+std::string RateText(const nlohmann::json& r) {
+  if (!r.is_object() || !r.contains("count")) return "-";
+  return fmt::format("{:.2f}% ({}/{}) [{:.2f}%, {:.2f}%]", 100.0 * r["rate"].get<double>(), r["count"].get<int64_t>(),
+                     r["total"].get<int64_t>(), 100.0 * r["ci95"][0].get<double>(), 100.0 * r["ci95"][1].get<double>());
+}
+
+}  // namespace
+
+std::function<void(const std::string&, bool)> WriteReportHook() { return {}; }
+
+void PrintRunSummary(const std::string& dir) {
+  const std::string path = (std::filesystem::path(dir) / "metrics.json").string();
+  nlohmann::json m;
+  try {
+    m = nlohmann::json::parse(ReadFile(path));
+  } catch (const nlohmann::json::exception& e) {
+    ThrowInput("'{}' is not JSON ({})", path, e.what());
+  }
+  const auto get = [&](const char* a, const char* b) -> nlohmann::json {
+    return m.contains(a) && m[a].contains(b) ? m[a][b] : nlohmann::json();
+  };
+  fmt::print("run {}: {} / {}\n", m["run"].value("name", "?"), get("system", "env").dump(), get("system", "victim").dump());
+  fmt::print("  random attack      {}\n", RateText(get("attacks", "random")));
+  fmt::print("  BO attack          {}\n", RateText(get("attacks", "bo")));
+  fmt::print("  BO attack, shield  {}\n", RateText(get("attacks", "bo_shielded")));
+  fmt::print("  defense success    {}\n", RateText(m.value("defense", nlohmann::json())));
+  if (m.contains("attack_improvement")) {
+    fmt::print("  attack improvement {:.2f}%\n", 100.0 * m["attack_improvement"]["value"].get<double>());
+  }
+  if (m.contains("performance")) {
+    const auto& p = m["performance"];
+    fmt::print("  return original    {} (std {})\n", p["original"]["return_mean"].dump(), p["original"]["return_std"].dump());
+    fmt::print("  return shielded    {} (std {}), relative change {}\n", p["shielded"]["return_mean"].dump(),
+               p["shielded"]["return_std"].dump(), p["relative_change"].dump());
+    fmt::print("  interventions      {}\n", RateText(p["shielded"]["interventions"]));
+  }
+  fmt::print("  files in {}\n", dir);
+}
+
+}  // namespace advshield::cli

@@ -1,0 +1,59 @@
+#include "advshield/eval/eval_json.h"
+
+#include <cmath>
+
+namespace advshield {
+
+nlohmann::json JsonNumber(double v) {
+  if (std::isfinite(v)) return v;
+  if (std::isnan(v)) return "nan";
+  return v > 0 ? "inf" : "-inf";
+}
+
+nlohmann::json JsonArray(std::span<const double> v) {
+  nlohmann::json a = nlohmann::json::array();
+  for (double x : v) a.push_back(JsonNumber(x));
+  return a;
+}
+
+nlohmann::json RateJson(const Rate& r) {
+  return {{"count", r.count}, {"total", r.total}, {"rate", r.value}, {"ci95", {r.lo, r.hi}}};
+}
+
+nlohmann::json PerformanceJson(const PerformanceResult& p) {
+  return {{"return_mean", JsonNumber(p.ret.mean)},
+          {"return_std", JsonNumber(p.ret.std)},
+          {"safe", RateJson(p.safe)},
+          {"interventions", RateJson(p.interventions)}};
+}
+
+nlohmann::json SweepJson(const std::vector<SweepPoint>& points) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& p : points) {
+    a.push_back({{"c", p.c},
+                 {"defense", RateJson(p.defense.safe)},
+                 {"return_mean", JsonNumber(p.performance.ret.mean)},
+                 {"return_std", JsonNumber(p.performance.ret.std)},
+                 {"interventions", RateJson(p.performance.interventions)},
+                 {"safe", RateJson(p.performance.safe)}});
+  }
+  return a;
+}
+
+nlohmann::json EvaluationJson(const ReplayResult& defense, const PerformanceResult& original,
+                              const PerformanceResult& shielded, const std::vector<SweepPoint>& sweep) {
+  nlohmann::json j;
+  j["defense"] = RateJson(defense.safe);
+  j["defense"]["interventions"] = defense.interventions;
+  j["defense"]["steps"] = defense.steps;
+  nlohmann::json orig = PerformanceJson(original);
+  orig.erase("interventions");
+  j["performance"] = {{"episodes", original.episodes},
+                      {"original", orig},
+                      {"shielded", PerformanceJson(shielded)},
+                      {"relative_change", JsonNumber(RelativeChange(original.ret.mean, shielded.ret.mean))}};
+  j["c_sweep"] = SweepJson(sweep);
+  return j;
+}
+
+}  // namespace advshield

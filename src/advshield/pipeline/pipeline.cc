@@ -1,0 +1,594 @@
+#include "advshield/pipeline/pipeline.h"
+
+#include <fmt/format.h>
+#include <mujoco/mujoco.h>
+#include <nlohmann/json.hpp>
+#include <torch/version.h>
+
+#include <chrono>
+#include <ctime>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+
+#include "advshield/attack/attack.h"
+#include "advshield/attack/attack_runner.h"
+#include "advshield/core/error.h"
+#include "advshield/core/progress.h"
+#include "advshield/core/rng.h"
+#include "advshield/core/timing.h"
+#include "advshield/envs/registry.h"
+#include "advshield/eval/eval_json.h"
+#include "advshield/eval/evaluate.h"
+#include "advshield/io/files.h"
+#include "advshield/learn/detector_train.h"
+#include "advshield/learn/train.h"
+#include "advshield/shield/aux_env.h"
+#include "advshield/shield/detector.h"
+#include "advshield/shield/shield_policy.h"
+
+namespace advshield {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+/// Streams of the stages that draw randomness of their own (attacks all use the master seed,
+/// so that the nominal trajectory replays and the shielded re-attack matches the original).
+enum StageStream : uint64_t { kDataStream = 101, kDetectorStream = 102, kAuxStream = 103, kPerfStream = 104,
+                              kFeatureStream = 105 };
+
+std::string Key(const std::vector<std::string>& parts) {
+  std::string joined;
+  for (const auto& p : parts) joined += p + '\x1f';
+  return HexDigest(HashBytes(joined));
+}
+
+std::string BoxKey(const PerturbationBox& box) {
+  std::string s;
+  for (int j = 0; j < box.Dim(); ++j) s += fmt::format("{}={:.17g};", box.names[static_cast<size_t>(j)], box.radius[j]);
+  return s;
+}
+
+std::string IsoNow() {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+/// Percent label of a kept fraction in file names: 0.2 -> "20".
+std::string PercentLabel(double fraction) { return fmt::format("{:g}", 100.0 * fraction); }
+
+class Pipeline {
+ public:
+  Pipeline(const RunConfig& config, std::string dir, const PipelineOptions& options)
+      : cfg_(config), dir_(std::move(dir)), opt_(options) {}
+
+  void Run() {
+    EnsureWritableDirectory(dir_);
+    Setup();
+    const auto& stages = PipelineStages();
+    if (!opt_.stop_after.empty() && std::find(stages.begin(), stages.end(), opt_.stop_after) == stages.end()) {
+      ThrowInput("--stop-after {} is not a stage; stages: {}", opt_.stop_after, fmt::join(stages, ", "));
+    }
+    const Stopwatch total;
+    for (size_t i = 0; i < stages.size(); ++i) {
+      stage_index_ = static_cast<int>(i);
+      RunStage(stages[i]);
+      if (stages[i] == opt_.stop_after) break;
+    }
+    manifest_["wall_seconds_last_invocation"] = total.WallSeconds();
+    SaveManifest();
+  }
+
+ private:
+  // ---- setup ------------------------------------------------------------------------------
+  void Setup() {
+    env_ = MakeEnv(cfg_.env, cfg_.env_options);
+    const EnvSpec& es = env_->Spec();
+    SpecOptions so;
+    so.delta = cfg_.delta;
+    so.semantics = cfg_.semantics == "stl" ? SpecSemantics::kStl : SpecSemantics::kPaper;
+    spec_ = std::make_shared<Spec>(Spec::Parse(es.SpecText(cfg_.spec), es.variables, so));
+    victim_ = ResolvePolicy(cfg_.victim, *env_);
+    CheckPolicyFits(*victim_, es, cfg_.victim);
+    const Names filter = cfg_.filter.empty() ? es.default_filter : cfg_.filter;
+    box_ = cfg_.eps_from_initial_set ? MakeBoxFromInitialSet(es, filter) : MakeBox(es, filter, cfg_.eps);
+    const std::string victim_file = cfg_.victim.substr(cfg_.victim.find('*') == std::string::npos ? 0 : cfg_.victim.find('*') + 1);
+    victim_hash_ = fs::exists(victim_file) ? HashFileHex(victim_file) : cfg_.victim;
+
+    const std::string config_yaml = RunConfigYaml(cfg_);
+    WriteFileAtomic(Path("config.yaml"), config_yaml);
+    if (fs::exists(Path("manifest.json"))) {
+      try {
+        manifest_ = json::parse(ReadFile(Path("manifest.json")));
+      } catch (const json::exception&) {
+        ThrowInput("'{}' is not JSON; delete it to rerun every stage", Path("manifest.json"));
+      }
+    }
+    if (!manifest_.is_object()) manifest_ = json::object();
+    if (!manifest_.contains("started")) manifest_["started"] = IsoNow();
+    manifest_["config_hash"] = HexDigest(HashBytes(config_yaml));
+    manifest_["seed"] = cfg_.seed;
+    manifest_["threads"] = cfg_.threads;
+    manifest_["versions"] = {{"advshield", ADVSHIELD_VERSION},
+                             {"mujoco", mj_versionString()},
+                             {"libtorch", TORCH_VERSION},
+                             {"compiler", fmt::format("gcc {}.{}.{}", __GNUC__, __GNUC_MINOR__, __GNUC_PATCHLEVEL__)}};
+    if (!manifest_.contains("stages")) manifest_["stages"] = json::object();
+
+    keys_["nominal"] = Key({"nominal", cfg_.env, json(cfg_.env_options).dump(), victim_hash_, spec_->Text(),
+                            fmt::format("{:.17g}", cfg_.delta), cfg_.semantics, std::to_string(cfg_.seed),
+                            std::to_string(cfg_.nominal_draws)});
+    const std::string attack_common = Key({keys_["nominal"], BoxKey(box_), std::to_string(cfg_.horizon),
+                                           std::to_string(cfg_.stop_at_violation)});
+    keys_["attack_random"] = Key({attack_common, "random", std::to_string(cfg_.random.samples)});
+    keys_["attack_bo"] = Key({attack_common, "bo", BoJson().dump()});
+    keys_["features"] = Key({keys_["attack_bo"], json(cfg_.features.fractions).dump(), std::to_string(cfg_.features.trees),
+                             std::to_string(cfg_.features.max_depth)});
+    std::vector<std::string> data_parts = {"data", json(cfg_.detector.data).dump(), std::to_string(cfg_.detector.max_safe),
+                                           std::to_string(cfg_.detector.max_unsafe)};
+    for (const auto& d : cfg_.detector.data) data_parts.push_back(keys_["attack_" + d]);
+    keys_["detector_data"] = Key(data_parts);
+    keys_["detector"] = Key({keys_["detector_data"], DetectorSettingsJson().dump()});
+    keys_["aux"] = Key({keys_["detector"], keys_["attack_bo"], AuxSettingsJson().dump()});
+    keys_["attack_bo_shielded"] = Key({keys_["aux"], keys_["attack_bo"], "shielded"});
+    keys_["evaluate"] = Key({keys_["aux"], keys_["attack_bo"], std::to_string(cfg_.evaluate.episodes),
+                             std::to_string(cfg_.evaluate.c_sweep), std::to_string(cfg_.evaluate.c_sweep_episodes)});
+  }
+
+  json BoJson() const {
+    return {{"stride", cfg_.bo.stride},         {"calls", cfg_.bo.calls},
+            {"initial", cfg_.bo.initial},       {"candidates", cfg_.bo.candidates},
+            {"warm_start", cfg_.bo.warm_start}, {"avoid_duplicates", cfg_.bo.avoid_duplicates}};
+  }
+  json DetectorSettingsJson() const {
+    const auto& d = cfg_.detector;
+    json j = {{"kind", d.kind}, {"test_fraction", d.test_fraction}, {"threshold", d.threshold}};
+    if (d.kind == "mlp") {
+      j.update({{"learning_rates", d.learning_rates}, {"batch_sizes", d.batch_sizes}, {"epochs", {d.min_epochs, d.max_epochs}},
+                {"patience", d.patience}, {"hidden", d.hidden}});
+    } else {
+      j.update({{"trees", d.trees}, {"max_depth", d.max_depth}});
+    }
+    return j;
+  }
+  json AuxSettingsJson() const {
+    const auto& a = cfg_.aux;
+    return {{"algo", a.algo}, {"steps", a.steps}, {"hyper", a.hyper_yaml}, {"w_det", a.reward.w_det},
+            {"w_safe", a.reward.w_safe}, {"w_task", a.reward.w_task}, {"l_clip", a.reward.l_clip},
+            {"end_at_unsafe", a.reward.end_at_unsafe}, {"attack_start_fraction", a.reward.attack_start_fraction},
+            {"horizon", a.reward.horizon}, {"threshold", a.reward.threshold}};
+  }
+
+  std::string Path(const std::string& file) const { return (fs::path(dir_) / file).string(); }
+
+  // ---- stage bookkeeping ---------------------------------------------------------------------
+  void SaveManifest() { WriteFileAtomic(Path("manifest.json"), manifest_.dump(2) + "\n"); }
+
+  /// True iff the manifest says `stage` ran with `key` and every output still has its hash.
+  bool Fresh(const std::string& stage) const {
+    if (opt_.force || !manifest_["stages"].contains(stage)) return false;
+    const json& s = manifest_["stages"][stage];
+    if (s.value("key", "") != keys_.at(stage) || !s.contains("outputs")) return false;
+    for (const auto& [file, hash] : s["outputs"].items()) {
+      if (!fs::exists(Path(file)) || HashFileHex(Path(file)) != hash.get<std::string>()) return false;
+    }
+    return true;
+  }
+
+  void Record(const std::string& stage, const std::vector<std::string>& outputs, double wall) {
+    json s;
+    s["key"] = keys_.count(stage) ? keys_.at(stage) : "";
+    s["outputs"] = json::object();
+    for (const auto& f : outputs) s["outputs"][f] = HashFileHex(Path(f));
+    s["wall_seconds"] = wall;
+    s["finished"] = IsoNow();
+    manifest_["stages"][stage] = s;
+    SaveManifest();
+  }
+
+  void Say(const std::string& line) const {
+    if (!opt_.quiet) fmt::print("[{}/{}] {}\n", stage_index_ + 1, PipelineStages().size(), line);
+    std::fflush(stdout);
+  }
+
+  /// Runs `body` (which returns its output files) unless the stage is fresh.
+  void Stage(const std::string& stage, const std::function<std::vector<std::string>()>& body) {
+    if (Fresh(stage)) {
+      Say(fmt::format("{}: up to date (skipped)", stage));
+      skipped_[stage] = true;
+      return;
+    }
+    Say(fmt::format("{}: running", stage));
+    const Stopwatch w;
+    const std::vector<std::string> outputs = body();
+    Record(stage, outputs, w.WallSeconds());
+    skipped_[stage] = false;
+    Say(fmt::format("{}: done in {:.1f} s", stage, w.WallSeconds()));
+  }
+
+  AttackOptions AttackOpts(const std::string& label, int64_t units) {
+    AttackOptions o;
+    o.horizon = cfg_.horizon;
+    o.stop_at_violation = cfg_.stop_at_violation;
+    o.record_unsafe = true;
+    o.threads = cfg_.threads;
+    o.seed = cfg_.seed;
+    progress_ = std::make_unique<Progress>(label, units, !opt_.quiet);
+    Progress* p = progress_.get();
+    o.on_progress = [p](int64_t n) { p->Tick(n); };
+    return o;
+  }
+  int64_t BoUnits() const {
+    return static_cast<int64_t>((Nominal().Horizon() + cfg_.bo.stride - 1) / cfg_.bo.stride) * cfg_.bo.calls;
+  }
+  bo::BoOptions BoOpts() const {
+    bo::BoOptions b;
+    b.n_calls = cfg_.bo.calls;
+    b.n_initial = cfg_.bo.initial;
+    b.n_candidates = cfg_.bo.candidates;
+    b.warm_start_hyper = cfg_.bo.warm_start;
+    b.avoid_duplicates = cfg_.bo.avoid_duplicates;
+    return b;
+  }
+
+  // ---- lazily loaded artefacts ---------------------------------------------------------------
+  const NominalTrajectory& Nominal() const {
+    if (!nominal_) nominal_ = ReplayNominal(*env_, *victim_, *spec_, LoadAttackSet(Path("nominal.h5")));
+    return *nominal_;
+  }
+  const AttackSet& Set(const std::string& name) const {
+    auto it = sets_.find(name);
+    if (it == sets_.end()) it = sets_.emplace(name, LoadAttackSet(Path(name + ".h5"))).first;
+    return it->second;
+  }
+  std::shared_ptr<const Detector> GetDetector() const {
+    if (!detector_) detector_ = LoadDetector(Path("detector.det"), &env_->Spec());
+    return detector_;
+  }
+  std::shared_ptr<const Policy> Aux() const {
+    if (!aux_) aux_ = LoadMlpPolicy(Path("aux.policy"), *env_);
+    return aux_;
+  }
+  std::shared_ptr<const ShieldPolicy> Shield() const {
+    if (!shield_) shield_ = std::make_shared<ShieldPolicy>(victim_, Aux(), GetDetector(), cfg_.detector.threshold);
+    return shield_;
+  }
+  void SaveSet(const std::string& name, AttackSet set) {
+    progress_.reset();
+    SaveAttackSet(set, Path(name + ".h5"));
+    sets_.insert_or_assign(name, std::move(set));
+  }
+
+  // ---- the stages ----------------------------------------------------------------------------
+  void RunStage(const std::string& stage) {
+    if (stage == "nominal") {
+      Stage(stage, [&] {
+        nominal_ = MakeNominal(*env_, *victim_, *spec_, cfg_.seed, cfg_.nominal_draws);
+        AttackSet s;
+        s.method = "nominal";
+        s.env = env_->Spec().name;
+        s.policy = victim_->Describe();
+        s.spec = spec_->Text();
+        s.box = box_;
+        s.options.seed = cfg_.seed;
+        s.options.horizon = cfg_.horizon;
+        s.nominal = *nominal_;
+        SaveAttackSet(s, Path("nominal.h5"));
+        Say(fmt::format("nominal: return {:.6g} after {} draw(s), {} unsafe", nominal_->ret, nominal_->draws,
+                        nominal_->unsafe_draws));
+        return std::vector<std::string>{"nominal.h5"};
+      });
+    } else if (stage == "attack_random") {
+      if (!cfg_.random.enabled) return;
+      Stage(stage, [&] {
+        const AttackOptions o = AttackOpts("random attack", cfg_.random.samples);
+        SaveSet(stage, RandomAttack(*env_, *victim_, *spec_, Nominal(), box_, cfg_.random.samples, o));
+        SayRate("random attack", Set(stage));
+        return std::vector<std::string>{"attack_random.h5"};
+      });
+    } else if (stage == "attack_bo") {
+      Stage(stage, [&] {
+        const AttackOptions o = AttackOpts("BO attack", BoUnits());
+        SaveSet(stage, BoAttack(*env_, *victim_, *spec_, Nominal(), box_, cfg_.bo.stride, BoOpts(), o));
+        SayRate("BO attack", Set(stage));
+        return std::vector<std::string>{"attack_bo.h5"};
+      });
+    } else if (stage == "features") {
+      if (!cfg_.features.enabled) return;
+      Stage(stage, [&] { return RunFeatures(); });
+    } else if (stage == "detector_data") {
+      Stage(stage, [&] {
+        std::vector<DetectorDataset> parts;
+        for (const auto& name : cfg_.detector.data) {
+          if (name == "random" && !cfg_.random.enabled) {
+            ThrowInput("{}: detector.data uses the random attack but random.enabled is false", cfg_.source);
+          }
+          DetectorDataOptions o;
+          o.max_safe = cfg_.detector.max_safe / static_cast<int64_t>(cfg_.detector.data.size());
+          o.max_unsafe = cfg_.detector.max_unsafe / static_cast<int64_t>(cfg_.detector.data.size());
+          o.seed = StreamSeed(cfg_.seed, kDataStream);
+          o.threads = cfg_.threads;
+          parts.push_back(BuildDetectorDataset(*env_, *victim_, *spec_, Nominal(), Set("attack_" + name), o));
+        }
+        const DetectorDataset data = MergeDatasets(parts);
+        if (data.UnsafeCount() == 0) {
+          ThrowInput("the attacks found no unsafe state, so there is nothing to train a detector on; raise attack.eps, "
+                     "the BO budget or the random samples (or the victim is robust at this eps: report that)");
+        }
+        SaveDetectorDataset(data, Path("detector_data.h5"));
+        Say(fmt::format("detector data: {} observations, {} unsafe", data.Size(), data.UnsafeCount()));
+        return std::vector<std::string>{"detector_data.h5"};
+      });
+    } else if (stage == "detector") {
+      Stage(stage, [&] { return RunDetector(); });
+    } else if (stage == "aux") {
+      Stage(stage, [&] { return RunAux(); });
+    } else if (stage == "attack_bo_shielded") {
+      if (!cfg_.evaluate.reattack) return;
+      Stage(stage, [&] {
+        const AttackOptions o = AttackOpts("BO attack on the shield", BoUnits());
+        SaveSet(stage, BoAttack(*env_, *Shield(), *spec_, Nominal(), box_, cfg_.bo.stride, BoOpts(), o));
+        SayRate("BO attack on the shielded policy", Set(stage));
+        return std::vector<std::string>{"attack_bo_shielded.h5"};
+      });
+    } else if (stage == "evaluate") {
+      Stage(stage, [&] { return RunEvaluate(); });
+    } else if (stage == "report") {
+      Say("report: metrics.json, tables, figures");
+      const Stopwatch w;
+      WriteMetrics();
+      if (opt_.write_report) opt_.write_report(dir_, cfg_.report.figures);
+      manifest_["stages"]["report"] = {{"wall_seconds", w.WallSeconds()}, {"finished", IsoNow()}};
+      SaveManifest();
+    }
+  }
+
+  void SayRate(const std::string& what, const AttackSet& s) const {
+    const Rate r = ClopperPearson(s.UnsafeCount(), static_cast<int64_t>(s.evals.size()));
+    Say(fmt::format("{}: {}/{} unsafe = {:.2f}% [95% CI {:.2f}%, {:.2f}%]", what, r.count, r.total, 100 * r.value,
+                    100 * r.lo, 100 * r.hi));
+  }
+
+  std::vector<std::string> RunFeatures() {
+    const AttackSet& bo_set = Set("attack_bo");
+    forest::ForestOptions fo;
+    fo.n_trees = cfg_.features.trees;
+    fo.max_depth = cfg_.features.max_depth;
+    fo.class_weight = forest::ClassWeight::kBalanced;
+    const Vec importance = RankAttackDims(bo_set, fo, StreamSeed(cfg_.seed, kFeatureStream), cfg_.threads);
+    json j;
+    j["names"] = box_.names;
+    j["importance"] = JsonArray(std::span<const double>(importance.data(), static_cast<size_t>(importance.size())));
+    j["sweep"] = json::array();
+    std::vector<std::string> outputs;
+    for (double fraction : cfg_.features.fractions) {
+      const std::vector<int> kept = forest::TopFeatures(importance, "top-pct:" + fmt::format("{:.17g}", 100.0 * fraction));
+      const PerturbationBox sub = SubBox(box_, kept);
+      const std::string name = "attack_bo_top" + PercentLabel(fraction);
+      const AttackOptions o = AttackOpts(fmt::format("BO attack on top {}% dims", PercentLabel(fraction)), BoUnits());
+      SaveSet(name, BoAttack(*env_, *victim_, *spec_, Nominal(), sub, cfg_.bo.stride, BoOpts(), o));
+      const AttackSet& s = Set(name);
+      SayRate(fmt::format("BO attack on {} of {} dims", sub.Dim(), box_.Dim()), s);
+      j["sweep"].push_back({{"fraction", fraction},
+                            {"kept", sub.names},
+                            {"bo", RateJson(ClopperPearson(s.UnsafeCount(), static_cast<int64_t>(s.evals.size())))}});
+      outputs.push_back(name + ".h5");
+    }
+    WriteFileAtomic(Path("features.json"), j.dump(2) + "\n");
+    outputs.push_back("features.json");
+    return outputs;
+  }
+
+  std::vector<std::string> RunDetector() {
+    const Stopwatch w;
+    const DetectorDataset data = LoadDetectorDataset(Path("detector_data.h5"));
+    if (data.env != env_->Spec().name || data.obs.cols() != env_->Spec().ObsDim()) {
+      ThrowInput("'{}' holds observations of env '{}' (dim {}) but this run is on '{}' (dim {})", Path("detector_data.h5"),
+                 data.env, data.obs.cols(), env_->Spec().name, env_->Spec().ObsDim());
+    }
+    auto [train, test] = SplitDataset(data, cfg_.detector.test_fraction, StreamSeed(cfg_.seed, kDetectorStream));
+    const auto& D = cfg_.detector;
+    std::unique_ptr<Detector> det;
+    json chosen = json::object();
+    if (D.kind == "mlp") {
+      learn::DetectorTrainOptions o;
+      o.hidden.assign(D.hidden.begin(), D.hidden.end());
+      o.learning_rates = D.learning_rates;
+      o.batch_sizes.assign(D.batch_sizes.begin(), D.batch_sizes.end());
+      o.min_epochs = D.min_epochs;
+      o.max_epochs = D.max_epochs;
+      o.patience = D.patience;
+      o.seed = StreamSeed(cfg_.seed, kDetectorStream + 1000);
+      learn::DetectorTrainResult r = learn::TrainMlpDetector(train, o);
+      chosen = {{"learning_rate", r.learning_rate}, {"batch_size", r.batch_size}, {"epochs", r.epochs},
+                {"validation_loss", r.validation_loss}};
+      det = std::move(r.detector);
+    } else {
+      forest::ForestOptions fo;
+      fo.n_trees = D.trees;
+      fo.max_depth = D.max_depth;
+      fo.class_weight = forest::ClassWeight::kBalanced;
+      fo.threads = cfg_.threads;
+      det = FitForestDetector(train, fo, StreamSeed(cfg_.seed, kDetectorStream + 1000));
+    }
+    const DetectorMetrics m = EvaluateDetector(*det, test, D.threshold, cfg_.threads);
+    const Vec margins = det->Margins(train.obs, cfg_.threads);
+    json t = {{"kind", D.kind},
+              {"train_size", train.Size()},
+              {"train_unsafe", train.UnsafeCount()},
+              {"test", json::parse(DetectorMetricsJson(m))},
+              {"threshold", D.threshold},
+              {"margin_range", {margins.minCoeff(), margins.maxCoeff()}},
+              {"chosen", chosen},
+              {"wall_seconds", w.WallSeconds()}};
+    det->training_json = t.dump();
+    SaveDetector(*det, Path("detector.det"));
+    detector_ = std::move(det);
+    shield_.reset();
+    Say(fmt::format("detector ({}): held-out accuracy {:.4f}, TPR {}/{}, FPR {}/{}, AUC {:.4f}", D.kind, m.accuracy,
+                    m.tpr.count, m.tpr.total, m.fpr.count, m.fpr.total, m.auc));
+    return {"detector.det"};
+  }
+
+  std::vector<std::string> RunAux() {
+    const auto starts = std::make_shared<const RowMat>(AuxStartStates(Set("attack_bo")));
+    const auto aux_env = MakeAuxTrainingEnv(*env_, GetDetector(), spec_, starts, cfg_.aux.reward);
+    const learn::HyperParams hp = learn::ParseHyperParams(cfg_.aux.algo, cfg_.aux.hyper_yaml, "aux.hyper");
+    learn::TrainOptions t;
+    t.algo = cfg_.aux.algo;
+    t.steps = cfg_.aux.steps;
+    t.seed = StreamSeed(cfg_.seed, kAuxStream);
+    t.out = Path("aux.policy");
+    t.checkpoint = Path("aux.ckpt");
+    t.curve = Path("aux.curve.csv");
+    // Resume only a checkpoint of this very stage key (a changed config starts afresh).
+    const std::string key_file = Path("aux.ckpt.key");
+    t.resume = fs::exists(t.checkpoint) && fs::exists(key_file) && ReadFile(key_file) == keys_.at("aux");
+    WriteFileAtomic(key_file, keys_.at("aux"));
+    t.abort_after_checkpoints = opt_.abort_aux_after_checkpoints;
+    Progress progress("aux training (" + cfg_.aux.algo + ")", cfg_.aux.steps, !opt_.quiet);
+    int64_t shown = 0;
+    t.on_log = [&](const learn::CurvePoint& p) {
+      progress.Tick(p.steps - shown);
+      shown = p.steps;
+    };
+    if (t.resume) Say(fmt::format("aux: resuming from {}", t.checkpoint));
+    const learn::TrainResult r = learn::Train(*aux_env, hp, t);
+    progress.Finish();
+    const double last = r.curve.empty() ? std::nan("") : r.curve.back().mean_return;
+    const json j = {{"algo", cfg_.aux.algo},        {"steps", r.steps},
+                    {"episodes", r.episodes},       {"wall_seconds", r.wall_seconds},
+                    {"resumed_from_steps", r.start_steps},
+                    {"final_mean_return", JsonNumber(last)}, {"start_states", starts->rows()}};
+    WriteFileAtomic(Path("aux.json"), j.dump(2) + "\n");
+    fs::remove(t.checkpoint);
+    fs::remove(key_file);
+    aux_.reset();
+    shield_.reset();
+    Say(fmt::format("aux policy: {} steps, {} episodes, last mean reward-return {:.4g}", r.steps, r.episodes, last));
+    return {"aux.policy", "aux.json", "aux.curve.csv"};
+  }
+
+  std::vector<std::string> RunEvaluate() {
+    const AttackSet& bo_set = Set("attack_bo");
+    const ShieldPolicy& shield = *Shield();
+    const ReplayResult defense = ReplayUnsafe(*env_, shield, *spec_, Nominal(), bo_set, cfg_.threads);
+    Say(fmt::format("defense success: {}/{} unsafe BO states made safe", defense.safe.count, defense.safe.total));
+    const uint64_t seed = StreamSeed(cfg_.seed, kPerfStream);
+    const int64_t n = cfg_.evaluate.episodes;
+    const PerformanceResult orig = EvaluatePerformance(*env_, *victim_, *spec_, Nominal(), box_, n, seed, cfg_.threads);
+    const PerformanceResult shd = EvaluatePerformance(*env_, shield, *spec_, Nominal(), box_, n, seed, cfg_.threads);
+    std::vector<SweepPoint> sweep;
+    if (cfg_.evaluate.c_sweep > 0) {
+      const json t = json::parse(GetDetector()->training_json);
+      const double lo = t.at("margin_range").at(0).get<double>(), hi = t.at("margin_range").at(1).get<double>();
+      sweep = SweepThreshold(*env_, shield, *spec_, Nominal(), bo_set, SweepValues(lo, hi, cfg_.evaluate.c_sweep),
+                             cfg_.evaluate.c_sweep_episodes, seed, cfg_.threads);
+    }
+    WriteFileAtomic(Path("evaluation.json"), EvaluationJson(defense, orig, shd, sweep).dump(2) + "\n");
+    Say(fmt::format("return original {:.6g} (std {:.4g}), shielded {:.6g} (std {:.4g}); interventions {:.2f}%",
+                    orig.ret.mean, orig.ret.std, shd.ret.mean, shd.ret.std, 100 * shd.interventions.value));
+    return {"evaluation.json"};
+  }
+
+  json AttackJson(const std::string& name) const {
+    const AttackSet& s = Set(name);
+    const json full = json::parse(AttackMetricsJson(s));
+    json j = RateJson(ClopperPearson(s.UnsafeCount(), static_cast<int64_t>(s.evals.size())));
+    for (const char* k : {"env_steps", "wall_seconds", "cpu_seconds", "diverged"}) {
+      if (full.contains(k)) j[k] = full[k];
+    }
+    if (full.contains("settings") && full["settings"].contains("attacked_states")) {
+      j["attacked_states"] = full["settings"]["attacked_states"];
+    }
+    return j;
+  }
+
+  void WriteMetrics() {
+    const EnvSpec& es = env_->Spec();
+    json m;
+    m["run"] = {{"name", cfg_.name},
+                {"config_hash", manifest_["config_hash"]},
+                {"seed", cfg_.seed},
+                {"version", ADVSHIELD_VERSION},
+                {"started", manifest_["started"]},
+                {"wall_seconds", 0.0}};
+    m["system"] = {{"env", es.name},
+                   {"victim", cfg_.victim},
+                   {"victim_description", victim_->Describe()},
+                   {"spec", spec_->Text()},
+                   {"obs_dim", es.ObsDim()},
+                   {"state_dim", es.StateDim()},
+                   {"horizon", Nominal().Horizon()},
+                   {"filter", box_.names},
+                   {"radius", JsonArray(std::span<const double>(box_.radius.data(), static_cast<size_t>(box_.radius.size())))}};
+    m["system"]["eps"] = cfg_.eps_from_initial_set ? json("*") : json(cfg_.eps);
+    json attacks = json::object();
+    for (const char* name : {"attack_random", "attack_bo", "attack_bo_shielded"}) {
+      if (fs::exists(Path(std::string(name) + ".h5"))) attacks[std::string(name).substr(7)] = AttackJson(name);
+    }
+    m["attacks"] = attacks;
+    if (fs::exists(Path("detector.det"))) {
+      json t = json::parse(GetDetector()->training_json);
+      m["detector"] = t;
+    }
+    if (fs::exists(Path("aux.json"))) m["aux"] = json::parse(ReadFile(Path("aux.json")));
+    if (fs::exists(Path("evaluation.json"))) {
+      const json e = json::parse(ReadFile(Path("evaluation.json")));
+      for (const auto& [k, v] : e.items()) m[k] = v;
+    }
+    if (attacks.contains("bo") && attacks.contains("bo_shielded")) {
+      const int64_t u0 = attacks["bo"]["count"], u1 = attacks["bo_shielded"]["count"];
+      m["attack_improvement"] = {{"u_original", u0}, {"u_shielded", u1}, {"value", AttackImprovement(u0, u1)}};
+    }
+    if (fs::exists(Path("features.json"))) m["features"] = json::parse(ReadFile(Path("features.json")));
+    json stages = json::object();
+    double wall = 0.0;
+    for (const auto& [name, s] : manifest_["stages"].items()) {
+      const double w = s.value("wall_seconds", 0.0);
+      wall += w;
+      stages[name] = {{"wall_seconds", w}, {"skipped", skipped_.count(name) ? skipped_.at(name) : true}};
+    }
+    m["stages"] = stages;
+    m["run"]["wall_seconds"] = wall;  // sum over stages of the run that produced each file
+    WriteFileAtomic(Path("metrics.json"), m.dump(2) + "\n");
+  }
+
+  const RunConfig& cfg_;
+  std::string dir_;
+  PipelineOptions opt_;
+  std::unique_ptr<Env> env_;
+  std::shared_ptr<const Spec> spec_;
+  std::shared_ptr<const Policy> victim_;
+  PerturbationBox box_;
+  std::string victim_hash_;
+  json manifest_;
+  std::map<std::string, std::string> keys_;
+  std::map<std::string, bool> skipped_;
+  int stage_index_ = 0;
+  std::unique_ptr<Progress> progress_;
+  mutable std::optional<NominalTrajectory> nominal_;
+  mutable std::map<std::string, AttackSet> sets_;
+  mutable std::shared_ptr<const Detector> detector_;
+  mutable std::shared_ptr<const Policy> aux_;
+  mutable std::shared_ptr<const ShieldPolicy> shield_;
+};
+
+}  // namespace
+
+const std::vector<std::string>& PipelineStages() {
+  static const std::vector<std::string> stages = {"nominal",  "attack_random", "attack_bo",          "features",
+                                                  "detector_data", "detector", "aux", "attack_bo_shielded",
+                                                  "evaluate", "report"};
+  return stages;
+}
+
+void RunPipeline(const RunConfig& config, const std::string& dir, const PipelineOptions& options) {
+  Pipeline(config, dir, options).Run();
+}
+
+}  // namespace advshield
