@@ -1,0 +1,105 @@
+// advshield evaluate: defense success, performance of original vs shielded, interventions
+// and the C sweep of a detector + auxiliary policy against a BO attack set (specs/method.md).
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "advshield/attack/attack.h"
+#include "advshield/core/error.h"
+#include "advshield/eval/eval_json.h"
+#include "advshield/eval/evaluate.h"
+#include "advshield/io/files.h"
+#include "advshield/policy/mlp_policy.h"
+#include "advshield/shield/detector.h"
+#include "cli_util.h"
+#include "command.h"
+
+namespace advshield::cli {
+namespace {
+
+struct EvaluateFlags {
+  EnvFlags env;
+  std::string victim, aux, detector, attack, out;
+  double c = 0.0;
+  int64_t episodes = 1000;
+  int sweep = 0;
+  int64_t sweep_episodes = 1000;
+  uint64_t seed = 0;
+  int threads = 0;
+  bool json = false;
+};
+
+int RunEvaluate(const EvaluateFlags& f) {
+  const auto env = MakeEnvFromFlags(f.env);
+  const EnvSpec& es = env->Spec();
+  const Spec spec = MakeSpecFromFlags(f.env, es);
+  std::shared_ptr<const Policy> victim = ResolvePolicy(f.victim, *env);
+  CheckPolicyFits(*victim, es, f.victim);
+  std::shared_ptr<const Policy> aux = ResolvePolicy(f.aux, *env);
+  CheckPolicyFits(*aux, es, f.aux);
+  std::shared_ptr<const Detector> detector = LoadDetector(f.detector, &es);
+  const AttackSet set = LoadAttackSet(f.attack);
+  if (set.env != es.name) {
+    ThrowInput("--attack '{}' was made on env '{}', not '{}'; give the attack set of this env", f.attack, set.env, es.name);
+  }
+  const NominalTrajectory nominal = ReplayNominal(*env, *victim, spec, set);
+  const ShieldPolicy shield(victim, aux, detector, f.c);
+  const ReplayResult defense = ReplayUnsafe(*env, shield, spec, nominal, set, f.threads);
+  const PerformanceResult orig = EvaluatePerformance(*env, *victim, spec, nominal, set.box, f.episodes, f.seed, f.threads);
+  const PerformanceResult shd = EvaluatePerformance(*env, shield, spec, nominal, set.box, f.episodes, f.seed, f.threads);
+  std::vector<SweepPoint> sweep;
+  if (f.sweep > 0) {
+    const nlohmann::json t = nlohmann::json::parse(detector->training_json);
+    if (!t.contains("margin_range")) {
+      ThrowInput("--sweep needs the detector's training margin range, which '{}' does not record; give --sweep 0",
+                 f.detector);
+    }
+    sweep = SweepThreshold(*env, shield, spec, nominal, set, SweepValues(t["margin_range"][0], t["margin_range"][1], f.sweep),
+                           f.sweep_episodes, f.seed, f.threads);
+  }
+  const nlohmann::json j = EvaluationJson(defense, orig, shd, sweep);
+  if (!f.out.empty()) {
+    EnsureWritableDirectory(f.out);
+    WriteFileAtomic((std::filesystem::path(f.out) / "evaluation.json").string(), j.dump(2) + "\n");
+  }
+  if (f.json) {
+    fmt::print("{}\n", j.dump(2));
+    return 0;
+  }
+  fmt::print("shield on {}: C = {:.6g}, detector [{}]\n", es.name, f.c, detector->Describe());
+  fmt::print("  defense success  {}\n", FormatRate(defense.safe.count, defense.safe.total));
+  fmt::print("  return original  {:.6g} (std {:.4g}), safe {}\n", orig.ret.mean, orig.ret.std,
+             FormatRate(orig.safe.count, orig.safe.total));
+  fmt::print("  return shielded  {:.6g} (std {:.4g}), safe {}; relative change {:.2f}%\n", shd.ret.mean, shd.ret.std,
+             FormatRate(shd.safe.count, shd.safe.total), 100.0 * RelativeChange(orig.ret.mean, shd.ret.mean));
+  fmt::print("  interventions    {}\n", FormatRate(shd.interventions.count, shd.interventions.total));
+  for (const auto& p : sweep) {
+    fmt::print("  C = {:>9.4f}: defense {}, return {:.6g}, interventions {:.2f}%\n", p.c,
+               FormatRate(p.defense.safe.count, p.defense.safe.total), p.performance.ret.mean,
+               100.0 * p.performance.interventions.value);
+  }
+  return 0;
+}
+
+RegisterCommand reg("evaluate", "Evaluate a shield (detector + aux policy) against a BO attack set of the victim",
+                    [](CLI::App& app) -> std::function<int()> {
+  auto f = std::make_shared<EvaluateFlags>();
+  AddEnvFlags(app, f->env);
+  app.add_option("--policy", f->victim, "Victim policy (as in `attack`)")->required();
+  app.add_option("--aux", f->aux, "Auxiliary policy (.policy file)")->required();
+  app.add_option("--detector", f->detector, "Detector file (docs/detector.md)")->required();
+  app.add_option("--attack", f->attack, "BO attack set of the victim (attack_bo.h5)")->required();
+  app.add_option("--c", f->c, "Approximating constant C of the shield")->capture_default_str();
+  app.add_option("--episodes", f->episodes, "Performance rollouts from the eps-box")->capture_default_str();
+  app.add_option("--sweep", f->sweep, "C sweep: this many values over the detector's training margins (0 = none)");
+  app.add_option("--sweep-episodes", f->sweep_episodes, "Performance rollouts per C")->capture_default_str();
+  app.add_option("--seed", f->seed, "Seed of the performance rollouts")->capture_default_str();
+  app.add_option("--threads", f->threads, "Worker threads (0 = all cores)")->capture_default_str();
+  app.add_option("--out", f->out, "Directory for evaluation.json");
+  app.add_flag("--json", f->json, "Print the JSON instead of the summary");
+  return [f] { return RunEvaluate(*f); };
+});
+
+}  // namespace
+}  // namespace advshield::cli

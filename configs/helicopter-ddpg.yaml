@@ -1,0 +1,33 @@
+# helicopter-ddpg row of the paper's Table 1 (docs/results.md): advshield run configs/helicopter-ddpg.yaml
+# Budgets are the paper's: 40,000 random samples, BO 10 + 30 calls on every nominal state,
+# eps "*" = the half-widths of the benchmark's initial set.
+name: helicopter-ddpg
+env: helicopter
+victim: ../zoo/helicopter-ddpg/helicopter-ddpg.policy
+seed: 0
+attack:
+  eps: "*"
+random:
+  samples: 40000
+bo:
+  stride: 1
+  calls: 40
+  initial: 10
+detector:
+  kind: mlp
+  data: [bo, random]
+aux:
+  algo: ddpg
+  steps: 50000
+  hyper:
+    hidden: [64, 64]
+    activation: relu
+    learning_rate: 1.0e-3
+    batch_size: 128
+    buffer_size: 200000
+    learning_starts: 1000
+    action_noise: 0.1
+evaluate:
+  episodes: 1000
+  c_sweep: 10
+  c_sweep_episodes: 1000
