@@ -11,6 +11,10 @@
 #include "advshield/core/types.h"
 #include "advshield/core/types.h"
 
+namespace advshield::h5 {
+class Node;
+}  // namespace advshield::h5
+
 namespace advshield::forest {
 
 /// Per-class sample weights used in the Gini criterion.
@@ -85,6 +89,12 @@ class RandomForest {
   /// Reads a file written by Save; checks the format tag, version and every shape and index.
   /// Throws InputError naming the file and the problem.
   static RandomForest Load(const std::string& path);
+  /// Writes the forest (the attributes and datasets of the Save layout, without the format
+  /// tag) into an open HDF5 group of another file, e.g. a detector file.
+  void WriteTo(const h5::Node& group) const;
+  /// Reads a forest written by WriteTo from `group`, checking every shape and index;
+  /// throws InputError naming the group's file.
+  static RandomForest ReadFrom(const h5::Node& group);
 
   /// One tree node (16 bytes). Split: x[feature] <= threshold goes to the left child, which
   /// is always the next node (this index + 1), else to `child` (forest-global index).

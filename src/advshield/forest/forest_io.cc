@@ -9,6 +9,7 @@
 
 #include "advshield/core/error.h"
 #include "advshield/forest/forest.h"
+#include "advshield/io/hdf5.h"
 
 namespace advshield::forest {
 namespace {
@@ -317,6 +318,88 @@ void RandomForest::Validate(const std::string& where) const {
     if (std::abs(s - 1.0) > 1e-9) bad(fmt::format("leaf {} class fractions sum to {}", l, s));
   }
   if (!importances_.allFinite()) bad("importances are not finite");
+}
+
+// ---- inside another file (e.g. a detector) ---------------------------------------------
+
+void RandomForest::WriteTo(const h5::Node& g) const {
+  if (tree_root_.empty()) ThrowInput("cannot write forest into '{}': the forest is empty (call Fit first)", g.File());
+  g.SetAttr("n_features", static_cast<int64_t>(n_features_));
+  g.SetAttr("n_classes", static_cast<int64_t>(n_classes_));
+  g.SetAttr("n_trees", static_cast<int64_t>(NumTrees()));
+  g.SetAttr("n_nodes", NumNodes());
+  g.SetAttr("n_leaves", static_cast<int64_t>(leaf_value_.size() / n_classes_));
+  g.SetAttr("opt_max_depth", static_cast<int64_t>(options_.max_depth));
+  g.SetAttr("opt_min_samples_split", static_cast<int64_t>(options_.min_samples_split));
+  g.SetAttr("opt_min_samples_leaf", static_cast<int64_t>(options_.min_samples_leaf));
+  g.SetAttr("opt_max_features", static_cast<int64_t>(options_.max_features));
+  g.SetAttr("opt_bootstrap", static_cast<int64_t>(options_.bootstrap ? 1 : 0));
+  g.SetAttr("opt_class_weight", std::string(ClassWeightName(options_.class_weight)));
+  const size_t N = nodes_.size();
+  std::vector<int32_t> feature(N), child(N);
+  std::vector<double> threshold(N);
+  for (size_t i = 0; i < N; ++i) {
+    feature[i] = nodes_[i].feature;
+    child[i] = nodes_[i].child;
+    threshold[i] = nodes_[i].threshold;
+  }
+  g.Write("tree_root", tree_root_, {tree_root_.size()});
+  g.Write("feature", feature, {N});
+  g.Write("threshold", threshold, {N});
+  g.Write("child", child, {N});
+  g.Write("leaf_value", leaf_value_, {leaf_value_.size() / n_classes_, static_cast<uint64_t>(n_classes_)});
+  g.Write("importances", std::vector<double>(importances_.data(), importances_.data() + importances_.size()),
+          {static_cast<uint64_t>(n_features_)});
+}
+
+RandomForest RandomForest::ReadFrom(const h5::Node& g) {
+  const std::string& path = g.File();
+  auto bad = [&](const std::string& what) {
+    ThrowInput("forest in '{}' is invalid: {}; write it again with advshield", path, what);
+  };
+  const int64_t d = g.GetInt("n_features"), K = g.GetInt("n_classes"), T = g.GetInt("n_trees");
+  const int64_t N = g.GetInt("n_nodes"), L = g.GetInt("n_leaves");
+  constexpr int64_t kMax = (int64_t{1} << 31) - 1;
+  if (d < 1 || d > kMax) bad(fmt::format("n_features = {} is out of range", d));
+  if (K < 1 || K > kMax) bad(fmt::format("n_classes = {} is out of range", K));
+  if (T < 1 || T > kMax) bad(fmt::format("n_trees = {} is out of range", T));
+  if (N < T || N > kMax) bad(fmt::format("n_nodes = {} is out of range for {} trees", N, T));
+  if (L < T || L > N) bad(fmt::format("n_leaves = {} is out of range for {} nodes", L, N));
+  RandomForest rf;
+  rf.n_features_ = static_cast<int>(d);
+  rf.n_classes_ = static_cast<int>(K);
+  rf.options_.n_trees = static_cast<int>(T);
+  rf.options_.n_classes = static_cast<int>(K);
+  rf.options_.max_depth = static_cast<int>(g.GetInt("opt_max_depth"));
+  rf.options_.min_samples_split = static_cast<int>(g.GetInt("opt_min_samples_split"));
+  rf.options_.min_samples_leaf = static_cast<int>(g.GetInt("opt_min_samples_leaf"));
+  rf.options_.max_features = static_cast<int>(g.GetInt("opt_max_features"));
+  rf.options_.bootstrap = g.GetInt("opt_bootstrap") != 0;
+  rf.options_.class_weight = ParseClassWeight(g.GetString("opt_class_weight"));
+  auto shape = [&](const char* name, const std::vector<uint64_t>& dims, int64_t rows, int64_t cols) {
+    const bool ok = cols == 0 ? dims.size() == 1 && static_cast<int64_t>(dims[0]) == rows
+                              : dims.size() == 2 && static_cast<int64_t>(dims[0]) == rows &&
+                                    static_cast<int64_t>(dims[1]) == cols;
+    if (!ok) bad(fmt::format("dataset '{}' does not have {} rows{}", name, rows, cols ? fmt::format(" x {}", cols) : ""));
+  };
+  std::vector<uint64_t> dims;
+  rf.tree_root_ = g.ReadInts("tree_root", &dims);
+  shape("tree_root", dims, T, 0);
+  const std::vector<int32_t> feature = g.ReadInts("feature", &dims);
+  shape("feature", dims, N, 0);
+  const std::vector<double> threshold = g.ReadDoubles("threshold", &dims);
+  shape("threshold", dims, N, 0);
+  const std::vector<int32_t> child = g.ReadInts("child", &dims);
+  shape("child", dims, N, 0);
+  rf.leaf_value_ = g.ReadDoubles("leaf_value", &dims);
+  shape("leaf_value", dims, L, K);
+  const std::vector<double> importances = g.ReadDoubles("importances", &dims);
+  shape("importances", dims, d, 0);
+  rf.nodes_.resize(static_cast<size_t>(N));
+  for (int64_t i = 0; i < N; ++i) rf.nodes_[i] = Node{threshold[i], feature[i], child[i]};
+  rf.importances_ = Eigen::Map<const Vec>(importances.data(), d);
+  rf.Validate(path);
+  return rf;
 }
 
 }  // namespace advshield::forest
