@@ -5,6 +5,7 @@ victim: ../zoo/car-platoon-8-ddpg/car-platoon-8-ddpg.policy
 seed: 0
 attack:
   eps: "*"
+  safe_start_only: true    # perturbed states must satisfy the spec (docs/pipeline.md)
 random:
   samples: 2000
 bo:

@@ -7,6 +7,7 @@ victim: ../zoo/pendulum-ddpg/pendulum-ddpg.policy
 seed: 0
 attack:
   eps: "*"
+  safe_start_only: true    # perturbed states must satisfy the spec (docs/pipeline.md)
 random:
   samples: 40000
 bo:

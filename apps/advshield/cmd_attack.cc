@@ -117,6 +117,8 @@ RegisterCommand reg("attack", "Find natural adversarial states of a victim (rand
                           ->capture_default_str();
                       app.add_flag("--no-stop-at-violation", f->no_stop,
                                    "Run every rollout to its end instead of stopping at the first violation");
+                      app.add_flag("--safe-start-only", f->request.options.safe_start_only,
+                                   "Reject perturbed states that already violate the spec (docs/pipeline.md)");
                       app.add_option("--nominal-draws", f->request.nominal_draws,
                                      "Initial states to try for a safe nominal trajectory")
                           ->capture_default_str();

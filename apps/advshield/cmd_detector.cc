@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "advshield/attack/attack.h"
-#include "advshield/attack/replay_nominal.h"
+#include "advshield/attack/attack.h"
 #include "advshield/core/error.h"
 #include "advshield/core/parse.h"
 #include "advshield/core/timing.h"

@@ -2,12 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <set>
 
-#include "advshield/attack/replay_nominal.h"
+#include "advshield/attack/attack.h"
 #include "advshield/core/error.h"
 #include "advshield/core/rng.h"
 #include "advshield/envs/registry.h"

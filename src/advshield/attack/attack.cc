@@ -68,6 +68,18 @@ bool NominalDraw(Env& env, const Policy& policy, const Spec& spec, int T, uint64
 
 }  // namespace
 
+int64_t AttackSet::UnsafeAtStartCount() const {
+  int64_t n = 0;
+  for (const auto& e : evals) n += (e.unsafe && e.first_violation == 0) ? 1 : 0;
+  return n;
+}
+
+int64_t AttackSet::StartUnsafeCount() const {
+  int64_t n = 0;
+  for (const auto& e : evals) n += e.start_unsafe ? 1 : 0;
+  return n;
+}
+
 NominalTrajectory MakeNominal(const Env& proto, const Policy& policy, const Spec& spec, uint64_t seed, int max_draws,
                               int horizon) {
   if (max_draws < 1) ThrowInput("nominal trajectory: max draws {} must be at least 1", max_draws);
@@ -94,6 +106,16 @@ NominalTrajectory MakeNominal(const Env& proto, const Policy& policy, const Spec
 
 NominalTrajectory ReplayNominal(const Env& proto, const Policy& policy, const Spec& spec, const AttackSet& set) {
   const NominalTrajectory& stored = set.nominal;
+  const EnvSpec& es = proto.Spec();
+  if (set.env != es.name) {
+    ThrowInput("the attack set was made on env '{}', not '{}'; pass --env {}", set.env, es.name, set.env);
+  }
+  if (stored.trajectory.states.rows() < 2 || stored.trajectory.states.cols() != es.StateDim() ||
+      stored.trajectory.obs.cols() != es.ObsDim()) {
+    ThrowInput("the attack set's nominal trajectory has {} states of {} entries, env '{}' has {} state entries: the "
+               "attack set was made with another env",
+               stored.trajectory.states.rows(), stored.trajectory.states.cols(), es.name, es.StateDim());
+  }
   const uint64_t seed = set.options.seed;
   const auto a = static_cast<uint64_t>(std::max(stored.draws - 1, 0));
   if (stored.draws < 1 || StreamSeed(seed, a) != stored.reset_seed) {
@@ -168,6 +190,19 @@ AttackEvaluation PerturbationEvaluator::Evaluate(int k, std::span<const double> 
   env_->Perturb(box_.dims, delta);
   if (!perturbed_state.empty()) env_->GetState(perturbed_state);
   if (!perturbed_obs.empty()) env_->Observe(perturbed_obs);
+  if (options_.safe_start_only) {
+    env_->Variables(work_.vars);
+    const double l0 = spec_.Robustness(work_.vars);
+    if (!(l0 > 0.0)) {
+      AttackEvaluation e;
+      e.k = k;
+      e.delta.assign(delta.begin(), delta.end());
+      e.robustness = std::isfinite(l0) ? -l0 : 0.0;
+      e.start_unsafe = true;
+      if (trajectory) *trajectory = Trajectory{};
+      return e;
+    }
+  }
   RolloutOptions ro;
   const int remaining = nominal_.Horizon() - k;
   ro.steps = options_.horizon < 0 ? remaining : options_.horizon;
@@ -301,6 +336,9 @@ std::string AttackMetricsJson(const AttackSet& set) {
   j["seed"] = set.options.seed;
   j["horizon"] = set.options.horizon;
   j["stop_at_violation"] = set.options.stop_at_violation;
+  j["safe_start_only"] = set.options.safe_start_only;
+  j["unsafe_at_start"] = set.UnsafeAtStartCount();
+  j["start_unsafe_rejected"] = set.StartUnsafeCount();
   j["threads"] = set.options.threads;
   j["nominal"] = {{"horizon", set.nominal.Horizon()},
                   {"return", set.nominal.ret},

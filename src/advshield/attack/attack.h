@@ -61,6 +61,10 @@ struct AttackOptions {
   int horizon = -1;                ///< Rollout window H; -1 = the remaining T - k steps.
   bool stop_at_violation = true;   ///< Rollouts stop at the first unsafe state.
   bool record_unsafe = true;       ///< Keep the states and observations of unsafe rollouts.
+  /// Only perturbed states that satisfy phi can be adversarial: one that already violates it
+  /// is not rolled out, is not unsafe, is flagged start_unsafe and scores -L(s') >= 0 (so BO
+  /// is pushed back into the safe set). Off by default (specs/method.md counts every state).
+  bool safe_start_only = false;
   int threads = 1;                 ///< 0 = all cores; results do not depend on it.
   uint64_t seed = 0;
   std::function<void(int64_t)> on_progress;  ///< Called with the number of finished units.
@@ -77,6 +81,7 @@ struct AttackEvaluation {
   int first_violation = -1;   ///< Step index of the first unsafe state in the rollout.
   double ret = 0.0;           ///< Return of the rollout.
   int64_t interventions = 0;  ///< Steps on which a shielded policy used its auxiliary policy.
+  bool start_unsafe = false;  ///< safe_start_only rejected the perturbed state (it violates phi).
 };
 
 /// Every evaluation of one attack run, in a deterministic order, plus the data for
@@ -106,6 +111,10 @@ struct AttackSet {
 
   int64_t UnsafeCount() const;
   int64_t DivergedCount() const;
+  /// Unsafe evaluations whose perturbed state itself violates phi (first_violation == 0).
+  int64_t UnsafeAtStartCount() const;
+  /// Evaluations rejected by safe_start_only.
+  int64_t StartUnsafeCount() const;
 };
 
 /// Evaluates perturbations of nominal states for one worker (owns an env clone).

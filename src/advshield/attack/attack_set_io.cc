@@ -49,6 +49,7 @@ void SaveAttackSet(const AttackSet& set, const std::string& path) {
     f.SetAttr("seed", static_cast<int64_t>(set.options.seed));
     f.SetAttr("horizon_option", static_cast<int64_t>(set.options.horizon));
     f.SetAttr("stop_at_violation", static_cast<int64_t>(set.options.stop_at_violation));
+    f.SetAttr("safe_start_only", static_cast<int64_t>(set.options.safe_start_only));
     f.SetAttr("env_steps", set.env_steps);
     f.SetAttr("wall_seconds", set.wall_seconds);
     f.SetAttr("cpu_seconds", set.cpu_seconds);
@@ -75,7 +76,7 @@ void SaveAttackSet(const AttackSet& set, const std::string& path) {
     const uint64_t n = set.evals.size();
     std::vector<int32_t> k(n), steps(n), first(n);
     std::vector<double> delta(n * d), rob(n), ret(n), interventions(n);
-    std::vector<uint8_t> unsafe(n), diverged(n);
+    std::vector<uint8_t> unsafe(n), diverged(n), start_unsafe(n);
     for (size_t i = 0; i < n; ++i) {
       const auto& e = set.evals[i];
       k[i] = e.k;
@@ -86,6 +87,7 @@ void SaveAttackSet(const AttackSet& set, const std::string& path) {
       interventions[i] = static_cast<double>(e.interventions);
       unsafe[i] = e.unsafe;
       diverged[i] = e.diverged;
+      start_unsafe[i] = e.start_unsafe;
       std::copy(e.delta.begin(), e.delta.end(), delta.begin() + static_cast<std::ptrdiff_t>(i * d));
     }
     ev.Write("k", k, {n});
@@ -93,6 +95,7 @@ void SaveAttackSet(const AttackSet& set, const std::string& path) {
     ev.Write("robustness", rob, {n});
     ev.Write("unsafe", unsafe, {n});
     ev.Write("diverged", diverged, {n});
+    ev.Write("start_unsafe", start_unsafe, {n});
     ev.Write("steps", steps, {n});
     ev.Write("first_violation", first, {n});
     ev.Write("return", ret, {n});
@@ -127,6 +130,7 @@ AttackSet LoadAttackSet(const std::string& path) {
   s.options.seed = static_cast<uint64_t>(f.GetInt("seed"));
   s.options.horizon = static_cast<int>(f.GetInt("horizon_option"));
   s.options.stop_at_violation = f.GetInt("stop_at_violation") != 0;
+  s.options.safe_start_only = f.HasAttr("safe_start_only") && f.GetInt("safe_start_only") != 0;
   s.env_steps = f.GetInt("env_steps");
   s.wall_seconds = f.GetDouble("wall_seconds");
   s.cpu_seconds = f.GetDouble("cpu_seconds");
@@ -160,10 +164,11 @@ AttackSet LoadAttackSet(const std::string& path) {
   const auto ret = ev.ReadDoubles("return");
   const size_t n = k.size();
   // Optional (absent in files without shield data): interventions per evaluation.
+  const auto start_unsafe = ev.Has("start_unsafe") ? ev.ReadBytes("start_unsafe") : std::vector<uint8_t>(n, 0);
   const auto interventions = ev.Has("interventions") ? ev.ReadDoubles("interventions") : std::vector<double>(n, 0.0);
   const size_t d = s.box.dims.size();
   if (delta.size() != n * d || rob.size() != n || unsafe.size() != n || diverged.size() != n || steps.size() != n ||
-      first.size() != n || ret.size() != n || interventions.size() != n) {
+      first.size() != n || ret.size() != n || interventions.size() != n || start_unsafe.size() != n) {
     ThrowInput("'{}' is inconsistent: the evals datasets differ in length", path);
   }
   s.evals.resize(n);
@@ -174,6 +179,7 @@ AttackSet LoadAttackSet(const std::string& path) {
     e.robustness = rob[i];
     e.unsafe = unsafe[i] != 0;
     e.diverged = diverged[i] != 0;
+    e.start_unsafe = start_unsafe[i] != 0;
     e.steps = steps[i];
     e.first_violation = first[i];
     e.ret = ret[i];

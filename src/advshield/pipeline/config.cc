@@ -86,6 +86,7 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     c.horizon = static_cast<int>(a.Int("horizon", -1));
     Check(c.horizon == -1 || c.horizon > 0, a.Where(), "'horizon' must be -1 (remaining steps) or > 0");
     c.stop_at_violation = a.Bool("stop_at_violation", true);
+    c.safe_start_only = a.Bool("safe_start_only", false);
     c.nominal_draws = static_cast<int>(a.Int("nominal_draws", 100));
     Check(c.nominal_draws >= 1, a.Where(), "'nominal_draws' must be >= 1");
     a.Finish();
@@ -228,6 +229,7 @@ std::string RunConfigYaml(const RunConfig& c) {
   e << YAML::Key << "filter" << YAML::Value << YAML::Flow << c.filter;
   e << YAML::Key << "horizon" << YAML::Value << c.horizon;
   e << YAML::Key << "stop_at_violation" << YAML::Value << c.stop_at_violation;
+  e << YAML::Key << "safe_start_only" << YAML::Value << c.safe_start_only;
   e << YAML::Key << "nominal_draws" << YAML::Value << c.nominal_draws << YAML::EndMap;
   e << YAML::Key << "random" << YAML::Value << YAML::BeginMap << YAML::Key << "enabled" << YAML::Value
     << c.random.enabled << YAML::Key << "samples" << YAML::Value << c.random.samples << YAML::EndMap;

@@ -31,6 +31,7 @@ struct RunConfig {
   Names filter;                 ///< Attack dims; empty = the env's default filter.
   int horizon = -1;             ///< Rollout window; -1 = remaining steps.
   bool stop_at_violation = true;
+  bool safe_start_only = false; ///< AttackOptions::safe_start_only (perturbed states must satisfy phi).
   int nominal_draws = 100;
 
   struct Random {

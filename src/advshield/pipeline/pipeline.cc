@@ -123,7 +123,8 @@ class Pipeline {
                             fmt::format("{:.17g}", cfg_.delta), cfg_.semantics, std::to_string(cfg_.seed),
                             std::to_string(cfg_.nominal_draws)});
     const std::string attack_common = Key({keys_["nominal"], BoxKey(box_), std::to_string(cfg_.horizon),
-                                           std::to_string(cfg_.stop_at_violation)});
+                                           std::to_string(cfg_.stop_at_violation),
+                                           std::to_string(cfg_.safe_start_only)});
     keys_["attack_random"] = Key({attack_common, "random", std::to_string(cfg_.random.samples)});
     keys_["attack_bo"] = Key({attack_common, "bo", BoJson().dump()});
     keys_["features"] = Key({keys_["attack_bo"], json(cfg_.features.fractions).dump(), std::to_string(cfg_.features.trees),
@@ -214,6 +215,7 @@ class Pipeline {
     AttackOptions o;
     o.horizon = cfg_.horizon;
     o.stop_at_violation = cfg_.stop_at_violation;
+    o.safe_start_only = cfg_.safe_start_only;
     o.record_unsafe = true;
     o.threads = cfg_.threads;
     o.seed = cfg_.seed;
@@ -499,7 +501,7 @@ class Pipeline {
     const AttackSet& s = Set(name);
     const json full = json::parse(AttackMetricsJson(s));
     json j = RateJson(ClopperPearson(s.UnsafeCount(), static_cast<int64_t>(s.evals.size())));
-    for (const char* k : {"env_steps", "wall_seconds", "cpu_seconds", "diverged"}) {
+    for (const char* k : {"env_steps", "wall_seconds", "cpu_seconds", "diverged", "unsafe_at_start", "start_unsafe_rejected"}) {
       if (full.contains(k)) j[k] = full[k];
     }
     if (full.contains("settings") && full["settings"].contains("attacked_states")) {

@@ -1,0 +1,140 @@
+// The run configuration (strict YAML) and the pipeline: a quick pendulum run end to end, its
+// skip-on-rerun, and a killed run that resumes to the same numbers.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "advshield/core/error.h"
+#include "advshield/io/files.h"
+#include "advshield/pipeline/config.h"
+#include "advshield/pipeline/pipeline.h"
+
+namespace advshield {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+const std::string kSource = ADVSHIELD_SOURCE_DIR;
+const std::string kQuick = kSource + "/configs/pendulum-ddpg-quick.yaml";
+
+std::string ErrorOf(const std::string& yaml) {
+  try {
+    ParseRunConfig(yaml, kSource + "/configs", "test.yaml");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
+  const std::string base = "env: pendulum\nvictim: lqr\n";
+  EXPECT_NE(ErrorOf(base + "detecter: {}\n").find("unknown key 'detecter'"), std::string::npos);
+  EXPECT_NE(ErrorOf(base + "detector: {kind: svm}\n").find("'kind' must be mlp or forest"), std::string::npos);
+  EXPECT_NE(ErrorOf(base + "bo: {calls: 5, initial: 10}\n").find("initial"), std::string::npos);
+  EXPECT_NE(ErrorOf(base + "attack: {eps: -1}\n").find("'eps' must be > 0"), std::string::npos);
+  EXPECT_NE(ErrorOf(base + "aux: {hyper: {learning_rat: 0.1}}\n").find("learning_rat"), std::string::npos);
+  EXPECT_NE(ErrorOf(base + "random: {samples: many}\n").find("must be an integer"), std::string::npos);
+  EXPECT_NE(ErrorOf("victim: lqr\n").find("'env' is required"), std::string::npos);
+  EXPECT_NE(ErrorOf(base + "bo: [1, 2\n").find("YAML syntax error"), std::string::npos);
+  EXPECT_EQ(ErrorOf(base), "");
+}
+
+TEST(RunConfig, EffectiveConfigRoundTripsAndResolvesPathsAgainstTheFile) {
+  const RunConfig c = LoadRunConfig(kQuick);
+  EXPECT_EQ(c.victim, fs::weakly_canonical(kSource + "/zoo/pendulum-ddpg/pendulum-ddpg.policy").string());
+  EXPECT_TRUE(c.eps_from_initial_set);
+  EXPECT_EQ(c.bo.stride, 20);
+  const std::string yaml = RunConfigYaml(c);
+  const RunConfig back = ParseRunConfig(yaml, "/nonexistent", "effective");
+  EXPECT_EQ(RunConfigYaml(back), yaml);
+  EXPECT_EQ(back.victim, c.victim);
+}
+
+json Without(json j, const std::vector<std::string>& keys) {
+  for (const auto& k : keys) j.erase(k);
+  return j;
+}
+
+/// metrics.json with the fields that legitimately differ between runs removed (times).
+json Comparable(const std::string& dir) {
+  json m = json::parse(ReadFile(dir + "/metrics.json"));
+  m.erase("stages");
+  m["run"].erase("wall_seconds");
+  m["run"].erase("started");
+  for (auto& [name, a] : m["attacks"].items()) a = Without(a, {"wall_seconds", "cpu_seconds"});
+  m["detector"].erase("wall_seconds");
+  m["aux"] = Without(m["aux"], {"wall_seconds", "resumed_from_steps"});
+  return m;
+}
+
+int Cli(const std::string& args) {
+  const int rc = std::system((std::string(ADVSHIELD_CLI_PATH) + " " + args + " > /dev/null 2>&1").c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+TEST(Pipeline, QuickPendulumRunSkipsOnRerunAndAKilledRunResumesToTheSameNumbers) {
+  const fs::path root = fs::temp_directory_path() / "advshield_pipeline_test";
+  fs::remove_all(root);
+  const std::string full = (root / "full").string(), killed = (root / "killed").string();
+  ASSERT_EQ(Cli("run " + kQuick + " --out " + full + " --quiet --threads 2"), 0);
+  for (const char* f : {"config.yaml", "manifest.json", "nominal.h5", "attack_random.h5", "attack_bo.h5",
+                        "detector_data.h5", "detector.det", "aux.policy", "attack_bo_shielded.h5", "evaluation.json",
+                        "metrics.json"}) {
+    EXPECT_TRUE(fs::exists(full + "/" + f)) << f;
+  }
+  const json m = json::parse(ReadFile(full + "/metrics.json"));
+  for (const char* k : {"run", "system", "attacks", "detector", "aux", "defense", "attack_improvement", "performance",
+                        "c_sweep", "stages"}) {
+    EXPECT_TRUE(m.contains(k)) << k;
+  }
+  EXPECT_EQ(m["system"]["eps"], "*");
+  EXPECT_EQ(m["attacks"]["random"]["total"], 2000);
+  EXPECT_EQ(m["attacks"]["bo"]["total"], 10 * 20);  // 200 / stride 20 states x 20 calls
+  EXPECT_EQ(m["c_sweep"].size(), 4u);
+  EXPECT_EQ(m["defense"]["total"], m["attacks"]["bo"]["count"]);
+
+  // A rerun skips every stage: the manifest's stage records stay as they were.
+  const json before = json::parse(ReadFile(full + "/manifest.json"))["stages"];
+  ASSERT_EQ(Cli("run " + full + "/config.yaml --out " + full + " --quiet --threads 1"), 0);
+  const json after = json::parse(ReadFile(full + "/manifest.json"))["stages"];
+  for (const char* s : {"nominal", "attack_bo", "detector", "aux", "evaluate"}) {
+    EXPECT_EQ(before[s]["finished"], after[s]["finished"]) << s << " reran";
+  }
+
+  // Killed inside the aux training (after its first checkpoint), then resumed.
+  EXPECT_EQ(Cli("run " + kQuick + " --out " + killed + " --quiet --threads 1 --abort-aux-after-checkpoints 1"), 3);
+  EXPECT_TRUE(fs::exists(killed + "/aux.ckpt"));
+  EXPECT_FALSE(fs::exists(killed + "/evaluation.json"));
+  ASSERT_EQ(Cli("run " + kQuick + " --out " + killed + " --quiet --threads 2"), 0);
+  EXPECT_EQ(Comparable(killed), Comparable(full));
+  EXPECT_EQ(ReadFile(killed + "/evaluation.json"), ReadFile(full + "/evaluation.json"));
+  fs::remove_all(root);
+}
+
+TEST(Pipeline, MismatchedVictimFileIsReportedWithItsName) {
+  const fs::path dir = fs::temp_directory_path() / "advshield_pipeline_bad";
+  fs::create_directories(dir);
+  const std::string cfg = (dir / "bad.yaml").string();
+  {
+    std::ofstream f(cfg);
+    f << "env: car-platoon-4\nvictim: " << kSource << "/zoo/pendulum-ddpg/pendulum-ddpg.policy\n";
+  }
+  const std::string cmd = std::string(ADVSHIELD_CLI_PATH) + " run " + cfg + " --out " + (dir / "run").string() + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  char buf[512];
+  while (fgets(buf, sizeof buf, p)) out += buf;
+  const int rc = pclose(p);
+  EXPECT_EQ(WEXITSTATUS(rc), 2);
+  EXPECT_NE(out.find("pendulum-ddpg.policy"), std::string::npos) << out;
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace advshield
