@@ -1,0 +1,374 @@
+#include "advshield/report/report.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "advshield/core/error.h"
+#include "advshield/io/files.h"
+
+namespace advshield::report {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kAbsentSection = "Not in this run (the stage was disabled or has not run).\n";
+
+std::string Cell(const std::optional<double>& v) { return v ? FormatNumber(*v) : kMissingCell; }
+std::string Cell(const std::optional<int64_t>& v) { return v ? fmt::format("{}", *v) : kMissingCell; }
+std::string Cell(const std::optional<std::string>& v) { return v ? *v : kMissingCell; }
+std::string Cell(const std::optional<RateValue>& v) { return v ? FormatRateCell(*v) : kMissingCell; }
+std::string PercentCell(const std::optional<double>& v) { return v ? FormatPercent(*v) : kMissingCell; }
+std::string DurationCell(const std::optional<double>& v) { return v ? FormatDuration(*v) : kMissingCell; }
+
+std::string Escape(std::string s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '|') out += '\\';
+    out += c == '\n' ? ' ' : c;
+  }
+  return out;
+}
+
+/// A two-column Markdown table of (name, value) lines.
+std::string KeyValueTable(const std::vector<std::pair<std::string, std::string>>& items) {
+  std::string out = "| | |\n|---|---|\n";
+  for (const auto& [k, v] : items) out += fmt::format("| {} | {} |\n", k, Escape(v));
+  return out;
+}
+
+std::string NumberList(const nlohmann::json* j) {
+  if (!j || !j->is_array()) return kMissingCell;
+  std::string s;
+  for (const auto& v : *j) {
+    const auto x = JsonToNumber(v);
+    s += (s.empty() ? "" : ", ") + (x ? FormatNumber(*x) : (v.is_string() ? v.get<std::string>() : v.dump()));
+  }
+  return s;
+}
+
+std::string StringList(const nlohmann::json* j) {
+  if (!j || !j->is_array()) return kMissingCell;
+  std::string s;
+  for (const auto& v : *j) s += (s.empty() ? "" : ", ") + (v.is_string() ? v.get<std::string>() : v.dump());
+  return s;
+}
+
+void ConfigurationSection(const JsonView& m, const TableRow& row, std::string& out) {
+  const auto system = *m.Object("system");
+  out += "## Configuration\n\n";
+  std::string victim = Cell(system.String("victim"));
+  if (const auto d = system.String("victim_description"); d && !d->empty()) victim += " (" + *d + ")";
+  std::string eps = Cell(row.eps);
+  if (row.eps && *row.eps == "*") eps += " (the benchmark's initial-state box)";
+  std::string filter = StringList(system.Find("filter"));
+  if (system.Has("radius")) filter += " (radius " + NumberList(system.Find("radius")) + ")";
+  std::vector<std::pair<std::string, std::string>> items = {
+      {"env", Cell(system.String("env"))},
+      {"victim", victim},
+      {"spec", system.String("spec") ? "`" + *system.String("spec") + "`" : kMissingCell},
+      {"dims (obs/state)", MarkdownCells(row)[1]},
+      {"horizon T", Cell(row.horizon)},
+      {"eps", eps},
+      {"attacked dims", filter},
+      {"seed", m.Has("run.seed") ? m.Find("run.seed")->dump() : kMissingCell},
+      {"run name", Cell(m.String("run.name"))},
+      {"config hash", Cell(m.String("run.config_hash"))},
+      {"advshield version", Cell(m.String("run.version"))},
+      {"started (UTC)", Cell(m.String("run.started"))},
+      {"wall time", DurationCell(row.wall_seconds)},
+  };
+  out += KeyValueTable(items) + "\n";
+  out += "### Stages\n\n";
+  const auto stages = m.Object("stages");
+  if (!stages) {
+    out += "No stage timings in this run's metrics.\n\n";
+    return;
+  }
+  out += "| stage | wall time | this invocation |\n|---|---|---|\n";
+  for (const auto& [name, value] : stages->node().items()) {
+    const auto stage = *stages->Object(name);
+    const auto skipped = stage.Bool("skipped");
+    out += fmt::format("| {} | {} | {} |\n", Escape(name), DurationCell(stage.Number("wall_seconds")),
+                       !skipped ? kMissingCell : (*skipped ? "skipped (inputs unchanged)" : "ran"));
+  }
+  out += "\n";
+}
+
+void AttackSection(const JsonView& m, std::string& out) {
+  out += "## Attacks\n\n";
+  const auto attacks = m.Object("attacks");
+  if (!attacks) {
+    out += kAbsentSection + "\n";
+    return;
+  }
+  out += "| attack | unsafe rate (count) [95% CI] | env steps | wall time | CPU time | attacked states |\n"
+         "|---|---|---|---|---|---|\n";
+  const std::pair<const char*, const char*> kinds[] = {
+      {"random", "random, on the victim"}, {"bo", "BO, on the victim"}, {"bo_shielded", "BO, on the shielded policy"}};
+  for (const auto& [key, label] : kinds) {
+    const auto a = attacks->Object(key);
+    if (!a) {
+      out += fmt::format("| {} | {} | | | | |\n", label, kMissingCell);
+      continue;
+    }
+    out += fmt::format("| {} | {} | {} | {} | {} | {} |\n", label, FormatRateCell(a->AsRate()),
+                       Cell(a->Integer("env_steps")), DurationCell(a->Number("wall_seconds")),
+                       DurationCell(a->Number("cpu_seconds")), Cell(a->Integer("attacked_states")));
+  }
+  out += "\n";
+}
+
+void DetectorSection(const JsonView& m, const TableRow& row, std::string& out) {
+  out += "## Detector\n\n";
+  const auto d = m.Object("detector");
+  if (!d) {
+    out += kAbsentSection + "\n";
+    return;
+  }
+  std::string train = Cell(d->Integer("train_size"));
+  if (const auto u = d->Integer("train_unsafe")) train += fmt::format(" ({} unsafe)", *u);
+  std::string margin = NumberList(d->Find("margin_range"));
+  if (margin != kMissingCell) margin = "[" + margin + "]";
+  out += KeyValueTable({
+      {"kind", Cell(d->String("kind"))},
+      {"training observations", train},
+      {"held-out observations", Cell(d->Integer("test.n"))},
+      {"held-out accuracy", PercentCell(row.detector_accuracy)},
+      {"true-positive rate (unsafe flagged)", Cell(row.detector_tpr)},
+      {"false-positive rate (safe flagged)", Cell(row.detector_fpr)},
+      {"ROC AUC", row.detector_auc ? fmt::format("{:.4f}", *row.detector_auc) : kMissingCell},
+      {"threshold C (fires iff S_safe <= S_unsafe + C)", Cell(row.threshold)},
+      {"margin range [l, h] of the C sweep", margin},
+      {"training wall time", DurationCell(d->Number("wall_seconds"))},
+  });
+  out += "\n## Auxiliary policy\n\n";
+  const auto aux = m.Object("aux");
+  if (!aux) {
+    out += kAbsentSection + "\n";
+    return;
+  }
+  out += KeyValueTable({
+      {"algorithm", Cell(aux->String("algo"))},
+      {"training steps", Cell(aux->Integer("steps"))},
+      {"training episodes", Cell(aux->Integer("episodes"))},
+      {"final mean training return", Cell(aux->Number("final_mean_return"))},
+      {"training wall time", DurationCell(aux->Number("wall_seconds"))},
+  });
+  out += "\n";
+}
+
+void DefenseSection(const TableRow& row, std::string& out) {
+  out += "## Defense\n\n";
+  if (!row.defense && !row.attack_improvement) {
+    out += kAbsentSection + "\n";
+    return;
+  }
+  out += "- Defense success rate (unsafe BO states of the victim whose shielded rollout is safe): " +
+         Cell(row.defense) + "\n";
+  if (row.attack_improvement) {
+    std::string s = FormatPercent(*row.attack_improvement);
+    if (row.u_original && row.u_shielded) {
+      s += fmt::format(" = 1 - U_shielded / U_original = 1 - {} / {}", FormatNumber(*row.u_shielded),
+                       FormatNumber(*row.u_original));
+    }
+    out += "- Attack improvement using the shielded policy (the same BO attack budget, same nominal trajectory): " + s +
+           "\n";
+  } else {
+    out += std::string("- Attack improvement: ") + kMissingCell + "\n";
+  }
+  if (row.bo && row.bo_shielded) {
+    out += "- BO attack rate: victim " + FormatRateCell(*row.bo) + ", shielded " + FormatRateCell(*row.bo_shielded) +
+           "\n";
+  }
+  out += "\n";
+}
+
+void PerformanceSection(const TableRow& row, const FigureSet& figures, std::string& out) {
+  out += "## Performance\n\n";
+  if (!row.return_original && !row.return_shielded) {
+    out += kAbsentSection + "\n";
+    return;
+  }
+  if (row.performance_episodes) {
+    out += fmt::format("{} rollouts from states drawn in the eps-box around the nominal trajectory.\n\n",
+                       *row.performance_episodes);
+  }
+  out += "| policy | return mean | return std | safe rollouts |\n|---|---|---|---|\n";
+  out += fmt::format("| original | {} | {} | {} |\n", Cell(row.return_original), Cell(row.return_original_std),
+                     Cell(row.original_safe));
+  out += fmt::format("| shielded | {} | {} | {} |\n\n", Cell(row.return_shielded), Cell(row.return_shielded_std),
+                     Cell(row.shielded_safe));
+  out += "- Relative change of the mean return ((shielded - original) / |original|): " +
+         (row.relative_change
+              ? (std::isfinite(*row.relative_change) && *row.relative_change > 0 ? "+" : "") +
+                    FormatPercent(*row.relative_change)
+              : std::string(kMissingCell)) +
+         "\n";
+  out += "- Interventions (steps on which the auxiliary policy acted / all steps): " + Cell(row.interventions) +
+         "\n\n";
+  if (const auto f = FigureMarkdown(figures, "performance"); !f.empty()) out += f + "\n";
+}
+
+void CSweepSection(const JsonView& m, const FigureSet& figures, std::string& out) {
+  out += "## C sweep\n\n";
+  const auto* sweep = m.Find("c_sweep");
+  if (!sweep) {
+    out += kAbsentSection + "\n";
+    return;
+  }
+  if (!sweep->is_array()) m.Fail("c_sweep", *sweep, "a list of {c, defense, return_mean, return_std, interventions}");
+  out += "| C | defense success | return mean \xC2\xB1 std | interventions |\n|---|---|---|---|\n";
+  for (size_t i = 0; i < sweep->size(); ++i) {
+    const JsonView e((*sweep)[i], m.source(), fmt::format("c_sweep[{}]", i));
+    if (!e.node().is_object()) e.Fail("", e.node(), "an object {c, defense, return_mean, ...}");
+    const auto mean = e.Number("return_mean");
+    const auto sd = e.Number("return_std");
+    const std::string ret =
+        mean ? (sd ? FormatNumber(*mean) + " \xC2\xB1 " + FormatNumber(*sd) : FormatNumber(*mean)) : kMissingCell;
+    out += fmt::format("| {} | {} | {} | {} |\n", Cell(e.Number("c")), Cell(e.Rate("defense")), ret,
+                       Cell(e.Rate("interventions")));
+  }
+  out += "\n";
+  if (const auto f = FigureMarkdown(figures, "c_sweep"); !f.empty()) out += f + "\n";
+}
+
+void FeatureSection(const JsonView& m, const FigureSet& figures, std::string& out) {
+  out += "## Features\n\n";
+  const auto features = m.Object("features");
+  if (!features) {
+    out += kAbsentSection + "\n";
+    return;
+  }
+  const auto* names = features->Find("names");
+  const auto* importance = features->Find("importance");
+  if (names && importance && names->is_array() && importance->is_array() && names->size() == importance->size()) {
+    std::vector<std::pair<double, std::string>> items;
+    for (size_t i = 0; i < names->size(); ++i) {
+      const auto v = JsonToNumber((*importance)[i]);
+      if (!v) features->Fail(fmt::format("importance[{}]", i), (*importance)[i], "a number");
+      items.emplace_back(*v, (*names)[i].is_string() ? (*names)[i].get<std::string>() : (*names)[i].dump());
+    }
+    std::stable_sort(items.begin(), items.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+    out += "Random-forest mean decrease in impurity per filtered dim, most important first.\n\n";
+    out += "| rank | dim | importance |\n|---|---|---|\n";
+    for (size_t i = 0; i < items.size(); ++i) {
+      out += fmt::format("| {} | {} | {:.4f} |\n", i + 1, Escape(items[i].second), items[i].first);
+    }
+    out += "\n";
+    if (const auto f = FigureMarkdown(figures, "features"); !f.empty()) out += f + "\n";
+  } else if (names || importance) {
+    features->Fail("importance", importance ? *importance : nlohmann::json(),
+                   "a list of numbers as long as features.names");
+  }
+  if (const auto* sweep = features->Find("sweep")) {
+    if (!sweep->is_array()) features->Fail("sweep", *sweep, "a list of {fraction, kept, bo}");
+    out += "BO attack rate when only the most important dims are attacked:\n\n";
+    out += "| fraction kept | dims attacked | BO attack rate |\n|---|---|---|\n";
+    for (size_t i = 0; i < sweep->size(); ++i) {
+      const JsonView e((*sweep)[i], m.source(), fmt::format("features.sweep[{}]", i));
+      if (!e.node().is_object()) e.Fail("", e.node(), "an object {fraction, kept, bo}");
+      const auto fraction = e.Number("fraction");
+      out += fmt::format("| {} | {} | {} |\n", fraction ? FormatPercent(*fraction) : kMissingCell,
+                         Escape(StringList(e.Find("kept"))), Cell(e.Rate("bo")));
+    }
+    out += "\n";
+    if (const auto f = FigureMarkdown(figures, "features_sweep"); !f.empty()) out += f + "\n";
+  }
+}
+
+void TransferSection(const TransferMatrix* transfer, const FigureSet& figures, std::string& out) {
+  if (!transfer) return;
+  out += "## Transferability\n\n";
+  out += "Entry (i, j): the fraction of victim i's unsafe BO states that are unsafe under victim j.\n\n";
+  out += TransferMarkdown(*transfer) + "\n";
+  if (const auto f = FigureMarkdown(figures, "transfer"); !f.empty()) out += f + "\n";
+}
+
+void FigureSummary(const FigureSet& figures, std::string& out) {
+  out += "## Figures\n\n";
+  if (!figures.attempted) {
+    out += "Figures were turned off (--no-figures).\n";
+    return;
+  }
+  if (!figures.absent_reason.empty()) {
+    out += "Figures are absent: " + figures.absent_reason + ".\n";
+    return;
+  }
+  if (figures.figures.empty()) {
+    out += "No figures: the run has none of the sections they are drawn from (c_sweep, performance, features).\n";
+    return;
+  }
+  out += fmt::format("Rendered by gnuplot (terminal {}); each figure's data (.dat) and script (.gp) are beside it in "
+                     "figures/.\n\n",
+                     figures.terminal);
+  for (const auto& f : figures.figures) {
+    out += f.ok ? fmt::format("- [{}]({})\n", f.title, f.file)
+                : fmt::format("- {}: absent, {}\n", f.title, f.problem);
+  }
+}
+
+}  // namespace
+
+std::string RenderReportMarkdown(const nlohmann::json& metrics, const std::string& source, const FigureSet& figures,
+                                 const TransferMatrix* transfer) {
+  const TableRow row = TableRowFromMetrics(metrics, source);
+  const JsonView m(metrics, source);
+  std::string out = "# advshield report: " + row.benchmark + "\n\n";
+  out += fmt::format("From `{}`. Every rate is given as rate (count/total) [95% Clopper-Pearson interval]; "
+                     "{} marks a quantity this run did not produce.\n\n",
+                     source, kMissingCell);
+  if (figures.attempted && !figures.absent_reason.empty()) {
+    out += "> Figures are absent: " + figures.absent_reason + ".\n\n";
+  }
+  ConfigurationSection(m, row, out);
+  out += "## Table 1 row\n\n" + MarkdownTable(std::span<const TableRow>(&row, 1)) + "\n";
+  AttackSection(m, out);
+  DetectorSection(m, row, out);
+  DefenseSection(row, out);
+  PerformanceSection(row, figures, out);
+  CSweepSection(m, figures, out);
+  FeatureSection(m, figures, out);
+  TransferSection(transfer, figures, out);
+  FigureSummary(figures, out);
+  return out;
+}
+
+RunReport WriteRunReport(const std::string& run_dir, const ReportOptions& options) {
+  RunReport result;
+  result.row = ReadTableRow(run_dir);
+  const std::string metrics_path = (fs::path(run_dir) / "metrics.json").string();
+  const nlohmann::json metrics = ReadMetricsFile(metrics_path);
+  std::optional<TransferMatrix> transfer;
+  std::string transfer_path = options.transfer_path;
+  std::error_code ec;
+  if (transfer_path.empty() && fs::exists(fs::path(run_dir) / "transfer.json", ec)) {
+    transfer_path = (fs::path(run_dir) / "transfer.json").string();
+  }
+  if (!transfer_path.empty()) transfer = ReadTransferFile(transfer_path);
+  EnsureWritableDirectory(run_dir);
+  if (options.figures) {
+    result.figures = RenderRunFigures(metrics, metrics_path, run_dir, options.figure);
+    if (transfer) RenderTransferFigure(*transfer, run_dir, options.figure, result.figures);
+  }
+  result.files = WriteTables(run_dir, std::span<const TableRow>(&result.row, 1));
+  const std::string report_path = (fs::path(run_dir) / "report.md").string();
+  WriteFileAtomic(report_path,
+                  RenderReportMarkdown(metrics, metrics_path, result.figures, transfer ? &*transfer : nullptr));
+  result.files.push_back(report_path);
+  for (const auto& f : result.figures.figures) {
+    if (f.ok) result.files.push_back((fs::path(run_dir) / f.file).string());
+  }
+  return result;
+}
+
+std::vector<TableRow> CompareRuns(const std::vector<std::string>& run_dirs) {
+  std::vector<TableRow> rows;
+  rows.reserve(run_dirs.size());
+  for (const auto& d : run_dirs) rows.push_back(ReadTableRow(d));
+  return rows;
+}
+
+}  // namespace advshield::report
