@@ -228,6 +228,43 @@ TEST(ReportTable, MalformedValuesNameFileAndKey) {
             std::string::npos);
 }
 
+TEST(ReportMarkdown, SectionsOfTheFixture) {
+  FigureSet none;
+  const std::string md = RenderReportMarkdown(PendulumMetrics(), "m.json", none, nullptr);
+  // Stages in pipeline order although JSON objects are unordered (nlohmann sorts keys).
+  const auto nominal = md.find("| nominal | 0.4 s | ran |");
+  const auto random = md.find("| attack_random | 12.5 s | ran |");
+  const auto bo = md.find("| attack_bo | 3 min 30 s | skipped (inputs unchanged) |");
+  const auto detector = md.find("| detector | 1 min 35 s | ran |");
+  ASSERT_NE(nominal, std::string::npos) << md;
+  EXPECT_LT(nominal, random);
+  EXPECT_LT(random, bo);
+  EXPECT_LT(bo, detector);
+  // Accuracy 0.973 of 4000 held-out observations is 3892 of them (interval from scipy).
+  EXPECT_NE(md.find("| held-out accuracy | 97.30% (3892/4000) [96.75%, 97.78%] |"), std::string::npos);
+  EXPECT_NE(md.find("| true-positive rate (unsafe flagged) | 95.79% (1820/1900) [94.79%, 96.65%] |"),
+            std::string::npos);
+  EXPECT_NE(md.find("| BO, on the victim | 8.05% (644/8000) [7.46%, 8.67%] | 1600000 | 3 min 30 s | 6 min 55 s | 200 |"),
+            std::string::npos);
+  EXPECT_NE(md.find("| original | -152.3 | 40.12 | 97.20% (972/1000) [95.98%, 98.13%] |"), std::string::npos);
+  EXPECT_NE(md.find("1 - U_shielded / U_original = 1 - 34 / 644"), std::string::npos);
+  EXPECT_NE(md.find("| victim | zoo/pendulum-ddpg/pendulum-ddpg.policy (mlp 2-64-64-1 relu (ddpg)) |"),
+            std::string::npos);
+  EXPECT_NE(md.find("| eps | * (the benchmark's initial-state box) |"), std::string::npos);
+
+  // A list of stages is accepted in its own order; a zero U_original gives no percentage.
+  auto m = PendulumMetrics();
+  m["stages"] = {{{"name", "detector"}, {"wall_seconds", 2.0}, {"skipped", false}},
+                 {{"name", "nominal"}, {"wall_seconds", 1.0}}};
+  m["run"].erase("wall_seconds");
+  m["attack_improvement"] = {{"u_original", 0}, {"u_shielded", 0}, {"value", "nan"}};
+  const std::string md2 = RenderReportMarkdown(m, "m.json", none, nullptr);
+  EXPECT_LT(md2.find("| detector | 2.0 s | ran |"), md2.find("| nominal | 1.0 s | \xE2\x80\x94 |"));
+  const auto row = TableRowFromMetrics(m, "m.json");
+  EXPECT_EQ(CellsByColumn(row)["attack improvement"], "n/a (no unsafe state on the victim)");
+  EXPECT_EQ(CellsByColumn(row)["wall time"], "3.0 s");
+}
+
 TEST(ReportFiles, ReadMetricsErrors) {
   const std::string dir = TempDir("bad");
   std::filesystem::remove_all(dir);

@@ -287,25 +287,25 @@ std::optional<Figure> CSweepFigure(const JsonView& m, const std::string& benchma
   std::vector<std::string> panels;
   if (AnyFinite(d)) {
     panels.push_back(
-        "set ylabel 'defense success (%)'\n"
+        "set key bottom right\nset ylabel 'defense success (%)'\n"
         "plot 'c_sweep.dat' using 1:($2*100):($3*100):($4*100) with yerrorlines pt 7 lc rgb '#1f77b4' "
         "title 'defense success rate, 95% CI'\n");
   }
   if (AnyFinite(rm)) {
     panels.push_back(
-        "set ylabel 'return'\n"
+        "set key top right\nset ylabel 'return'\n"
         "plot 'c_sweep.dat' using 1:5:6 with yerrorlines pt 7 lc rgb '#2ca02c' title 'mean return +- std'\n");
   }
   if (AnyFinite(iv)) {
     panels.push_back(
-        "set ylabel 'interventions (% of steps)'\n"
+        "set key top left\nset ylabel 'interventions (% of steps)'\n"
         "plot 'c_sweep.dat' using 1:($7*100):($8*100):($9*100) with yerrorlines pt 7 lc rgb '#d62728' "
         "title 'intervention fraction, 95% CI'\n");
   }
   if (panels.empty()) return std::nullopt;
   std::string body = fmt::format("set multiplot layout {},1 title {}\n", panels.size(),
                                  Quote("C sweep: " + benchmark + " (the detector fires iff S_safe <= S_unsafe + C)"));
-  body += "set grid\nset key bottom right\nset xlabel 'C'\n";
+  body += "set grid\nset xlabel 'C'\nset offsets 0, 0, graph 0.08, graph 0.08\n";
   for (const auto& p : panels) body += p;
   body += "unset multiplot\n";
   return renderer.Render("c_sweep", "C sweep", data, 800, 280 * static_cast<int>(panels.size()) + 60, body);
@@ -356,6 +356,13 @@ FigureSet RenderRunFigures(const nlohmann::json& metrics, const std::string& sou
       body += fmt::format("set ylabel {}\n",
                           Quote(episodes ? fmt::format("return (mean +- std over {} episodes)", *episodes)
                                          : std::string("return (mean +- std)")));
+      // Bars grow from 0: keep 0 on the axis (returns are often all negative).
+      const double lo = std::min(om.value_or(0.0) - os, sm.value_or(0.0) - ss);
+      const double hi = std::max(om.value_or(0.0) + os, sm.value_or(0.0) + ss);
+      if (std::isfinite(lo) && std::isfinite(hi)) {
+        body += hi <= 0.0 ? "set yrange [*:0]\n" : (lo >= 0.0 ? "set yrange [0:*]\n" : "");
+      }
+      body += "set offsets 0, 0, graph 0.05, graph 0.05\n";
       body +=
           "set style fill solid 0.7 border -1\nset boxwidth 0.5\nset xrange [-0.6:1.6]\n"
           "set xtics ('original' 0, 'shielded' 1)\nset grid ytics\nset xzeroaxis lt -1\n"
@@ -391,7 +398,8 @@ FigureSet RenderRunFigures(const nlohmann::json& metrics, const std::string& sou
         }
         std::string body = fmt::format("set title {}\n", Quote("Feature importance (forest MDI): " + benchmark));
         body += fmt::format("set xtics ({}) rotate by -45\n", tics);
-        body += fmt::format("set xrange [-0.6:{}]\nset yrange [0:*]\n", static_cast<double>(items.size()) - 0.4);
+        body += fmt::format("set xrange [-0.6:{}]\nset yrange [0:*]\nset offsets 0, 0, graph 0.08, 0\n",
+                            static_cast<double>(items.size()) - 0.4);
         body +=
             "set ylabel 'mean decrease in impurity'\nset style fill solid 0.7 border -1\nset boxwidth 0.7\n"
             "set grid ytics\nplot 'features.dat' using 1:2 with boxes lc rgb '#9467bd' notitle\n";

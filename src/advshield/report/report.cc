@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "advshield/core/error.h"
+#include "advshield/core/stats.h"
 #include "advshield/io/files.h"
 
 namespace advshield::report {
@@ -20,8 +21,20 @@ std::string Cell(const std::optional<double>& v) { return v ? FormatNumber(*v) :
 std::string Cell(const std::optional<int64_t>& v) { return v ? fmt::format("{}", *v) : kMissingCell; }
 std::string Cell(const std::optional<std::string>& v) { return v ? *v : kMissingCell; }
 std::string Cell(const std::optional<RateValue>& v) { return v ? FormatRateCell(*v) : kMissingCell; }
-std::string PercentCell(const std::optional<double>& v) { return v ? FormatPercent(*v) : kMissingCell; }
 std::string DurationCell(const std::optional<double>& v) { return v ? FormatDuration(*v) : kMissingCell; }
+
+/// Accuracy with its count and interval when accuracy * n is a whole number of observations.
+std::string AccuracyCell(const std::optional<double>& accuracy, const std::optional<int64_t>& n) {
+  if (!accuracy) return kMissingCell;
+  if (n && *n > 0 && std::isfinite(*accuracy)) {
+    const double k = *accuracy * static_cast<double>(*n);
+    if (std::fabs(k - std::round(k)) < 1e-6 && k >= 0 && k <= static_cast<double>(*n)) {
+      const Rate cp = ClopperPearson(std::llround(k), *n);
+      return FormatRateCell(RateValue{*accuracy, cp.count, cp.total, cp.lo, cp.hi});
+    }
+  }
+  return FormatPercent(*accuracy);
+}
 
 std::string Escape(std::string s) {
   std::string out;
@@ -82,14 +95,42 @@ void ConfigurationSection(const JsonView& m, const TableRow& row, std::string& o
   };
   out += KeyValueTable(items) + "\n";
   out += "### Stages\n\n";
-  const auto stages = m.Object("stages");
+  const auto* stages = m.Find("stages");
   if (!stages) {
     out += "No stage timings in this run's metrics.\n\n";
     return;
   }
+  // "stages" is an object (docs/run-directory.md), whose key order JSON does not keep: list
+  // the pipeline's stages in pipeline order, others after them by name. A list of
+  // {"name", "wall_seconds", "skipped"} is accepted too, in its own order.
+  std::vector<std::pair<std::string, JsonView>> list;
+  if (stages->is_array()) {
+    for (size_t i = 0; i < stages->size(); ++i) {
+      const JsonView e((*stages)[i], m.source(), fmt::format("stages[{}]", i));
+      if (!e.node().is_object()) e.Fail("", e.node(), "an object {name, wall_seconds, skipped}");
+      list.emplace_back(e.String("name").value_or(fmt::format("#{}", i + 1)), e);
+    }
+  } else if (stages->is_object()) {
+    for (const auto& [name, value] : stages->items()) {
+      const JsonView e(value, m.source(), "stages." + name);
+      if (!e.node().is_object()) e.Fail("", e.node(), "an object {wall_seconds, skipped}");
+      list.emplace_back(name, e);
+    }
+    static const char* const kOrder[] = {"config",   "nominal",   "attack_random", "random",   "attack_bo",
+                                         "bo",       "features",  "feature_selection", "detector_data", "detector",
+                                         "aux",      "shield",    "attack_bo_shielded", "bo_shielded", "defense",
+                                         "evaluate", "evaluation", "performance", "c_sweep",  "transfer",
+                                         "report"};
+    const auto rank = [](const std::string& name) {
+      const auto* it = std::find(std::begin(kOrder), std::end(kOrder), name);
+      return static_cast<size_t>(it - std::begin(kOrder));
+    };
+    std::stable_sort(list.begin(), list.end(), [&](const auto& a, const auto& b) { return rank(a.first) < rank(b.first); });
+  } else {
+    m.Fail("stages", *stages, "an object {\"<stage>\": {wall_seconds, skipped}}");
+  }
   out += "| stage | wall time | this invocation |\n|---|---|---|\n";
-  for (const auto& [name, value] : stages->node().items()) {
-    const auto stage = *stages->Object(name);
+  for (const auto& [name, stage] : list) {
     const auto skipped = stage.Bool("skipped");
     out += fmt::format("| {} | {} | {} |\n", Escape(name), DurationCell(stage.Number("wall_seconds")),
                        !skipped ? kMissingCell : (*skipped ? "skipped (inputs unchanged)" : "ran"));
@@ -136,7 +177,7 @@ void DetectorSection(const JsonView& m, const TableRow& row, std::string& out) {
       {"kind", Cell(d->String("kind"))},
       {"training observations", train},
       {"held-out observations", Cell(d->Integer("test.n"))},
-      {"held-out accuracy", PercentCell(row.detector_accuracy)},
+      {"held-out accuracy", AccuracyCell(row.detector_accuracy, d->Integer("test.n"))},
       {"true-positive rate (unsafe flagged)", Cell(row.detector_tpr)},
       {"false-positive rate (safe flagged)", Cell(row.detector_fpr)},
       {"ROC AUC", row.detector_auc ? fmt::format("{:.4f}", *row.detector_auc) : kMissingCell},

@@ -165,11 +165,14 @@ TableRow TableRowFromMetrics(const nlohmann::json& metrics, const std::string& s
   row.detector_fpr = m.Rate("detector.test.fpr");
   row.wall_seconds = m.Number("run.wall_seconds");
   if (!row.wall_seconds) {
-    if (const auto stages = m.Object("stages")) {
+    // Sum of the stages ("stages" is an object; a list of {name, wall_seconds} is accepted).
+    if (const auto* stages = m.Find("stages"); stages && (stages->is_object() || stages->is_array())) {
       double sum = 0.0;
       bool any = false;
-      for (const auto& [name, stage] : stages->node().items()) {
-        if (const auto w = stages->Object(name)->Number("wall_seconds")) {
+      for (const auto& [name, stage] : stages->items()) {
+        const JsonView e(stage, source, "stages." + name);
+        if (!stage.is_object()) e.Fail("", stage, "an object {wall_seconds, skipped}");
+        if (const auto w = e.Number("wall_seconds")) {
           sum += *w;
           any = true;
         }
@@ -241,7 +244,9 @@ std::vector<std::string> MarkdownCells(const TableRow& r) {
   c.push_back(RateOr(r.random));
   c.push_back(RateOr(r.bo));
   c.push_back(RateOr(r.defense));
-  if (r.attack_improvement) {
+  if (r.attack_improvement && !std::isfinite(*r.attack_improvement) && r.u_original && *r.u_original == 0) {
+    c.push_back("n/a (no unsafe state on the victim)");
+  } else if (r.attack_improvement) {
     std::string s = FormatPercent(*r.attack_improvement);
     if (r.u_original && r.u_shielded) {
       s += fmt::format(" ({} \xE2\x86\x92 {} unsafe)", FormatNumber(*r.u_original), FormatNumber(*r.u_shielded));
