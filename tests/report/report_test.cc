@@ -410,6 +410,29 @@ TEST(ReportRun, FailingGnuplotNamesTheCommandAndItsError) {
       << report;
 }
 
+TEST(ReportRun, HangingGnuplotIsKilledAfterTheTimeout) {
+  const std::string bin = TempDir("fakebin_hang");
+  std::filesystem::create_directories(bin);
+  const std::string fake = bin + "/hanging-gnuplot";
+  std::ofstream(fake) << "#!/bin/sh\n"
+                         "if [ \"$1\" = -e ]; then echo 'png' >&2; echo '5.4 4' >&2; exit 0; fi\n"
+                         "exec sleep 30\n";
+  ::chmod(fake.c_str(), 0755);
+  nlohmann::json m;
+  m["system"] = PendulumMetrics()["system"];
+  m["performance"] = PendulumMetrics()["performance"];
+  const std::string dir = WriteRunDir(TempDir("hang"), m);
+  ReportOptions opts;
+  opts.figure.gnuplot = fake;
+  opts.figure.timeout_seconds = 0.3;
+  const RunReport r = WriteRunReport(dir, opts);
+  ASSERT_EQ(r.figures.figures.size(), 1u);
+  EXPECT_FALSE(r.figures.figures[0].ok);
+  EXPECT_NE(r.figures.figures[0].problem.find("performance.gp` did not finish within the timeout and was killed"),
+            std::string::npos)
+      << r.figures.figures[0].problem;
+}
+
 TEST(ReportRun, NoFiguresOption) {
   const std::string dir = WriteRunDir(TempDir("nofig"), PendulumMetrics());
   ReportOptions opts;

@@ -1,6 +1,8 @@
 #include "advshield/report/figures.h"
 
 #include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -9,6 +11,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -35,11 +38,12 @@ struct ProcessResult {
   int exit_code = -1;       ///< Exit status (-1 when killed by a signal).
   int signal = 0;           ///< The terminating signal, 0 if it exited.
   std::string output;       ///< stdout and stderr, interleaved.
+  bool timed_out = false;   ///< Killed after the timeout.
 };
 
 /// Runs `args` (args[0] looked up in PATH) in directory `cwd` with stdin from /dev/null and
-/// stdout/stderr captured, and waits for it.
-ProcessResult RunProcess(const std::vector<std::string>& args, const std::string& cwd) {
+/// stdout/stderr captured, and waits for it (killing it after `timeout_seconds`).
+ProcessResult RunProcess(const std::vector<std::string>& args, const std::string& cwd, double timeout_seconds) {
   ProcessResult result;
   int fds[2];
   if (::pipe2(fds, O_CLOEXEC) != 0) {
@@ -64,8 +68,20 @@ ProcessResult RunProcess(const std::vector<std::string>& args, const std::string
     result.spawn_error = std::strerror(rc);
     return result;
   }
+  // Read until EOF; a program that outlives the deadline is killed.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_seconds);
   char buf[4096];
   for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) {
+      ::kill(pid, SIGKILL);
+      result.timed_out = true;
+      break;
+    }
+    pollfd pfd{fds[0], POLLIN, 0};
+    const int ready = ::poll(&pfd, 1, static_cast<int>(std::min<int64_t>(left.count(), 1000)));
+    if (ready < 0 && errno != EINTR) break;
+    if (ready <= 0) continue;
     const ssize_t n = ::read(fds[0], buf, sizeof buf);
     if (n > 0) {
       if (result.output.size() < (1u << 20)) result.output.append(buf, static_cast<size_t>(n));
@@ -122,14 +138,17 @@ std::string CommandText(const std::vector<std::string>& args) {
 
 std::string Failure(const std::vector<std::string>& args, const ProcessResult& r) {
   if (!r.spawn_error.empty()) return fmt::format("cannot run `{}`: {}", CommandText(args), r.spawn_error);
+  if (r.timed_out) return fmt::format("`{}` did not finish within the timeout and was killed", CommandText(args));
   if (r.signal != 0) return fmt::format("`{}` was killed by signal {}", CommandText(args), r.signal);
   return fmt::format("`{}` exited with status {}: {}", CommandText(args), r.exit_code, ErrorLine(r.output));
 }
 
+constexpr double kProbeTimeoutSeconds = 20.0;
+
 GnuplotInfo Probe(const std::string& gnuplot) {
   GnuplotInfo info;
   const std::vector<std::string> args = {gnuplot, "-e", "print GPVAL_TERMINALS; print GPVAL_VERSION, GPVAL_PATCHLEVEL"};
-  const ProcessResult r = RunProcess(args, "");
+  const ProcessResult r = RunProcess(args, "", kProbeTimeoutSeconds);
   if (!r.spawn_error.empty() || r.signal != 0 || r.exit_code != 0) {
     info.problem = Failure(args, r);
     return info;
@@ -218,7 +237,7 @@ class Renderer {
     WriteFileAtomic((fs::path(fig_dir_) / (name + ".dat")).string(), data);
     WriteFileAtomic((fs::path(fig_dir_) / (name + ".gp")).string(), script);
     const std::vector<std::string> args = {options_.gnuplot, name + ".gp"};
-    const ProcessResult r = RunProcess(args, fig_dir_);
+    const ProcessResult r = RunProcess(args, fig_dir_, options_.timeout_seconds);
     if (!r.spawn_error.empty() || r.signal != 0 || r.exit_code != 0) {
       f.problem = Failure(args, r) + fmt::format(" (in {})", fig_dir_);
       fs::remove(image_path, ec);

@@ -18,6 +18,7 @@ namespace advshield::report {
 /// How figures are made.
 struct FigureOptions {
   std::string gnuplot = "gnuplot";  ///< Program to run (a name looked up in PATH, or a path).
+  double timeout_seconds = 60.0;    ///< A figure whose gnuplot runs longer is killed and reported absent.
 };
 
 /// What one gnuplot probe found (DetectGnuplot).
