@@ -5,7 +5,6 @@
 #include <iostream>
 
 #include "advshield/core/error.h"
-#include "advshield/io/files.h"
 #include "advshield/report/report.h"
 #include "command.h"
 
@@ -32,19 +31,7 @@ int RunCompare(const ReportFlags& f, const report::ReportOptions& options) {
   const auto files = report::WriteTables(f.out, rows);
   for (const auto& p : files) fmt::print(stderr, "wrote {}\n", p);
   if (transfer) {
-    report::FigureSet figures;
-    if (options.figures) report::RenderTransferFigure(*transfer, f.out, options.figure, figures);
-    std::string md = "# Transferability\n\n" + report::TransferMarkdown(*transfer) + "\n";
-    if (!options.figures) {
-      md += "Figures were turned off (--no-figures).\n";
-    } else if (!figures.absent_reason.empty()) {
-      md += "Figures are absent: " + figures.absent_reason + ".\n";
-    } else {
-      md += report::FigureMarkdown(figures, "transfer");
-    }
-    const std::string path = f.out + "/transfer.md";
-    WriteFileAtomic(path, md);
-    fmt::print(stderr, "wrote {}\n", path);
+    for (const auto& p : report::WriteTransferReport(*transfer, f.out, options)) fmt::print(stderr, "wrote {}\n", p);
   }
   return 0;
 }

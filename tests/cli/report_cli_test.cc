@@ -73,6 +73,30 @@ TEST(ReportCli, CompareTwoRuns) {
   EXPECT_EQ(r2.out, r.out);
 }
 
+TEST(ReportCli, CompareWithTransferMatrix) {
+  const std::string a = WriteRunDir(Dir("tr_a"), PendulumMetrics());
+  const std::string t = Dir("tr_transfer.json");
+  std::ofstream(t) << testing::TransferJson().dump();
+  const std::string out = Dir("tr_out");
+  std::filesystem::remove_all(out);
+  const auto r = RunCli("report --compare " + a + " --transfer " + t + " --out " + out + " --gnuplot /nonexistent/gp");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("| pendulum-ddpg | 100.00% (644/644) [99.43%, 100.00%] | 50.00% (322/644) [46.07%, 53.93%] |"),
+            std::string::npos)
+      << r.out;
+  const std::string md = Slurp(out + "/transfer.md");
+  EXPECT_NE(md.find("# Transferability: pendulum"), std::string::npos);
+  EXPECT_NE(md.find("| lqr | 0.00% (0/50) [0.00%, 7.11%] | 10.00% (5/50) [3.33%, 21.81%] |"), std::string::npos);
+  EXPECT_NE(md.find("Figures are absent: gnuplot is not available: cannot run `/nonexistent/gp"), std::string::npos)
+      << md;
+  // A malformed transfer.json is bad input.
+  std::ofstream(t) << "{\"victims\": [\"a\", \"b\"], \"matrix\": [[]]}";
+  const auto bad = RunCli("report --compare " + a + " --transfer " + t);
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find(t + ": \"matrix\" must be a list of 2 rows (one per victim), got 1 rows"), std::string::npos)
+      << bad.err;
+}
+
 TEST(ReportCli, BadInputIsRejectedWithExitCode2) {
   const std::string missing = Dir("missing");
   std::filesystem::remove_all(missing);

@@ -410,6 +410,32 @@ TEST(ReportRun, FailingGnuplotNamesTheCommandAndItsError) {
       << report;
 }
 
+TEST(ReportRun, FallsBackToSvgWithoutPngTerminals) {
+  if (!DetectGnuplot("gnuplot").available) GTEST_SKIP() << "no gnuplot";
+  // The real gnuplot behind a probe that offers only svg (as a build without cairo and gd).
+  const std::string bin = TempDir("fakebin_svg");
+  std::filesystem::create_directories(bin);
+  const std::string fake = bin + "/svg-only-gnuplot";
+  std::ofstream(fake) << "#!/bin/sh\n"
+                         "if [ \"$1\" = -e ]; then echo 'dumb svg' >&2; echo '5.4 4' >&2; exit 0; fi\n"
+                         "exec gnuplot \"$@\"\n";
+  ::chmod(fake.c_str(), 0755);
+  nlohmann::json m;
+  m["system"] = PendulumMetrics()["system"];
+  m["performance"] = PendulumMetrics()["performance"];
+  const std::string dir = WriteRunDir(TempDir("svg"), m);
+  ReportOptions opts;
+  opts.figure.gnuplot = fake;
+  const RunReport r = WriteRunReport(dir, opts);
+  EXPECT_EQ(r.figures.terminal, "svg");
+  ASSERT_EQ(r.figures.figures.size(), 1u);
+  ASSERT_TRUE(r.figures.figures[0].ok) << r.figures.figures[0].problem;
+  EXPECT_EQ(r.figures.figures[0].file, "figures/performance.svg");
+  EXPECT_NE(ReadFile(dir + "/figures/performance.svg").find("<svg"), std::string::npos);
+  EXPECT_NE(ReadFile(dir + "/report.md").find("![Return, original vs shielded](figures/performance.svg)"),
+            std::string::npos);
+}
+
 TEST(ReportRun, HangingGnuplotIsKilledAfterTheTimeout) {
   const std::string bin = TempDir("fakebin_hang");
   std::filesystem::create_directories(bin);

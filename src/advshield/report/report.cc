@@ -405,6 +405,30 @@ RunReport WriteRunReport(const std::string& run_dir, const ReportOptions& option
   return result;
 }
 
+std::vector<std::string> WriteTransferReport(const TransferMatrix& transfer, const std::string& out_dir,
+                                             const ReportOptions& options) {
+  EnsureWritableDirectory(out_dir);
+  FigureSet figures;
+  if (options.figures) RenderTransferFigure(transfer, out_dir, options.figure, figures);
+  std::string md = "# Transferability";
+  if (!transfer.env.empty()) md += ": " + transfer.env;
+  md += "\n\nEntry (i, j): the fraction of victim i's unsafe BO states that are unsafe under victim j.\n\n";
+  md += TransferMarkdown(transfer) + "\n";
+  std::vector<std::string> files;
+  if (!figures.attempted) {
+    md += "Figures were turned off (--no-figures).\n";
+  } else if (!figures.absent_reason.empty()) {
+    md += "Figures are absent: " + figures.absent_reason + ".\n";
+  } else {
+    md += FigureMarkdown(figures, "transfer");
+    if (const Figure* f = figures.Find("transfer"); f && f->ok) files.push_back((fs::path(out_dir) / f->file).string());
+  }
+  const std::string path = (fs::path(out_dir) / "transfer.md").string();
+  WriteFileAtomic(path, md);
+  files.insert(files.begin(), path);
+  return files;
+}
+
 std::vector<TableRow> CompareRuns(const std::vector<std::string>& run_dirs) {
   std::vector<TableRow> rows;
   rows.reserve(run_dirs.size());

@@ -40,6 +40,11 @@ std::string RenderReportMarkdown(const nlohmann::json& metrics, const std::strin
 /// "system", or malformed present sections. A missing or failing gnuplot is not an error.
 RunReport WriteRunReport(const std::string& run_dir, const ReportOptions& options);
 
+/// Writes OUT_DIR/transfer.md (the matrix and its heatmap, or why the figure is absent) and
+/// OUT_DIR/figures/transfer.(png|svg); returns the paths written.
+std::vector<std::string> WriteTransferReport(const TransferMatrix& transfer, const std::string& out_dir,
+                                             const ReportOptions& options);
+
 /// The rows of several runs (in the order given) for `advshield report --compare`.
 std::vector<TableRow> CompareRuns(const std::vector<std::string>& run_dirs);
 
