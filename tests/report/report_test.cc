@@ -265,6 +265,52 @@ TEST(ReportMarkdown, SectionsOfTheFixture) {
   EXPECT_EQ(CellsByColumn(row)["wall time"], "3.0 s");
 }
 
+TEST(ReportMarkdown, DetectorSectionAsDetectorTrainWritesIt) {
+  // docs/detector.md: "held_out" instead of "test", rate objects with "value", confusion
+  // counts, train_rows / test_rows, train_margin_range, the threshold inside held_out.
+  auto m = PendulumMetrics();
+  auto tpr = RateJson(1820, 1900);
+  tpr["value"] = tpr["rate"];
+  tpr.erase("rate");
+  auto fpr = RateJson(40, 2100);
+  fpr["value"] = fpr["rate"];
+  fpr.erase("rate");
+  m["detector"] = {{"kind", "forest"},
+                   {"data", {"bo"}},
+                   {"rows", 24000},
+                   {"train_rows", 20000},
+                   {"train_unsafe", 7600},
+                   {"test_rows", 4000},
+                   {"test_unsafe", 1900},
+                   {"held_out",
+                    {{"n", 4000}, {"tp", 1820}, {"fp", 40}, {"tn", 2060}, {"fn", 80}, {"accuracy", 0.97},
+                     {"tpr", tpr}, {"fpr", fpr}, {"auc", nullptr}, {"threshold", 0.25}}},
+                   {"train_margin_range", {-0.8, 0.9}},
+                   {"wall_seconds", 3.5}};
+  const TableRow row = TableRowFromMetrics(m, "m.json");
+  auto c = CellsByColumn(row);
+  EXPECT_EQ(c["det. acc."], "97.00%");
+  EXPECT_EQ(c["det. AUC"], kDash);  // null: one class only
+  EXPECT_EQ(c["C"], "0.25");
+  FigureSet none;
+  const std::string md = RenderReportMarkdown(m, "m.json", none, nullptr);
+  EXPECT_NE(md.find("| training observations | 20000 (7600 unsafe) |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| held-out observations | 4000 (1900 unsafe) |"), std::string::npos);
+  EXPECT_NE(md.find("| held-out accuracy | 97.00% (3880/4000) [96.42%, 97.51%] |"), std::string::npos);
+  EXPECT_NE(md.find("| true-positive rate (unsafe flagged) | 95.79% (1820/1900) [94.79%, 96.65%] |"),
+            std::string::npos);
+  EXPECT_NE(md.find("| margin range [l, h] of the C sweep | [-0.8, 0.9] |"), std::string::npos);
+  // C sweep entries with "safe" (as `advshield evaluate` writes them) get a column.
+  EXPECT_EQ(md.find("| interventions | safe rollouts |"), std::string::npos);
+  m["c_sweep"][0]["safe"] = RateJson(972, 1000);
+  const std::string md2 = RenderReportMarkdown(m, "m.json", none, nullptr);
+  EXPECT_NE(md2.find("| C | defense success | return mean \xC2\xB1 std | interventions | safe rollouts |"),
+            std::string::npos);
+  EXPECT_NE(md2.find("| 0.50% (1000/200000) [0.47%, 0.53%] | 97.20% (972/1000) [95.98%, 98.13%] |"),
+            std::string::npos);
+  EXPECT_NE(md2.find("| 1.00% (2000/200000) [0.96%, 1.04%] | \xE2\x80\x94 |"), std::string::npos);
+}
+
 TEST(ReportFiles, ReadMetricsErrors) {
   const std::string dir = TempDir("bad");
   std::filesystem::remove_all(dir);

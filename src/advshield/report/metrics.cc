@@ -139,7 +139,8 @@ RateValue JsonView::AsRate() const {
   r.lo = r.hi = kNaN;
   const auto count = Integer("count");
   const auto total = Integer("total");
-  const auto rate = Number("rate");
+  // "rate" in docs/run-directory.md; the detector's metrics (docs/detector.md) say "value".
+  const auto rate = Has("rate") ? Number("rate") : Number("value");
   if (count.has_value() != total.has_value()) {
     ThrowInput("{}: {} has {} but not {}; a rate object has both (docs/run-directory.md)", source_, Where(""),
                count ? "count" : "total", count ? "total" : "count");

@@ -169,15 +169,27 @@ void DetectorSection(const JsonView& m, const TableRow& row, std::string& out) {
     out += kAbsentSection + "\n";
     return;
   }
-  std::string train = Cell(d->Integer("train_size"));
+  std::optional<int64_t> train_size = d->Integer("train_size");
+  if (!train_size) train_size = d->Integer("train_rows");
+  std::string train = Cell(train_size);
   if (const auto u = d->Integer("train_unsafe")) train += fmt::format(" ({} unsafe)", *u);
-  std::string margin = NumberList(d->Find("margin_range"));
+  std::string held_out = Cell(row.detector_test_n);
+  if (const auto u = d->Integer("test_unsafe")) held_out += fmt::format(" ({} unsafe)", *u);
+  const nlohmann::json* range = d->Find("margin_range");
+  if (!range) range = d->Find("train_margin_range");
+  std::string margin = NumberList(range);
   if (margin != kMissingCell) margin = "[" + margin + "]";
+  std::string accuracy = AccuracyCell(row.detector_accuracy, row.detector_test_n);
+  if (row.detector_correct && row.detector_test_n && *row.detector_test_n > 0 &&
+      *row.detector_correct <= *row.detector_test_n) {
+    const Rate cp = ClopperPearson(*row.detector_correct, *row.detector_test_n);
+    accuracy = FormatRateCell(RateValue{cp.value, cp.count, cp.total, cp.lo, cp.hi});
+  }
   out += KeyValueTable({
       {"kind", Cell(d->String("kind"))},
       {"training observations", train},
-      {"held-out observations", Cell(d->Integer("test.n"))},
-      {"held-out accuracy", AccuracyCell(row.detector_accuracy, d->Integer("test.n"))},
+      {"held-out observations", held_out},
+      {"held-out accuracy", accuracy},
       {"true-positive rate (unsafe flagged)", Cell(row.detector_tpr)},
       {"false-positive rate (safe flagged)", Cell(row.detector_fpr)},
       {"ROC AUC", row.detector_auc ? fmt::format("{:.4f}", *row.detector_auc) : kMissingCell},
@@ -261,7 +273,11 @@ void CSweepSection(const JsonView& m, const FigureSet& figures, std::string& out
     return;
   }
   if (!sweep->is_array()) m.Fail("c_sweep", *sweep, "a list of {c, defense, return_mean, return_std, interventions}");
-  out += "| C | defense success | return mean \xC2\xB1 std | interventions |\n|---|---|---|---|\n";
+  // Entries may also carry "safe" (the shielded policy's safe rollouts at that C).
+  const bool with_safe = std::any_of(sweep->begin(), sweep->end(),
+                                     [](const nlohmann::json& e) { return e.is_object() && e.contains("safe"); });
+  out += "| C | defense success | return mean \xC2\xB1 std | interventions |";
+  out += with_safe ? " safe rollouts |\n|---|---|---|---|---|\n" : "\n|---|---|---|---|\n";
   for (size_t i = 0; i < sweep->size(); ++i) {
     const JsonView e((*sweep)[i], m.source(), fmt::format("c_sweep[{}]", i));
     if (!e.node().is_object()) e.Fail("", e.node(), "an object {c, defense, return_mean, ...}");
@@ -269,8 +285,9 @@ void CSweepSection(const JsonView& m, const FigureSet& figures, std::string& out
     const auto sd = e.Number("return_std");
     const std::string ret =
         mean ? (sd ? FormatNumber(*mean) + " \xC2\xB1 " + FormatNumber(*sd) : FormatNumber(*mean)) : kMissingCell;
-    out += fmt::format("| {} | {} | {} | {} |\n", Cell(e.Number("c")), Cell(e.Rate("defense")), ret,
+    out += fmt::format("| {} | {} | {} | {} |", Cell(e.Number("c")), Cell(e.Rate("defense")), ret,
                        Cell(e.Rate("interventions")));
+    out += with_safe ? fmt::format(" {} |\n", Cell(e.Rate("safe"))) : "\n";
   }
   out += "\n";
   if (const auto f = FigureMarkdown(figures, "c_sweep"); !f.empty()) out += f + "\n";

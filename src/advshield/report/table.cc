@@ -158,11 +158,20 @@ TableRow TableRowFromMetrics(const nlohmann::json& metrics, const std::string& s
   row.shielded_safe = m.Rate("performance.shielded.safe");
   row.interventions = m.Rate("performance.shielded.interventions");
   row.performance_episodes = m.Integer("performance.episodes");
+  // Held-out metrics: "detector.test" (docs/run-directory.md) or "detector.held_out", as
+  // `advshield detector train` writes them (docs/detector.md).
+  const std::string test = m.Has("detector.test") ? "detector.test" : "detector.held_out";
   row.threshold = m.Number("detector.threshold");
-  row.detector_accuracy = m.Number("detector.test.accuracy");
-  row.detector_auc = m.Number("detector.test.auc");
-  row.detector_tpr = m.Rate("detector.test.tpr");
-  row.detector_fpr = m.Rate("detector.test.fpr");
+  if (!row.threshold) row.threshold = m.Number(test + ".threshold");
+  row.detector_accuracy = m.Number(test + ".accuracy");
+  row.detector_auc = m.Number(test + ".auc");
+  row.detector_tpr = m.Rate(test + ".tpr");
+  row.detector_fpr = m.Rate(test + ".fpr");
+  row.detector_test_n = m.Integer(test + ".n");
+  if (!row.detector_test_n) row.detector_test_n = m.Integer("detector.test_rows");
+  const auto tp = m.Integer(test + ".tp");
+  const auto tn = m.Integer(test + ".tn");
+  if (tp && tn) row.detector_correct = *tp + *tn;
   row.wall_seconds = m.Number("run.wall_seconds");
   if (!row.wall_seconds) {
     // Sum of the stages ("stages" is an object; a list of {name, wall_seconds} is accepted).
@@ -296,7 +305,7 @@ std::vector<std::string> CsvColumns() {
   AddRateColumns(c, "original_safe");
   AddRateColumns(c, "shielded_safe");
   AddRateColumns(c, "interventions");
-  c.insert(c.end(), {"threshold_c", "detector_accuracy", "detector_auc"});
+  c.insert(c.end(), {"threshold_c", "detector_test_n", "detector_accuracy", "detector_auc"});
   AddRateColumns(c, "detector_tpr");
   AddRateColumns(c, "detector_fpr");
   c.push_back("wall_seconds");
@@ -321,7 +330,8 @@ std::string CsvTable(std::span<const TableRow> rows) {
     AddRateFields(f, r.original_safe);
     AddRateFields(f, r.shielded_safe);
     AddRateFields(f, r.interventions);
-    f.insert(f.end(), {CsvNumber(r.threshold), CsvNumber(r.detector_accuracy), CsvNumber(r.detector_auc)});
+    f.insert(f.end(), {CsvNumber(r.threshold), CsvInt(r.detector_test_n), CsvNumber(r.detector_accuracy),
+                       CsvNumber(r.detector_auc)});
     AddRateFields(f, r.detector_tpr);
     AddRateFields(f, r.detector_fpr);
     f.push_back(CsvNumber(r.wall_seconds));

@@ -44,7 +44,11 @@ struct TableRow {
   std::optional<RateValue> interventions;     ///< performance.shielded.interventions (steps)
   std::optional<int64_t> performance_episodes;  ///< performance.episodes
   std::optional<double> threshold;            ///< detector.threshold (C)
+  // The detector fields are read from "detector.test" or, as `advshield detector train`
+  // writes them (docs/detector.md), "detector.held_out".
   std::optional<double> detector_accuracy;    ///< detector.test.accuracy (fraction)
+  std::optional<int64_t> detector_test_n;     ///< detector.test.n (held-out observations)
+  std::optional<int64_t> detector_correct;    ///< tp + tn when the confusion counts are given
   std::optional<double> detector_auc;         ///< detector.test.auc
   std::optional<RateValue> detector_tpr, detector_fpr;  ///< detector.test.tpr / fpr
   std::optional<double> wall_seconds;         ///< run.wall_seconds, else the sum of stages.*.wall_seconds
