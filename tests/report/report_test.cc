@@ -262,6 +262,9 @@ TEST(ReportMarkdown, SectionsOfTheFixture) {
   EXPECT_LT(md2.find("| detector | 2.0 s | ran |"), md2.find("| nominal | 1.0 s | \xE2\x80\x94 |"));
   const auto row = TableRowFromMetrics(m, "m.json");
   EXPECT_EQ(CellsByColumn(row)["attack improvement"], "n/a (no unsafe state on the victim)");
+  m["attack_improvement"]["value"] = nullptr;
+  EXPECT_EQ(CellsByColumn(TableRowFromMetrics(m, "m.json"))["attack improvement"],
+            "n/a (no unsafe state on the victim)");
   EXPECT_EQ(CellsByColumn(row)["wall time"], "3.0 s");
 }
 

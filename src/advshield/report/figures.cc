@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -17,7 +18,6 @@
 #include <filesystem>
 #include <map>
 #include <mutex>
-#include <regex>
 #include <sstream>
 
 #include "advshield/core/error.h"
@@ -108,17 +108,26 @@ std::string Trim(const std::string& s) {
   return s.substr(b, e - b + 1);
 }
 
+/// True when `line` contains "line N:" (gnuplot's location of an error in a script).
+bool HasLineLocation(const std::string& line) {
+  for (size_t p = line.find("line "); p != std::string::npos; p = line.find("line ", p + 1)) {
+    size_t q = p + 5;
+    while (q < line.size() && std::isdigit(static_cast<unsigned char>(line[q]))) ++q;
+    if (q > p + 5 && q < line.size() && line[q] == ':') return true;
+  }
+  return false;
+}
+
 /// The line of gnuplot's output that says what went wrong: the first `"file" line N: ...`
 /// that is not a warning, else the first such line, else the first non-empty line.
 std::string ErrorLine(const std::string& output) {
-  static const std::regex located(R"(line [0-9]+:)");
   std::istringstream in(output);
   std::string line, first_nonempty, first_located;
   while (std::getline(in, line)) {
     line = Trim(line);
     if (line.empty()) continue;
     if (first_nonempty.empty()) first_nonempty = line;
-    if (std::regex_search(line, located)) {
+    if (HasLineLocation(line)) {
       if (line.find("warning:") == std::string::npos) return line;
       if (first_located.empty()) first_located = line;
     }
@@ -236,7 +245,10 @@ class Renderer {
     script += "set output\n";
     WriteFileAtomic((fs::path(fig_dir_) / (name + ".dat")).string(), data);
     WriteFileAtomic((fs::path(fig_dir_) / (name + ".gp")).string(), script);
-    const std::vector<std::string> args = {options_.gnuplot, name + ".gp"};
+    // gnuplot runs in fig_dir_: a relative program path ("./bin/gnuplot") is made absolute.
+    std::string program = options_.gnuplot;
+    if (program.find('/') != std::string::npos) program = fs::absolute(program, ec).string();
+    const std::vector<std::string> args = {program, name + ".gp"};
     const ProcessResult r = RunProcess(args, fig_dir_, options_.timeout_seconds);
     if (!r.spawn_error.empty() || r.signal != 0 || r.exit_code != 0) {
       f.problem = Failure(args, r) + fmt::format(" (in {})", fig_dir_);

@@ -253,7 +253,8 @@ std::vector<std::string> MarkdownCells(const TableRow& r) {
   c.push_back(RateOr(r.random));
   c.push_back(RateOr(r.bo));
   c.push_back(RateOr(r.defense));
-  if (r.attack_improvement && !std::isfinite(*r.attack_improvement) && r.u_original && *r.u_original == 0) {
+  // U_original = 0: the value is undefined ("nan", or null as nlohmann writes a NaN double).
+  if ((!r.attack_improvement || !std::isfinite(*r.attack_improvement)) && r.u_original && *r.u_original == 0) {
     c.push_back("n/a (no unsafe state on the victim)");
   } else if (r.attack_improvement) {
     std::string s = FormatPercent(*r.attack_improvement);
