@@ -410,6 +410,21 @@ TEST(ReportRun, WritesTablesReportAndPngFiguresWithGnuplot) {
   EXPECT_TRUE(std::filesystem::exists(dir + "/table.csv"));
 }
 
+TEST(ReportRun, FigureLabelsWithQuotesAndUnderscores) {
+  if (!DetectGnuplot("gnuplot").available) GTEST_SKIP() << "no gnuplot";
+  nlohmann::json m;
+  m["system"] = PendulumMetrics()["system"];
+  m["features"] = {{"names", {"it's", "x_dot", "a\\b \"c\""}}, {"importance", {0.2, 0.5, 0.3}}};
+  const std::string dir = WriteRunDir(TempDir("labels"), m);
+  const RunReport r = WriteRunReport(dir, ReportOptions{});
+  ASSERT_EQ(r.figures.figures.size(), 1u);
+  EXPECT_TRUE(r.figures.figures[0].ok) << r.figures.figures[0].problem;
+  EXPECT_NE(ReadFile(dir + "/figures/features.gp").find("'it''s' 2"), std::string::npos);
+  auto t = TransferJson();
+  t["victims"][0] = "a|b";
+  EXPECT_NE(TransferMarkdown(TransferFromJson(t, "t.json")).find("| a\\|b |"), std::string::npos);
+}
+
 TEST(ReportRun, MissingGnuplotStillWritesTablesAndSaysWhy) {
   const std::string dir = WriteRunDir(TempDir("nognuplot"), PendulumMetrics());
   ReportOptions opts;

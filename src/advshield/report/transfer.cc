@@ -57,14 +57,27 @@ TransferMatrix ReadTransferFile(const std::string& path) {
   return TransferFromJson(j, path);
 }
 
+namespace {
+
+std::string EscapeCell(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '|') out += '\\';
+    out += c == '\n' ? ' ' : c;
+  }
+  return out;
+}
+
+}  // namespace
+
 std::string TransferMarkdown(const TransferMatrix& t) {
   std::string out = "| adversarial states of \xE2\x86\x93 / unsafe under \xE2\x86\x92 |";
-  for (const auto& v : t.victims) out += fmt::format(" {} |", v);
+  for (const auto& v : t.victims) out += fmt::format(" {} |", EscapeCell(v));
   out += "\n|---|";
   for (size_t i = 0; i < t.victims.size(); ++i) out += "---|";
   out += "\n";
   for (size_t i = 0; i < t.victims.size(); ++i) {
-    out += fmt::format("| {} |", t.victims[i]);
+    out += fmt::format("| {} |", EscapeCell(t.victims[i]));
     for (const auto& r : t.matrix[i]) out += fmt::format(" {} |", FormatRateCell(r));
     out += "\n";
   }
