@@ -6,6 +6,8 @@
 
 #include "advshield/core/error.h"
 #include "advshield/io/files.h"
+#include "advshield/report/report.h"
+#include "advshield/report/table.h"
 #include "cli_util.h"
 
 namespace advshield::cli {
@@ -19,7 +21,14 @@ std::string RateText(const nlohmann::json& r) {
 
 }  // namespace
 
-std::function<void(const std::string&, bool)> WriteReportHook() { return {}; }
+std::function<void(const std::string&, bool)> WriteReportHook() {
+  return [](const std::string& dir, bool figures) {
+    report::ReportOptions o;
+    o.figures = figures;
+    const report::RunReport r = report::WriteRunReport(dir, o);
+    if (!r.figures.absent_reason.empty()) fmt::print(stderr, "advshield: figures absent: {}\n", r.figures.absent_reason);
+  };
+}
 
 void PrintRunSummary(const std::string& dir) {
   const std::string path = (std::filesystem::path(dir) / "metrics.json").string();
@@ -47,7 +56,9 @@ void PrintRunSummary(const std::string& dir) {
                p["shielded"]["return_std"].dump(), p["relative_change"].dump());
     fmt::print("  interventions      {}\n", RateText(p["shielded"]["interventions"]));
   }
-  fmt::print("  files in {}\n", dir);
+  const report::TableRow row = report::ReadTableRow(dir);
+  fmt::print("\n{}\n", report::MarkdownTable(std::span<const report::TableRow>(&row, 1)));
+  fmt::print("files in {} (report.md, table.md, table.csv, metrics.json)\n", dir);
 }
 
 }  // namespace advshield::cli

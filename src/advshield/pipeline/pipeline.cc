@@ -545,7 +545,9 @@ class Pipeline {
     }
     if (attacks.contains("bo") && attacks.contains("bo_shielded")) {
       const int64_t u0 = attacks["bo"]["count"], u1 = attacks["bo_shielded"]["count"];
-      m["attack_improvement"] = {{"u_original", u0}, {"u_shielded", u1}, {"value", AttackImprovement(u0, u1)}};
+      // Undefined (null) when the victim had no unsafe state to improve on.
+      m["attack_improvement"] = {{"u_original", u0}, {"u_shielded", u1},
+                                 {"value", u0 > 0 ? json(AttackImprovement(u0, u1)) : json()}};
     }
     if (fs::exists(Path("features.json"))) m["features"] = json::parse(ReadFile(Path("features.json")));
     json stages = json::object();

@@ -2,6 +2,8 @@
 // (docs/detector.md "Scores and margin", "Metrics").
 #include "advshield/shield/detector.h"
 
+#include "advshield/eval/eval_json.h"
+
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
@@ -100,10 +102,6 @@ class ForestDetector final : public Detector {
  private:
   forest::RandomForest forest_;
 };
-
-nlohmann::json RateJson(const Rate& r) {
-  return {{"count", r.count}, {"total", r.total}, {"value", r.value}, {"ci95", {r.lo, r.hi}}};
-}
 
 nlohmann::json Number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
