@@ -7,7 +7,7 @@ BIN=${BIN:-build/bin/advshield}
 declare -A STEPS=(
   [pendulum-ppo]=200000 [pendulum-ddpg]=30000
   [car-platoon-4-ppo]=300000 [car-platoon-4-ddpg]=250000
-  [car-platoon-8-ppo]=500000 [car-platoon-8-ddpg]=160000
+  [car-platoon-8-ppo]=1000000 [car-platoon-8-ddpg]=160000
   [helicopter-ppo]=300000 [helicopter-ddpg]=50000)
 ORDER="pendulum-ppo pendulum-ddpg car-platoon-4-ppo car-platoon-4-ddpg car-platoon-8-ppo car-platoon-8-ddpg helicopter-ppo helicopter-ddpg"
 mkdir -p runs/zoo
