@@ -14,20 +14,25 @@ bo:
   stride: 1
   calls: 40
   initial: 10
+features:
+  enabled: true
+  fractions: [0.3]     # BO re-attacks on the top dims by forest MDI
 detector:
   kind: mlp
   data: [bo, random]
 aux:
+  # hyper-parameters of the victim (zoo/car-platoon-4-ddpg/config.yaml): the platoons need small, precise actions
   algo: ddpg
-  steps: 50000
+  steps: 100000
   hyper:
     hidden: [64, 64]
     activation: relu
     learning_rate: 1.0e-3
-    batch_size: 128
+    batch_size: 256
     buffer_size: 200000
-    learning_starts: 1000
-    action_noise: 0.1
+    learning_starts: 0
+    action_noise: 0.02
+    normalize_obs: true
 evaluate:
   episodes: 1000
   c_sweep: 10

@@ -14,19 +14,23 @@ bo:
   stride: 1
   calls: 40
   initial: 10
+features:
+  enabled: true
+  fractions: [0.2, 0.5]     # BO re-attacks on the top dims by forest MDI
 detector:
   kind: mlp
   data: [bo, random]
 aux:
+  # hyper-parameters of the victim (zoo/car-platoon-8-ddpg/config.yaml): the platoons need small, precise actions
   algo: ddpg
-  steps: 50000
+  steps: 100000
   hyper:
     hidden: [64, 64]
     activation: relu
-    learning_rate: 1.0e-3
-    batch_size: 128
-    buffer_size: 200000
-    learning_starts: 1000
+    learning_rate: 1.0e-4
+    batch_size: 256
+    buffer_size: 300000
+    learning_starts: 10000
     action_noise: 0.1
 evaluate:
   episodes: 1000

@@ -13,6 +13,9 @@ bo:
   calls: 20
   initial: 8
   candidates: 1000
+features:
+  enabled: true
+  fractions: [0.5]
 detector:
   kind: mlp
   data: [bo, random]

@@ -14,6 +14,9 @@ bo:
   stride: 1
   calls: 40
   initial: 10
+features:
+  enabled: true
+  fractions: [0.2, 0.5]     # BO re-attacks on the top dims by forest MDI
 detector:
   kind: mlp
   data: [bo, random]

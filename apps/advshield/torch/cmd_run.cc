@@ -32,7 +32,7 @@ int RunRun(const RunFlags& f) {
   o.abort_aux_after_checkpoints = f.abort_aux;
   o.write_report = WriteReportHook();
   RunPipeline(cfg, dir, o);
-  PrintRunSummary(dir);
+  if (f.stop_after.empty() || f.stop_after == "report") PrintRunSummary(dir);
   return 0;
 }
 

@@ -302,13 +302,45 @@ class Pipeline {
     } else if (stage == "features") {
       if (!cfg_.features.enabled) return;
       Stage(stage, [&] { return RunFeatures(); });
-    } else if (stage == "detector_data") {
+    } else if (stage == "detector_data" || stage == "detector" || stage == "aux" || stage == "attack_bo_shielded" ||
+               stage == "evaluate") {
+      if (!HasAdversarialStates()) {
+        if (stage == "detector_data") {
+          const std::string note = "the attacks found no unsafe state, so there is nothing to defend: the detector, "
+                                   "auxiliary policy, shield and evaluation stages do not apply (the victim is robust "
+                                   "in this box at this budget)";
+          notes_.push_back(note);
+          Say(note);
+        }
+        return;
+      }
+      RunDefenseStage(stage);
+    } else if (stage == "report") {
+      Say("report: metrics.json, tables, figures");
+      const Stopwatch w;
+      WriteMetrics();
+      if (opt_.write_report) opt_.write_report(dir_, cfg_.report.figures);
+      manifest_["stages"]["report"] = {{"wall_seconds", w.WallSeconds()}, {"finished", IsoNow()}};
+      SaveManifest();
+    }
+  }
+
+  bool HasAdversarialStates() const {
+    int64_t unsafe = 0;
+    for (const auto& name : cfg_.detector.data) {
+      if (name == "random" && !cfg_.random.enabled) {
+        ThrowInput("{}: detector.data uses the random attack but random.enabled is false", cfg_.source);
+      }
+      unsafe += Set("attack_" + name).UnsafeCount();
+    }
+    return unsafe > 0;
+  }
+
+  void RunDefenseStage(const std::string& stage) {
+    if (stage == "detector_data") {
       Stage(stage, [&] {
         std::vector<DetectorDataset> parts;
         for (const auto& name : cfg_.detector.data) {
-          if (name == "random" && !cfg_.random.enabled) {
-            ThrowInput("{}: detector.data uses the random attack but random.enabled is false", cfg_.source);
-          }
           DetectorDataOptions o;
           o.max_safe = cfg_.detector.max_safe / static_cast<int64_t>(cfg_.detector.data.size());
           o.max_unsafe = cfg_.detector.max_unsafe / static_cast<int64_t>(cfg_.detector.data.size());
@@ -317,10 +349,6 @@ class Pipeline {
           parts.push_back(BuildDetectorDataset(*env_, *victim_, *spec_, Nominal(), Set("attack_" + name), o));
         }
         const DetectorDataset data = MergeDatasets(parts);
-        if (data.UnsafeCount() == 0) {
-          ThrowInput("the attacks found no unsafe state, so there is nothing to train a detector on; raise attack.eps, "
-                     "the BO budget or the random samples (or the victim is robust at this eps: report that)");
-        }
         SaveDetectorDataset(data, Path("detector_data.h5"));
         Say(fmt::format("detector data: {} observations, {} unsafe", data.Size(), data.UnsafeCount()));
         return std::vector<std::string>{"detector_data.h5"};
@@ -339,13 +367,6 @@ class Pipeline {
       });
     } else if (stage == "evaluate") {
       Stage(stage, [&] { return RunEvaluate(); });
-    } else if (stage == "report") {
-      Say("report: metrics.json, tables, figures");
-      const Stopwatch w;
-      WriteMetrics();
-      if (opt_.write_report) opt_.write_report(dir_, cfg_.report.figures);
-      manifest_["stages"]["report"] = {{"wall_seconds", w.WallSeconds()}, {"finished", IsoNow()}};
-      SaveManifest();
     }
   }
 
@@ -529,17 +550,19 @@ class Pipeline {
                    {"filter", box_.names},
                    {"radius", JsonArray(std::span<const double>(box_.radius.data(), static_cast<size_t>(box_.radius.size())))}};
     m["system"]["eps"] = cfg_.eps_from_initial_set ? json("*") : json(cfg_.eps);
+    // Only the stages of this configuration count (a file left by an earlier config does not).
+    const auto done = [&](const char* stage) { return skipped_.count(stage) > 0; };
     json attacks = json::object();
     for (const char* name : {"attack_random", "attack_bo", "attack_bo_shielded"}) {
-      if (fs::exists(Path(std::string(name) + ".h5"))) attacks[std::string(name).substr(7)] = AttackJson(name);
+      if (done(name)) attacks[std::string(name).substr(7)] = AttackJson(name);
     }
     m["attacks"] = attacks;
-    if (fs::exists(Path("detector.det"))) {
+    if (done("detector")) {
       json t = json::parse(GetDetector()->training_json);
       m["detector"] = t;
     }
-    if (fs::exists(Path("aux.json"))) m["aux"] = json::parse(ReadFile(Path("aux.json")));
-    if (fs::exists(Path("evaluation.json"))) {
+    if (done("aux")) m["aux"] = json::parse(ReadFile(Path("aux.json")));
+    if (done("evaluate")) {
       const json e = json::parse(ReadFile(Path("evaluation.json")));
       for (const auto& [k, v] : e.items()) m[k] = v;
     }
@@ -549,15 +572,17 @@ class Pipeline {
       m["attack_improvement"] = {{"u_original", u0}, {"u_shielded", u1},
                                  {"value", u0 > 0 ? json(AttackImprovement(u0, u1)) : json()}};
     }
-    if (fs::exists(Path("features.json"))) m["features"] = json::parse(ReadFile(Path("features.json")));
+    if (done("features")) m["features"] = json::parse(ReadFile(Path("features.json")));
     json stages = json::object();
     double wall = 0.0;
     for (const auto& [name, s] : manifest_["stages"].items()) {
+      if (name != "report" && !done(name.c_str())) continue;
       const double w = s.value("wall_seconds", 0.0);
       wall += w;
       stages[name] = {{"wall_seconds", w}, {"skipped", skipped_.count(name) ? skipped_.at(name) : true}};
     }
     m["stages"] = stages;
+    m["notes"] = notes_;
     m["run"]["wall_seconds"] = wall;  // sum over stages of the run that produced each file
     WriteFileAtomic(Path("metrics.json"), m.dump(2) + "\n");
   }
@@ -573,6 +598,7 @@ class Pipeline {
   json manifest_;
   std::map<std::string, std::string> keys_;
   std::map<std::string, bool> skipped_;
+  std::vector<std::string> notes_;
   int stage_index_ = 0;
   std::unique_ptr<Progress> progress_;
   mutable std::optional<NominalTrajectory> nominal_;

@@ -92,7 +92,7 @@ DetectorDataset BuildDetectorDataset(const Env& env, const Policy& victim, const
   std::vector<int64_t> offsets{options.include_nominal ? nominal_rows : 0};
   for (int64_t i = 0; i < n_eval; ++i) {
     const AttackEvaluation& e = set.evals[static_cast<size_t>(i)];
-    if (e.unsafe) continue;
+    if (e.unsafe || e.start_unsafe) continue;  // a rejected start state violates phi: not safe data
     safe_eval.push_back(i);
     offsets.push_back(offsets.back() + e.steps + 1);
   }
