@@ -84,7 +84,7 @@ TEST(DetectorTrain, SameSeedGivesIdenticalWeights) {
 
 TEST(DetectorTrain, EigenMarginsMatchTheLibtorchForward) {
   torch::manual_seed(7);
-  Mlp net(3, {16, 16}, 2, Activation::kRelu);
+  Mlp net(3, std::vector<int>{16, 16}, 2, Activation::kRelu);
   MlpPolicyData data;
   ExportMlp(*net, data);
   data.normalize_obs = true;

@@ -1,6 +1,7 @@
 #include "advshield/shield/detector.h"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <filesystem>
@@ -38,7 +39,7 @@ const Pendulum& P() {
     q->policy = ResolvePolicy("0.35*lqr", *q->env);
     q->spec = Spec::Parse(q->env->Spec().default_spec, q->env->Spec().variables);
     q->nominal = MakeNominal(*q->env, *q->policy, q->spec, 1);
-    const PerturbationBox box = MakeBox(q->env->Spec(), q->env->Spec().default_filter, 0.08);
+    const PerturbationBox box = MakeBox(q->env->Spec(), q->env->Spec().default_filter, 0.15);
     AttackOptions o;
     o.seed = 1;
     o.threads = 2;
