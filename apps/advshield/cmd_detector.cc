@@ -222,6 +222,7 @@ RegisterCommand reg("detector", "Detector of adversarial states: build its data,
   train->add_option("--class-weight", tf->class_weight, "Forest: balanced or none")->capture_default_str();
   train->add_option("--threads", tf->threads, "Forest fitting and evaluation threads (0 = all cores)")
       ->capture_default_str();
+  train->add_flag("--quiet", tf->quiet, "No progress lines");
 
   auto ef = std::make_shared<EvalFlags>();
   CLI::App* eval = app.add_subcommand("eval", "Confusion counts, TPR, FPR and ROC AUC of a detector on a dataset");

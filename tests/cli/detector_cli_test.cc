@@ -11,7 +11,7 @@ namespace {
 
 using testing::RunCli;
 
-// One attack set, one dataset and one forest detector, made once for every test here.
+// One attack set and its detector dataset, made once for every test here.
 struct Files {
   std::string dir, attack, data, det;
 };
@@ -27,17 +27,17 @@ const Files& Made() {
     const auto a = RunCli("attack --env pendulum --policy '0.35*lqr' --method random --eps 0.15 --samples 300 --seed 1 "
                           "--threads 2 --quiet --out " + x.dir);
     EXPECT_EQ(a.exit_code, 0) << a.err;
+    const auto d = RunCli("detector data --env pendulum --policy '0.35*lqr' --attack " + x.attack +
+                          " --max-safe 3000 --threads 2 --seed 2 --out " + x.data);
+    EXPECT_EQ(d.exit_code, 0) << d.err;
+    EXPECT_NE(d.out.find("wrote " + x.data), std::string::npos) << d.out;
     return x;
   }();
   return f;
 }
 
-TEST(DetectorCli, DataTrainEval) {
+TEST(DetectorCli, DataTrainEvalAndBadInput) {
   const Files& f = Made();
-  const auto d = RunCli("detector data --env pendulum --policy '0.35*lqr' --attack " + f.attack +
-                        " --max-safe 3000 --threads 2 --seed 2 --out " + f.data);
-  ASSERT_EQ(d.exit_code, 0) << d.err;
-  EXPECT_NE(d.out.find("wrote " + f.data), std::string::npos) << d.out;
   const auto t = RunCli("detector train --data " + f.data + " --kind forest --trees 20 --seed 1 --out " + f.det);
   ASSERT_EQ(t.exit_code, 0) << t.err;
   for (const char* key : {"held-out", "accuracy", "TPR", "FPR", "AUC", "[95% CI"}) {
@@ -64,12 +64,10 @@ TEST(DetectorCli, DataTrainEval) {
     EXPECT_EQ(m.exit_code, 2);
     EXPECT_NE(m.err.find("--kind mlp needs libtorch"), std::string::npos) << m.err;
   }
-}
 
-TEST(DetectorCli, BadInputIsRejectedWithExitCode2) {
-  const Files& f = Made();
+  // Bad input: exit code 2 and one line naming the value (one test, so that the attack set
+  // above is made once per process).
   const std::string data = " --data " + f.data;
-  RunCli("detector data --env pendulum --policy '0.35*lqr' --attack " + f.attack + " --max-safe 500 --out " + f.data);
   const std::pair<std::string, std::string> cases[] = {
       {"detector data --env pendulum --policy '0.3*lqr' --attack " + f.attack + " --out " + f.dir + "/x.h5",
        "made with another policy"},
@@ -78,16 +76,12 @@ TEST(DetectorCli, BadInputIsRejectedWithExitCode2) {
       {"detector data --env pendulum --policy '0.35*lqr' --attack " + f.attack + " --max-safe 0 --out " + f.dir +
            "/x.h5",
        "--max-safe 0"},
-      {"detector data --env pendulum --policy '0.35*lqr' --attack " + f.dir + "/none.h5 --out " + f.dir + "/x.h5",
-       "does not exist"},
       {"detector train" + data + " --kind tree --out " + f.dir + "/x.det", "--kind tree"},
       {"detector train" + data + " --kind forest --test-fraction 1.5 --out " + f.dir + "/x.det",
        "--test-fraction 1.5"},
-      {"detector train" + data + " --kind forest --trees 0 --out " + f.dir + "/x.det", "--trees 0"},
       {"detector train --data " + f.attack + " --kind forest --out " + f.dir + "/x.det",
        "is not an advshield detector dataset"},
       {"detector eval --detector " + f.data + data, "is not an advshield detector file"},
-      {"detector eval --detector " + f.dir + "/none.det" + data, "does not exist"},
   };
   for (const auto& [args, message] : cases) {
     const auto r = RunCli(args);

@@ -59,6 +59,16 @@ TEST(DetectorTrain, MlpLearnsASeparableProblem) {
   EXPECT_EQ(r.batch_size, 64);
   EXPECT_TRUE(r.learning_rate == 1e-2 || r.learning_rate == 3e-3);
   EXPECT_TRUE(std::isfinite(r.validation_loss));
+  // The result is the best point of the grid search.
+  ASSERT_EQ(r.search.size(), 2u);
+  double best = 1e300;
+  for (const auto& p : r.search) {
+    EXPECT_GE(p.best_epoch, 5);
+    EXPECT_LE(p.best_epoch, p.epochs_run);
+    EXPECT_LE(p.epochs_run, 40);
+    best = std::min(best, p.validation_loss);
+  }
+  EXPECT_EQ(r.validation_loss, best);
   const DetectorMetrics m = EvaluateDetector(*r.detector, test, 0.0);
   EXPECT_GT(m.accuracy, 0.95) << "tpr " << m.tpr.value << " fpr " << m.fpr.value;
   EXPECT_GT(m.auc, 0.98);

@@ -1,5 +1,9 @@
 // Attaches MLP detector training (libtorch) to `advshield detector train --kind mlp`;
 // compiled into the executable only when libtorch is enabled.
+#include <fmt/format.h>
+
+#include <cstdio>
+
 #include "advshield/detector_command.h"
 #include "advshield/learn/detector_train.h"
 
@@ -16,7 +20,23 @@ std::unique_ptr<Detector> TrainMlp(const DetectorDataset& train, const DetectorT
   o.patience = f.patience;
   o.validation_fraction = f.validation_fraction;
   o.seed = f.seed;
+  if (!f.quiet) {
+    o.on_setting = [](const learn::DetectorSearchPoint& p) {
+      fmt::print("lr {:g} batch {}: best epoch {} of {}, validation loss {:.5f}, {:.1f} s\n", p.learning_rate,
+                 p.batch_size, p.best_epoch, p.epochs_run, p.validation_loss, p.seconds);
+      std::fflush(stdout);
+    };
+  }
   learn::DetectorTrainResult r = learn::TrainMlpDetector(train, o);
+  nlohmann::json search = nlohmann::json::array();
+  for (const auto& p : r.search) {
+    search.push_back({{"learning_rate", p.learning_rate},
+                      {"batch_size", p.batch_size},
+                      {"best_epoch", p.best_epoch},
+                      {"epochs_run", p.epochs_run},
+                      {"validation_loss", p.validation_loss},
+                      {"seconds", p.seconds}});
+  }
   settings = {{"hidden", o.hidden},
               {"learning_rates", o.learning_rates},
               {"batch_sizes", o.batch_sizes},
@@ -29,7 +49,8 @@ std::unique_ptr<Detector> TrainMlp(const DetectorDataset& train, const DetectorT
               {"learning_rate", r.learning_rate},
               {"batch_size", r.batch_size},
               {"validation_loss", r.validation_loss},
-              {"training_seconds", r.wall_seconds}};
+              {"training_seconds", r.wall_seconds},
+              {"search", search}};
   return std::move(r.detector);
 }
 

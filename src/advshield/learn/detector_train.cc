@@ -127,6 +127,10 @@ DetectorTrainResult TrainMlpDetector(const DetectorDataset& train, const Detecto
   for (double lr : options.learning_rates) {
     for (int batch_option : options.batch_sizes) {
       const int64_t batch = std::min<int64_t>(batch_option, n);
+      const auto setting_start = std::chrono::steady_clock::now();
+      DetectorSearchPoint point;
+      point.learning_rate = lr;
+      point.batch_size = static_cast<int>(batch);
       torch::manual_seed(StreamSeed(options.seed, g));
       Mlp net(d, options.hidden, 2, Activation::kRelu);
       torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(lr));
@@ -151,11 +155,14 @@ DetectorTrainResult TrainMlpDetector(const DetectorDataset& train, const Detecto
           loss.backward();
           adam.step();
         }
+        point.epochs_run = epoch;
         if (epoch < options.min_epochs) continue;
         const double loss = ValidationLoss(net, x_val, y_val, options.balanced);
         if (loss < setting_best) {
           setting_best = loss;
           since_best = 0;
+          point.best_epoch = epoch;
+          point.validation_loss = loss;
           if (loss < result.validation_loss) {
             result.validation_loss = loss;
             result.learning_rate = lr;
@@ -167,6 +174,9 @@ DetectorTrainResult TrainMlpDetector(const DetectorDataset& train, const Detecto
           break;
         }
       }
+      point.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - setting_start).count();
+      result.search.push_back(point);
+      if (options.on_setting) options.on_setting(point);
       ++g;
     }
   }

@@ -4,12 +4,23 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
 #include "advshield/shield/detector.h"
 
 namespace advshield::learn {
+
+/// Outcome of one (learning rate, batch size) setting of the search.
+struct DetectorSearchPoint {
+  double learning_rate = 0.0;
+  int batch_size = 0;
+  int best_epoch = 0;            ///< Epoch (in [min_epochs, max_epochs]) with the lowest validation loss.
+  int epochs_run = 0;            ///< Epochs trained before the early stop (or max_epochs).
+  double validation_loss = 0.0;  ///< Balanced cross-entropy at best_epoch.
+  double seconds = 0.0;          ///< Wall time of this setting.
+};
 
 struct DetectorTrainOptions {
   std::vector<int> hidden = {128, 128, 128};           ///< Hidden widths (ReLU).
@@ -21,6 +32,7 @@ struct DetectorTrainOptions {
   double validation_fraction = 0.2;                    ///< Of the training rows (stratified).
   bool balanced = true;                                ///< Class weights n / (2 n_k).
   uint64_t seed = 0;
+  std::function<void(const DetectorSearchPoint&)> on_setting;  ///< Called after each setting (progress).
 };
 
 struct DetectorTrainResult {
@@ -30,6 +42,7 @@ struct DetectorTrainResult {
   int epochs = 0;
   double validation_loss = 0.0;  ///< Balanced cross-entropy of the chosen setting.
   double wall_seconds = 0.0;
+  std::vector<DetectorSearchPoint> search;  ///< Every setting, in grid order (lr-major).
 };
 
 /// Trains on `train` with one intra-op thread; the same seed gives the same detector.

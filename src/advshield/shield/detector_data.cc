@@ -85,6 +85,13 @@ DetectorDataset BuildDetectorDataset(const Env& env, const Policy& victim, const
                nominal.snapshots.size(), nominal_rows);
   }
   const int64_t n_eval = static_cast<int64_t>(set.evals.size());
+  if (static_cast<int64_t>(set.unsafe_eval.size()) != set.UnsafeCount() ||
+      static_cast<int64_t>(set.unsafe_offsets.size()) != set.UnsafeCount() + 1 ||
+      set.unsafe_offsets.back() != set.unsafe_obs.rows()) {
+    ThrowInput("the attack set has {} unsafe evaluations but {} recorded unsafe rollouts; rerun the attack with its "
+               "unsafe rollouts recorded (record_unsafe)",
+               set.UnsafeCount(), set.unsafe_eval.size());
+  }
 
   // Safe pool: the nominal trajectory (optionally), then every state of every safe
   // evaluation's rollout (steps + 1 rows each), in evaluation order.
