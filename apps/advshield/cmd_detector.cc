@@ -116,49 +116,32 @@ int RunTrain(const DetectorTrainFlags& f) {
     if (f.max_depth < 0) ThrowInput("--max-depth {} must be >= 0 (0 = unlimited)", f.max_depth);
   }
   const DetectorDataset data = LoadDetectorDataset(f.data);
-  const Stopwatch clock;
-  const auto [train, test] = SplitDataset(data, f.test_fraction, f.seed);
-  for (const DetectorDataset* d : {&train, &test}) {
-    if (d->UnsafeCount() == 0 || d->UnsafeCount() == d->Size()) {
-      ThrowInput("'{}' has {}; a detector needs safe and unsafe rows in both the training and the held-out part",
-                 f.data, Counts(data));
-    }
-  }
-  nlohmann::json settings;
-  std::unique_ptr<Detector> det;
+  DetectorFitOptions o;
+  o.kind = f.kind;
+  o.test_fraction = f.test_fraction;
+  o.seed = f.seed;
+  o.threads = f.threads;
+  o.forest.n_trees = f.trees;
+  o.forest.max_depth = f.max_depth;
+  o.forest.class_weight = forest::ParseClassWeight(f.class_weight);
+  o.forest.threads = f.threads;
   if (f.kind == "mlp") {
-    det = MlpDetectorTrainerSlot()(train, f, settings);
-  } else {
-    forest::ForestOptions o;
-    o.n_trees = f.trees;
-    o.max_depth = f.max_depth;
-    o.class_weight = forest::ParseClassWeight(f.class_weight);
-    o.threads = f.threads;
-    det = FitForestDetector(train, o, f.seed);
-    settings = {{"trees", f.trees}, {"max_depth", f.max_depth}, {"class_weight", f.class_weight}};
+    o.train_mlp = [&f](const DetectorDataset& train, uint64_t seed, std::string& settings_json) {
+      DetectorTrainFlags g = f;
+      g.seed = seed;
+      nlohmann::json settings;
+      auto det = MlpDetectorTrainerSlot()(train, g, settings);
+      settings_json = settings.dump();
+      return det;
+    };
   }
-  const DetectorMetrics held_out = EvaluateDetector(*det, test, 0.0, f.threads);
-  const Vec train_margins = det->Margins(train.obs, f.threads);
-  const double wall = clock.WallSeconds();
-  nlohmann::json j;
-  j["kind"] = f.kind;
-  j["data"] = f.data;
-  j["seed"] = f.seed;
-  j["test_fraction"] = f.test_fraction;
-  j["rows"] = data.Size();
-  j["train_rows"] = train.Size();
-  j["train_unsafe"] = train.UnsafeCount();
-  j["test_rows"] = test.Size();
-  j["test_unsafe"] = test.UnsafeCount();
-  j["settings"] = settings;
-  j["held_out"] = nlohmann::json::parse(DetectorMetricsJson(held_out));
-  // The C sweep's range (method.md "C sweep"): min and max margin over the training rows.
-  j["train_margin_range"] = {train_margins.minCoeff(), train_margins.maxCoeff()};
-  j["wall_seconds"] = wall;
-  det->training_json = j.dump();
+  DetectorMetrics held_out;
+  const auto det = FitDetector(data, o, f.data, &held_out);
+  const nlohmann::json j = nlohmann::json::parse(det->training_json);
+  const nlohmann::json& settings = j["settings"];
   SaveDetector(*det, f.out);
-  fmt::print("{}\ntrained on {} of {} from {} in {:.1f} s\n", det->Describe(), Counts(train), Counts(data), f.data,
-             wall);
+  fmt::print("{}\ntrained on {} of {} rows from {} in {:.1f} s\n", det->Describe(), j["train_size"].get<int64_t>(),
+             data.Size(), f.data, j["wall_seconds"].get<double>());
   if (f.kind == "mlp") {
     fmt::print("chosen: lr {} batch {} epochs {} (validation loss {:.5f})\n", settings["learning_rate"].get<double>(),
                settings["batch_size"].get<int>(), settings["epochs"].get<int>(),

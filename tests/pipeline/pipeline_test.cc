@@ -20,7 +20,8 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 const std::string kSource = ADVSHIELD_SOURCE_DIR;
-const std::string kQuick = kSource + "/configs/pendulum-ddpg-quick.yaml";
+const std::string kQuick = kSource + "/configs/pendulum-weak-lqr-quick.yaml";
+const std::string kRobust = kSource + "/configs/pendulum-ddpg-quick.yaml";
 
 std::string ErrorOf(const std::string& yaml) {
   try {
@@ -45,9 +46,10 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
 }
 
 TEST(RunConfig, EffectiveConfigRoundTripsAndResolvesPathsAgainstTheFile) {
-  const RunConfig c = LoadRunConfig(kQuick);
+  const RunConfig c = LoadRunConfig(kRobust);
   EXPECT_EQ(c.victim, fs::weakly_canonical(kSource + "/zoo/pendulum-ddpg/pendulum-ddpg.policy").string());
   EXPECT_TRUE(c.eps_from_initial_set);
+  EXPECT_TRUE(c.safe_start_only);
   EXPECT_EQ(c.bo.stride, 20);
   const std::string yaml = RunConfigYaml(c);
   const RunConfig back = ParseRunConfig(yaml, "/nonexistent", "effective");
@@ -92,7 +94,8 @@ TEST(Pipeline, QuickPendulumRunSkipsOnRerunAndAKilledRunResumesToTheSameNumbers)
                         "c_sweep", "stages"}) {
     EXPECT_TRUE(m.contains(k)) << k;
   }
-  EXPECT_EQ(m["system"]["eps"], "*");
+  EXPECT_EQ(m["system"]["eps"], 0.08);
+  EXPECT_GT(m["attacks"]["bo"]["count"].get<int64_t>(), 0) << "the weak controller has adversarial states";
   EXPECT_EQ(m["attacks"]["random"]["total"], 2000);
   EXPECT_EQ(m["attacks"]["bo"]["total"], 10 * 20);  // 200 / stride 20 states x 20 calls
   EXPECT_EQ(m["c_sweep"].size(), 4u);
@@ -114,6 +117,20 @@ TEST(Pipeline, QuickPendulumRunSkipsOnRerunAndAKilledRunResumesToTheSameNumbers)
   EXPECT_EQ(Comparable(killed), Comparable(full));
   EXPECT_EQ(ReadFile(killed + "/evaluation.json"), ReadFile(full + "/evaluation.json"));
   fs::remove_all(root);
+}
+
+TEST(Pipeline, ARobustVictimEndsWithAReportInsteadOfAnError) {
+  const fs::path dir = fs::temp_directory_path() / "advshield_pipeline_robust";
+  fs::remove_all(dir);
+  ASSERT_EQ(Cli("run " + kRobust + " --out " + dir.string() + " --quiet --threads 2"), 0);
+  const json m = json::parse(ReadFile((dir / "metrics.json").string()));
+  EXPECT_EQ(m["attacks"]["bo"]["count"], 0);
+  EXPECT_FALSE(m.contains("detector"));
+  EXPECT_FALSE(m.contains("defense"));
+  ASSERT_EQ(m["notes"].size(), 1u);
+  EXPECT_NE(m["notes"][0].get<std::string>().find("no unsafe state"), std::string::npos);
+  EXPECT_NE(ReadFile((dir / "report.md").string()).find("no unsafe state"), std::string::npos);
+  fs::remove_all(dir);
 }
 
 TEST(Pipeline, MismatchedVictimFileIsReportedWithItsName) {

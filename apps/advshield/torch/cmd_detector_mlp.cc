@@ -28,29 +28,7 @@ std::unique_ptr<Detector> TrainMlp(const DetectorDataset& train, const DetectorT
     };
   }
   learn::DetectorTrainResult r = learn::TrainMlpDetector(train, o);
-  nlohmann::json search = nlohmann::json::array();
-  for (const auto& p : r.search) {
-    search.push_back({{"learning_rate", p.learning_rate},
-                      {"batch_size", p.batch_size},
-                      {"best_epoch", p.best_epoch},
-                      {"epochs_run", p.epochs_run},
-                      {"validation_loss", p.validation_loss},
-                      {"seconds", p.seconds}});
-  }
-  settings = {{"hidden", o.hidden},
-              {"learning_rates", o.learning_rates},
-              {"batch_sizes", o.batch_sizes},
-              {"epochs", r.epochs},
-              {"min_epochs", o.min_epochs},
-              {"max_epochs", o.max_epochs},
-              {"patience", o.patience},
-              {"validation_fraction", o.validation_fraction},
-              {"balanced", o.balanced},
-              {"learning_rate", r.learning_rate},
-              {"batch_size", r.batch_size},
-              {"validation_loss", r.validation_loss},
-              {"training_seconds", r.wall_seconds},
-              {"search", search}};
+  settings = nlohmann::json::parse(learn::DetectorTrainSettingsJson(o, r));
   return std::move(r.detector);
 }
 

@@ -6,6 +6,8 @@
 // kSplit). Nothing else draws random numbers, so one seed gives one set of weights.
 #include "advshield/learn/detector_train.h"
 
+#include <nlohmann/json.hpp>
+
 #include <torch/torch.h>
 
 #include <chrono>
@@ -188,6 +190,33 @@ DetectorTrainResult TrainMlpDetector(const DetectorDataset& train, const Detecto
   result.detector->obs_names = train.obs_names;
   result.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
+}
+
+std::string DetectorTrainSettingsJson(const DetectorTrainOptions& o, const DetectorTrainResult& r) {
+  nlohmann::json search = nlohmann::json::array();
+  for (const auto& p : r.search) {
+    search.push_back({{"learning_rate", p.learning_rate},
+                      {"batch_size", p.batch_size},
+                      {"best_epoch", p.best_epoch},
+                      {"epochs_run", p.epochs_run},
+                      {"validation_loss", p.validation_loss},
+                      {"seconds", p.seconds}});
+  }
+  const nlohmann::json j = {{"hidden", o.hidden},
+                            {"learning_rates", o.learning_rates},
+                            {"batch_sizes", o.batch_sizes},
+                            {"epochs", r.epochs},
+                            {"min_epochs", o.min_epochs},
+                            {"max_epochs", o.max_epochs},
+                            {"patience", o.patience},
+                            {"validation_fraction", o.validation_fraction},
+                            {"balanced", o.balanced},
+                            {"learning_rate", r.learning_rate},
+                            {"batch_size", r.batch_size},
+                            {"validation_loss", r.validation_loss},
+                            {"training_seconds", r.wall_seconds},
+                            {"search", search}};
+  return j.dump();
 }
 
 }  // namespace advshield::learn

@@ -45,6 +45,9 @@ struct DetectorTrainResult {
   std::vector<DetectorSearchPoint> search;  ///< Every setting, in grid order (lr-major).
 };
 
+/// The searched and chosen settings of a training run as a JSON object (training_json "settings").
+std::string DetectorTrainSettingsJson(const DetectorTrainOptions& options, const DetectorTrainResult& result);
+
 /// Trains on `train` with one intra-op thread; the same seed gives the same detector.
 DetectorTrainResult TrainMlpDetector(const DetectorDataset& train, const DetectorTrainOptions& options);
 

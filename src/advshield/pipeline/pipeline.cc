@@ -407,17 +407,23 @@ class Pipeline {
   }
 
   std::vector<std::string> RunDetector() {
-    const Stopwatch w;
     const DetectorDataset data = LoadDetectorDataset(Path("detector_data.h5"));
     if (data.env != env_->Spec().name || data.obs.cols() != env_->Spec().ObsDim()) {
       ThrowInput("'{}' holds observations of env '{}' (dim {}) but this run is on '{}' (dim {})", Path("detector_data.h5"),
                  data.env, data.obs.cols(), env_->Spec().name, env_->Spec().ObsDim());
     }
-    auto [train, test] = SplitDataset(data, cfg_.detector.test_fraction, StreamSeed(cfg_.seed, kDetectorStream));
     const auto& D = cfg_.detector;
-    std::unique_ptr<Detector> det;
-    json chosen = json::object();
-    if (D.kind == "mlp") {
+    DetectorFitOptions fit;
+    fit.kind = D.kind;
+    fit.test_fraction = D.test_fraction;
+    fit.threshold = D.threshold;
+    fit.seed = StreamSeed(cfg_.seed, kDetectorStream);
+    fit.threads = cfg_.threads;
+    fit.forest.n_trees = D.trees;
+    fit.forest.max_depth = D.max_depth;
+    fit.forest.class_weight = forest::ClassWeight::kBalanced;
+    fit.forest.threads = cfg_.threads;
+    fit.train_mlp = [&](const DetectorDataset& train, uint64_t seed, std::string& settings_json) {
       learn::DetectorTrainOptions o;
       o.hidden.assign(D.hidden.begin(), D.hidden.end());
       o.learning_rates = D.learning_rates;
@@ -425,30 +431,13 @@ class Pipeline {
       o.min_epochs = D.min_epochs;
       o.max_epochs = D.max_epochs;
       o.patience = D.patience;
-      o.seed = StreamSeed(cfg_.seed, kDetectorStream + 1000);
+      o.seed = seed;
       learn::DetectorTrainResult r = learn::TrainMlpDetector(train, o);
-      chosen = {{"learning_rate", r.learning_rate}, {"batch_size", r.batch_size}, {"epochs", r.epochs},
-                {"validation_loss", r.validation_loss}};
-      det = std::move(r.detector);
-    } else {
-      forest::ForestOptions fo;
-      fo.n_trees = D.trees;
-      fo.max_depth = D.max_depth;
-      fo.class_weight = forest::ClassWeight::kBalanced;
-      fo.threads = cfg_.threads;
-      det = FitForestDetector(train, fo, StreamSeed(cfg_.seed, kDetectorStream + 1000));
-    }
-    const DetectorMetrics m = EvaluateDetector(*det, test, D.threshold, cfg_.threads);
-    const Vec margins = det->Margins(train.obs, cfg_.threads);
-    json t = {{"kind", D.kind},
-              {"train_size", train.Size()},
-              {"train_unsafe", train.UnsafeCount()},
-              {"test", json::parse(DetectorMetricsJson(m))},
-              {"threshold", D.threshold},
-              {"margin_range", {margins.minCoeff(), margins.maxCoeff()}},
-              {"chosen", chosen},
-              {"wall_seconds", w.WallSeconds()}};
-    det->training_json = t.dump();
+      settings_json = learn::DetectorTrainSettingsJson(o, r);
+      return std::move(r.detector);
+    };
+    DetectorMetrics m;
+    std::unique_ptr<Detector> det = FitDetector(data, fit, Path("detector_data.h5"), &m);
     SaveDetector(*det, Path("detector.det"));
     detector_ = std::move(det);
     shield_.reset();

@@ -145,21 +145,24 @@ void AttackSection(const JsonView& m, std::string& out) {
     out += kAbsentSection + "\n";
     return;
   }
-  out += "| attack | unsafe rate (count) [95% CI] | env steps | wall time | CPU time | attacked states |\n"
-         "|---|---|---|---|---|---|\n";
+  out += "| attack | unsafe rate (count) [95% CI] | unsafe at start | starts rejected | env steps | wall time | CPU time | "
+         "attacked states |\n"
+         "|---|---|---|---|---|---|---|---|\n";
   const std::pair<const char*, const char*> kinds[] = {
       {"random", "random, on the victim"}, {"bo", "BO, on the victim"}, {"bo_shielded", "BO, on the shielded policy"}};
   for (const auto& [key, label] : kinds) {
     const auto a = attacks->Object(key);
     if (!a) {
-      out += fmt::format("| {} | {} | | | | |\n", label, kMissingCell);
+      out += fmt::format("| {} | {} | | | | | | |\n", label, kMissingCell);
       continue;
     }
-    out += fmt::format("| {} | {} | {} | {} | {} | {} |\n", label, FormatRateCell(a->AsRate()),
+    out += fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} |\n", label, FormatRateCell(a->AsRate()),
+                       Cell(a->Integer("unsafe_at_start")), Cell(a->Integer("start_unsafe_rejected")),
                        Cell(a->Integer("env_steps")), DurationCell(a->Number("wall_seconds")),
                        DurationCell(a->Number("cpu_seconds")), Cell(a->Integer("attacked_states")));
   }
-  out += "\n";
+  out += "\n*unsafe at start*: unsafe evaluations whose perturbed state already violates the spec; *starts "
+         "rejected*: perturbations refused because of that (`attack.safe_start_only`, docs/pipeline.md).\n\n";
 }
 
 void DetectorSection(const JsonView& m, const TableRow& row, std::string& out) {
@@ -380,6 +383,13 @@ std::string RenderReportMarkdown(const nlohmann::json& metrics, const std::strin
                      source, kMissingCell);
   if (figures.attempted && !figures.absent_reason.empty()) {
     out += "> Figures are absent: " + figures.absent_reason + ".\n\n";
+  }
+  if (metrics.contains("notes") && metrics["notes"].is_array() && !metrics["notes"].empty()) {
+    out += "## Notes\n\n";
+    for (const auto& note : metrics["notes"]) {
+      if (note.is_string()) out += "- " + note.get<std::string>() + "\n";
+    }
+    out += "\n";
   }
   ConfigurationSection(m, row, out);
   out += "## Table 1 row\n\n" + MarkdownTable(std::span<const TableRow>(&row, 1)) + "\n";

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -106,6 +107,28 @@ std::unique_ptr<Detector> FitForestDetector(const DetectorDataset& train, const 
 DetectorMetrics EvaluateDetector(const Detector& detector, const DetectorDataset& data, double c, int threads = 1);
 /// JSON object of the metrics (counts, rates with "ci95", auc, threshold).
 std::string DetectorMetricsJson(const DetectorMetrics& m);
+
+/// How FitDetector trains a detector from a dataset.
+struct DetectorFitOptions {
+  std::string kind = "mlp";     ///< "mlp" (needs train_mlp) or "forest".
+  double test_fraction = 0.2;   ///< Held out (stratified) for the reported metrics.
+  double threshold = 0.0;       ///< C of the held-out metrics (the shield's C).
+  uint64_t seed = 0;            ///< Split stream; the trainers get StreamSeed(seed, 1).
+  int threads = 1;
+  forest::ForestOptions forest; ///< Forest settings (kind "forest").
+  /// MLP trainer (learn::TrainMlpDetector and its settings JSON, libtorch): trains on `train`
+  /// with `seed` and returns the detector; `settings_json` receives a JSON object.
+  std::function<std::unique_ptr<Detector>(const DetectorDataset& train, uint64_t seed, std::string& settings_json)>
+      train_mlp;
+};
+
+/// Splits `data`, trains, measures the held-out part at C and records everything in the
+/// detector's training_json (docs/run-directory.md "detector": kind, train_size,
+/// train_unsafe, test_size, test (DetectorMetricsJson), threshold, margin_range = min and max
+/// margin over the training rows (the C sweep's range), settings, wall_seconds). Throws
+/// InputError when a part lacks either class, naming `data_name`.
+std::unique_ptr<Detector> FitDetector(const DetectorDataset& data, const DetectorFitOptions& options,
+                                      const std::string& data_name, DetectorMetrics* test_metrics = nullptr);
 
 /// Writes a detector file atomically (docs/detector.md).
 void SaveDetector(const Detector& detector, const std::string& path);
