@@ -66,10 +66,11 @@ json Without(json j, const std::vector<std::string>& keys) {
 json Comparable(const std::string& dir) {
   json m = json::parse(ReadFile(dir + "/metrics.json"));
   m.erase("stages");
-  m["run"].erase("wall_seconds");
-  m["run"].erase("started");
+  for (const char* k : {"wall_seconds", "started", "config_hash"}) m["run"].erase(k);  // hash: threads differ
   for (auto& [name, a] : m["attacks"].items()) a = Without(a, {"wall_seconds", "cpu_seconds"});
   m["detector"].erase("wall_seconds");
+  m["detector"]["settings"].erase("training_seconds");
+  for (auto& p : m["detector"]["settings"]["search"]) p.erase("seconds");
   m["aux"] = Without(m["aux"], {"wall_seconds", "resumed_from_steps"});
   return m;
 }

@@ -167,7 +167,9 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
       Check(hyper.IsMap(), a.Where(), "'hyper' must be a mapping of hyper-parameters (docs/learning.md)");
       A.hyper_yaml = YamlOfNode(hyper);
     }
-    learn::ParseHyperParams(A.algo, A.hyper_yaml, a.Where() + ": hyper");  // validates
+    // Validated and canonical (every key of the algorithm), so that the stage key and the
+    // effective config do not depend on how the user wrote the mapping.
+    A.hyper_yaml = learn::HyperParamsYaml(A.algo, learn::ParseHyperParams(A.algo, A.hyper_yaml, a.Where() + ": hyper"));
     A.reward.w_det = a.Double("w_det", 1.0);
     A.reward.w_safe = a.Double("w_safe", 1.0);
     A.reward.w_task = a.Double("w_task", 0.0);
@@ -259,8 +261,7 @@ std::string RunConfigYaml(const RunConfig& c) {
   const auto& A = c.aux;
   e << YAML::Key << "aux" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "algo" << YAML::Value << A.algo << YAML::Key << "steps" << YAML::Value << A.steps;
-  e << YAML::Key << "hyper" << YAML::Value
-    << ParseYaml(learn::HyperParamsYaml(A.algo, learn::ParseHyperParams(A.algo, A.hyper_yaml, "aux.hyper")), "aux.hyper");
+  e << YAML::Key << "hyper" << YAML::Value << ParseYaml(A.hyper_yaml, "aux.hyper");
   e << YAML::Key << "w_det" << YAML::Value << A.reward.w_det << YAML::Key << "w_safe" << YAML::Value << A.reward.w_safe;
   e << YAML::Key << "w_task" << YAML::Value << A.reward.w_task << YAML::Key << "l_clip" << YAML::Value << A.reward.l_clip;
   e << YAML::Key << "end_at_unsafe" << YAML::Value << A.reward.end_at_unsafe;

@@ -437,7 +437,7 @@ class Pipeline {
       return std::move(r.detector);
     };
     DetectorMetrics m;
-    std::unique_ptr<Detector> det = FitDetector(data, fit, Path("detector_data.h5"), &m);
+    std::unique_ptr<Detector> det = FitDetector(data, fit, "detector_data.h5", &m);
     SaveDetector(*det, Path("detector.det"));
     detector_ = std::move(det);
     shield_.reset();

@@ -123,8 +123,9 @@ TableRow TableRowFromMetrics(const nlohmann::json& metrics, const std::string& s
   row.env = system->String("env").value_or("");
   row.victim = system->String("victim").value_or("");
   row.run_name = m.String("run.name").value_or("");
-  row.benchmark = BenchmarkName(row.env, row.victim);
-  if (row.benchmark.empty()) row.benchmark = row.run_name.empty() ? kMissingCell : row.run_name;
+  // The run's own name (the config's `name`) when it has one, else env + victim file stem.
+  row.benchmark = row.run_name.empty() ? BenchmarkName(row.env, row.victim) : row.run_name;
+  if (row.benchmark.empty()) row.benchmark = kMissingCell;
   row.obs_dim = system->Integer("obs_dim");
   row.state_dim = system->Integer("state_dim");
   row.horizon = system->Integer("horizon");
