@@ -55,6 +55,7 @@ TEST(ReportCli, MissingGnuplotIsReportedNotFatal) {
 TEST(ReportCli, CompareTwoRuns) {
   auto m2 = PendulumMetrics();
   m2["system"]["victim"] = "zoo/pendulum-ppo/pendulum-ppo.policy";
+  m2["run"]["name"] = "pendulum-ppo";
   m2.erase("detector");
   const std::string a = WriteRunDir(Dir("cmp_a"), PendulumMetrics());
   const std::string b = WriteRunDir(Dir("cmp_b"), m2);

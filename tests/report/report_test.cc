@@ -244,7 +244,7 @@ TEST(ReportMarkdown, SectionsOfTheFixture) {
   EXPECT_NE(md.find("| held-out accuracy | 97.30% (3892/4000) [96.75%, 97.78%] |"), std::string::npos);
   EXPECT_NE(md.find("| true-positive rate (unsafe flagged) | 95.79% (1820/1900) [94.79%, 96.65%] |"),
             std::string::npos);
-  EXPECT_NE(md.find("| BO, on the victim | 8.05% (644/8000) [7.46%, 8.67%] | 1600000 | 3 min 30 s | 6 min 55 s | 200 |"),
+  EXPECT_NE(md.find("| BO, on the victim | 8.05% (644/8000) [7.46%, 8.67%] | — | — | 1600000 | 3 min 30 s | 6 min 55 s | 200 |"),
             std::string::npos);
   EXPECT_NE(md.find("| original | -152.3 | 40.12 | 97.20% (972/1000) [95.98%, 98.13%] |"), std::string::npos);
   EXPECT_NE(md.find("1 - U_shielded / U_original = 1 - 34 / 644"), std::string::npos);
@@ -332,6 +332,7 @@ TEST(ReportFiles, ReadMetricsErrors) {
 TEST(ReportFiles, CompareTwoRunsGivesTwoRows) {
   auto m2 = PendulumMetrics();
   m2["system"]["victim"] = "zoo/pendulum-ppo/pendulum-ppo.policy";
+  m2["run"]["name"] = "pendulum-ppo";
   m2["attacks"]["bo"] = RateJson(1748, 8000);
   m2.erase("features");
   const std::string a = WriteRunDir(TempDir("cmp_a"), PendulumMetrics());
