@@ -43,6 +43,7 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   EXPECT_NE(ErrorOf("victim: lqr\n").find("'env' is required"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "bo: [1, 2\n").find("YAML syntax error"), std::string::npos);
   EXPECT_EQ(ErrorOf(base), "");
+  EXPECT_EQ(ErrorOf(base + "aux: {policy: lqr}\n"), "");
 }
 
 TEST(RunConfig, EffectiveConfigRoundTripsAndResolvesPathsAgainstTheFile) {

@@ -157,6 +157,8 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
   {
     StrictMap a = m.Map("aux");
     auto& A = c.aux;
+    A.policy = a.String("policy", "");
+    if (!A.policy.empty()) A.policy = Resolve(A.policy, dir);
     A.algo = a.String("algo", A.algo);
     const auto& algos = learn::Algorithms();
     Check(std::find(algos.begin(), algos.end(), A.algo) != algos.end(), a.Where(), "'algo' must be ppo, a2c, ddpg, td3 or sac");
@@ -260,6 +262,7 @@ std::string RunConfigYaml(const RunConfig& c) {
   e << YAML::Key << "threshold" << YAML::Value << D.threshold << YAML::EndMap;
   const auto& A = c.aux;
   e << YAML::Key << "aux" << YAML::Value << YAML::BeginMap;
+  e << YAML::Key << "policy" << YAML::Value << A.policy;
   e << YAML::Key << "algo" << YAML::Value << A.algo << YAML::Key << "steps" << YAML::Value << A.steps;
   e << YAML::Key << "hyper" << YAML::Value << ParseYaml(A.hyper_yaml, "aux.hyper");
   e << YAML::Key << "w_det" << YAML::Value << A.reward.w_det << YAML::Key << "w_safe" << YAML::Value << A.reward.w_safe;

@@ -69,6 +69,9 @@ struct RunConfig {
     double threshold = 0.0;               ///< C of the shield.
   } detector;
   struct Aux {
+    /// A given fallback controller instead of training one (builtin such as "lqr", or a policy
+    /// file); empty = train by RL on M' (the paper).
+    std::string policy;
     std::string algo = "ddpg";            ///< ppo | ddpg (any trainer algorithm is accepted).
     int64_t steps = 30000;
     std::string hyper_yaml;               ///< Hyper-parameter overrides (YAML mapping text).

@@ -96,8 +96,7 @@ class Pipeline {
     CheckPolicyFits(*victim_, es, cfg_.victim);
     const Names filter = cfg_.filter.empty() ? es.default_filter : cfg_.filter;
     box_ = cfg_.eps_from_initial_set ? MakeBoxFromInitialSet(es, filter) : MakeBox(es, filter, cfg_.eps);
-    const std::string victim_file = cfg_.victim.substr(cfg_.victim.find('*') == std::string::npos ? 0 : cfg_.victim.find('*') + 1);
-    victim_hash_ = fs::exists(victim_file) ? HashFileHex(victim_file) : cfg_.victim;
+    victim_hash_ = PolicyHash(cfg_.victim);
 
     const std::string config_yaml = RunConfigYaml(cfg_);
     WriteFileAtomic(Path("config.yaml"), config_yaml);
@@ -158,10 +157,18 @@ class Pipeline {
   }
   json AuxSettingsJson() const {
     const auto& a = cfg_.aux;
+    if (!a.policy.empty()) return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}};
     return {{"algo", a.algo}, {"steps", a.steps}, {"hyper", a.hyper_yaml}, {"w_det", a.reward.w_det},
             {"w_safe", a.reward.w_safe}, {"w_task", a.reward.w_task}, {"l_clip", a.reward.l_clip},
             {"end_at_unsafe", a.reward.end_at_unsafe}, {"attack_start_fraction", a.reward.attack_start_fraction},
             {"horizon", a.reward.horizon}, {"threshold", a.reward.threshold}};
+  }
+
+  /// Content hash of a policy argument's file ("F*P" names P), or the argument itself.
+  static std::string PolicyHash(const std::string& arg) {
+    const auto star = arg.find('*');
+    const std::string file = arg.substr(star == std::string::npos ? 0 : star + 1);
+    return fs::exists(file) ? HashFileHex(file) : arg;
   }
 
   std::string Path(const std::string& file) const { return (fs::path(dir_) / file).string(); }
@@ -252,6 +259,10 @@ class Pipeline {
     return detector_;
   }
   std::shared_ptr<const Policy> Aux() const {
+    if (!aux_ && !cfg_.aux.policy.empty()) {
+      aux_ = ResolvePolicy(cfg_.aux.policy, *env_);
+      CheckPolicyFits(*aux_, env_->Spec(), cfg_.aux.policy);
+    }
     if (!aux_) aux_ = LoadMlpPolicy(Path("aux.policy"), *env_);
     return aux_;
   }
@@ -447,6 +458,14 @@ class Pipeline {
   }
 
   std::vector<std::string> RunAux() {
+    if (!cfg_.aux.policy.empty()) {  // a given fallback controller: nothing to train
+      aux_.reset();
+      shield_.reset();
+      const json j = {{"policy", cfg_.aux.policy}, {"description", Aux()->Describe()}, {"trained", false}};
+      WriteFileAtomic(Path("aux.json"), j.dump(2) + "\n");
+      Say(fmt::format("aux policy: the given controller {}", Aux()->Describe()));
+      return {"aux.json"};
+    }
     const auto starts = std::make_shared<const RowMat>(AuxStartStates(Set("attack_bo")));
     const auto aux_env = MakeAuxTrainingEnv(*env_, GetDetector(), spec_, starts, cfg_.aux.reward);
     const learn::HyperParams hp = learn::ParseHyperParams(cfg_.aux.algo, cfg_.aux.hyper_yaml, "aux.hyper");
