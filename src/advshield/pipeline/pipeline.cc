@@ -312,6 +312,13 @@ class Pipeline {
       });
     } else if (stage == "features") {
       if (!cfg_.features.enabled) return;
+      if (Set("attack_bo").UnsafeCount() == 0) {
+        const std::string note = "the BO attack found no unsafe state, so there is nothing for the forest to rank and "
+                                 "the feature stage (importance, re-attacks on the top dims) does not apply";
+        notes_.push_back(note);
+        Say(note);
+        return;
+      }
       Stage(stage, [&] { return RunFeatures(); });
     } else if (stage == "detector_data" || stage == "detector" || stage == "aux" || stage == "attack_bo_shielded" ||
                stage == "evaluate") {
