@@ -1,5 +1,5 @@
 #!/bin/bash
-# Trains and evaluates the classic-control victims of zoo/ (see zoo/README.md).
+# Trains and evaluates the victims of zoo/ (see zoo/README.md).
 # usage: zoo/train.sh [NAME...]   (default: all, in the order below); run from the repo root.
 # Checkpoints and logs go to runs/zoo/; the policy, curve and evaluation to zoo/NAME/.
 set -euo pipefail
@@ -8,8 +8,11 @@ declare -A STEPS=(
   [pendulum-ppo]=200000 [pendulum-ddpg]=30000
   [car-platoon-4-ppo]=300000 [car-platoon-4-ddpg]=250000
   [car-platoon-8-ppo]=1000000 [car-platoon-8-ddpg]=160000
-  [helicopter-ppo]=300000 [helicopter-ddpg]=50000)
-ORDER="pendulum-ppo pendulum-ddpg car-platoon-4-ppo car-platoon-4-ddpg car-platoon-8-ppo car-platoon-8-ddpg helicopter-ppo helicopter-ddpg"
+  [helicopter-ppo]=300000 [helicopter-ddpg]=50000
+  [hopper-ppo]=1000000)
+# Baseline controller evaluated after the victim (envs without an LQR use the zero controller).
+declare -A BASELINE=([hopper]=zero)
+ORDER="pendulum-ppo pendulum-ddpg car-platoon-4-ppo car-platoon-4-ddpg car-platoon-8-ppo car-platoon-8-ddpg helicopter-ppo helicopter-ddpg hopper-ppo"
 mkdir -p runs/zoo
 for name in ${@:-$ORDER}; do
   algo=${name##*-}
@@ -21,7 +24,7 @@ for name in ${@:-$ORDER}; do
   $BIN train --env "$env" --algo "$algo" --steps "${STEPS[$name]}" --seed 0 --config "$dir/config.yaml" \
     --out "runs/zoo/$name.policy" --curve "$dir/curve.csv" $resume | tee "runs/zoo/$name.log" | tail -1
   cp "runs/zoo/$name.policy" "$dir/$name.policy"
-  for p in "$dir/$name.policy" lqr; do
+  for p in "$dir/$name.policy" "${BASELINE[$env]:-lqr}"; do
     $BIN rollout --env "$env" --policy "$p" --episodes 1000 --seed 1 --threads 1 --quiet | tail -2
   done > "$dir/eval.txt"
   cat "$dir/eval.txt"
