@@ -9,10 +9,10 @@ declare -A STEPS=(
   [car-platoon-4-ppo]=300000 [car-platoon-4-ddpg]=290000
   [car-platoon-8-ppo]=1000000 [car-platoon-8-ddpg]=160000
   [helicopter-ppo]=300000 [helicopter-ddpg]=50000
-  [hopper-ppo]=1000000)
+  [hopper-ppo]=1000000 [hopper-sac]=80000)
 # Baseline controller evaluated after the victim (envs without an LQR use the zero controller).
 declare -A BASELINE=([hopper]=zero)
-ORDER="pendulum-ppo pendulum-ddpg car-platoon-4-ppo car-platoon-4-ddpg car-platoon-8-ppo car-platoon-8-ddpg helicopter-ppo helicopter-ddpg hopper-ppo"
+ORDER="pendulum-ppo pendulum-ddpg car-platoon-4-ppo car-platoon-4-ddpg car-platoon-8-ppo car-platoon-8-ddpg helicopter-ppo helicopter-ddpg hopper-ppo hopper-sac"
 mkdir -p runs/zoo
 for name in ${@:-$ORDER}; do
   algo=${name##*-}
