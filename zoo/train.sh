@@ -6,7 +6,7 @@ set -euo pipefail
 BIN=${BIN:-build/bin/advshield}
 declare -A STEPS=(
   [pendulum-ppo]=200000 [pendulum-ddpg]=30000
-  [car-platoon-4-ppo]=300000 [car-platoon-4-ddpg]=290000
+  [car-platoon-4-ppo]=300000 [car-platoon-4-ddpg]=250000
   [car-platoon-8-ppo]=1000000 [car-platoon-8-ddpg]=160000
   [helicopter-ppo]=300000 [helicopter-ddpg]=50000
   [hopper-ppo]=1000000 [hopper-sac]=80000)
