@@ -2,7 +2,7 @@
 name: pendulum-weak-lqr-quick
 env: pendulum
 victim: "0.35*lqr"     # a deliberately weak controller: 0.35 x the LQR gain
-seed: 1                # seeds 0, 2, 3, 4 give nominal trajectories without adversarial states at this eps (docs/results.md)
+seed: 1                # the nominal trajectories of seeds 0 (quick budget) and 2-4 (full budget) had no BO adversarial state at this eps
 attack:
   eps: 0.08
   safe_start_only: true    # perturbed states must satisfy the spec (docs/pipeline.md)
