@@ -21,10 +21,13 @@ if(ADVSHIELD_WERROR)
   add_compile_options(-Werror)
 endif()
 if(ADVSHIELD_NATIVE)
-  # AVX2/FMA is what the hot loops need. AVX-512 is left out: GCC 12's own AVX-512 intrinsic
-  # headers trip -Wuninitialized when Eigen inlines them (GCC PR 105593), and the wider units
-  # gain little at our matrix sizes.
-  add_compile_options(-march=native -mno-avx512f)
+  # With AVX-512 the GP's kernel and the MLP forward pass are about 25% faster (docs/benchmarks.md).
+  # GCC 12's own AVX-512 intrinsic headers raise false -Wmaybe-uninitialized warnings when
+  # Eigen inlines them (GCC PR 105593), so that one warning is off for GCC < 13.
+  add_compile_options(-march=native)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
 endif()
 if(ADVSHIELD_SANITIZE)
   if(ADVSHIELD_WITH_TORCH)

@@ -67,7 +67,13 @@ void BM_MaximizeEi(benchmark::State& state) {
   gp.Fit({gp.DefaultTheta()});
   AcquisitionOptions a;
   Rng rng(2);
-  for (auto _ : state) benchmark::DoNotOptimize(MaximizeEi(gp, y.minCoeff(), a, rng));
+  double exact = 0.0;
+  for (auto _ : state) {
+    const Proposal p = MaximizeEi(gp, y.minCoeff(), a, rng);
+    exact += p.exact_candidates;
+    benchmark::DoNotOptimize(p);
+  }
+  state.counters["exact_sigma_share"] = exact / (static_cast<double>(a.n_candidates) * state.iterations());
   state.counters["candidates/s"] = benchmark::Counter(static_cast<double>(a.n_candidates) * state.iterations(),
                                                       benchmark::Counter::kIsRate);
 }

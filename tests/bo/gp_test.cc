@@ -4,7 +4,10 @@
 
 #include <Eigen/LU>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <vector>
 
 #include "advshield/bo/acquisition.h"
 #include "advshield/core/rng.h"
@@ -170,6 +173,66 @@ TEST(GpPredict, MatchesScikitOptimizeConventions) {
   }
 }
 
+TEST(GpPredict, ScreenedBlockGivesTheExactMeanAnUpperBoundOfSigmaAndExactRows) {
+  Rng rng(21);
+  const int d = 4, n = 30, b = 300;
+  Mat u(d, n);
+  Vec y(n);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < d; ++j) u(j, i) = rng.Uniform();
+    y[i] = std::sin(4 * u(0, i)) + u(1, i) * u(2, i) - u(3, i);
+  }
+  Gp gp;
+  gp.SetData(u, y);
+  gp.Fit({gp.DefaultTheta()});
+  Mat c(b, d);
+  for (int r = 0; r < b; ++r) {
+    for (int j = 0; j < d; ++j) c(r, j) = rng.Uniform();
+  }
+  c.row(7) = u.col(3).transpose();  // a training point: its bound is tight, sigma near 0
+  Vec mu(b), sd(b), mu2(b), upper(b);
+  gp.PredictBlock(c, mu, sd);
+  gp.PredictMeanBlock(c, mu2, upper);
+  int loose = 0;
+  for (int r = 0; r < b; ++r) {
+    EXPECT_EQ(mu2[r], mu[r]) << r;
+    EXPECT_GE(upper[r], sd[r] * (1 - 1e-12)) << r;
+    loose += upper[r] > 1.01 * sd[r];
+    // The bound is the sd given the most correlated training point alone.
+    double best = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < n; ++i) {
+      const double k = gp.KernelValue(std::span<const double>(c.row(r).transpose().eval().data(), d),
+                                      std::span<const double>(u.col(i).data(), d));
+      const double var = gp.amplitude() - k * k / (gp.amplitude() + gp.noise() + GpOptions{}.alpha);
+      best = std::min(best, std::sqrt(std::max(var, 0.0)) * gp.y_std());
+    }
+    EXPECT_NEAR(upper[r], best, 1e-9 * std::max(1.0, best)) << r;
+  }
+  EXPECT_GT(loose, b / 2);  // the exact sigma is usually well below the one-point bound
+  EXPECT_LT(upper[7], 0.05 * gp.y_std());  // at a training point only the noise remains
+  // Exact sigma for a subset (sparse gather and, above half the block, the dense product);
+  // the other entries are left alone.
+  for (const int m : {3, 200}) {
+    std::vector<int> rows;
+    for (int r = 0; r < m; ++r) rows.push_back((r * 37) % b);
+    std::sort(rows.begin(), rows.end());
+    rows.erase(std::unique(rows.begin(), rows.end()), rows.end());
+    Vec s = Vec::Constant(b, -1.0);
+    gp.PredictMeanBlock(c, mu2, upper);
+    gp.ExactSigmaRows(rows, s);
+    size_t k = 0;
+    for (int r = 0; r < b; ++r) {
+      if (k < rows.size() && rows[k] == r) {
+        // sigma = sqrt(c - k^T K^-1 k) amplifies the products' rounding (other blocking).
+        EXPECT_NEAR(s[r], sd[r], 1e-9 * std::max(1.0, sd[r])) << m << " " << r;
+        ++k;
+      } else {
+        EXPECT_EQ(s[r], -1.0) << m << " " << r;
+      }
+    }
+  }
+}
+
 TEST(GpPredict, InterpolatesNoiseFreeData) {
   Rng rng(11);
   const int d = 2, n = 15;
@@ -307,6 +370,42 @@ TEST(MaximizeEi, RefinementNeverLosesToTheBestCandidate) {
     best = std::max(best, ExpectedImprovementAt(gp, S(x), y.minCoeff(), a.xi));
   }
   EXPECT_NEAR(sampled.ei.front(), best, 1e-12 * std::max(1.0, best));
+}
+
+TEST(MaximizeEi, ScreeningKeepsTheArgmaxOfABruteForceScan) {
+  // Six dimensions and 39 points, where the EI bound screens out most candidates.
+  Rng data_rng(5);
+  const int d = 6, n = 39;
+  Mat u(d, n);
+  Vec y(n);
+  for (int i = 0; i < n; ++i) {
+    double v = 0.0;
+    for (int j = 0; j < d; ++j) {
+      u(j, i) = data_rng.Uniform();
+      v += std::pow(u(j, i) - 0.1 * j, 2);
+    }
+    y[i] = v;
+  }
+  Gp gp;
+  gp.SetData(u, y);
+  gp.Fit({gp.DefaultTheta()});
+  AcquisitionOptions a;
+  a.n_restarts = 0;
+  Rng r1(8), r2(8);
+  const Proposal sampled = MaximizeEi(gp, y.minCoeff(), a, r1);
+  EXPECT_LT(sampled.exact_candidates, a.n_candidates / 2);
+  double best = -1.0;
+  Vec best_x, x(d);
+  for (int c = 0; c < a.n_candidates; ++c) {
+    for (int j = 0; j < d; ++j) x[j] = r2.Uniform();
+    const double ei = ExpectedImprovementAt(gp, S(x), y.minCoeff(), a.xi);
+    if (ei > best) {
+      best = ei;
+      best_x = x;
+    }
+  }
+  EXPECT_NEAR(sampled.ei.front(), best, 1e-9 * std::max(1.0, best));  // blocked vs one-point prediction
+  EXPECT_LT((sampled.points.front() - best_x).cwiseAbs().maxCoeff(), 1e-15);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 
 #include "../cli/cli_test_util.h"
 #include "advshield/core/error.h"
+#include "advshield/core/rng.h"
 #include "advshield/envs/registry.h"
 #include "advshield/learn/gae.h"
 #include "advshield/learn/replay_buffer.h"
@@ -186,6 +187,67 @@ TEST(Train, SameSeedSameCurveForEveryAlgorithm) {
     EXPECT_EQ(p->Data().algorithm, algo);
     EXPECT_EQ(p->Data().training_steps, a.back().steps);
   }
+  fs::remove_all(dir);
+}
+
+TEST(Train, BehaviourCloningReproducesTheLqrAndWarmStartsPpo) {
+  const fs::path dir = TempDir("bc");
+  const auto env = MakeEnv("pendulum");
+  const auto lqr = env->MakeBuiltinPolicy("lqr");
+  const EnvSpec& spec = env->Spec();
+  const double half = 0.5 * (spec.action_bounds.high[0] - spec.action_bounds.low[0]);
+  TrainOptions opt;
+  opt.algo = "bc";
+  opt.steps = 20000;
+  opt.seed = 1;
+  opt.out = (dir / "clone.policy").string();
+  opt.teacher = lqr.get();
+  const HyperParams hp = ParseHyperParams("bc", "hidden: [32, 32]\nn_epochs: 20\n", "bc test");
+  const TrainResult r = Train(*env, hp, opt);
+  EXPECT_EQ(r.steps, 20000);
+  EXPECT_LT(r.validation_mse, 1e-3);
+  const auto clone = LoadMlpPolicy(opt.out, *env);
+  EXPECT_EQ(clone->Data().algorithm, "bc");
+  // Same actions as the LQR (within 5% of the action range) on states from the initial set.
+  ActContext ctx;
+  std::vector<double> obs(static_cast<size_t>(spec.ObsDim()));
+  double worst = 0.0;
+  for (int i = 0; i < 100; ++i) {
+    auto e = env->Clone();
+    e->Reset(StreamSeed(99, static_cast<uint64_t>(i)));
+    e->Observe(obs);
+    double a = 0.0, b = 0.0;
+    lqr->Act(obs, std::span<double>(&a, 1), ctx);
+    clone->Act(obs, std::span<double>(&b, 1), ctx);
+    worst = std::max(worst, std::abs(a - b) / half);
+  }
+  EXPECT_LT(worst, 0.05);
+
+  // PPO started from the clone: with a vanishing learning rate its policy is the clone's.
+  TrainOptions ppo;
+  ppo.algo = "ppo";
+  ppo.steps = 64;
+  ppo.seed = 2;
+  ppo.out = (dir / "ppo.policy").string();
+  const MlpPolicyData init = clone->Data();
+  ppo.init_policy = &init;
+  const HyperParams php = ParseHyperParams("ppo", "n_steps: 64\nbatch_size: 32\nhidden: [32, 32]\nlearning_rate: 1e-12\n", "ppo");
+  Train(*env, php, ppo);
+  const auto warm = LoadMlpPolicy(ppo.out, *env);
+  for (size_t k = 0; k < init.weights.size(); ++k) {
+    EXPECT_LT((warm->Data().weights[k] - init.weights[k]).cwiseAbs().maxCoeff(), 1e-6) << k;
+  }
+  // Misfits are input errors naming the fix.
+  const HyperParams wide = ParseHyperParams("ppo", "n_steps: 64\nbatch_size: 32\nhidden: [64, 64]\n", "ppo");
+  try {
+    Train(*env, wide, ppo);
+    ADD_FAILURE() << "a layer-size mismatch must be rejected";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("hidden"), std::string::npos) << e.what();
+  }
+  TrainOptions no_teacher = opt;
+  no_teacher.teacher = nullptr;
+  EXPECT_THROW(Train(*env, hp, no_teacher), InputError);
   fs::remove_all(dir);
 }
 

@@ -1,10 +1,12 @@
-// advshield train: trains an MLP policy with PPO, A2C, DDPG, TD3 or SAC (docs/learning.md).
+// advshield train: trains an MLP policy with PPO, A2C, DDPG, TD3 or SAC, or clones a
+// controller (bc) (docs/learning.md).
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iostream>
+#include <memory>
 
 #include "advshield/core/error.h"
 #include "advshield/learn/train.h"
@@ -24,6 +26,8 @@ struct TrainFlags {
   std::string checkpoint;
   std::string curve;
   bool resume = false;
+  std::string teacher;
+  std::string init;
   bool quiet = false;
   int abort_after = 0;
 };
@@ -47,6 +51,20 @@ int RunTrain(const TrainFlags& f) {
   opt.curve = f.curve;
   opt.resume = f.resume;
   opt.abort_after_checkpoints = f.abort_after;
+  std::unique_ptr<Policy> teacher;
+  if (!f.teacher.empty()) {
+    if (f.algo != "bc") ThrowInput("--teacher is for --algo bc (behaviour cloning), not --algo {}", f.algo);
+    teacher = ResolvePolicy(f.teacher, *env);
+    opt.teacher = teacher.get();
+  } else if (f.algo == "bc") {
+    ThrowInput("--algo bc clones a controller: give it with --teacher (e.g. --teacher lqr or a policy file)");
+  }
+  MlpPolicyData init;
+  if (!f.init.empty()) {
+    if (f.algo != "ppo" && f.algo != "a2c") ThrowInput("--init (warm start) is for --algo ppo or a2c, not {}", f.algo);
+    init = LoadMlpPolicy(f.init, *env)->Data();
+    opt.init_policy = &init;
+  }
   {
     std::ofstream cfg(f.out + ".hp.yaml");
     cfg << "# effective hyper-parameters of: advshield train --env " << env->Spec().name << " --algo " << f.algo
@@ -68,6 +86,13 @@ int RunTrain(const TrainFlags& f) {
     };
   }
   const learn::TrainResult r = learn::Train(*env, hp, opt);
+  if (f.algo == "bc") {
+    fmt::print("cloned {} on {}: {} steps of data in {} episodes, {} gradient steps, best validation MSE {:.3g} "
+               "(normalised action units); {:.1f} s; wrote {}\n",
+               teacher->Describe(), env->Spec().name, r.steps, r.episodes, r.gradient_steps, r.validation_mse,
+               r.wall_seconds, f.out);
+    return 0;
+  }
   const double secs = std::max(r.wall_seconds, 1e-9);
   fmt::print("trained {} on {}: {} steps, {} episodes, {} gradient steps; this run {:.1f} s, {:.0f} env steps/s, "
              "{:.0f} grad steps/s; wrote {}\n",
@@ -77,12 +102,16 @@ int RunTrain(const TrainFlags& f) {
   return 0;
 }
 
-RegisterCommand reg("train", "Train an MLP policy (ppo, a2c, ddpg, td3, sac) and write a .policy file",
+RegisterCommand reg("train", "Train an MLP policy (ppo, a2c, ddpg, td3, sac, bc) and write a .policy file",
                     [](CLI::App& app) -> std::function<int()> {
   auto f = std::make_shared<TrainFlags>();
   AddEnvFlags(app, f->env, /*with_spec=*/false);
-  app.add_option("--algo", f->algo, "ppo | a2c | ddpg | td3 | sac")->capture_default_str();
-  app.add_option("--steps", f->steps, "Total env steps (including resumed ones)")->capture_default_str();
+  app.add_option("--algo", f->algo, "ppo | a2c | ddpg | td3 | sac | bc (behaviour cloning of --teacher)")
+      ->capture_default_str();
+  app.add_option("--steps", f->steps, "Total env steps (including resumed ones; bc: steps of teacher data)")
+      ->capture_default_str();
+  app.add_option("--teacher", f->teacher, "bc: the controller to clone (a builtin such as lqr, or a policy file)");
+  app.add_option("--init", f->init, "ppo/a2c: start the actor from this .policy file (e.g. a bc clone)");
   app.add_option("--seed", f->seed, "Seed of network initialisation, resets and noise")->capture_default_str();
   app.add_option("--out", f->out, "Output policy file (FILE.policy); also writes FILE.policy.ckpt, .curve.csv, .hp.yaml")
       ->required();

@@ -109,15 +109,40 @@ Proposal MaximizeEi(Gp& gp, double y_best, const AcquisitionOptions& o, Rng& rng
   const int block = std::min(o.block, o.n_candidates);
   Mat c(block, d);
   Vec mu(block), sigma(block);
+  Vec imp_buf(block), bound_buf(block);
+  std::vector<int> survivors;
+  int exact_candidates = 0;
+  survivors.reserve(static_cast<size_t>(block));
   for (int start = 0; start < o.n_candidates; start += block) {
     const int rows = std::min(block, o.n_candidates - start);
     for (int b = 0; b < rows; ++b) {
       for (int j = 0; j < d; ++j) c(b, j) = rng.Uniform();
     }
-    gp.PredictBlock(c.topRows(rows), mu, sigma);
+    // Screening: EI grows with sigma, so an upper bound of sigma gives one of EI, and with the
+    // Mills-ratio bound Phi(-t) >= t phi(t) / (1 + t^2) (t >= 0),
+    //   EI(I, sigma) <= max(I, 0) + sigma phi(z) / (1 + z^2),  z = I / sigma,
+    // which needs one vectorised exp instead of erfc. A candidate whose bound cannot beat the
+    // list's worst entry at the block start is skipped without its exact sigma and EI; the list
+    // that results is the one exact EI everywhere gives (the slack covers rounding).
+    gp.PredictMeanBlock(c.topRows(rows), mu, sigma);
+    {
+      auto m = mu.head(rows).array();
+      auto s = sigma.head(rows).array();
+      auto imp = imp_buf.head(rows).array();
+      auto bound = bound_buf.head(rows).array();
+      imp = (y_best - o.xi) - m;
+      bound = (imp / s).square();  // z^2; +inf or NaN where sigma is 0
+      bound = imp.max(0.0) + kInvSqrt2Pi * s * (-0.5 * bound).exp() / (1.0 + bound);
+    }
+    const double worst_at_start = static_cast<int>(top_ei.size()) == keep ? top_ei.back() : -1.0;
+    survivors.clear();
     for (int b = 0; b < rows; ++b) {
+      if (!(bound_buf[b] * (1.0 + 1e-9) <= worst_at_start)) survivors.push_back(b);  // NaN survives
+    }
+    gp.ExactSigmaRows(survivors, sigma);
+    exact_candidates += static_cast<int>(survivors.size());
+    for (const int b : survivors) {
       const double worst = static_cast<int>(top_ei.size()) == keep ? top_ei.back() : -1.0;
-      // EI <= max(I, 0) + sigma phi(0): skip exactly the candidates that cannot enter the list.
       const double imp = y_best - o.xi - mu[b];
       if (std::max(imp, 0.0) + kInvSqrt2Pi * sigma[b] <= worst) continue;
       const double ei = ExpectedImprovement(mu[b], sigma[b], y_best, o.xi);
@@ -139,6 +164,7 @@ Proposal MaximizeEi(Gp& gp, double y_best, const AcquisitionOptions& o, Rng& rng
   }
 
   Proposal out;
+  out.exact_candidates = exact_candidates;
   const int found = static_cast<int>(top_ei.size());
   if (o.n_restarts == 0) {
     for (int i = 0; i < found; ++i) {

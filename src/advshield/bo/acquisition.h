@@ -35,6 +35,7 @@ struct Proposal {
   std::vector<Vec> points;   ///< Refined points in [0,1]^d, sorted by decreasing EI (>= 1 entry).
   std::vector<double> ei;    ///< EI of each point (original y units).
   int ei_evaluations = 0;    ///< Gradient evaluations spent in the refinements.
+  int exact_candidates = 0;  ///< Candidates that needed their exact sigma (the rest were screened out).
 };
 
 /// Maximises EI: draws n_candidates uniform points in [0,1]^d from `rng` (d draws per point),

@@ -342,6 +342,7 @@ bool Gp::ComputePosterior() {
     jitter = std::max(jitter * 10.0, 1e-10 * amp_);
   }
   ADVSHIELD_CHECK(llt_.info() == Eigen::Success, "GP kernel matrix is not positive definite after jitter");
+  jitter_ = jitter;
   alpha_ = llt_.solve(y_);
   linv_ = Mat::Identity(n_, n_);
   llt_.matrixL().solveInPlace(linv_);
@@ -387,12 +388,20 @@ void Gp::Predict(std::span<const double> u, double* mu, double* sigma, double* d
 }
 
 void Gp::PredictBlock(const Eigen::Ref<const Mat>& c, Eigen::Ref<Vec> mu, Eigen::Ref<Vec> sigma) {
+  PredictMeanBlock(c, mu, sigma);
+  ExactSigma(b_rows_, nullptr, sigma);
+}
+
+void Gp::PredictMeanBlock(const Eigen::Ref<const Mat>& c, Eigen::Ref<Vec> mu, Eigen::Ref<Vec> sigma_upper) {
   const Eigen::Index rows = c.rows();
-  ADVSHIELD_CHECK(c.cols() == d_ && mu.size() >= rows && sigma.size() >= rows);
+  ADVSHIELD_CHECK(c.cols() == d_ && mu.size() >= rows && sigma_upper.size() >= rows);
   if (b_k_.rows() < rows) {
     b_k_.resize(rows, n_);
     b_tmp_.resize(rows, n_);
+    b_sel_.resize(rows, n_);
+    b_quad_.resize(rows);
   }
+  b_rows_ = rows;
   auto k = b_k_.topRows(rows);
   auto tmp = b_tmp_.topRows(rows);
   // Squared scaled distances, one training point per column (contiguous over candidates).
@@ -404,9 +413,42 @@ void Gp::PredictBlock(const Eigen::Ref<const Mat>& c, Eigen::Ref<Vec> mu, Eigen:
   ProfileInPlace(options_.kernel, amp_, k.array(), tmp.array());
   mu.head(rows).noalias() = k * alpha_;
   mu.head(rows).array() = y_mean_ + y_std_ * mu.head(rows).array();
+  // Given training point i alone: var = c - k_i^2 / (c + jitter); the largest k_i^2 is tightest.
+  const double inv_diag = 1.0 / (amp_ + jitter_);
+  sigma_upper.head(rows).array() =
+      y_std_ * (amp_ - k.array().square().rowwise().maxCoeff() * inv_diag).max(0.0).sqrt();
+}
+
+void Gp::ExactSigmaRows(std::span<const int> rows, Eigen::Ref<Vec> sigma) {
+  ExactSigma(static_cast<Eigen::Index>(rows.size()), rows.data(), sigma);
+}
+
+void Gp::ExactSigma(Eigen::Index m, const int* rows, Eigen::Ref<Vec> sigma) {
+  ADVSHIELD_CHECK(sigma.size() >= b_rows_ && m <= b_rows_);
   // k^T K^-1 k = |L^-1 k|^2: one triangular product (half the flops of k K^-1).
-  tmp.noalias() = k * linv_.transpose().triangularView<Eigen::Upper>();
-  sigma.head(rows).array() = y_std_ * (amp_ - tmp.rowwise().squaredNorm().array()).max(0.0).sqrt();
+  if (m == 0) return;
+  // Above half the block, the whole block's product is cheaper than gathering the rows.
+  const bool dense = rows == nullptr || 2 * m > b_rows_;
+  const Eigen::Index p = dense ? b_rows_ : m;
+  auto tmp = b_tmp_.topRows(p);
+  if (dense) {
+    tmp.noalias() = b_k_.topRows(p) * linv_.transpose().triangularView<Eigen::Upper>();
+  } else {
+    // Gather column by column: the rows of these column-major buffers are far apart in memory.
+    auto sel = b_sel_.topRows(m);
+    for (int i = 0; i < n_; ++i) {
+      const double* from = b_k_.col(i).data();
+      double* to = sel.col(i).data();
+      for (Eigen::Index r = 0; r < m; ++r) to[r] = from[rows[r]];
+    }
+    tmp.noalias() = sel * linv_.transpose().triangularView<Eigen::Upper>();
+  }
+  auto quad = b_quad_.head(p);
+  quad = tmp.array().square().rowwise().sum();
+  for (Eigen::Index r = 0; r < m; ++r) {
+    const Eigen::Index row = rows == nullptr ? r : rows[r];
+    sigma[row] = y_std_ * std::sqrt(std::max(amp_ - quad[dense ? row : r], 0.0));
+  }
 }
 
 }  // namespace advshield::bo

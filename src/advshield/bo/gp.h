@@ -109,8 +109,19 @@ class Gp {
   /// Allocation-free once the internal buffers have grown to B rows.
   void PredictBlock(const Eigen::Ref<const Mat>& c, Eigen::Ref<Vec> mu, Eigen::Ref<Vec> sigma);
 
+  /// First half of a screened block prediction at the rows of c (B x d): the exact mean mu and
+  /// an upper bound of sigma, the posterior sd given only the most correlated training point
+  /// (conditioning on more data never raises the variance). Costs O(B n d); the exact sigma of
+  /// the rows that matter then comes from ExactSigmaRows at O(n^2) per row.
+  void PredictMeanBlock(const Eigen::Ref<const Mat>& c, Eigen::Ref<Vec> mu, Eigen::Ref<Vec> sigma_upper);
+  /// Exact sigma (original y units) into sigma[r] for each of the `rows` (indices into the block
+  /// of the last PredictMeanBlock, ascending); the other entries of sigma are left alone.
+  void ExactSigmaRows(std::span<const int> rows, Eigen::Ref<Vec> sigma);
+
  private:
   void Unpack(const Vec& theta);
+  // Exact sigma of m rows of the last block (rows == nullptr: the first m rows).
+  void ExactSigma(Eigen::Index m, const int* rows, Eigen::Ref<Vec> sigma);
   bool ComputePosterior();
 
   GpOptions options_;
@@ -132,6 +143,7 @@ class Gp {
   Eigen::LLT<Mat> llt_;
   Vec alpha_;        // K^-1 y (standardised)
   Mat linv_;         // L^-1 (lower triangular), K = L L^T
+  double jitter_ = 0.0;  // diagonal added to K (noise + alpha, raised if K was not positive definite)
 
   // Work buffers of the likelihood.
   Vec w_r2_, w_m_, w_h_, w_g_, w_alpha_, w_gl_, w_dinv_;
@@ -140,7 +152,9 @@ class Gp {
   // Work buffers of the predictions.
   Vec p_k_, p_q_, p_tmp_;
   Mat p_dk_;         // n x d
-  Mat b_k_, b_tmp_;  // B x n
+  Mat b_k_, b_tmp_, b_sel_;  // B x n
+  Vec b_quad_;               // B: k^T K^-1 k
+  Eigen::Index b_rows_ = 0;  // rows of the last PredictMeanBlock
 };
 
 }  // namespace advshield::bo

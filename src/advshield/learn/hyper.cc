@@ -13,7 +13,7 @@
 namespace advshield::learn {
 
 const std::vector<std::string>& Algorithms() {
-  static const std::vector<std::string> a = {"ppo", "a2c", "ddpg", "td3", "sac"};
+  static const std::vector<std::string> a = {"ppo", "a2c", "ddpg", "td3", "sac", "bc"};
   return a;
 }
 
@@ -21,7 +21,7 @@ namespace {
 
 void CheckAlgo(const std::string& algo) {
   const auto& a = Algorithms();
-  if (std::find(a.begin(), a.end(), algo) == a.end()) ThrowInput("unknown algorithm '{}'; use one of: ppo, a2c, ddpg, td3, sac", algo);
+  if (std::find(a.begin(), a.end(), algo) == a.end()) ThrowInput("unknown algorithm '{}'; use one of: ppo, a2c, ddpg, td3, sac, bc", algo);
 }
 
 bool OnPolicy(const std::string& algo) { return algo == "ppo" || algo == "a2c"; }
@@ -103,10 +103,15 @@ std::vector<Field> FieldsFor(const std::string& algo) {
                  hp.activation = v;
                },
                [](const HyperParams& hp) { return hp.activation; }});
-  f.push_back(Real("gamma", &HyperParams::gamma, 0.0, 1.0));
   f.push_back(Real("learning_rate", &HyperParams::learning_rate, 1e-12, 10.0));
   f.push_back(Int("batch_size", &HyperParams::batch_size, 1));
   f.push_back(Bool("normalize_obs", &HyperParams::normalize_obs));
+  if (algo == "bc") {
+    f.push_back(Int("n_epochs", &HyperParams::n_epochs, 1));
+    f.push_back(Real("action_noise", &HyperParams::action_noise, 0.0, 10.0));
+    return f;
+  }
+  f.push_back(Real("gamma", &HyperParams::gamma, 0.0, 1.0));
   f.push_back(Real("optimizer_eps", &HyperParams::optimizer_eps, 0.0, 1.0));
   f.push_back(Int64("log_interval", &HyperParams::log_interval, 0));
   f.push_back(Int64("checkpoint_interval", &HyperParams::checkpoint_interval, 0));
@@ -182,6 +187,11 @@ HyperParams DefaultHyperParams(const std::string& algo) {
     hp.optimizer_eps = 1e-5;
   } else if (algo == "ppo") {
     hp.optimizer_eps = 1e-5;
+  } else if (algo == "bc") {
+    hp.learning_rate = 1e-3;
+    hp.batch_size = 256;
+    hp.n_epochs = 30;
+    hp.action_noise = 0.1;
   } else {
     hp.batch_size = 256;
     hp.activation = "relu";

@@ -21,6 +21,7 @@
 #include "advshield/core/error.h"
 #include "advshield/core/rng.h"
 #include "advshield/learn/gae.h"
+#include "advshield/learn/imitation.h"
 #include "advshield/learn/nets.h"
 #include "advshield/learn/replay_buffer.h"
 
@@ -162,6 +163,12 @@ class Runner {
     return s / static_cast<double>(recent_.size());
   }
   const RunningMeanStd& ObsStats() const { return obs_rms_; }
+  /// Starting observation statistics (warm start), weighted as `count` observations.
+  void SetObsStats(const Vec& mean, const Vec& var, double count) {
+    obs_rms_.mean = mean;
+    obs_rms_.var = var;
+    obs_rms_.count = count;
+  }
   const Vec& ActionMid() const { return mid_; }
   const Vec& ActionHalf() const { return half_; }
 
@@ -277,7 +284,36 @@ class Algorithm {
   virtual void Load(torch::serialize::InputArchive& a) = 0;
   /// Fills the network fields and output squash of the deployable policy.
   virtual void Export(MlpPolicyData& d) const = 0;
+  /// Starts the actor from `d` (TrainOptions::init_policy); InputError if it does not fit.
+  virtual void InitActor(const MlpPolicyData& d) = 0;
 };
+
+/// Copies the layers of `d` into `net`; InputError naming the mismatch unless every layer's
+/// shape and activation agree.
+void ImportMlp(const MlpPolicyData& d, MlpImpl& net) {
+  const auto& layers = net.Layers();
+  if (d.weights.size() != layers.size()) {
+    ThrowInput("the initial policy has {} layers but the network has {}; give the same 'hidden' widths", d.weights.size(),
+               layers.size());
+  }
+  torch::NoGradGuard ng;
+  using RowMatF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  for (size_t k = 0; k < layers.size(); ++k) {
+    const auto& w = layers[k]->weight;
+    if (d.weights[k].rows() != w.size(0) || d.weights[k].cols() != w.size(1)) {
+      ThrowInput("layer {} of the initial policy is {} x {} but the network's is {} x {}; give the same 'hidden' widths", k,
+                 d.weights[k].rows(), d.weights[k].cols(), w.size(0), w.size(1));
+    }
+    const Activation want = k + 1 < layers.size() ? net.HiddenActivation() : Activation::kIdentity;
+    if (d.activations[k] != want) {
+      ThrowInput("layer {} of the initial policy uses {} but the network uses {}; give the same 'activation'", k,
+                 ActivationName(d.activations[k]), ActivationName(want));
+    }
+    const RowMatF rw = d.weights[k];
+    w.copy_(torch::from_blob(const_cast<float*>(rw.data()), {rw.rows(), rw.cols()}, torch::kFloat32));
+    layers[k]->bias.copy_(torch::from_blob(const_cast<float*>(d.biases[k].data()), {d.biases[k].size()}, torch::kFloat32));
+  }
+}
 
 // ---- PPO and A2C ------------------------------------------------------------------------
 
@@ -409,6 +445,14 @@ class OnPolicy final : public Algorithm {
     ExportMlp(*actor_, d);
     d.squash = OutputSquash::kClip;
   }
+  void InitActor(const MlpPolicyData& d) override {
+    if (d.squash != OutputSquash::kClip) {
+      ThrowInput("the initial policy's output squash is '{}', but PPO and A2C policies clip; start from a ppo, a2c or bc policy",
+                 OutputSquashName(d.squash));
+    }
+    ImportMlp(d, *actor_);
+    RefreshFastActor();
+  }
 
  private:
   void RefreshFastActor() {
@@ -534,6 +578,9 @@ class OffPolicy final : public Algorithm {
   void Export(MlpPolicyData& d) const override {
     ExportMlp(*actor_, d, sac_ ? m_ : -1);
     d.squash = OutputSquash::kTanh;
+  }
+  void InitActor(const MlpPolicyData&) override {
+    ThrowInput("a warm start (--init) is implemented for ppo and a2c, not {}", algo_);
   }
 
  private:
@@ -665,10 +712,12 @@ int AlgoIndex(const std::string& algo) {
 TrainResult Train(const Env& env, const HyperParams& hp, const TrainOptions& opt) {
   const auto& algos = Algorithms();
   if (std::find(algos.begin(), algos.end(), opt.algo) == algos.end()) {
-    ThrowInput("unknown algorithm '{}'; use one of: ppo, a2c, ddpg, td3, sac", opt.algo);
+    ThrowInput("unknown algorithm '{}'; use one of: ppo, a2c, ddpg, td3, sac, bc", opt.algo);
   }
   if (opt.out.empty()) ThrowInput("training needs an output file (--out FILE.policy)");
   if (opt.steps < 1) ThrowInput("--steps {} must be at least 1", opt.steps);
+  if (opt.algo == "bc") return CloneTeacher(env, hp, opt);
+  if (opt.teacher != nullptr) ThrowInput("a teacher (--teacher) is only for --algo bc, not {}", opt.algo);
   at::set_num_threads(1);
   if (openblas_set_num_threads != nullptr) openblas_set_num_threads(1);
   torch::manual_seed(opt.seed);
@@ -689,6 +738,20 @@ TrainResult Train(const Env& env, const HyperParams& hp, const TrainOptions& opt
     algo = std::make_unique<OnPolicy>(opt.algo == "ppo", hp, n, m, opt.seed);
   } else {
     algo = std::make_unique<OffPolicy>(opt.algo, hp, n, m, opt.seed);
+  }
+  if (opt.init_policy != nullptr && !opt.resume) {
+    const MlpPolicyData& init = *opt.init_policy;
+    if (init.ObsDim() != n || init.ActionDim() != m) {
+      ThrowInput("the initial policy has {} obs / {} actions but env '{}' has {} / {}", init.ObsDim(), init.ActionDim(),
+                 env.Spec().name, n, m);
+    }
+    if (init.normalize_obs != hp.normalize_obs) {
+      ThrowInput("the initial policy {} its observations but normalize_obs is {}; set normalize_obs: {}",
+                 init.normalize_obs ? "normalises" : "does not normalise", hp.normalize_obs ? "true" : "false",
+                 init.normalize_obs ? "true" : "false");
+    }
+    algo->InitActor(init);
+    if (hp.normalize_obs) runner.SetObsStats(init.obs_mean, init.obs_var, static_cast<double>(std::max<int64_t>(init.training_steps, 1)));
   }
   const int64_t log_every = hp.log_interval > 0 ? hp.log_interval : (on_policy ? hp.n_steps : 1000);
   const int64_t ckpt_every = hp.checkpoint_interval > 0 ? hp.checkpoint_interval : 10 * log_every;

@@ -91,6 +91,12 @@ struct TrainOptions {
   std::string curve;                 ///< Learning-curve CSV; empty = out + ".curve.csv".
   bool resume = false;               ///< Continue from the checkpoint.
   int abort_after_checkpoints = 0;   ///< Test hook: std::_Exit(3) after writing this many checkpoints.
+  /// Warm start (ppo, a2c): the actor starts as this policy instead of random weights. Its
+  /// layer sizes and activations must be those of hp, its squash "clip" (as PPO's) and its
+  /// normalize_obs that of hp; with normalization its statistics are the starting ones.
+  const MlpPolicyData* init_policy = nullptr;
+  /// Algorithm "bc" only: the controller to clone (see imitation.h).
+  const Policy* teacher = nullptr;
   std::function<void(const CurvePoint&)> on_log;  ///< Called for every curve row.
 };
 
@@ -103,6 +109,7 @@ struct TrainResult {
   int64_t gradient_steps = 0;
   int64_t start_gradient_steps = 0;  ///< Gradient steps already done when this process started.
   double wall_seconds = 0.0;         ///< Training time of this process (excludes resumed parts).
+  double validation_mse = 0.0;       ///< bc only: lowest validation error (normalised action units).
 };
 
 /// Trains on copies of `env` (seeded resets) and writes out, checkpoint and curve files.

@@ -161,7 +161,8 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     if (!A.policy.empty()) A.policy = Resolve(A.policy, dir);
     A.algo = a.String("algo", A.algo);
     const auto& algos = learn::Algorithms();
-    Check(std::find(algos.begin(), algos.end(), A.algo) != algos.end(), a.Where(), "'algo' must be ppo, a2c, ddpg, td3 or sac");
+    Check(A.algo != "bc" && std::find(algos.begin(), algos.end(), A.algo) != algos.end(), a.Where(),
+          "'algo' must be ppo, a2c, ddpg, td3 or sac");
     A.steps = a.Int("steps", A.steps);
     Check(A.steps >= 1, a.Where(), "'steps' must be >= 1");
     const YAML::Node hyper = a.Raw("hyper");

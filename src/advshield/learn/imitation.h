@@ -1,0 +1,21 @@
+// Behaviour cloning: an MLP learns a teacher controller's actions (docs/learning.md), e.g. to
+// start PPO from the F16's LQR instead of from random weights.
+#pragma once
+
+#include "advshield/learn/train.h"
+
+namespace advshield::learn {
+
+/// Clones `options.teacher`, which must be set. Data: episodes from seeded resets of `env`
+/// until options.steps env steps, executing the teacher's action plus Gaussian noise of std
+/// hp.action_noise (normalised action units, so the data covers the states just off the
+/// teacher's trajectories) and labelling every state with the teacher's clean action in
+/// normalised units, clipped to [-1, 1]. With hp.normalize_obs the observation statistics
+/// are those of the data. Fit: hp.hidden / hp.activation network, Adam at hp.learning_rate,
+/// hp.n_epochs passes of minibatches of hp.batch_size over 90% of the data, mean squared
+/// error; the epoch with the lowest error on the other 10% is kept. Writes options.out and
+/// a curve CSV (epoch, train_mse, validation_mse); the policy's output squash is "clip", as
+/// PPO's, so that `TrainOptions::init_policy` can start PPO or A2C from it.
+TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptions& options);
+
+}  // namespace advshield::learn
