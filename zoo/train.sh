@@ -9,10 +9,15 @@ declare -A STEPS=(
   [car-platoon-4-ppo]=300000 [car-platoon-4-ddpg]=250000
   [car-platoon-8-ppo]=1000000 [car-platoon-8-ddpg]=160000
   [helicopter-ppo]=300000 [helicopter-ddpg]=50000
-  [hopper-ppo]=1000000 [hopper-sac]=80000)
+  [hopper-ppo]=1000000 [hopper-sac]=80000
+  [f16-gcas-ppo]=600000)
+# Victims that start from a behaviour-cloned teacher (NAME/bc.yaml, 200k steps of teacher data)
+# and train with extra env options.
+declare -A TEACHER=([f16-gcas-ppo]=lqr)
+declare -A ENVOPT=([f16-gcas-ppo]=reward=survive)
 # Baseline controller evaluated after the victim (envs without an LQR use the zero controller).
 declare -A BASELINE=([hopper]=zero)
-ORDER="pendulum-ppo pendulum-ddpg car-platoon-4-ppo car-platoon-4-ddpg car-platoon-8-ppo car-platoon-8-ddpg helicopter-ppo helicopter-ddpg hopper-ppo hopper-sac"
+ORDER="pendulum-ppo pendulum-ddpg car-platoon-4-ppo car-platoon-4-ddpg car-platoon-8-ppo car-platoon-8-ddpg helicopter-ppo helicopter-ddpg hopper-ppo hopper-sac f16-gcas-ppo"
 mkdir -p runs/zoo
 for name in ${@:-$ORDER}; do
   algo=${name##*-}
@@ -20,9 +25,19 @@ for name in ${@:-$ORDER}; do
   dir=zoo/$name
   resume=""
   [ -f runs/zoo/$name.policy.ckpt ] && resume="--resume"
-  echo "== $name: $BIN train --env $env --algo $algo --steps ${STEPS[$name]} --seed 0 $resume"
-  $BIN train --env "$env" --algo "$algo" --steps "${STEPS[$name]}" --seed 0 --config "$dir/config.yaml" \
-    --out "runs/zoo/$name.policy" --curve "$dir/curve.csv" $resume | tee "runs/zoo/$name.log" | tail -1
+  init=()
+  if [ -n "${TEACHER[$name]:-}" ]; then
+    echo "== $name: $BIN train --env $env --algo bc --teacher ${TEACHER[$name]} --steps 200000 --seed 0"
+    $BIN train --env "$env" --algo bc --teacher "${TEACHER[$name]}" --steps 200000 --seed 0 --config "$dir/bc.yaml" \
+      --out "runs/zoo/$name.bc.policy" --curve "$dir/bc-curve.csv" | tail -1
+    init=(--init "runs/zoo/$name.bc.policy")
+  fi
+  envopt=()
+  [ -n "${ENVOPT[$name]:-}" ] && envopt=(--env-opt "${ENVOPT[$name]}")
+  echo "== $name: $BIN train --env $env ${envopt[*]} --algo $algo ${init[*]} --steps ${STEPS[$name]} --seed 0 $resume"
+  $BIN train --env "$env" "${envopt[@]}" --algo "$algo" "${init[@]}" --steps "${STEPS[$name]}" --seed 0 \
+    --config "$dir/config.yaml" --out "runs/zoo/$name.policy" --curve "$dir/curve.csv" $resume \
+    | tee "runs/zoo/$name.log" | tail -1
   cp "runs/zoo/$name.policy" "$dir/$name.policy"
   for p in "$dir/$name.policy" "${BASELINE[$env]:-lqr}"; do
     $BIN rollout --env "$env" --policy "$p" --episodes 1000 --seed 1 --threads 1 --quiet | tail -2

@@ -429,7 +429,9 @@ StepResult F16GcasEnv::Step(std::span<const double> action) {
 
   const bool limits_ok = FlightLimitsHold(x_old.data(), o0.nz, ps_rate0);
   r.terminated = !limits_ok;
-  if (config_.reward == RewardKind::kTrack) {
+  if (config_.reward == RewardKind::kSurvive) {
+    r.reward = limits_ok ? 1.0 : -10.0;
+  } else if (config_.reward == RewardKind::kTrack) {
     if (!limits_ok) {
       r.reward = -10.0;
     } else {

@@ -29,7 +29,7 @@ enum class LowLevel {
   kLqr,     ///< The original LQR inside the ODE right-hand side; the action is ignored.
 };
 /// Per-step reward.
-enum class RewardKind { kTrack, kCg };
+enum class RewardKind { kTrack, kCg, kSurvive };
 
 /// Construction options of the env (see docs/f16.md).
 struct GcasConfig {

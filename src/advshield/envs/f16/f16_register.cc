@@ -24,7 +24,7 @@ const std::map<std::string, std::string> kF16Options = {
     {"float32", "off (default) | on (round the state to float32 after each Euler step, as the authors' gym env)"},
     {"reward",
      "track (default: autopilot-command tracking reward, -10 outside the flight limits) | cg (the authors' "
-     "gym env reward)"},
+     "gym env reward) | survive (1 per step inside the flight limits, -10 outside)"},
 };
 
 // Flight limits of AeroBench FlightLimitsPFA; a value equal to a limit passes (fail iff < min or > max).
@@ -67,13 +67,13 @@ std::unique_ptr<Env> MakeF16Gcas(const EnvOptions& options) {
   const std::string aero = reader.Choice("aero", "morelli", {"morelli", "stevens"});
   const std::string init = reader.Choice("init", "table-a2", {"table-a2", "box2", "nominal"});
   const std::string f32 = reader.Choice("float32", "off", {"off", "on"});
-  const std::string reward = reader.Choice("reward", "track", {"track", "cg"});
+  const std::string reward = reader.Choice("reward", "track", {"track", "cg", "survive"});
   reader.Finish();
   cfg.sim = sim == "rk45" ? SimKind::kRk45 : SimKind::kEuler;
   cfg.llc = llc == "lqr" ? LowLevel::kLqr : LowLevel::kPolicy;
   cfg.aero = aero == "stevens" ? AeroModel::kStevens : AeroModel::kMorelli;
   cfg.float32 = f32 == "on";
-  cfg.reward = reward == "cg" ? RewardKind::kCg : RewardKind::kTrack;
+  cfg.reward = reward == "cg" ? RewardKind::kCg : reward == "survive" ? RewardKind::kSurvive : RewardKind::kTrack;
   if (cfg.float32 && cfg.sim != SimKind::kEuler) {
     ThrowInput("env 'f16-gcas': float32=on only applies to sim=euler (the authors' gym env); drop it or use sim=euler");
   }

@@ -1,0 +1,31 @@
+# F16-ppo row of the paper's Table 1 (docs/results.md): advshield run configs/f16-ppo.yaml
+# Budgets are the paper's: 40,000 random samples, BO 10 + 30 calls on every nominal state
+# (2,000 of them), eps "*" = the half-widths of the paper's Table A.2 initial set (vt, alpha,
+# phi, theta, psi, h, pow: the env's default attack filter).
+name: f16-ppo
+env: f16-gcas
+victim: ../zoo/f16-gcas-ppo/f16-gcas-ppo.policy
+seed: 0
+attack:
+  eps: "*"
+  safe_start_only: true    # perturbed states must satisfy the spec (docs/pipeline.md)
+random:
+  samples: 40000
+bo:
+  stride: 1
+  calls: 40
+  initial: 10
+features:
+  enabled: true
+  fractions: [0.3]         # BO re-attacks on the top 30% of dims by forest MDI
+detector:
+  kind: mlp
+  data: [bo, random]
+aux:
+  # The autopilot's own LQR low-level controller as the fallback: PPO from random weights does
+  # not learn to fly this loop (zoo/README.md), so no RL auxiliary policy is trained here.
+  policy: lqr
+evaluate:
+  episodes: 1000
+  c_sweep: 10
+  c_sweep_episodes: 1000
