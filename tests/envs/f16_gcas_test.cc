@@ -112,6 +112,31 @@ TEST(F16Gcas, HigherAirspeedFailsOnAltitude) {
   EXPECT_LT(euler.min_h, 0.0);
 }
 
+TEST(F16Gcas, SurviveRewardIsOnePerStepInsideTheLimitsAndMinusTenAtTheCrash) {
+  // The 600 ft/s Euler dive above crashes: 1 per step until then, -10 on the violating step.
+  auto env = MakeEnv("f16-gcas", {{"reward", "survive"}});
+  const auto policy = env->MakeBuiltinPolicy("lqr");
+  auto x0 = NominalInitialState();
+  x0[kVt] = 600.0;
+  env->SetState(x0);
+  std::vector<double> obs(8), act(3);
+  ActContext ctx;
+  int ones = 0;
+  StepResult r;
+  for (int k = 0; k < 2000; ++k) {
+    env->Observe(obs);
+    policy->Act(obs, act, ctx);
+    r = env->Step(act);
+    if (r.terminated) break;
+    EXPECT_EQ(r.reward, 1.0) << k;
+    ++ones;
+  }
+  EXPECT_TRUE(r.terminated);
+  EXPECT_EQ(r.reward, -10.0);
+  EXPECT_GT(ones, 300);
+  EXPECT_LT(ones, 1500);
+}
+
 TEST(F16Gcas, ContractDimsNamesAndBuiltinPolicy) {
   auto env = MakeEnv("f16-gcas");
   const EnvSpec& s = env->Spec();
