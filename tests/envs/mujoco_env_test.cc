@@ -14,6 +14,7 @@
 #include "advshield/envs/mujoco/data_path.h"
 #include "advshield/envs/mujoco/mujoco_env.h"
 #include "advshield/envs/registry.h"
+#include "advshield/policy/mlp_policy.h"
 #include "advshield/rollout/rollout.h"
 #include "advshield/spec/spec.h"
 
@@ -550,6 +551,39 @@ TEST(MujocoEnvs, HealthSpecAgreesWithGymnasiumTermination) {
       EXPECT_GT(unhealthy, 0) << "the random policy should fall";
     }
   }
+}
+
+TEST(MujocoEnvs, PaperHealthOptionTerminatesWhereThePaperSpecFails) {
+  // The same actions on two hoppers: with health=paper a step is healthy iff Gymnasium's rule
+  // and the paper's spec both hold, and the healthy reward (1) follows. The actions are those
+  // of zoo's hopper-ppo, whose gait drops the torso below z = 0.8 while Gymnasium's rule holds.
+  auto gym = Make("hopper");
+  auto paper = MakeEnv("hopper", {{"health", "paper"}});
+  EXPECT_EQ(paper->Spec().options.at("health"), "paper");
+  const auto policy = LoadMlpPolicy(std::string(ADVSHIELD_SOURCE_DIR) + "/zoo/hopper-ppo/hopper-ppo.policy", *gym);
+  const EnvSpec& s = gym->Spec();
+  const Spec spec = Spec::Parse(s.default_spec, s.variables);
+  std::vector<double> o(s.ObsDim()), a(3), v(s.NumVars());
+  ActContext ctx;
+  int paper_only = 0;
+  for (uint64_t episode = 0; episode < 5 && paper_only == 0; ++episode) {
+    gym->Reset(episode);
+    paper->Reset(episode);
+    for (int k = 0; k < 1000; ++k) {
+      gym->Observe(o);
+      policy->Act(o, a, ctx);
+      const StepResult rg = gym->Step(a);
+      const StepResult rp = paper->Step(a);
+      gym->Variables(v);
+      const bool both = gym->GymnasiumHealthy() && spec.Holds(v);
+      EXPECT_EQ(rp.terminated, !both) << "step " << k;
+      EXPECT_NEAR(rg.reward - rp.reward, gym->GymnasiumHealthy() && !both ? 1.0 : 0.0, 1e-12) << "step " << k;
+      if (gym->GymnasiumHealthy() && !both) ++paper_only;
+      if (rp.terminated || rg.terminated) break;
+    }
+  }
+  EXPECT_GT(paper_only, 0) << "hopper-ppo should pass below z = 0.8 while Gymnasium still calls it healthy";
+  EXPECT_THROW(MakeEnv("hopper", {{"health", "strict"}}), InputError);
 }
 
 TEST(MujocoEnvs, LoadErrorsCarryMujocosMessage) {

@@ -13,6 +13,7 @@
 
 #include "advshield/core/error.h"
 #include "advshield/core/rng.h"
+#include "advshield/spec/spec.h"
 
 namespace advshield {
 
@@ -317,6 +318,7 @@ MujocoEnv::MujocoEnv(std::shared_ptr<const EnvSpec> spec, std::shared_ptr<const 
   keep_qpos_.resize(m_->nq);
   keep_warm_.resize(m_->nv);
   dq_.resize(m_->nv);
+  health_vars_.assign(static_cast<size_t>(Spec().NumVars()), 0.0);
   mj_forward(m_, d_);
   Refresh(false);
 }
@@ -330,7 +332,8 @@ MujocoEnv::MujocoEnv(const MujocoEnv& other)
       diverged_(other.diverged_),
       keep_qpos_(other.keep_qpos_),
       keep_warm_(other.keep_warm_),
-      dq_(other.dq_) {
+      dq_(other.dq_),
+      health_vars_(other.health_vars_) {
   d_ = mj_makeData(m_);
   ADVSHIELD_CHECK(d_ != nullptr, "mj_makeData failed");
   SimState s;
@@ -534,7 +537,11 @@ StepResult MujocoEnv::Step(std::span<const double> action) {
     for (int i = 0; i < 6 * m_->nbody; ++i) contact_cost += d_->cfrc_ext[i] * d_->cfrc_ext[i];
     contact_cost = std::min(5e-7 * contact_cost, 10.0);
   }
-  const bool healthy = GymnasiumHealthy();
+  bool healthy = GymnasiumHealthy();
+  if (healthy && s.health_spec) {
+    Variables(health_vars_);
+    healthy = s.health_spec->Holds(health_vars_);
+  }
   r.reward = s.forward_weight * (after - before) / s.dt + (healthy ? s.healthy_reward : 0.0) -
              s.ctrl_cost_weight * ctrl_sq - contact_cost;
   r.terminated = s.terminates && !healthy;

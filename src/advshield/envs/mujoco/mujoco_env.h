@@ -61,6 +61,9 @@ struct MujocoSetup {
   double healthy_reward = 0.0;
   double ctrl_cost_weight = 0.0;
   bool terminates = true;       ///< HalfCheetah never terminates.
+  /// Option health=paper: also unhealthy (no healthy reward; terminated) where the env's default
+  /// (the paper's) safety spec fails, to train controllers for that spec. Null: Gymnasium's rule.
+  std::shared_ptr<const class Spec> health_spec;
   // Reset noise: uniform +-scale (kUniform) or scale * N(0, 1) (kNormal).
   enum class Noise : unsigned char { kUniform, kNormal };
   Noise qpos_noise = Noise::kUniform, qvel_noise = Noise::kUniform;
@@ -147,6 +150,7 @@ class MujocoEnv final : public Env {
   mutable bool positions_fresh_ = false;  // poses and contacts are current
   mutable std::vector<double> keep_qpos_, keep_warm_;  // Forward() scratch
   std::vector<double> dq_;                             // Perturb scratch (nv)
+  mutable std::vector<double> health_vars_;            // Step scratch for health=paper (NumVars)
 };
 
 }  // namespace advshield
