@@ -22,9 +22,24 @@ detector:
   kind: mlp
   data: [bo, random]
 aux:
-  # The autopilot's own LQR low-level controller as the fallback: PPO from random weights does
-  # not learn to fly this loop (zoo/README.md), so no RL auxiliary policy is trained here.
-  policy: lqr
+  # The paper's RL auxiliary policy, trained on M' by PPO. PPO from random weights does not learn
+  # to fly this loop (zoo/README.md), so the aux starts from the victim's weights (`init`) and its
+  # hyper-parameters are the victim's (zoo/f16-gcas-ppo/config.yaml). configs/f16-ppo-lqr-aux.yaml
+  # uses the autopilot's LQR as the fallback instead.
+  algo: ppo
+  init: ../zoo/f16-gcas-ppo/f16-gcas-ppo.policy
+  steps: 300000
+  hyper:
+    hidden: [64, 64]
+    activation: tanh
+    normalize_obs: true
+    gamma: 0.999
+    gae_lambda: 0.98
+    n_steps: 4096
+    batch_size: 128
+    n_epochs: 10
+    learning_rate: 1.0e-4
+    log_std_init: -3
 evaluate:
   episodes: 1000
   c_sweep: 10

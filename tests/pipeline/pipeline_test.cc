@@ -44,6 +44,10 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   EXPECT_NE(ErrorOf(base + "bo: [1, 2\n").find("YAML syntax error"), std::string::npos);
   EXPECT_EQ(ErrorOf(base), "");
   EXPECT_EQ(ErrorOf(base + "aux: {policy: lqr}\n"), "");
+  EXPECT_NE(ErrorOf(base + "aux: {algo: ddpg, init: x.policy}\n").find("needs 'algo' ppo or a2c"), std::string::npos);
+  EXPECT_NE(ErrorOf(base + "aux: {algo: ppo, policy: lqr, init: x.policy}\n").find("drop"), std::string::npos);
+  EXPECT_NE(ErrorOf(base + "aux: {algo: bc}\n").find("'algo' must be"), std::string::npos);
+  EXPECT_EQ(ErrorOf(base + "aux: {algo: ppo, init: x.policy}\n"), "");
 }
 
 TEST(RunConfig, EffectiveConfigRoundTripsAndResolvesPathsAgainstTheFile) {

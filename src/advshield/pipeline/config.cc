@@ -165,6 +165,12 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
           "'algo' must be ppo, a2c, ddpg, td3 or sac");
     A.steps = a.Int("steps", A.steps);
     Check(A.steps >= 1, a.Where(), "'steps' must be >= 1");
+    A.init = a.String("init", "");
+    if (!A.init.empty()) {
+      A.init = Resolve(A.init, dir);
+      Check(A.algo == "ppo" || A.algo == "a2c", a.Where(), "'init' (warm start) needs 'algo' ppo or a2c");
+      Check(A.policy.empty(), a.Where(), "'init' trains an RL aux policy; drop it or drop 'policy'");
+    }
     const YAML::Node hyper = a.Raw("hyper");
     if (hyper && !hyper.IsNull()) {
       Check(hyper.IsMap(), a.Where(), "'hyper' must be a mapping of hyper-parameters (docs/learning.md)");
@@ -265,6 +271,7 @@ std::string RunConfigYaml(const RunConfig& c) {
   e << YAML::Key << "aux" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "policy" << YAML::Value << A.policy;
   e << YAML::Key << "algo" << YAML::Value << A.algo << YAML::Key << "steps" << YAML::Value << A.steps;
+  e << YAML::Key << "init" << YAML::Value << A.init;
   e << YAML::Key << "hyper" << YAML::Value << ParseYaml(A.hyper_yaml, "aux.hyper");
   e << YAML::Key << "w_det" << YAML::Value << A.reward.w_det << YAML::Key << "w_safe" << YAML::Value << A.reward.w_safe;
   e << YAML::Key << "w_task" << YAML::Value << A.reward.w_task << YAML::Key << "l_clip" << YAML::Value << A.reward.l_clip;

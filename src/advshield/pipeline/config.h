@@ -75,6 +75,9 @@ struct RunConfig {
     std::string algo = "ddpg";            ///< ppo | ddpg (any trainer algorithm is accepted).
     int64_t steps = 30000;
     std::string hyper_yaml;               ///< Hyper-parameter overrides (YAML mapping text).
+    /// Warm start of the RL training (ppo, a2c): a .policy file the actor starts from, e.g. the
+    /// victim's (TrainOptions::init_policy); empty = the trainer's random initialisation.
+    std::string init;
     AuxRewardOptions reward;
   } aux;
   struct Evaluate {

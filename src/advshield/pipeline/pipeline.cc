@@ -158,10 +158,12 @@ class Pipeline {
   json AuxSettingsJson() const {
     const auto& a = cfg_.aux;
     if (!a.policy.empty()) return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}};
-    return {{"algo", a.algo}, {"steps", a.steps}, {"hyper", a.hyper_yaml}, {"w_det", a.reward.w_det},
+    json j = {{"algo", a.algo}, {"steps", a.steps}, {"hyper", a.hyper_yaml}, {"w_det", a.reward.w_det},
             {"w_safe", a.reward.w_safe}, {"w_task", a.reward.w_task}, {"l_clip", a.reward.l_clip},
             {"end_at_unsafe", a.reward.end_at_unsafe}, {"attack_start_fraction", a.reward.attack_start_fraction},
             {"horizon", a.reward.horizon}, {"threshold", a.reward.threshold}};
+    if (!a.init.empty()) j["init_hash"] = PolicyHash(a.init);  // absent without: old keys stay valid
+    return j;
   }
 
   /// Content hash of a policy argument's file ("F*P" names P), or the argument itself.
@@ -488,6 +490,11 @@ class Pipeline {
     t.resume = fs::exists(t.checkpoint) && fs::exists(key_file) && ReadFile(key_file) == keys_.at("aux");
     WriteFileAtomic(key_file, keys_.at("aux"));
     t.abort_after_checkpoints = opt_.abort_aux_after_checkpoints;
+    MlpPolicyData init;
+    if (!cfg_.aux.init.empty()) {
+      init = LoadMlpPolicy(cfg_.aux.init, *env_)->Data();
+      t.init_policy = &init;
+    }
     Progress progress("aux training (" + cfg_.aux.algo + ")", cfg_.aux.steps, !opt_.quiet);
     int64_t shown = 0;
     t.on_log = [&](const learn::CurvePoint& p) {
