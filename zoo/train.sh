@@ -12,9 +12,10 @@ declare -A STEPS=(
   [hopper-ppo]=1000000 [hopper-sac]=80000
   [f16-gcas-ppo]=600000)
 # Victims that start from a behaviour-cloned teacher (NAME/bc.yaml, 200k steps of teacher data)
-# and train with extra env options.
+# or from a committed policy (INIT), and train with extra env options.
 declare -A TEACHER=([f16-gcas-ppo]=lqr)
-declare -A ENVOPT=([f16-gcas-ppo]=reward=survive)
+declare -A INIT=([hopper-ppo]=zoo/hopper-ppo/stage1.policy)
+declare -A ENVOPT=([f16-gcas-ppo]=reward=survive [hopper-ppo]=health=paper)
 # Baseline controller evaluated after the victim (envs without an LQR use the zero controller).
 declare -A BASELINE=([hopper]=zero)
 ORDER="pendulum-ppo pendulum-ddpg car-platoon-4-ppo car-platoon-4-ddpg car-platoon-8-ppo car-platoon-8-ddpg helicopter-ppo helicopter-ddpg hopper-ppo hopper-sac f16-gcas-ppo"
@@ -31,6 +32,8 @@ for name in ${@:-$ORDER}; do
     $BIN train --env "$env" --algo bc --teacher "${TEACHER[$name]}" --steps 200000 --seed 0 --config "$dir/bc.yaml" \
       --out "runs/zoo/$name.bc.policy" --curve "$dir/bc-curve.csv" | tail -1
     init=(--init "runs/zoo/$name.bc.policy")
+  elif [ -n "${INIT[$name]:-}" ]; then
+    init=(--init "${INIT[$name]}")
   fi
   envopt=()
   [ -n "${ENVOPT[$name]:-}" ] && envopt=(--env-opt "${ENVOPT[$name]}")

@@ -556,11 +556,12 @@ TEST(MujocoEnvs, HealthSpecAgreesWithGymnasiumTermination) {
 TEST(MujocoEnvs, PaperHealthOptionTerminatesWhereThePaperSpecFails) {
   // The same actions on two hoppers: with health=paper a step is healthy iff Gymnasium's rule
   // and the paper's spec both hold, and the healthy reward (1) follows. The actions are those
-  // of zoo's hopper-ppo, whose gait drops the torso below z = 0.8 while Gymnasium's rule holds.
+  // of zoo/hopper-ppo/stage1.policy (trained on Gymnasium's rules), whose gait drops the torso
+  // below z = 0.8 while Gymnasium's rule holds.
   auto gym = Make("hopper");
   auto paper = MakeEnv("hopper", {{"health", "paper"}});
   EXPECT_EQ(paper->Spec().options.at("health"), "paper");
-  const auto policy = LoadMlpPolicy(std::string(ADVSHIELD_SOURCE_DIR) + "/zoo/hopper-ppo/hopper-ppo.policy", *gym);
+  const auto policy = LoadMlpPolicy(std::string(ADVSHIELD_SOURCE_DIR) + "/zoo/hopper-ppo/stage1.policy", *gym);
   const EnvSpec& s = gym->Spec();
   const Spec spec = Spec::Parse(s.default_spec, s.variables);
   std::vector<double> o(s.ObsDim()), a(3), v(s.NumVars());
@@ -582,7 +583,7 @@ TEST(MujocoEnvs, PaperHealthOptionTerminatesWhereThePaperSpecFails) {
       if (rp.terminated || rg.terminated) break;
     }
   }
-  EXPECT_GT(paper_only, 0) << "hopper-ppo should pass below z = 0.8 while Gymnasium still calls it healthy";
+  EXPECT_GT(paper_only, 0) << "stage1.policy should pass below z = 0.8 while Gymnasium still calls it healthy";
   EXPECT_THROW(MakeEnv("hopper", {{"health", "strict"}}), InputError);
 }
 
