@@ -110,6 +110,9 @@ RegisterCommand reg("attack", "Find natural adversarial states of a victim (rand
                                      "Two-stage attack keeping top-k:K or top-pct:P dims ranked by a random forest");
                       app.add_option("--candidates", f->request.bo.n_candidates, "BO: acquisition candidates")
                           ->capture_default_str();
+                      app.add_option("--hyper-restarts", f->request.bo.n_hyper_restarts,
+                                     "BO: random likelihood restarts per GP fit (skopt: 2)")
+                          ->capture_default_str();
                       app.add_flag("--warm-start", f->request.bo.warm_start_hyper,
                                    "BO: warm-start the GP hyper-parameters (faster; not skopt's behaviour)");
                       app.add_option("--horizon", f->request.options.horizon,

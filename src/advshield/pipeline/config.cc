@@ -104,11 +104,13 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     c.bo.calls = static_cast<int>(b.Int("calls", c.bo.calls));
     c.bo.initial = static_cast<int>(b.Int("initial", c.bo.initial));
     c.bo.candidates = static_cast<int>(b.Int("candidates", c.bo.candidates));
+    c.bo.hyper_restarts = static_cast<int>(b.Int("hyper_restarts", c.bo.hyper_restarts));
     c.bo.warm_start = b.Bool("warm_start", false);
     c.bo.avoid_duplicates = b.Bool("avoid_duplicates", false);
     Check(c.bo.stride >= 1, b.Where(), "'stride' must be >= 1");
     Check(c.bo.initial >= 1 && c.bo.calls >= c.bo.initial, b.Where(), "need 1 <= 'initial' <= 'calls'");
     Check(c.bo.candidates >= 1, b.Where(), "'candidates' must be >= 1");
+    Check(c.bo.hyper_restarts >= 0, b.Where(), "'hyper_restarts' must be >= 0 (skopt's default is 2)");
     b.Finish();
   }
   {
@@ -247,6 +249,7 @@ std::string RunConfigYaml(const RunConfig& c) {
   e << YAML::Key << "bo" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "stride" << YAML::Value << c.bo.stride << YAML::Key << "calls" << YAML::Value << c.bo.calls;
   e << YAML::Key << "initial" << YAML::Value << c.bo.initial << YAML::Key << "candidates" << YAML::Value << c.bo.candidates;
+  e << YAML::Key << "hyper_restarts" << YAML::Value << c.bo.hyper_restarts;
   e << YAML::Key << "warm_start" << YAML::Value << c.bo.warm_start << YAML::Key << "avoid_duplicates" << YAML::Value
     << c.bo.avoid_duplicates << YAML::EndMap;
   e << YAML::Key << "features" << YAML::Value << YAML::BeginMap;

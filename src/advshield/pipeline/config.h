@@ -43,6 +43,7 @@ struct RunConfig {
     int calls = 40;
     int initial = 10;
     int candidates = 10000;
+    int hyper_restarts = 2;               ///< Random likelihood restarts per GP fit (skopt: 2).
     bool warm_start = false;
     bool avoid_duplicates = false;
   } bo;

@@ -140,9 +140,11 @@ class Pipeline {
   }
 
   json BoJson() const {
-    return {{"stride", cfg_.bo.stride},         {"calls", cfg_.bo.calls},
-            {"initial", cfg_.bo.initial},       {"candidates", cfg_.bo.candidates},
-            {"warm_start", cfg_.bo.warm_start}, {"avoid_duplicates", cfg_.bo.avoid_duplicates}};
+    json j = {{"stride", cfg_.bo.stride},         {"calls", cfg_.bo.calls},
+              {"initial", cfg_.bo.initial},       {"candidates", cfg_.bo.candidates},
+              {"warm_start", cfg_.bo.warm_start}, {"avoid_duplicates", cfg_.bo.avoid_duplicates}};
+    if (cfg_.bo.hyper_restarts != 2) j["hyper_restarts"] = cfg_.bo.hyper_restarts;  // old keys stay valid
+    return j;
   }
   json DetectorSettingsJson() const {
     const auto& d = cfg_.detector;
@@ -241,6 +243,7 @@ class Pipeline {
     b.n_calls = cfg_.bo.calls;
     b.n_initial = cfg_.bo.initial;
     b.n_candidates = cfg_.bo.candidates;
+    b.n_hyper_restarts = cfg_.bo.hyper_restarts;
     b.warm_start_hyper = cfg_.bo.warm_start;
     b.avoid_duplicates = cfg_.bo.avoid_duplicates;
     return b;
