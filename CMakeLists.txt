@@ -21,12 +21,17 @@ if(ADVSHIELD_WERROR)
   add_compile_options(-Werror)
 endif()
 if(ADVSHIELD_NATIVE)
-  # With AVX-512 the GP's kernel and the MLP forward pass are about 25% faster (docs/benchmarks.md).
-  # GCC 12's own AVX-512 intrinsic headers raise false -Wmaybe-uninitialized warnings when
-  # Eigen inlines them (GCC PR 105593), so that one warning is off for GCC < 13.
+  # With AVX-512 the BO engine's whole runs are about 25% faster (docs/benchmarks.md). GCC 12's
+  # own AVX-512 intrinsic headers raise false uninitialized-value warnings when Eigen inlines
+  # them (GCC PR 105593): -Wmaybe-uninitialized in Release builds, which is turned off for
+  # GCC < 13, and -Wuninitialized at -O2 with sanitizers, so builds other than Release (the
+  # sanitizer and debug builds, which check correctness rather than speed) keep AVX2.
   add_compile_options(-march=native)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
     add_compile_options(-Wno-maybe-uninitialized)
+    if(ADVSHIELD_SANITIZE OR NOT CMAKE_BUILD_TYPE STREQUAL "Release")
+      add_compile_options(-mno-avx512f)
+    endif()
   endif()
 endif()
 if(ADVSHIELD_SANITIZE)
