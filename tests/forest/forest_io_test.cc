@@ -8,6 +8,7 @@
 #include "advshield/core/error.h"
 #include "advshield/core/rng.h"
 #include "advshield/forest/forest.h"
+#include "advshield/io/files.h"
 
 namespace advshield::forest {
 namespace {
@@ -93,7 +94,7 @@ class ForestFileTest : public ::testing::Test {
 TEST_F(ForestFileTest, SaveLoadRoundTripIsExact) {
   const std::string path = Path("rf.h5");
   rf_.Save(path);
-  EXPECT_FALSE(fs::exists(path + ".tmp." + std::to_string(getpid())));
+  EXPECT_FALSE(fs::exists(TempPathFor(path)));
   const RandomForest back = RandomForest::Load(path);
   EXPECT_EQ(back.NumFeatures(), 4);
   EXPECT_EQ(back.NumClasses(), 2);

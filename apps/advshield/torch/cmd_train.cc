@@ -51,17 +51,14 @@ int RunTrain(const TrainFlags& f) {
   opt.curve = f.curve;
   opt.resume = f.resume;
   opt.abort_after_checkpoints = f.abort_after;
+  // Which algorithms take a teacher or an initial policy is Train's to check.
   std::unique_ptr<Policy> teacher;
   if (!f.teacher.empty()) {
-    if (f.algo != "bc") ThrowInput("--teacher is for --algo bc (behaviour cloning), not --algo {}", f.algo);
     teacher = ResolvePolicy(f.teacher, *env);
     opt.teacher = teacher.get();
-  } else if (f.algo == "bc") {
-    ThrowInput("--algo bc clones a controller: give it with --teacher (e.g. --teacher lqr or a policy file)");
   }
   MlpPolicyData init;
   if (!f.init.empty()) {
-    if (f.algo != "ppo" && f.algo != "a2c") ThrowInput("--init (warm start) is for --algo ppo or a2c, not {}", f.algo);
     init = LoadMlpPolicy(f.init, *env)->Data();
     opt.init_policy = &init;
   }

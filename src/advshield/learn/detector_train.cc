@@ -18,17 +18,11 @@
 #include "advshield/core/rng.h"
 #include "advshield/learn/nets.h"
 
-// OpenBLAS's own thread count (libtorch's at::set_num_threads does not reach the pthread
-// build); weak so that another BLAS links too.
-extern "C" void openblas_set_num_threads(int) __attribute__((weak));
-
 namespace advshield::learn {
 namespace {
 
 constexpr uint64_t kSplit = 0x5EED0001ULL;
 constexpr uint64_t kShuffle = 0x5EED1000ULL;
-constexpr double kObsEpsilon = 1e-8;
-constexpr double kObsClip = 10.0;
 
 // Rows of `data` normalised like MlpPolicy does it (in float), as a [n, d] tensor.
 torch::Tensor NormalisedInputs(const RowMat& obs, const VecF& mean, const VecF& inv_std, float clip) {
@@ -97,8 +91,7 @@ DetectorTrainResult TrainMlpDetector(const DetectorDataset& train, const Detecto
                "and {} unsafe rows (too few to split with validation fraction {})",
                train.Size() - train.UnsafeCount(), train.UnsafeCount(), options.validation_fraction);
   }
-  at::set_num_threads(1);
-  if (openblas_set_num_threads != nullptr) openblas_set_num_threads(1);
+  UseOneThread();
 
   // Input normalisation from the training rows (population variance).
   MlpPolicyData best;

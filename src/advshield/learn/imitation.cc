@@ -6,25 +6,19 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <limits>
 #include <numeric>
 
 #include "advshield/core/error.h"
 #include "advshield/core/rng.h"
 #include "advshield/envs/env.h"
+#include "advshield/io/files.h"
 #include "advshield/learn/nets.h"
-
-extern "C" void openblas_set_num_threads(int) __attribute__((weak));
 
 namespace advshield::learn {
 namespace {
 
 enum Stream : uint64_t { kResetStream = 1, kNoiseStream = 2, kShuffleStream = 3 };
-
-constexpr double kObsClip = 10.0;
-constexpr double kObsEps = 1e-8;
 
 struct Dataset {
   std::vector<double> obs;     // steps x n, row-major
@@ -81,9 +75,9 @@ Dataset Collect(const Env& prototype, const Policy& teacher, const HyperParams& 
 TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptions& opt) {
   if (opt.teacher == nullptr) ThrowInput("behaviour cloning (--algo bc) needs a teacher controller (--teacher POLICY)");
   if (opt.resume) ThrowInput("--resume does not apply to --algo bc (cloning is not checkpointed; rerun it)");
+  if (opt.init_policy != nullptr) ThrowInput("--init does not apply to --algo bc (the clone starts from random weights)");
   if (opt.steps < 10) ThrowInput("--steps {} is too few for behaviour cloning; give at least 10 env steps of data", opt.steps);
-  at::set_num_threads(1);
-  if (openblas_set_num_threads != nullptr) openblas_set_num_threads(1);
+  UseOneThread();
   torch::manual_seed(opt.seed);
   const auto t0 = std::chrono::steady_clock::now();
   const EnvSpec& spec = env.Spec();
@@ -103,7 +97,7 @@ TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptio
     for (int j = 0; j < n; ++j) {
       const double v = x(i, j);
       z[static_cast<size_t>(i * n + j)] = static_cast<float>(
-          hp.normalize_obs ? std::clamp((v - mean[j]) / std::sqrt(var[j] + kObsEps), -kObsClip, kObsClip) : v);
+          hp.normalize_obs ? std::clamp((v - mean[j]) / std::sqrt(var[j] + kObsEpsilon), -kObsClip, kObsClip) : v);
     }
   }
   std::vector<float> y(data.target.begin(), data.target.end());
@@ -159,7 +153,7 @@ TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptio
   d.normalize_obs = hp.normalize_obs;
   d.obs_mean = mean;
   d.obs_var = var;
-  d.obs_epsilon = kObsEps;
+  d.obs_epsilon = kObsEpsilon;
   d.obs_clip = kObsClip;
   d.action_low = spec.action_bounds.low;
   d.action_high = spec.action_bounds.high;
@@ -168,13 +162,7 @@ TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptio
   d.seed = opt.seed;
   d.training_steps = data.steps;
   SaveMlpPolicy(opt.out, d);
-  {
-    const std::string tmp = curve_path + ".tmp";
-    std::ofstream out(tmp);
-    if (!(out << curve)) ThrowInput("cannot write learning curve '{}'", tmp);
-    out.close();
-    std::filesystem::rename(tmp, curve_path);
-  }
+  WriteFileAtomic(curve_path, curve);
   res.policy = d;
   res.validation_mse = best;
   res.steps = data.steps;

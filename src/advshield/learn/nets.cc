@@ -4,7 +4,16 @@
 
 #include "advshield/core/error.h"
 
+// OpenBLAS's own thread count (libtorch's at::set_num_threads does not reach the pthread
+// build); weak so that another BLAS links too.
+extern "C" void openblas_set_num_threads(int) __attribute__((weak));
+
 namespace advshield::learn {
+
+void UseOneThread() {
+  at::set_num_threads(1);
+  if (openblas_set_num_threads != nullptr) openblas_set_num_threads(1);
+}
 
 MlpImpl::MlpImpl(int in, std::vector<int> hidden, int out, Activation activation) : activation_(activation) {
   int prev = in;
@@ -49,6 +58,31 @@ void ExportMlp(const MlpImpl& net, MlpPolicyData& data, int out_rows) {
     data.weights.push_back(Eigen::Map<const RowMatF>(w.data_ptr<float>(), rows, cols));
     data.biases.push_back(Eigen::Map<const VecF>(b.data_ptr<float>(), rows));
     data.activations.push_back(k + 1 < layers.size() ? net.HiddenActivation() : Activation::kIdentity);
+  }
+}
+
+void ImportMlp(const MlpPolicyData& d, MlpImpl& net) {
+  const auto& layers = net.Layers();
+  if (d.weights.size() != layers.size()) {
+    ThrowInput("the initial policy has {} layers but the network has {}; give the same 'hidden' widths", d.weights.size(),
+               layers.size());
+  }
+  torch::NoGradGuard ng;
+  using RowMatF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  for (size_t k = 0; k < layers.size(); ++k) {
+    const auto& w = layers[k]->weight;
+    if (d.weights[k].rows() != w.size(0) || d.weights[k].cols() != w.size(1)) {
+      ThrowInput("layer {} of the initial policy is {} x {} but the network's is {} x {}; give the same 'hidden' widths", k,
+                 d.weights[k].rows(), d.weights[k].cols(), w.size(0), w.size(1));
+    }
+    const Activation want = k + 1 < layers.size() ? net.HiddenActivation() : Activation::kIdentity;
+    if (d.activations[k] != want) {
+      ThrowInput("layer {} of the initial policy uses {} but the network uses {}; give the same 'activation'", k,
+                 ActivationName(d.activations[k]), ActivationName(want));
+    }
+    const RowMatF rw = d.weights[k];
+    w.copy_(torch::from_blob(const_cast<float*>(rw.data()), {rw.rows(), rw.cols()}, torch::kFloat32));
+    layers[k]->bias.copy_(torch::from_blob(const_cast<float*>(d.biases[k].data()), {d.biases[k].size()}, torch::kFloat32));
   }
 }
 

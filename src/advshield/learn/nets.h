@@ -27,10 +27,22 @@ class MlpImpl : public torch::nn::Module {
 };
 TORCH_MODULE(Mlp);
 
+/// Observation normalisation of every policy and detector file the trainers write:
+/// z = clip((o - mean) / sqrt(var + kObsEpsilon), -kObsClip, kObsClip).
+inline constexpr double kObsEpsilon = 1e-8;
+inline constexpr double kObsClip = 10.0;
+
+/// One intra-op libtorch thread and one OpenBLAS thread: what makes a training run depend on
+/// its seed alone.
+void UseOneThread();
+
 /// Copies the network's weights into MlpPolicyData's layer fields (weights, biases,
 /// activations); `out_rows` > 0 keeps only the first out_rows outputs of the last layer
 /// (the mean half of a SAC actor's [mean, log_std] head).
 void ExportMlp(const MlpImpl& net, MlpPolicyData& data, int out_rows = -1);
+/// The inverse of ExportMlp: copies the layers of `data` into `net`; InputError naming the
+/// mismatch (and the hyper-parameter to change) unless every layer's shape and activation agree.
+void ImportMlp(const MlpPolicyData& data, MlpImpl& net);
 
 /// PPO's clipped surrogate loss: -mean(min(r A, clip(r, 1-eps, 1+eps) A)), r = exp(logp - old_logp).
 /// All tensors [batch]; returns a scalar.

@@ -20,14 +20,11 @@
 
 #include "advshield/core/error.h"
 #include "advshield/core/rng.h"
+#include "advshield/io/files.h"
 #include "advshield/learn/gae.h"
 #include "advshield/learn/imitation.h"
 #include "advshield/learn/nets.h"
 #include "advshield/learn/replay_buffer.h"
-
-// OpenBLAS's own thread count (libtorch's at::set_num_threads does not reach the pthread
-// build); weak so that another BLAS links too.
-extern "C" void openblas_set_num_threads(int) __attribute__((weak));
 
 namespace advshield::learn {
 namespace {
@@ -35,8 +32,6 @@ namespace {
 // Independent random streams (second argument of StreamSeed applied to the run seed).
 enum Stream : uint64_t { kResetStream = 1, kActionStream = 2, kShuffleStream = 3, kUpdateStream = 4 };
 
-constexpr double kObsClip = 10.0;
-constexpr double kObsEps = 1e-8;
 constexpr double kRewardClip = 10.0;
 constexpr int kReturnWindow = 10;
 
@@ -99,7 +94,7 @@ class Runner {
   void Normalize(std::span<const double> raw, std::span<double> out) const {
     for (int i = 0; i < n_; ++i) {
       out[i] = hp_.normalize_obs
-                   ? std::clamp((raw[i] - obs_rms_.mean[i]) / std::sqrt(obs_rms_.var[i] + kObsEps), -kObsClip, kObsClip)
+                   ? std::clamp((raw[i] - obs_rms_.mean[i]) / std::sqrt(obs_rms_.var[i] + kObsEpsilon), -kObsClip, kObsClip)
                    : raw[i];
     }
   }
@@ -131,7 +126,7 @@ class Runner {
     if (hp_.normalize_reward) {
       ret_acc_ = ret_acc_ * hp_.gamma + t.reward;
       ret_rms_.Update(std::span<const double>(&ret_acc_, 1));
-      t.scaled_reward = std::clamp(t.reward / std::sqrt(ret_rms_.var[0] + kObsEps), -kRewardClip, kRewardClip);
+      t.scaled_reward = std::clamp(t.reward / std::sqrt(ret_rms_.var[0] + kObsEpsilon), -kRewardClip, kRewardClip);
     }
     if (env_->Healthy()) {
       env_->Observe(next_obs_);
@@ -288,32 +283,6 @@ class Algorithm {
   virtual void InitActor(const MlpPolicyData& d) = 0;
 };
 
-/// Copies the layers of `d` into `net`; InputError naming the mismatch unless every layer's
-/// shape and activation agree.
-void ImportMlp(const MlpPolicyData& d, MlpImpl& net) {
-  const auto& layers = net.Layers();
-  if (d.weights.size() != layers.size()) {
-    ThrowInput("the initial policy has {} layers but the network has {}; give the same 'hidden' widths", d.weights.size(),
-               layers.size());
-  }
-  torch::NoGradGuard ng;
-  using RowMatF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  for (size_t k = 0; k < layers.size(); ++k) {
-    const auto& w = layers[k]->weight;
-    if (d.weights[k].rows() != w.size(0) || d.weights[k].cols() != w.size(1)) {
-      ThrowInput("layer {} of the initial policy is {} x {} but the network's is {} x {}; give the same 'hidden' widths", k,
-                 d.weights[k].rows(), d.weights[k].cols(), w.size(0), w.size(1));
-    }
-    const Activation want = k + 1 < layers.size() ? net.HiddenActivation() : Activation::kIdentity;
-    if (d.activations[k] != want) {
-      ThrowInput("layer {} of the initial policy uses {} but the network uses {}; give the same 'activation'", k,
-                 ActivationName(d.activations[k]), ActivationName(want));
-    }
-    const RowMatF rw = d.weights[k];
-    w.copy_(torch::from_blob(const_cast<float*>(rw.data()), {rw.rows(), rw.cols()}, torch::kFloat32));
-    layers[k]->bias.copy_(torch::from_blob(const_cast<float*>(d.biases[k].data()), {d.biases[k].size()}, torch::kFloat32));
-  }
-}
 
 // ---- PPO and A2C ------------------------------------------------------------------------
 
@@ -689,17 +658,11 @@ class OffPolicy final : public Algorithm {
 };
 
 void WriteCurve(const std::string& path, const std::vector<CurvePoint>& curve) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp);
-    if (!out) ThrowInput("cannot write learning curve '{}'", tmp);
-    out << "steps,episodes,gradient_steps,mean_return,wall_seconds\n";
-    for (const auto& p : curve) {
-      out << p.steps << "," << p.episodes << "," << p.gradient_steps << "," << fmt::format("{:.9g}", p.mean_return)
-          << "," << fmt::format("{:.3f}", p.wall_seconds) << "\n";
-    }
+  std::string out = "steps,episodes,gradient_steps,mean_return,wall_seconds\n";
+  for (const auto& p : curve) {
+    out += fmt::format("{},{},{},{:.9g},{:.3f}\n", p.steps, p.episodes, p.gradient_steps, p.mean_return, p.wall_seconds);
   }
-  std::filesystem::rename(tmp, path);
+  WriteFileAtomic(path, out);
 }
 
 int AlgoIndex(const std::string& algo) {
@@ -718,8 +681,7 @@ TrainResult Train(const Env& env, const HyperParams& hp, const TrainOptions& opt
   if (opt.steps < 1) ThrowInput("--steps {} must be at least 1", opt.steps);
   if (opt.algo == "bc") return CloneTeacher(env, hp, opt);
   if (opt.teacher != nullptr) ThrowInput("a teacher (--teacher) is only for --algo bc, not {}", opt.algo);
-  at::set_num_threads(1);
-  if (openblas_set_num_threads != nullptr) openblas_set_num_threads(1);
+  UseOneThread();
   torch::manual_seed(opt.seed);
   const std::string ckpt = opt.checkpoint.empty() ? opt.out + ".ckpt" : opt.checkpoint;
   const std::string curve_path = opt.curve.empty() ? opt.out + ".curve.csv" : opt.curve;
@@ -798,7 +760,7 @@ TrainResult Train(const Env& env, const HyperParams& hp, const TrainOptions& opt
     d.normalize_obs = hp.normalize_obs;
     d.obs_mean = runner.ObsStats().mean;
     d.obs_var = runner.ObsStats().var;
-    d.obs_epsilon = kObsEps;
+    d.obs_epsilon = kObsEpsilon;
     d.obs_clip = kObsClip;
     d.action_low = runner.ActionMid() - runner.ActionHalf();
     d.action_high = runner.ActionMid() + runner.ActionHalf();
