@@ -1,14 +1,14 @@
 // Throughput of the MuJoCo envs (docs/benchmarks.md "MuJoCo"). Per robot, in one run:
 //   raw/<threads>  : the bare simulator, frame_skip x mj_step per env step, replaying the exact
 //                    actions and start states of the env+MLP episodes (same visited states);
-//   env/<threads>  : advshield::RunEpisodes with a fixed-weight 2x256 tanh float MLP in the
-//                    loop (Observe, Act, Step, Variables + spec robustness every step);
+//   env/<threads>  : advshield::RunEpisodes with the project's MlpPolicy (fixed random weights,
+//                    two tanh hidden layers of width 64 or 256) in the loop (Observe, Act,
+//                    Step, Variables + spec robustness every step);
 //   mlp            : one policy forward alone.
+// Benchmark names are KIND/ROBOT:WIDTH[/THREADS].
 // Counters: env_steps_per_s (wall clock) and env_steps_per_cpu_s (process CPU time, all
 // threads). A summary with the ratios (env/raw, 2 threads/1 thread) is printed at the end.
-//   build/bench/mujoco_bench [--benchmark_filter=hopper] [--benchmark_repetitions=3]
-// GCC 12 reports a false -Wuninitialized inside Eigen's AVX-512 float tanh (pmin/pmax).
-#pragma GCC diagnostic ignored "-Wuninitialized"
+//   build/bench/mujoco_bench [--benchmark_filter=hopper:64] [--benchmark_repetitions=3]
 
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
@@ -24,6 +24,7 @@
 #include "advshield/core/rng.h"
 #include "advshield/envs/mujoco/mujoco_env.h"
 #include "advshield/envs/registry.h"
+#include "advshield/policy/mlp_policy.h"
 #include "advshield/policy/policy.h"
 #include "advshield/rollout/rollout.h"
 
@@ -34,48 +35,31 @@ constexpr int kEpisodes = 16;  // per benchmark iteration
 constexpr int kSteps = 250;    // env steps per episode
 constexpr uint64_t kSeed = 2024;
 
-// Fixed random weights, obs -> 256 -> 256 -> actions, tanh hidden and output (scaled to the
-// action bounds). Float Eigen, no allocation in Act (fixed-capacity vectors on the stack).
-class BenchMlp final : public Policy {
- public:
-  static constexpr int kMaxObs = 512;
-  static constexpr int kHidden = 256;
-  BenchMlp(int obs_dim, const Box& bounds) : obs_dim_(obs_dim), scale_(bounds.high.cast<float>()) {
-    Rng rng(7);
-    auto init = [&rng](MatF& w, int rows, int cols) {
-      w.resize(rows, cols);
-      const double s = 1.0 / std::sqrt(static_cast<double>(cols));
-      for (Eigen::Index i = 0; i < w.size(); ++i) w.data()[i] = static_cast<float>(rng.Uniform(-s, s));
-    };
-    init(w1_, kHidden, obs_dim);
-    init(w2_, kHidden, kHidden);
-    init(w3_, static_cast<int>(scale_.size()), kHidden);
-    b1_ = VecF::Constant(kHidden, 0.01f);
-    b2_ = VecF::Constant(kHidden, -0.01f);
-    b3_ = VecF::Zero(scale_.size());
+// The project's own MlpPolicy (the Eigen float forward pass every rollout uses) with fixed
+// random weights: obs normalisation, obs -> width -> width -> actions, tanh hidden layers, tanh
+// squash to the action bounds. Width 64 is that of every victim and auxiliary policy in zoo/
+// and configs/; width 256 is stable-baselines3's SAC default.
+std::unique_ptr<MlpPolicy> MakeBenchMlp(const EnvSpec& s, int width) {
+  Rng rng(7);
+  MlpPolicyData d;
+  const int sizes[4] = {s.ObsDim(), width, width, s.ActionDim()};
+  for (int k = 0; k < 3; ++k) {
+    MatF w(sizes[k + 1], sizes[k]);
+    const double r = 1.0 / std::sqrt(static_cast<double>(sizes[k]));
+    for (Eigen::Index i = 0; i < w.size(); ++i) w.data()[i] = static_cast<float>(rng.Uniform(-r, r));
+    d.weights.push_back(w);
+    d.biases.push_back(VecF::Constant(sizes[k + 1], k == 0 ? 0.01f : -0.01f));
+    d.activations.push_back(k < 2 ? Activation::kTanh : Activation::kIdentity);
   }
-  int ObsDim() const override { return obs_dim_; }
-  int ActionDim() const override { return static_cast<int>(scale_.size()); }
-  std::string Describe() const override { return "bench MLP 2x256 tanh (fixed random weights, float)"; }
-  void Act(std::span<const double> obs, std::span<double> action, ActContext& /*ctx*/) const override {
-    Eigen::Matrix<float, Eigen::Dynamic, 1, Eigen::ColMajor, kMaxObs, 1> x(obs_dim_);
-    for (int i = 0; i < obs_dim_; ++i) x[i] = static_cast<float>(obs[i]);
-    Eigen::Matrix<float, kHidden, 1> h1, h2;
-    h1.noalias() = w1_ * x;
-    h1 = (h1 + b1_).array().tanh();
-    h2.noalias() = w2_ * h1;
-    h2 = (h2 + b2_).array().tanh();
-    Eigen::Matrix<float, Eigen::Dynamic, 1, Eigen::ColMajor, 64, 1> out(scale_.size());
-    out.noalias() = w3_ * h2;
-    for (Eigen::Index j = 0; j < out.size(); ++j) action[j] = scale_[j] * std::tanh(out[j] + b3_[j]);
-  }
-
- private:
-  int obs_dim_;
-  VecF scale_;
-  MatF w1_, w2_, w3_;
-  VecF b1_, b2_, b3_;
-};
+  d.normalize_obs = true;
+  d.obs_mean = Vec::Zero(s.ObsDim());
+  d.obs_var = Vec::Ones(s.ObsDim());
+  d.action_low = s.action_bounds.low;
+  d.action_high = s.action_bounds.high;
+  d.env = s.name;
+  d.algorithm = "manual";
+  return std::make_unique<MlpPolicy>(std::move(d));
+}
 
 double CpuSeconds() {
   timespec t;
@@ -112,24 +96,26 @@ double ThreadCpuSeconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-// Everything one robot's benchmarks share: the env, the policy, the spec and the recorded
-// episodes (start state and actions) that the raw simulator replays.
+// Everything one robot's benchmarks with one MLP width share: the env, the policy, the spec and
+// the recorded episodes (start state and actions) that the raw simulator replays.
 struct Robot {
   std::unique_ptr<Env> env;
-  std::unique_ptr<BenchMlp> policy;
+  std::unique_ptr<MlpPolicy> policy;
   std::unique_ptr<Spec> spec;
   std::vector<EpisodeResult> recorded;
 };
 
+// `name` is "ROBOT:WIDTH", e.g. "hopper:64".
 Robot& GetRobot(const std::string& name) {
   static std::map<std::string, Robot> robots;
   static std::mutex mu;
   std::lock_guard<std::mutex> lock(mu);
   Robot& r = robots[name];
   if (!r.env) {
-    r.env = MakeEnv(name);
+    const size_t colon = name.find(':');
+    r.env = MakeEnv(name.substr(0, colon));
     const EnvSpec& s = r.env->Spec();
-    r.policy = std::make_unique<BenchMlp>(s.ObsDim(), s.action_bounds);
+    r.policy = MakeBenchMlp(s, std::stoi(name.substr(colon + 1)));
     r.spec = std::make_unique<Spec>(Spec::Parse(s.default_spec, s.variables));
     BatchOptions o;
     o.episodes = kEpisodes;
@@ -361,13 +347,15 @@ class SummaryReporter : public benchmark::ConsoleReporter {
 
 int main(int argc, char** argv) {
   using namespace advshield;
-  for (const char* name : {"hopper", "half-cheetah", "ant", "humanoid"}) {
-    const std::string n = name;
-    benchmark::RegisterBenchmark(("raw/" + n).c_str(), BM_Raw, n)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("env/" + n).c_str(), BM_Env, n)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("paired/" + n).c_str(), BM_Paired, n)->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("threads/" + n).c_str(), BM_Threads, n)->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("mlp/" + n).c_str(), BM_Mlp, n)->Unit(benchmark::kMicrosecond);
+  for (const char* robot : {"hopper", "half-cheetah", "ant", "humanoid"}) {
+    for (int width : {64, 256}) {
+      const std::string n = fmt::format("{}:{}", robot, width);
+      benchmark::RegisterBenchmark(("raw/" + n).c_str(), BM_Raw, n)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+      benchmark::RegisterBenchmark(("env/" + n).c_str(), BM_Env, n)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+      benchmark::RegisterBenchmark(("paired/" + n).c_str(), BM_Paired, n)->Unit(benchmark::kMillisecond);
+      benchmark::RegisterBenchmark(("threads/" + n).c_str(), BM_Threads, n)->Unit(benchmark::kMillisecond);
+      benchmark::RegisterBenchmark(("mlp/" + n).c_str(), BM_Mlp, n)->Unit(benchmark::kMicrosecond);
+    }
   }
   benchmark::Initialize(&argc, argv);
   SummaryReporter reporter;
@@ -376,12 +364,12 @@ int main(int argc, char** argv) {
   // measures the scheduler's share (with autogroup scheduling a busy neighbour session caps a
   // process at its share whatever its thread count), the CPU clock measures the work.
   fmt::print("\nMuJoCo summary: env steps per CPU-second (per wall-second in brackets)\n");
-  fmt::print("{:<13} {:>18} {:>18} {:>8} {:>8} {:>7} {:>18} {:>10} {:>9} {:>9} {:>7}\n", "robot", "raw, 1 thread",
+  fmt::print("{:<17} {:>18} {:>18} {:>8} {:>8} {:>7} {:>18} {:>10} {:>9} {:>9} {:>7}\n", "robot:width", "raw, 1 thread",
              "env+MLP, 1 thread", "env/raw", "paired", "MLP us", "env+MLP, 2 thr", "cores 1/2", "2t/1t", "(wall)",
              "replay");
   for (const auto& [robot, s] : Summaries()) {
     if (s.raw_cpu[1] == 0 || s.env_cpu[1] == 0) continue;
-    fmt::print("{:<13} {:>8.0f} [{:>7.0f}] {:>8.0f} [{:>7.0f}] {:>7.1f}% {:>7.1f}% {:>7.2f} {:>8.0f} [{:>7.0f}] {:>4.2f}/{:<4.2f} {:>8.2f}x {:>8.2f}x {:>7}\n",
+    fmt::print("{:<17} {:>8.0f} [{:>7.0f}] {:>8.0f} [{:>7.0f}] {:>7.1f}% {:>7.1f}% {:>7.2f} {:>8.0f} [{:>7.0f}] {:>4.2f}/{:<4.2f} {:>8.2f}x {:>8.2f}x {:>7}\n",
                robot, s.raw_cpu[1], s.raw[1], s.env_cpu[1], s.env[1], 100.0 * s.env_cpu[1] / s.raw_cpu[1],
                100.0 * s.paired_ratio, s.mlp_us, s.env_cpu[2], s.env[2], s.cores1, s.cores2,
                2.0 * s.thread_cpu_eff, s.thread_wall, s.replay_exact ? "exact" : "DIFFERS");
@@ -389,7 +377,7 @@ int main(int argc, char** argv) {
   fmt::print("\nPer env step (interleaved, thread CPU clock): simulator | env overhead (obs, reward, variables, "
              "spec, rollout loop) | policy\n");
   for (const auto& [robot, s] : Summaries()) {
-    if (s.raw_us > 0) fmt::print("{:<13} {:8.2f} us | {:6.2f} us | {:6.2f} us\n", robot, s.raw_us, s.env_us, s.policy_us);
+    if (s.raw_us > 0) fmt::print("{:<17} {:8.2f} us | {:6.2f} us | {:6.2f} us\n", robot, s.raw_us, s.env_us, s.policy_us);
   }
   fmt::print("env/raw = ratio of the separate runs; paired = ratio of interleaved raw/env episodes (thread CPU "
              "clock), the robust one on a loaded machine.\n");

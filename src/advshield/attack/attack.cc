@@ -225,12 +225,23 @@ AttackEvaluation PerturbationEvaluator::Evaluate(int k, std::span<const double> 
   return e;
 }
 
-namespace {
+AttackSet AttackSet::Begin(std::string method, const Env& env, const Policy& policy, const Spec& spec,
+                           const NominalTrajectory& nominal, const PerturbationBox& box,
+                           const AttackOptions& options) {
+  AttackSet set;
+  set.method = std::move(method);
+  set.env = env.Spec().name;
+  set.policy = policy.Describe();
+  set.spec = spec.Text();
+  set.box = box;
+  set.options = options;
+  set.nominal = nominal;
+  return set;
+}
 
-std::vector<std::unique_ptr<PerturbationEvaluator>> MakeEvaluators(int threads, const Env& env, const Policy& policy,
-                                                                   const Spec& spec, const NominalTrajectory& nominal,
-                                                                   const PerturbationBox& box,
-                                                                   const AttackOptions& options) {
+std::vector<std::unique_ptr<PerturbationEvaluator>> MakePerturbationEvaluators(
+    int threads, const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
+    const PerturbationBox& box, const AttackOptions& options) {
   std::vector<std::unique_ptr<PerturbationEvaluator>> ev;
   for (int w = 0; w < threads; ++w) {
     ev.push_back(std::make_unique<PerturbationEvaluator>(env, policy, spec, nominal, box, options));
@@ -238,26 +249,17 @@ std::vector<std::unique_ptr<PerturbationEvaluator>> MakeEvaluators(int threads, 
   return ev;
 }
 
-}  // namespace
-
 AttackSet RandomAttack(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
                        const PerturbationBox& box, int64_t samples, const AttackOptions& options) {
   if (samples < 1) ThrowInput("--samples {} must be at least 1", samples);
   const Stopwatch clock;
   const int threads = ResolveThreads(options.threads);
-  AttackSet set;
-  set.method = "random";
-  set.env = env.Spec().name;
-  set.policy = policy.Describe();
-  set.spec = spec.Text();
-  set.box = box;
-  set.options = options;
-  set.nominal = nominal;
+  AttackSet set = AttackSet::Begin("random", env, policy, spec, nominal, box, options);
   set.evals.resize(static_cast<size_t>(samples));
   set.perturbed_states.resize(samples, env.Spec().StateDim());
   set.perturbed_obs.resize(samples, env.Spec().ObsDim());
   const int T = nominal.Horizon();
-  auto evaluators = MakeEvaluators(threads, env, policy, spec, nominal, box, options);
+  auto evaluators = MakePerturbationEvaluators(threads, env, policy, spec, nominal, box, options);
   std::vector<std::vector<double>> deltas(static_cast<size_t>(threads), std::vector<double>(box.dims.size()));
   ParallelFor(samples, threads, [&](int w, int64_t i) {
     Rng rng(StreamSeed(options.seed, static_cast<uint64_t>(i)));
@@ -291,7 +293,7 @@ void RecordUnsafeRollouts(const Env& env, const Policy& policy, const Spec& spec
   }
   const int threads = ResolveThreads(set.options.threads);
   std::vector<Trajectory> rollouts(set.unsafe_eval.size());
-  auto evaluators = MakeEvaluators(threads, env, policy, spec, set.nominal, set.box, set.options);
+  auto evaluators = MakePerturbationEvaluators(threads, env, policy, spec, set.nominal, set.box, set.options);
   ParallelFor(static_cast<int64_t>(set.unsafe_eval.size()), threads, [&](int w, int64_t r) {
     const int64_t i = set.unsafe_eval[static_cast<size_t>(r)];
     const AttackEvaluation& e = set.evals[static_cast<size_t>(i)];

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -109,6 +110,11 @@ struct AttackSet {
   double cpu_seconds = 0.0;
   std::string extra_json = "{}";  ///< Method-specific settings (e.g. BO options) as JSON.
 
+  /// A set with its provenance filled in (method, env, policy, spec, box, options, nominal)
+  /// and no evaluations yet.
+  static AttackSet Begin(std::string method, const Env& env, const Policy& policy, const Spec& spec,
+                         const NominalTrajectory& nominal, const PerturbationBox& box, const AttackOptions& options);
+
   int64_t UnsafeCount() const;
   int64_t DivergedCount() const;
   /// Unsafe evaluations whose perturbed state itself violates phi (first_violation == 0).
@@ -138,6 +144,11 @@ class PerturbationEvaluator {
   AttackOptions options_;
   RolloutWorkspace work_;
 };
+
+/// One evaluator per worker thread (`threads` >= 1), for ParallelFor's worker index.
+std::vector<std::unique_ptr<PerturbationEvaluator>> MakePerturbationEvaluators(
+    int threads, const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
+    const PerturbationBox& box, const AttackOptions& options);
 
 /// Seed of the victim's random stream for evaluation number `i` (flat index) of an attack.
 uint64_t AttackEvalRngSeed(uint64_t seed, int64_t i);

@@ -20,21 +20,11 @@ AttackSet BoAttack(const Env& env, const Policy& policy, const Spec& spec, const
   std::vector<int> ks;
   for (int k = 0; k < T; k += stride) ks.push_back(k);
   const int calls = bo_options.n_calls;
-  AttackSet set;
-  set.method = "bo";
-  set.env = env.Spec().name;
-  set.policy = policy.Describe();
-  set.spec = spec.Text();
-  set.box = box;
-  set.options = options;
-  set.nominal = nominal;
+  AttackSet set = AttackSet::Begin("bo", env, policy, spec, nominal, box, options);
   std::vector<std::vector<AttackEvaluation>> per_k(ks.size());
   const int S = env.Spec().StateDim(), O = env.Spec().ObsDim();
   std::vector<RowMat> states_k(ks.size(), RowMat(calls, S)), obs_k(ks.size(), RowMat(calls, O));
-  std::vector<std::unique_ptr<PerturbationEvaluator>> evaluators;
-  for (int w = 0; w < threads; ++w) {
-    evaluators.push_back(std::make_unique<PerturbationEvaluator>(env, policy, spec, nominal, box, options));
-  }
+  auto evaluators = MakePerturbationEvaluators(threads, env, policy, spec, nominal, box, options);
   const Vec low = -box.radius, high = box.radius;
   ParallelFor(static_cast<int64_t>(ks.size()), threads, [&](int w, int64_t idx) {
     const int k = ks[static_cast<size_t>(idx)];

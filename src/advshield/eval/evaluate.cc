@@ -20,10 +20,7 @@ ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec
   const int workers = ResolveThreads(threads);
   AttackOptions opts = set.options;
   opts.threads = workers;
-  std::vector<std::unique_ptr<PerturbationEvaluator>> evaluators;
-  for (int w = 0; w < workers; ++w) {
-    evaluators.push_back(std::make_unique<PerturbationEvaluator>(env, policy, spec, nominal, set.box, opts));
-  }
+  auto evaluators = MakePerturbationEvaluators(workers, env, policy, spec, nominal, set.box, opts);
   std::vector<AttackEvaluation> out(unsafe_idx.size());
   ParallelFor(static_cast<int64_t>(unsafe_idx.size()), workers, [&](int w, int64_t j) {
     const int64_t i = unsafe_idx[static_cast<size_t>(j)];

@@ -140,10 +140,7 @@ DetectorDataset BuildDetectorDataset(const Env& env, const Policy& victim, const
     if (e > b) tasks.push_back({safe_eval[j], offsets[j], b, e});
   }
   const int threads = ResolveThreads(options.threads);
-  std::vector<std::unique_ptr<PerturbationEvaluator>> evaluators;
-  for (int w = 0; w < threads; ++w) {
-    evaluators.push_back(std::make_unique<PerturbationEvaluator>(env, victim, spec, nominal, set.box, set.options));
-  }
+  auto evaluators = MakePerturbationEvaluators(threads, env, victim, spec, nominal, set.box, set.options);
   std::vector<Trajectory> scratch(static_cast<size_t>(threads));
   // A replay that disagrees with the stored evaluation means the set was made with another
   // victim, spec or env; the first such evaluation (lowest index) is reported.
