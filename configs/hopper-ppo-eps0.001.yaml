@@ -1,10 +1,10 @@
-# Hopper-ppo row of the paper's Table 1 (docs/results.md): advshield run configs/hopper-ppo.yaml
+# Hopper-ppo row at the PPO-only eps (docs/results.md): advshield run configs/hopper-ppo-eps0.001.yaml
 # eps 0.001 from the eps search (advshield eps-search --env hopper --policies
 # zoo/hopper-ppo/hopper-ppo.policy --seed 0; docs/results.md), the paper's Hopper value too.
 # Budgets are reduced to fit a 2-core machine (MuJoCo steps cost ~40 us with the policy):
 # 10,000 random samples instead of 40,000, BO on every 10th nominal state, 500 evaluation
 # episodes and 100 per C value.
-name: hopper-ppo
+name: hopper-ppo-eps0.001
 env: hopper
 victim: ../zoo/hopper-ppo/hopper-ppo.policy
 seed: 0
