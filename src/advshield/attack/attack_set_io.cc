@@ -3,7 +3,6 @@
 
 #include "advshield/attack/attack.h"
 #include "advshield/core/error.h"
-#include "advshield/io/files.h"
 #include "advshield/io/hdf5.h"
 
 namespace advshield {
@@ -36,9 +35,7 @@ Vec ReadVector(const h5::Node& g, const std::string& name) {
 }  // namespace
 
 void SaveAttackSet(const AttackSet& set, const std::string& path) {
-  const std::string temp = TempPathFor(path);
-  {
-    h5::Node f = h5::CreateFile(temp);
+  h5::WriteFileAtomic(path, [&](const h5::Node& f) {
     f.SetAttr("format", std::string(kFormat));
     f.SetAttr("version", kVersion);
     f.SetAttr("method", set.method);
@@ -110,8 +107,7 @@ void SaveAttackSet(const AttackSet& set, const std::string& path) {
     un.Write("offsets", offs, {offs.size()});
     WriteMatrix(un, "states", set.unsafe_states);
     WriteMatrix(un, "obs", set.unsafe_obs);
-  }
-  CommitTemp(temp, path);
+  });
 }
 
 AttackSet LoadAttackSet(const std::string& path) {

@@ -5,7 +5,6 @@
 
 #include "advshield/core/error.h"
 #include "advshield/forest/forest.h"
-#include "advshield/io/files.h"
 #include "advshield/io/hdf5.h"
 
 namespace advshield::forest {
@@ -25,23 +24,16 @@ void RandomForest::Save(const std::string& path) const {
     ThrowInput("cannot save forest to '{}': metadata is {} bytes, at most {} are supported", path, metadata_.size(),
                kMaxMetadata);
   }
-  const std::string temp = TempPathFor(path);
   try {
-    const h5::Node f = h5::CreateFile(temp);
-    f.SetAttr("format", std::string(kFormat));
-    f.SetAttr("version", kVersion);
-    f.SetAttr("metadata", metadata_);
-    WriteTo(f);
+    h5::WriteFileAtomic(path, [&](const h5::Node& f) {
+      f.SetAttr("format", std::string(kFormat));
+      f.SetAttr("version", kVersion);
+      f.SetAttr("metadata", metadata_);
+      WriteTo(f);
+    });
   } catch (const InputError& e) {
-    std::error_code ec;
-    std::filesystem::remove(temp, ec);
     ThrowInput("cannot write forest file '{}': {}", path, e.what());
-  } catch (...) {
-    std::error_code ec;
-    std::filesystem::remove(temp, ec);
-    throw;
   }
-  CommitTemp(temp, path);
 }
 
 RandomForest RandomForest::Load(const std::string& path) {

@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "advshield/core/error.h"
+#include "advshield/io/files.h"
 
 namespace advshield::h5 {
 
@@ -218,6 +219,19 @@ Node CreateFile(const std::string& path) {
   const hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
   if (f < 0) ThrowInput("cannot create HDF5 file '{}'; check that the directory exists and is writable", path);
   return Node(f, path, "", true);
+}
+
+void WriteFileAtomic(const std::string& path, const std::function<void(const Node& root)>& write) {
+  const std::string temp = TempPathFor(path);
+  try {
+    const Node f = CreateFile(temp);
+    write(f);
+  } catch (...) {  // the file is closed here: f was destroyed on the way out of the try block
+    std::error_code ec;
+    std::filesystem::remove(temp, ec);
+    throw;
+  }
+  CommitTemp(temp, path);
 }
 
 Node OpenFile(const std::string& path) {

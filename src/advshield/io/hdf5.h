@@ -6,6 +6,7 @@
 #include <hdf5.h>
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -61,6 +62,10 @@ class Node {
 
 /// Creates (truncates) an HDF5 file.
 Node CreateFile(const std::string& path);
+/// Writes the HDF5 file `path` atomically: `write` fills the root of a new file beside it
+/// (TempPathFor), which is closed and renamed over `path`. If `write` throws, the temporary is
+/// removed and the exception propagates; `path` is left as it was.
+void WriteFileAtomic(const std::string& path, const std::function<void(const Node& root)>& write);
 /// Opens an HDF5 file read-only; throws InputError naming the path if it is not HDF5.
 Node OpenFile(const std::string& path);
 

@@ -9,7 +9,6 @@
 #include "advshield/core/error.h"
 #include "advshield/core/parallel.h"
 #include "advshield/core/rng.h"
-#include "advshield/io/files.h"
 #include "advshield/io/hdf5.h"
 #include "advshield/shield/detector.h"
 
@@ -227,9 +226,7 @@ std::pair<DetectorDataset, DetectorDataset> SplitDataset(const DetectorDataset& 
 
 void SaveDetectorDataset(const DetectorDataset& data, const std::string& path) {
   ADVSHIELD_CHECK(data.obs.rows() == data.Size() && data.obs.cols() == static_cast<Eigen::Index>(data.obs_names.size()));
-  const std::string temp = TempPathFor(path);
-  {
-    const h5::Node f = h5::CreateFile(temp);
+  h5::WriteFileAtomic(path, [&](const h5::Node& f) {
     f.SetAttr("format", std::string(kDatasetFormat));
     f.SetAttr("version", kDatasetVersion);
     f.SetAttr("env", data.env);
@@ -238,8 +235,7 @@ void SaveDetectorDataset(const DetectorDataset& data, const std::string& path) {
     const uint64_t n = static_cast<uint64_t>(data.Size()), d = static_cast<uint64_t>(data.obs.cols());
     f.Write("obs", std::vector<double>(data.obs.data(), data.obs.data() + data.obs.size()), {n, d});
     f.Write("labels", std::vector<int32_t>(data.labels.begin(), data.labels.end()), {n});
-  }
-  CommitTemp(temp, path);
+  });
 }
 
 DetectorDataset LoadDetectorDataset(const std::string& path) {

@@ -2,11 +2,8 @@
 // "File format".
 #include <nlohmann/json.hpp>
 
-#include <filesystem>
-
 #include "advshield/core/error.h"
 #include "advshield/envs/env.h"
-#include "advshield/io/files.h"
 #include "advshield/io/hdf5.h"
 #include "advshield/shield/detector.h"
 #include "advshield/shield/detector_internal.h"
@@ -95,9 +92,7 @@ void SaveDetector(const Detector& detector, const std::string& path) {
   } catch (const nlohmann::json::exception&) {
     ThrowInput("cannot save detector to '{}': its training_json is not JSON", path);
   }
-  const std::string temp = TempPathFor(path);
-  try {
-    const h5::Node f = h5::CreateFile(temp);
+  h5::WriteFileAtomic(path, [&](const h5::Node& f) {
     f.SetAttr("format", std::string(kFormat));
     f.SetAttr("version", kVersion);
     f.SetAttr("kind", detector.Kind());
@@ -112,12 +107,7 @@ void SaveDetector(const Detector& detector, const std::string& path) {
     } else {
       ThrowInput("cannot save detector to '{}': kind '{}' has no file format", path, detector.Kind());
     }
-  } catch (...) {
-    std::error_code ec;
-    std::filesystem::remove(temp, ec);
-    throw;
-  }
-  CommitTemp(temp, path);
+  });
 }
 
 std::unique_ptr<Detector> LoadDetector(const std::string& path, const EnvSpec* expect) {
