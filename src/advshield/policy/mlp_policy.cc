@@ -102,7 +102,10 @@ MlpPolicy::MlpPolicy(MlpPolicyData data) : data_(std::move(data)) {
     half_f_ = VecF::Ones(m);
   }
   max_width_ = n;
-  for (const auto& w : data_.weights) max_width_ = std::max(max_width_, static_cast<int>(w.rows()));
+  for (size_t k = 0; k < data_.weights.size(); ++k) {
+    layers_.emplace_back(data_.weights[k], data_.biases[k]);
+    max_width_ = std::max(max_width_, layers_.back().Rows());
+  }
 }
 
 std::string MlpPolicy::Describe() const {
@@ -155,17 +158,11 @@ void MlpPolicy::Act(std::span<const double> obs, std::span<double> action, ActCo
     if (data_.normalize_obs) z = std::clamp(z, -clip, clip);
     in[i] = z;
   }
-  int width = n;
-  for (size_t k = 0; k < data_.weights.size(); ++k) {
-    const MatF& W = data_.weights[k];
-    const int rows = static_cast<int>(W.rows());
-    Eigen::Map<const VecF> x(in, width);
-    Eigen::Map<VecF> y(out, rows);
-    y.noalias() = W * x;
-    y += data_.biases[k];
+  for (size_t k = 0; k < layers_.size(); ++k) {
+    layers_[k].Apply(in, out);
+    Eigen::Map<VecF> y(out, layers_[k].Rows());
     ApplyActivation(y, data_.activations[k]);
     std::swap(in, out);
-    width = rows;
   }
   for (int j = 0; j < m; ++j) {
     float y = in[j];

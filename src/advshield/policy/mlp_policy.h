@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "advshield/policy/packed_dense.h"
 #include "advshield/policy/policy.h"
 
 namespace advshield {
@@ -79,6 +80,7 @@ class MlpPolicy final : public Policy {
 
  private:
   MlpPolicyData data_;
+  std::vector<PackedDense> layers_;  // data_.weights/biases laid out for Act
   VecF mean_f_, inv_std_f_;  // normalisation in float
   VecF mid_f_, half_f_;      // action = mid + half * squash(y)
   int max_width_ = 0;
