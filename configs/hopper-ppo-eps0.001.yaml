@@ -1,12 +1,14 @@
 # Hopper-ppo row at the PPO-only eps (docs/results.md): advshield run configs/hopper-ppo-eps0.001.yaml
 # eps 0.001 from the eps search (advshield eps-search --env hopper --policies
-# zoo/hopper-ppo/hopper-ppo.policy --seed 0; docs/results.md), the paper's Hopper value too.
+# zoo/hopper-ppo/v1.policy --seed 0; docs/results.md), the paper's Hopper value too.
+# Run with the first PPO victim, zoo/hopper-ppo/v1.policy (94.5% safe), before hopper-ppo was
+# retrained (zoo/README.md).
 # Budgets are reduced to fit a 2-core machine (MuJoCo steps cost ~40 us with the policy):
 # 10,000 random samples instead of 40,000, BO on every 10th nominal state, 500 evaluation
 # episodes and 100 per C value.
 name: hopper-ppo-eps0.001
 env: hopper
-victim: ../zoo/hopper-ppo/hopper-ppo.policy
+victim: ../zoo/hopper-ppo/v1.policy
 seed: 0
 attack:
   eps: 0.001
@@ -25,9 +27,9 @@ detector:
   data: [bo, random]
 aux:
   # The paper's RL auxiliary policy on M', PPO started from the victim's weights (`init`) with
-  # the victim's hyper-parameters (zoo/hopper-ppo/config.yaml).
+  # the victim's hyper-parameters (zoo/hopper-ppo/v1-config.yaml).
   algo: ppo
-  init: ../zoo/hopper-ppo/hopper-ppo.policy
+  init: ../zoo/hopper-ppo/v1.policy
   steps: 200000
   hyper:
     hidden: [64, 64]

@@ -27,7 +27,7 @@ detector:
   data: [bo, random]
 aux:
   # The paper's RL auxiliary policy on M', PPO started from the victim's weights (`init`) with
-  # the victim's hyper-parameters (zoo/hopper-ppo/config.yaml).
+  # the victim's stage-2 hyper-parameters (zoo/hopper-ppo/config.yaml).
   algo: ppo
   init: ../zoo/hopper-ppo/hopper-ppo.policy
   steps: 200000
@@ -36,10 +36,17 @@ aux:
     activation: tanh
     normalize_obs: true
     normalize_reward: true
-    n_steps: 2048
-    batch_size: 64
-    n_epochs: 10
-    learning_rate: 1.0e-4
+    n_steps: 512
+    batch_size: 32
+    n_epochs: 5
+    gamma: 0.999
+    gae_lambda: 0.99
+    learning_rate: 9.80828e-5
+    ent_coef: 0.00229519
+    vf_coef: 0.835671
+    max_grad_norm: 0.7
+    log_std_init: -2
+    ortho_init: false
 evaluate:
   episodes: 500
   c_sweep: 10

@@ -28,9 +28,10 @@ detector:
 aux:
   # The paper's RL auxiliary policy on M': PPO, started from the PPO victim's weights (`init`
   # takes on-policy actors only, so not the SAC victim's) with its hyper-parameters
-  # (zoo/hopper-ppo/config.yaml): the same aux recipe as configs/hopper-ppo.yaml.
+  # (zoo/hopper-ppo/v1-config.yaml). This row was run with the first PPO victim,
+  # zoo/hopper-ppo/v1.policy (94.5% safe), before hopper-ppo was retrained (zoo/README.md).
   algo: ppo
-  init: ../zoo/hopper-ppo/hopper-ppo.policy
+  init: ../zoo/hopper-ppo/v1.policy
   steps: 200000
   hyper:
     hidden: [64, 64]

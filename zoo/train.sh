@@ -9,7 +9,7 @@ declare -A STEPS=(
   [car-platoon-4-ppo]=300000 [car-platoon-4-ddpg]=250000
   [car-platoon-8-ppo]=1000000 [car-platoon-8-ddpg]=160000
   [helicopter-ppo]=300000 [helicopter-ddpg]=50000
-  [hopper-ppo]=1000000 [hopper-sac]=1000000 [hopper-td3]=1000000
+  [hopper-ppo]=2000000 [hopper-sac]=1000000 [hopper-td3]=1000000
   [f16-gcas-ppo]=600000)
 # Victims that start from a behaviour-cloned teacher (NAME/bc.yaml, 200k steps of teacher data)
 # or from a committed policy (INIT), and train with extra env options.
