@@ -11,6 +11,7 @@
 #include <utility>
 #include <vector>
 
+#include "advshield/learn/detector_train.h"
 #include "advshield/shield/detector.h"
 
 namespace advshield::cli {
@@ -27,8 +28,8 @@ struct DetectorTrainFlags {
   std::string batch = "64,1024"; ///< Batch sizes searched.
   std::string epochs = "5:50";   ///< Epoch range MIN:MAX (or one number).
   std::string hidden = "128,128,128";
-  int patience = 10;
-  double validation_fraction = 0.2;
+  int patience = learn::DetectorTrainOptions{}.patience;
+  double validation_fraction = learn::DetectorTrainOptions{}.validation_fraction;
   // Forest.
   int trees = 100;
   int max_depth = 50;

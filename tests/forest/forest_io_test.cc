@@ -1,6 +1,5 @@
 #include <gtest/gtest.h>
 #include <hdf5.h>
-#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -9,6 +8,7 @@
 #include "advshield/core/rng.h"
 #include "advshield/forest/forest.h"
 #include "advshield/io/files.h"
+#include "../temp_dir.h"
 
 namespace advshield::forest {
 namespace {
@@ -18,8 +18,6 @@ namespace fs = std::filesystem;
 class ForestFileTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("advshield_forest_io_" + std::to_string(getpid()));
-    fs::create_directories(dir_);
     Rng rng(5);
     X_.resize(800, 4);
     y_.resize(800);
@@ -34,7 +32,6 @@ class ForestFileTest : public ::testing::Test {
     rf_ = RandomForest::Fit(X_, y_, o, 42);
     rf_.SetMetadata(R"({"env": "pendulum", "inputs": ["theta", "omega"]})");
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
   std::string Path(const std::string& name) const { return (dir_ / name).string(); }
 
@@ -85,7 +82,8 @@ class ForestFileTest : public ::testing::Test {
     }
   }
 
-  fs::path dir_;
+  testing::ScopedTempDir tmp_{"forest_io"};
+  const fs::path& dir_ = tmp_.path();
   RowMat X_;
   std::vector<int> y_;
   RandomForest rf_;

@@ -15,6 +15,7 @@
 
 #include "advshield/core/rng.h"
 #include "advshield/forest/forest.h"
+#include "../temp_dir.h"
 
 namespace advshield::forest {
 namespace {
@@ -86,12 +87,6 @@ double Accuracy(const RandomForest& rf, const Dataset& ds) {
 
 class SklearnTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("advshield_forest_sklearn_" + std::to_string(getpid()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
   // Runs the reference script; one JSON object per fit (line of output); nullopt (with
   // *skip set) if python3 or sklearn is missing.
   std::optional<std::vector<nlohmann::json>> RunSklearn(const Dataset& train, const Dataset& test, const std::string& args,
@@ -135,7 +130,8 @@ class SklearnTest : public ::testing::Test {
     return fits;
   }
 
-  fs::path dir_;
+  testing::ScopedTempDir tmp_{"forest_sklearn"};
+  const fs::path& dir_ = tmp_.path();
 };
 
 TEST_F(SklearnTest, ImportancesRankLikeSklearnAndAccuracyIsComparable) {

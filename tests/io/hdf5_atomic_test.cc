@@ -1,6 +1,5 @@
 // h5::WriteFileAtomic: the file appears whole or not at all.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <filesystem>
 #include <stdexcept>
@@ -8,6 +7,7 @@
 
 #include "advshield/io/files.h"
 #include "advshield/io/hdf5.h"
+#include "../temp_dir.h"
 
 namespace advshield {
 namespace {
@@ -17,12 +17,10 @@ namespace fs = std::filesystem;
 class Hdf5AtomicTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("advshield_h5_atomic_" + std::to_string(getpid()));
-    fs::create_directories(dir_);
     path_ = (dir_ / "f.h5").string();
   }
-  void TearDown() override { fs::remove_all(dir_); }
-  fs::path dir_;
+  testing::ScopedTempDir tmp_{"h5_atomic"};
+  const fs::path& dir_ = tmp_.path();
   std::string path_;
 };
 

@@ -10,6 +10,7 @@
 #include "advshield/core/error.h"
 #include "advshield/envs/registry.h"
 #include "advshield/learn/torchscript_policy.h"
+#include "../temp_dir.h"
 
 namespace advshield::learn {
 namespace {
@@ -180,14 +181,9 @@ void CheckFixture(const std::string& path) {
   EXPECT_NE(r.out.find("torchscript"), std::string::npos);
 }
 
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("advshield_nets_test_" + std::to_string(getpid()) + "_" + name);
-  fs::create_directories(dir);
-  return dir;
-}
-
 TEST(TorchScript, ModuleBuiltInCppRollsOut) {
-  const fs::path dir = TempDir("cpp");
+  const testing::ScopedTempDir tmp("nets_test_cpp");
+  const fs::path& dir = tmp.path();
   const std::string path = (dir / "fixture.pt").string();
   WriteCppTorchScript(path);
   CheckFixture(path);
@@ -201,20 +197,19 @@ TEST(TorchScript, ModuleBuiltInCppRollsOut) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("cannot load TorchScript policy"), std::string::npos) << e.what();
   }
-  fs::remove_all(dir);
 }
 
 TEST(TorchScript, ModuleFromPythonScriptRollsOut) {
   if (std::system("/usr/bin/python3 -c 'import torch' >/dev/null 2>&1") != 0) {
     GTEST_SKIP() << "/usr/bin/python3 has no torch module (apt install python3-torch); skipping the Python fixture";
   }
-  const fs::path dir = TempDir("py");
+  const testing::ScopedTempDir tmp("nets_test_py");
+  const fs::path& dir = tmp.path();
   const std::string path = (dir / "fixture.pt").string();
   const std::string cmd = "/usr/bin/python3 " + std::string(ADVSHIELD_SOURCE_DIR) +
                           "/scripts/make_torchscript_fixture.py " + path;
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   CheckFixture(path);
-  fs::remove_all(dir);
 }
 
 }  // namespace

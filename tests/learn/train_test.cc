@@ -14,6 +14,7 @@
 #include "advshield/learn/gae.h"
 #include "advshield/learn/replay_buffer.h"
 #include "advshield/learn/train.h"
+#include "../temp_dir.h"
 
 namespace advshield::learn {
 namespace {
@@ -137,13 +138,6 @@ TEST(HyperParams, StrictYaml) {
   EXPECT_EQ(back.learning_rate, td3.learning_rate);
 }
 
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("advshield_train_test_" + std::to_string(getpid()) + "_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
 /// Tiny, fast settings per algorithm.
 std::string TinyConfig(const std::string& algo) {
   if (algo == "ppo") return "n_steps: 64\nbatch_size: 32\nn_epochs: 2\nhidden: [8]\nnormalize_obs: true\nnormalize_reward: true\n";
@@ -162,7 +156,8 @@ std::vector<CurvePoint> TrainTiny(const std::string& algo, uint64_t seed, const 
 }
 
 TEST(Train, SameSeedSameCurveForEveryAlgorithm) {
-  const fs::path dir = TempDir("determinism");
+  const testing::ScopedTempDir tmp("train_test_determinism");
+  const fs::path& dir = tmp.path();
   for (const std::string algo : {"ppo", "a2c", "ddpg", "td3", "sac"}) {
     const auto a = TrainTiny(algo, 3, dir / "a", 256);
     const auto b = TrainTiny(algo, 3, dir / "b", 256);
@@ -187,11 +182,11 @@ TEST(Train, SameSeedSameCurveForEveryAlgorithm) {
     EXPECT_EQ(p->Data().algorithm, algo);
     EXPECT_EQ(p->Data().training_steps, a.back().steps);
   }
-  fs::remove_all(dir);
 }
 
 TEST(Train, BehaviourCloningReproducesTheLqrAndWarmStartsPpo) {
-  const fs::path dir = TempDir("bc");
+  const testing::ScopedTempDir tmp("train_test_bc");
+  const fs::path& dir = tmp.path();
   const auto env = MakeEnv("pendulum");
   const auto lqr = env->MakeBuiltinPolicy("lqr");
   const EnvSpec& spec = env->Spec();
@@ -248,7 +243,6 @@ TEST(Train, BehaviourCloningReproducesTheLqrAndWarmStartsPpo) {
   TrainOptions no_teacher = opt;
   no_teacher.teacher = nullptr;
   EXPECT_THROW(Train(*env, hp, no_teacher), InputError);
-  fs::remove_all(dir);
 }
 
 std::string CurveWithoutWall(const std::string& path) {
@@ -259,7 +253,8 @@ std::string CurveWithoutWall(const std::string& path) {
 }
 
 TEST(Train, KilledRunResumesFromItsCheckpoint) {
-  const fs::path dir = TempDir("resume");
+  const testing::ScopedTempDir tmp("train_test_resume");
+  const fs::path& dir = tmp.path();
   for (const std::string algo : {"ppo", "sac"}) {
     const std::string cfg = (dir / (algo + ".yaml")).string();
     std::ofstream(cfg) << TinyConfig(algo) << "checkpoint_interval: 128\n";
@@ -288,11 +283,11 @@ TEST(Train, KilledRunResumesFromItsCheckpoint) {
     pp->Act(o, std::span<double>(&ap, 1), ctx);
     EXPECT_EQ(af, ap) << algo;
   }
-  fs::remove_all(dir);
 }
 
 TEST(Train, CliTrainsAndRollsOutAndRejectsBadInput) {
-  const fs::path dir = TempDir("cli");
+  const testing::ScopedTempDir tmp("train_test_cli");
+  const fs::path& dir = tmp.path();
   const std::string out = (dir / "p.policy").string();
   const std::string cfg = (dir / "hp.yaml").string();
   std::ofstream(cfg) << TinyConfig("ppo");
@@ -314,7 +309,6 @@ TEST(Train, CliTrainsAndRollsOutAndRejectsBadInput) {
   r = testing::RunCli("train --env pendulum --algo ppo --steps 10 --out " + (dir / "nope.policy").string() + " --resume");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("does not exist"), std::string::npos) << r.err;
-  fs::remove_all(dir);
 }
 
 }  // namespace

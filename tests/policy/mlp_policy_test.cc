@@ -7,23 +7,19 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <thread>
 
 #include "../cli/cli_test_util.h"
 #include "advshield/core/error.h"
 #include "advshield/envs/registry.h"
+#include "../temp_dir.h"
 
 namespace advshield {
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("advshield_mlp_test_" + std::to_string(getpid()) + "_" + name);
-  fs::create_directories(dir);
-  return dir;
-}
 
 /// A random 2 -> 5 (tanh) -> 4 (relu) -> 1 network for the pendulum, normalised, tanh output.
 MlpPolicyData RandomPendulumPolicy(uint64_t seed, OutputSquash squash = OutputSquash::kTanh) {
@@ -141,11 +137,13 @@ TEST(MlpPolicy, BatchMatchesSingleAndThreadsAgree) {
 }
 
 TEST(PolicyFile, RoundTripIsExact) {
-  const fs::path dir = TempDir("roundtrip");
+  const testing::ScopedTempDir tmp("mlp_test_roundtrip");
+  const fs::path& dir = tmp.path();
   const std::string path = (dir / "p.policy").string();
   const MlpPolicyData d = RandomPendulumPolicy(11, OutputSquash::kClip);
   SaveMlpPolicy(path, d);
-  EXPECT_FALSE(fs::exists(path + ".tmp"));
+  // Written through a temporary beside it, which is gone: the directory holds the file alone.
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator{}), 1);
   const MlpPolicyData r = ReadMlpPolicy(path);
   ASSERT_EQ(r.weights.size(), d.weights.size());
   for (size_t k = 0; k < d.weights.size(); ++k) {
@@ -164,7 +162,6 @@ TEST(PolicyFile, RoundTripIsExact) {
   EXPECT_EQ(r.algorithm, "manual");
   EXPECT_EQ(r.seed, 11u);
   EXPECT_EQ(r.training_steps, 1234);
-  fs::remove_all(dir);
 }
 
 std::string ErrorOf(const std::function<void()>& f) {
@@ -177,7 +174,8 @@ std::string ErrorOf(const std::function<void()>& f) {
 }
 
 TEST(PolicyFile, LoadingChecksTheEnvAndTheFile) {
-  const fs::path dir = TempDir("errors");
+  const testing::ScopedTempDir tmp("mlp_test_errors");
+  const fs::path& dir = tmp.path();
   const std::string path = (dir / "p.policy").string();
   SaveMlpPolicy(path, RandomPendulumPolicy(5));
   const auto pendulum = MakeEnv("pendulum");
@@ -214,11 +212,11 @@ TEST(PolicyFile, LoadingChecksTheEnvAndTheFile) {
   bad.biases[1] = VecF::Zero(3);
   EXPECT_NE(ErrorOf([&] { SaveMlpPolicy(path, bad); }).find("layer 1 bias has 3 entries but its weight has 4 rows"),
             std::string::npos);
-  fs::remove_all(dir);
 }
 
 TEST(PolicyFile, ResolvePolicyAndCliRollout) {
-  const fs::path dir = TempDir("resolve");
+  const testing::ScopedTempDir tmp("mlp_test_resolve");
+  const fs::path& dir = tmp.path();
   const std::string path = (dir / "p.policy").string();
   SaveMlpPolicy(path, RandomPendulumPolicy(9));
   const auto env = MakeEnv("pendulum");
@@ -233,7 +231,6 @@ TEST(PolicyFile, ResolvePolicyAndCliRollout) {
   const auto missing = testing::RunCli("rollout --env pendulum --policy " + (dir / "nope.policy").string());
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_NE(missing.err.find("does not exist"), std::string::npos) << missing.err;
-  fs::remove_all(dir);
 }
 
 /// The ```python block of docs/policy-format.md.
@@ -254,7 +251,8 @@ TEST(PolicyFile, PythonReaderInDocsMatches) {
   }
   const std::string reader = DocReader();
   ASSERT_FALSE(reader.empty()) << "no python block in docs/policy-format.md";
-  const fs::path dir = TempDir("python");
+  const testing::ScopedTempDir tmp("mlp_test_python");
+  const fs::path& dir = tmp.path();
   for (OutputSquash squash : {OutputSquash::kTanh, OutputSquash::kClip}) {
     const std::string path = (dir / "p.policy").string();
     const MlpPolicyData d = RandomPendulumPolicy(21, squash);
@@ -282,7 +280,6 @@ TEST(PolicyFile, PythonReaderInDocsMatches) {
       EXPECT_NEAR(cpp_a, py_a, 1e-5 * 15.0) << "observation " << j;
     }
   }
-  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -22,13 +22,15 @@ struct DetectorSearchPoint {
   double seconds = 0.0;          ///< Wall time of this setting.
 };
 
+/// The MLP detector search. Its defaults are the only ones: the pipeline's `detector.*` keys
+/// and `advshield detector train` start from them.
 struct DetectorTrainOptions {
   std::vector<int> hidden = {128, 128, 128};           ///< Hidden widths (ReLU).
   std::vector<double> learning_rates = {1e-3, 1e-4};   ///< Searched (paper: 1e-4 .. 1e-3).
   std::vector<int> batch_sizes = {64, 1024};           ///< Searched (paper: 64 .. 1024).
   int min_epochs = 5;                                  ///< Epoch range searched (paper: 5 .. 50):
   int max_epochs = 50;                                 ///< the best validation epoch in it is kept.
-  int patience = 10;                                   ///< Stop a setting after this many epochs without improvement.
+  int patience = 5;                                    ///< Stop a setting after this many epochs without improvement.
   double validation_fraction = 0.2;                    ///< Of the training rows (stratified).
   bool balanced = true;                                ///< Class weights n / (2 n_k).
   uint64_t seed = 0;

@@ -10,9 +10,14 @@
 #include <vector>
 
 #include "advshield/core/types.h"
+#include "advshield/learn/detector_train.h"
 #include "advshield/shield/aux_env.h"
 
 namespace advshield {
+
+namespace config_detail {
+inline std::vector<double> AsDoubles(const std::vector<int>& v) { return {v.begin(), v.end()}; }
+}  // namespace config_detail
 
 struct RunConfig {
   std::string name;                               ///< Benchmark name, e.g. "pendulum-ddpg".
@@ -59,12 +64,13 @@ struct RunConfig {
     int64_t max_safe = 20000;
     int64_t max_unsafe = 20000;
     double test_fraction = 0.2;           ///< Held out for the reported metrics.
-    std::vector<double> learning_rates = {1e-3, 1e-4};
-    std::vector<double> batch_sizes = {64, 1024};
-    int min_epochs = 5;
-    int max_epochs = 50;
-    int patience = 5;
-    std::vector<double> hidden = {128, 128, 128};
+    // MLP search (learn::DetectorTrainOptions, whose defaults these are).
+    std::vector<double> learning_rates = learn::DetectorTrainOptions{}.learning_rates;
+    std::vector<double> batch_sizes = config_detail::AsDoubles(learn::DetectorTrainOptions{}.batch_sizes);
+    int min_epochs = learn::DetectorTrainOptions{}.min_epochs;
+    int max_epochs = learn::DetectorTrainOptions{}.max_epochs;
+    int patience = learn::DetectorTrainOptions{}.patience;
+    std::vector<double> hidden = config_detail::AsDoubles(learn::DetectorTrainOptions{}.hidden);
     int trees = 100;                      ///< Forest detector.
     int max_depth = 50;
     double threshold = 0.0;               ///< C of the shield.

@@ -8,6 +8,7 @@
 
 #include "advshield/core/error.h"
 #include "advshield/envs/env.h"
+#include "advshield/io/hdf5.h"
 #include "advshield/policy/mlp_policy.h"
 
 namespace advshield {
@@ -178,13 +179,10 @@ using RowMatF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowM
 
 void SaveMlpPolicy(const std::string& path, const MlpPolicyData& data) {
   data.Validate("policy for '" + path + "'");
-  const std::string tmp = path + ".tmp";
-  {
+  h5::WriteFileAtomic(path, [&](const h5::Node& root) {
     Writer w{path};
     QuietH5 quiet;
-    H5Handle file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
-    if (!file.ok()) ThrowInput("cannot create policy file '{}' (is the directory writable?)", tmp);
-    const hid_t f = file.get();
+    const hid_t f = root.Id();
     w.AttrString(f, "format", kFormatName);
     w.AttrInt(f, "format_version", kPolicyFormatVersion);
     w.AttrString(f, "env", data.env);
@@ -221,10 +219,7 @@ void SaveMlpPolicy(const std::string& path, const MlpPolicyData& data) {
       w.Dataset(g.get(), "bias", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, data.biases[k].data(),
                 {static_cast<hsize_t>(data.biases[k].size())});
     }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) ThrowInput("cannot rename '{}' to '{}': {}", tmp, path, ec.message());
+  });
 }
 
 MlpPolicyData ReadMlpPolicy(const std::string& path) {
