@@ -16,7 +16,6 @@ namespace advshield {
 
 class PackedDense {
  public:
-  PackedDense() = default;
   /// Packs W (rows x cols) and b (rows).
   PackedDense(const MatF& W, const VecF& b);
 

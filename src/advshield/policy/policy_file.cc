@@ -180,8 +180,7 @@ using RowMatF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowM
 void SaveMlpPolicy(const std::string& path, const MlpPolicyData& data) {
   data.Validate("policy for '" + path + "'");
   h5::WriteFileAtomic(path, [&](const h5::Node& root) {
-    Writer w{path};
-    QuietH5 quiet;
+    Writer w{path};  // h5::CreateFile has silenced HDF5's own error printing
     const hid_t f = root.Id();
     w.AttrString(f, "format", kFormatName);
     w.AttrInt(f, "format_version", kPolicyFormatVersion);
