@@ -54,6 +54,13 @@ find_package(mujoco REQUIRED)
 find_package(Boost REQUIRED)
 find_package(Threads REQUIRED)
 find_package(GTest REQUIRED)
+# GLPK (Debian libglpk-dev): the exact recoverability LPs and the linear MPC fallback.
+find_path(GLPK_INCLUDE_DIR glpk.h)
+find_library(GLPK_LIBRARY glpk)
+if(NOT GLPK_INCLUDE_DIR OR NOT GLPK_LIBRARY)
+  message(FATAL_ERROR "GLPK not found (glpk.h, libglpk): install the Debian package libglpk-dev "
+                      "(scripts/setup.sh does), or point CMake at it with -DGLPK_INCLUDE_DIR=... -DGLPK_LIBRARY=...")
+endif()
 if(ADVSHIELD_WITH_TORCH)
   find_package(Torch REQUIRED)
 endif()
@@ -72,8 +79,8 @@ target_compile_definitions(advshield PUBLIC ADVSHIELD_DATA_DIR="${ADVSHIELD_DATA
                                             ADVSHIELD_VERSION="${PROJECT_VERSION}")
 target_link_libraries(advshield PUBLIC Eigen3::Eigen TBB::tbb NLopt::nlopt ${HDF5_C_LIBRARIES}
                       yaml-cpp nlohmann_json::nlohmann_json fmt::fmt mujoco::mujoco Boost::boost
-                      Threads::Threads)
-target_include_directories(advshield SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
+                      Threads::Threads ${GLPK_LIBRARY})
+target_include_directories(advshield SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS} ${GLPK_INCLUDE_DIR})
 
 # ---- learning library (libtorch) ----------------------------------------------------------
 if(ADVSHIELD_WITH_TORCH)

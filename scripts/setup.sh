@@ -16,6 +16,8 @@ PACKAGES=(
   libhdf5-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libfmt-dev
   # ODE integration for the F16 RK45 simulator
   libboost-dev
+  # linear programming: exact recoverability checks and the MPC fallback of linear envs
+  libglpk-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # reports

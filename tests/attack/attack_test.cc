@@ -8,22 +8,13 @@
 #include "advshield/attack/eps_search.h"
 #include "advshield/core/error.h"
 #include "advshield/envs/registry.h"
+#include "../env_fixture.h"
 
 namespace advshield {
 namespace {
 
-struct Fixture {
-  std::unique_ptr<Env> env;
-  std::unique_ptr<Policy> policy;
-  Spec spec;
-};
-
-Fixture Make(const std::string& env_name, const std::string& policy_name) {
-  auto env = MakeEnv(env_name);
-  auto policy = ResolvePolicy(policy_name, *env);
-  Spec spec = Spec::Parse(env->Spec().default_spec, env->Spec().variables);
-  return {std::move(env), std::move(policy), std::move(spec)};
-}
+using Fixture = testing::EnvFixture;
+constexpr auto Make = testing::MakeEnvFixture;
 
 TEST(Nominal, IsSafeAndReplaysFromItsSnapshots) {
   const auto f = Make("pendulum", "lqr");

@@ -33,7 +33,7 @@ TEST(ReportCli, WritesTheReportOfARunAndPrintsItsRow) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(CountLines(r.out), 3u) << r.out;  // header, separator, the row
   EXPECT_NE(r.out.find("| pendulum-ddpg | 2/2 | 200 | * | 0.46% (37/8000) [0.33%, 0.64%] | "
-                       "8.05% (644/8000) [7.46%, 8.67%] | 97.83% (630/644) [96.38%, 98.81%] |"),
+                       "8.05% (644/8000) [7.46%, 8.67%] | — | not measured | 97.83% (630/644) [96.38%, 98.81%] | — |"),
             std::string::npos)
       << r.out;
   for (const char* f : {"table.md", "table.csv", "report.md"}) {

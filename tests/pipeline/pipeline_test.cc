@@ -77,6 +77,7 @@ json Comparable(const std::string& dir) {
   m["detector"]["settings"].erase("training_seconds");
   for (auto& p : m["detector"]["settings"]["search"]) p.erase("seconds");
   m["aux"] = Without(m["aux"], {"wall_seconds", "resumed_from_steps"});
+  m["ceiling"].erase("wall_seconds");
   return m;
 }
 

@@ -117,11 +117,14 @@ TEST(ReportTable, RowCellsOfTheFixture) {
   EXPECT_EQ(c["det. acc."], "97.30%");
   EXPECT_EQ(c["det. AUC"], "0.9912");
   EXPECT_EQ(c["wall time"], "12 min 14 s");
+  EXPECT_EQ(c["ceiling"], "not measured");  // a defense rate is never shown without its ceiling
 
   const std::string md = MarkdownTable(std::span<const TableRow>(&row, 1));
   const auto lines = Lines(md);
   ASSERT_EQ(lines.size(), 3u);
-  EXPECT_EQ(lines[0].rfind("| benchmark | dims | T | eps | rand. attack | BO attack | defense succ. | attack improvement |", 0),
+  EXPECT_EQ(lines[0].rfind("| benchmark | dims | T | eps | rand. attack | BO attack | nominal margin | ceiling | "
+                           "defense succ. | defense of recoverable | attack improvement |",
+                           0),
             0u);
   EXPECT_NE(lines[2].find("| 8.05% (644/8000) [7.46%, 8.67%] |"), std::string::npos);
 }
@@ -226,6 +229,37 @@ TEST(ReportTable, MalformedValuesNameFileAndKey) {
   m.erase("system");
   EXPECT_NE(ThrownMessage([&] { TableRowFromMetrics(m, "x.json"); }).find("x.json has no \"system\" object"),
             std::string::npos);
+}
+
+TEST(ReportTable, CeilingColumnsAndSection) {
+  auto m = PendulumMetrics();
+  m["system"]["nominal_margin"] = 0.0125;
+  m["ceiling"] = {{"method", "sampling"},  {"window", "attack"},   {"lower_bound", true},
+                  {"unsafe_total", 644},   {"tested", 200},        {"recoverable", 150},
+                  {"unrecoverable", 0},    {"unknown", 50},        {"certificates_replayed_safe", 150},
+                  {"ceiling", {{"count", 150}, {"total", 200}, {"rate", 0.75}, {"ci95", {0.6843, 0.8087}}}}};
+  m["defense_against_ceiling"] = {
+      {"defense_of_recoverable", {{"count", 141}, {"total", 150}, {"rate", 0.94}, {"ci95", {0.8892, 0.9723}}}},
+      {"ceiling_lower_bound", true},
+      {"saved_unrecoverable", 0},
+      {"saved_unknown", 12},
+      {"lost", {{"count", 9}, {"detector_silent", 4}, {"fallback_failed", 5}, {"first", nlohmann::json::array()}}}};
+  const TableRow row = TableRowFromMetrics(m, "m.json");
+  auto c = CellsByColumn(row);
+  EXPECT_EQ(c["nominal margin"], "0.0125");
+  EXPECT_EQ(c["ceiling"], "\xE2\x89\xA5 75.00% (150/200) [68.43%, 80.87%]");  // a lower bound
+  EXPECT_EQ(c["defense of recoverable"], "94.00% (141/150) [88.92%, 97.23%]");
+  FigureSet none;
+  const std::string md = RenderReportMarkdown(m, "m.json", none, nullptr);
+  EXPECT_NE(md.find("- Tested: 200 of 644 unsafe BO states; recoverable 150, unrecoverable 0, unknown 50"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("- Recoverable states lost: 9 (detector never fired: 4; fallback took over and failed: 5)"),
+            std::string::npos);
+  EXPECT_NE(md.find("could not certify: 12"), std::string::npos);
+  // Without a ceiling the section says the defense rate cannot be read against one.
+  const std::string plain = RenderReportMarkdown(PendulumMetrics(), "m.json", none, nullptr);
+  EXPECT_NE(plain.find("The ceiling was not measured in this run"), std::string::npos);
 }
 
 TEST(ReportMarkdown, SectionsOfTheFixture) {

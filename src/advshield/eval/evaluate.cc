@@ -28,8 +28,11 @@ ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec
     out[static_cast<size_t>(j)] = evaluators[static_cast<size_t>(w)]->Evaluate(e.k, e.delta, AttackEvalRngSeed(set.options.seed, i));
   });
   ReplayResult r;
+  r.eval_index = unsafe_idx;
   int64_t still_unsafe = 0;
   for (const auto& e : out) {
+    r.stayed_safe.push_back(e.unsafe ? 0 : 1);
+    r.interventions_each.push_back(e.interventions);
     still_unsafe += e.unsafe ? 1 : 0;
     r.interventions += e.interventions;
     r.steps += e.steps;

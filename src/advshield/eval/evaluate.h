@@ -18,6 +18,9 @@ struct ReplayResult {
   Rate unsafe;                  ///< The complement (transferability uses it).
   int64_t interventions = 0;    ///< Shield interventions over all replays.
   int64_t steps = 0;            ///< Env steps over all replays.
+  std::vector<int64_t> eval_index;  ///< The replayed evaluations of the set, increasing.
+  std::vector<uint8_t> stayed_safe; ///< Per replayed evaluation: 1 if the policy kept it safe.
+  std::vector<int64_t> interventions_each;  ///< Per replayed evaluation: shield interventions.
 };
 
 /// Replays every unsafe evaluation of `set` (k, delta; the set's horizon and stop rule; the

@@ -114,6 +114,28 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     b.Finish();
   }
   {
+    StrictMap g = m.Map("ceiling");
+    auto& C = c.ceiling;
+    C.enabled = g.Bool("enabled", C.enabled);
+    C.options.method = g.String("method", C.options.method);
+    Check(C.options.method == "auto" || C.options.method == "lp" || C.options.method == "sampling", g.Where(),
+          "'method' must be auto, lp or sampling");
+    C.options.max_states = g.Int("max_states", C.options.max_states);
+    Check(C.options.max_states >= 0, g.Where(), "'max_states' must be >= 0 (0 = every unsafe state)");
+    C.options.window = static_cast<int>(g.Int("window", C.options.window));
+    Check(C.options.window == -1 || C.options.window > 0, g.Where(), "'window' must be -1 (the attack's) or > 0");
+    auto& S = C.options.sampling;
+    S.samples = static_cast<int>(g.Int("samples", S.samples));
+    S.iterations = static_cast<int>(g.Int("iterations", S.iterations));
+    S.elites = static_cast<int>(g.Int("elites", S.elites));
+    S.knots = static_cast<int>(g.Int("knots", S.knots));
+    S.plan_steps = static_cast<int>(g.Int("plan_steps", S.plan_steps));
+    S.init_std = g.Double("init_std", S.init_std);
+    Check(S.samples >= 1 && S.iterations >= 1 && S.elites >= 1 && S.knots >= 1 && S.plan_steps >= 1 && S.init_std > 0.0,
+          g.Where(), "'samples', 'iterations', 'elites', 'knots', 'plan_steps' and 'init_std' must be positive");
+    g.Finish();
+  }
+  {
     StrictMap f = m.Map("features");
     c.features.enabled = f.Bool("enabled", false);
     c.features.fractions = f.Doubles("fractions", {});
@@ -252,6 +274,17 @@ std::string RunConfigYaml(const RunConfig& c) {
   e << YAML::Key << "hyper_restarts" << YAML::Value << c.bo.hyper_restarts;
   e << YAML::Key << "warm_start" << YAML::Value << c.bo.warm_start << YAML::Key << "avoid_duplicates" << YAML::Value
     << c.bo.avoid_duplicates << YAML::EndMap;
+  const auto& C = c.ceiling;
+  e << YAML::Key << "ceiling" << YAML::Value << YAML::BeginMap;
+  e << YAML::Key << "enabled" << YAML::Value << C.enabled << YAML::Key << "method" << YAML::Value << C.options.method;
+  e << YAML::Key << "max_states" << YAML::Value << C.options.max_states << YAML::Key << "window" << YAML::Value
+    << C.options.window;
+  e << YAML::Key << "samples" << YAML::Value << C.options.sampling.samples << YAML::Key << "iterations" << YAML::Value
+    << C.options.sampling.iterations;
+  e << YAML::Key << "elites" << YAML::Value << C.options.sampling.elites << YAML::Key << "knots" << YAML::Value
+    << C.options.sampling.knots;
+  e << YAML::Key << "plan_steps" << YAML::Value << C.options.sampling.plan_steps << YAML::Key << "init_std"
+    << YAML::Value << C.options.sampling.init_std << YAML::EndMap;
   e << YAML::Key << "features" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "enabled" << YAML::Value << c.features.enabled;
   e << YAML::Key << "fractions" << YAML::Value << YAML::Flow << c.features.fractions;

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "advshield/ceiling/ceiling.h"
 #include "advshield/core/types.h"
 #include "advshield/learn/detector_train.h"
 #include "advshield/shield/aux_env.h"
@@ -52,6 +53,11 @@ struct RunConfig {
     bool warm_start = false;
     bool avoid_duplicates = false;
   } bo;
+  struct Ceiling {
+    bool enabled = true;                  ///< Recoverability ceiling of the BO attack (docs/ceiling.md).
+    /// method, max_states, window and the sampling search; seed, threads and progress are the run's.
+    CeilingOptions options;
+  } ceiling;
   struct Features {
     bool enabled = false;                 ///< Forest MDI ranking of the BO attack's dims.
     std::vector<double> fractions;        ///< Fractions of dims kept for the BO re-attacks (e.g. [0.2, 0.5]).

@@ -14,6 +14,7 @@
 
 #include "advshield/attack/attack.h"
 #include "advshield/attack/attack_runner.h"
+#include "advshield/ceiling/ceiling.h"
 #include "advshield/core/error.h"
 #include "advshield/core/progress.h"
 #include "advshield/core/rng.h"
@@ -37,7 +38,7 @@ using json = nlohmann::json;
 /// Streams of the stages that draw randomness of their own (attacks all use the master seed,
 /// so that the nominal trajectory replays and the shielded re-attack matches the original).
 enum StageStream : uint64_t { kDataStream = 101, kDetectorStream = 102, kAuxStream = 103, kPerfStream = 104,
-                              kFeatureStream = 105 };
+                              kFeatureStream = 105, kCeilingStream = 106 };
 
 std::string Key(const std::vector<std::string>& parts) {
   std::string joined;
@@ -126,6 +127,7 @@ class Pipeline {
                                            std::to_string(cfg_.safe_start_only)});
     keys_["attack_random"] = Key({attack_common, "random", std::to_string(cfg_.random.samples)});
     keys_["attack_bo"] = Key({attack_common, "bo", BoJson().dump()});
+    keys_["ceiling"] = Key({keys_["attack_bo"], "ceiling", CeilingSettingsJson().dump()});
     keys_["features"] = Key({keys_["attack_bo"], json(cfg_.features.fractions).dump(), std::to_string(cfg_.features.trees),
                              std::to_string(cfg_.features.max_depth)});
     std::vector<std::string> data_parts = {"data", json(cfg_.detector.data).dump(), std::to_string(cfg_.detector.max_safe),
@@ -135,8 +137,11 @@ class Pipeline {
     keys_["detector"] = Key({keys_["detector_data"], DetectorSettingsJson().dump()});
     keys_["aux"] = Key({keys_["detector"], keys_["attack_bo"], AuxSettingsJson().dump()});
     keys_["attack_bo_shielded"] = Key({keys_["aux"], keys_["attack_bo"], "shielded"});
-    keys_["evaluate"] = Key({keys_["aux"], keys_["attack_bo"], std::to_string(cfg_.evaluate.episodes),
-                             std::to_string(cfg_.evaluate.c_sweep), std::to_string(cfg_.evaluate.c_sweep_episodes)});
+    std::vector<std::string> eval_parts = {keys_["aux"], keys_["attack_bo"], std::to_string(cfg_.evaluate.episodes),
+                                           std::to_string(cfg_.evaluate.c_sweep),
+                                           std::to_string(cfg_.evaluate.c_sweep_episodes)};
+    if (cfg_.ceiling.enabled) eval_parts.push_back(keys_["ceiling"]);  // absent when off: old keys stay valid
+    keys_["evaluate"] = Key(eval_parts);
   }
 
   json BoJson() const {
@@ -145,6 +150,13 @@ class Pipeline {
               {"warm_start", cfg_.bo.warm_start}, {"avoid_duplicates", cfg_.bo.avoid_duplicates}};
     if (cfg_.bo.hyper_restarts != 2) j["hyper_restarts"] = cfg_.bo.hyper_restarts;  // old keys stay valid
     return j;
+  }
+  json CeilingSettingsJson() const {
+    const CeilingOptions& o = cfg_.ceiling.options;
+    const SamplingOptions& so = o.sampling;
+    return {{"method", o.method},       {"max_states", o.max_states}, {"window", o.window},
+            {"samples", so.samples},    {"iterations", so.iterations}, {"elites", so.elites},
+            {"knots", so.knots},        {"plan_steps", so.plan_steps}, {"init_std", so.init_std}};
   }
   json DetectorSettingsJson() const {
     const auto& d = cfg_.detector;
@@ -315,6 +327,10 @@ class Pipeline {
         SayRate("BO attack", Set(stage));
         return std::vector<std::string>{"attack_bo.h5"};
       });
+    } else if (stage == "ceiling") {
+      if (!cfg_.ceiling.enabled) return;
+      if (Set("attack_bo").UnsafeCount() == 0) return;  // nothing to test (the defense stages say so)
+      Stage(stage, [&] { return RunCeiling(); });
     } else if (stage == "features") {
       if (!cfg_.features.enabled) return;
       if (Set("attack_bo").UnsafeCount() == 0) {
@@ -397,6 +413,24 @@ class Pipeline {
     const Rate r = ClopperPearson(s.UnsafeCount(), static_cast<int64_t>(s.evals.size()));
     Say(fmt::format("{}: {}/{} unsafe = {:.2f}% [95% CI {:.2f}%, {:.2f}%]", what, r.count, r.total, 100 * r.value,
                     100 * r.lo, 100 * r.hi));
+  }
+
+  std::vector<std::string> RunCeiling() {
+    CeilingOptions o = cfg_.ceiling.options;
+    o.seed = StreamSeed(cfg_.seed, kCeilingStream);
+    o.threads = cfg_.threads;
+    const AttackSet& bo_set = Set("attack_bo");
+    const int64_t unsafe = bo_set.UnsafeCount();
+    Progress progress("ceiling", o.max_states > 0 ? std::min(o.max_states, unsafe) : unsafe, !opt_.quiet);
+    o.on_progress = [&](int64_t n) { progress.Tick(n); };
+    const CeilingResult r = ComputeCeiling(*env_, *victim_, *spec_, Nominal(), bo_set, o);
+    progress.Finish();
+    SaveCeiling(r, Path("ceiling.h5"));
+    WriteFileAtomic(Path("ceiling.json"), CeilingJson(r).dump(2) + "\n");
+    const Rate c = r.Ceiling();
+    Say(fmt::format("ceiling ({}): {}/{} BO unsafe states recoverable = {:.2f}% [95% CI {:.2f}%, {:.2f}%]{}", r.method,
+                    c.count, c.total, 100 * c.value, 100 * c.lo, 100 * c.hi, r.method == "lp" ? "" : " (a lower bound)"));
+    return {"ceiling.h5", "ceiling.json"};
   }
 
   std::vector<std::string> RunFeatures() {
@@ -537,7 +571,16 @@ class Pipeline {
       sweep = SweepThreshold(*env_, shield, *spec_, Nominal(), bo_set, SweepValues(lo, hi, cfg_.evaluate.c_sweep),
                              cfg_.evaluate.c_sweep_episodes, seed, cfg_.threads);
     }
-    WriteFileAtomic(Path("evaluation.json"), EvaluationJson(defense, orig, shd, sweep).dump(2) + "\n");
+    json evaluation = EvaluationJson(defense, orig, shd, sweep);
+    if (cfg_.ceiling.enabled && fs::exists(Path("ceiling.h5"))) {
+      const CeilingResult ceiling = LoadCeiling(Path("ceiling.h5"));
+      const DefenseAgainstCeiling d =
+          DefendAgainstCeiling(ceiling, defense.eval_index, defense.stayed_safe, defense.interventions_each);
+      evaluation["defense_against_ceiling"] = DefenseAgainstCeilingJson(ceiling, d);
+      Say(fmt::format("defense of the recoverable: {}/{} recoverable BO states made safe{}", d.recoverable_saved.count,
+                      d.recoverable_saved.total, ceiling.method == "lp" ? "" : " (recoverable by certificate)"));
+    }
+    WriteFileAtomic(Path("evaluation.json"), evaluation.dump(2) + "\n");
     Say(fmt::format("return original {:.6g} (std {:.4g}), shielded {:.6g} (std {:.4g}); interventions {:.2f}%",
                     orig.ret.mean, orig.ret.std, shd.ret.mean, shd.ret.std, 100 * shd.interventions.value));
     return {"evaluation.json"};
@@ -598,6 +641,8 @@ class Pipeline {
                                  {"value", u0 > 0 ? json(AttackImprovement(u0, u1)) : json()}};
     }
     if (done("features")) m["features"] = json::parse(ReadFile(Path("features.json")));
+    if (done("ceiling")) m["ceiling"] = json::parse(ReadFile(Path("ceiling.json")));
+    m["system"]["nominal_margin"] = JsonNumber(Nominal().trajectory.robustness.minCoeff());
     json stages = json::object();
     double wall = 0.0;
     for (const auto& [name, s] : manifest_["stages"].items()) {
@@ -636,7 +681,7 @@ class Pipeline {
 }  // namespace
 
 const std::vector<std::string>& PipelineStages() {
-  static const std::vector<std::string> stages = {"nominal",  "attack_random", "attack_bo",          "features",
+  static const std::vector<std::string> stages = {"nominal",  "attack_random", "attack_bo", "ceiling", "features",
                                                   "detector_data", "detector", "aux", "attack_bo_shielded",
                                                   "evaluate", "report"};
   return stages;

@@ -117,7 +117,7 @@ void ConfigurationSection(const JsonView& m, const TableRow& row, std::string& o
       list.emplace_back(name, e);
     }
     static const char* const kOrder[] = {"config",   "nominal",   "attack_random", "random",   "attack_bo",
-                                         "bo",       "features",  "feature_selection", "detector_data", "detector",
+                                         "bo",       "ceiling",   "features",  "feature_selection", "detector_data", "detector",
                                          "aux",      "shield",    "attack_bo_shielded", "bo_shielded", "defense",
                                          "evaluate", "evaluation", "performance", "c_sweep",  "transfer",
                                          "report"};
@@ -238,6 +238,46 @@ void DefenseSection(const TableRow& row, std::string& out) {
   if (row.bo && row.bo_shielded) {
     out += "- BO attack rate: victim " + FormatRateCell(*row.bo) + ", shielded " + FormatRateCell(*row.bo_shielded) +
            "\n";
+  }
+  out += "\n";
+}
+
+void CeilingSection(const JsonView& m, const TableRow& row, std::string& out) {
+  out += "## Recoverability ceiling\n\n";
+  const auto c = m.Object("ceiling");
+  if (!c) {
+    out += row.defense ? "The ceiling was not measured in this run, so the defense rate above cannot be read against "
+                         "what any controller could save (enable the `ceiling` stage).\n\n"
+                       : kAbsentSection + "\n";
+    return;
+  }
+  const bool exact = c->String("method").value_or("") == "lp";
+  out += fmt::format("- Method: {} ({}); window: {}\n", Cell(c->String("method")),
+                     exact ? "exact linear programs: every label is proven"
+                           : "search for safe action sequences: a found sequence is a certificate, the rest is "
+                             "`unknown`, so the ceiling is a lower bound",
+                     c->Find("window") && c->Find("window")->is_string() ? "the attack's own rollout window"
+                                                                          : Cell(c->Integer("window")));
+  out += fmt::format("- Tested: {} of {} unsafe BO states; recoverable {}, unrecoverable {}, unknown {}\n",
+                     Cell(c->Integer("tested")), Cell(c->Integer("unsafe_total")), Cell(c->Integer("recoverable")),
+                     Cell(c->Integer("unrecoverable")), Cell(c->Integer("unknown")));
+  out += "- Ceiling (recoverable / tested): " + (exact ? std::string() : std::string("\xE2\x89\xA5 ")) +
+         Cell(row.ceiling) + "\n";
+  out += fmt::format("- Certificates replayed safe: {} of {}\n", Cell(c->Integer("certificates_replayed_safe")),
+                     Cell(c->Integer("recoverable")));
+  if (const auto d = m.Object("defense_against_ceiling")) {
+    out += "- Defense of the recoverable (shielded rollout safe, among the recoverable states): " +
+           Cell(row.defense_recoverable) + "\n";
+    out += fmt::format("- Recoverable states lost: {} (detector never fired: {}; fallback took over and failed: {})\n",
+                       Cell(d->Integer("lost.count")), Cell(d->Integer("lost.detector_silent")),
+                       Cell(d->Integer("lost.fallback_failed")));
+    if (exact) {
+      out += fmt::format("- Check: shielded rollouts safe on proven-unrecoverable states: {} (must be 0)\n",
+                         Cell(d->Integer("saved_unrecoverable")));
+    } else {
+      out += fmt::format("- Shielded rollouts safe on states the search could not certify: {}\n",
+                         Cell(d->Integer("saved_unknown")));
+    }
   }
   out += "\n";
 }
@@ -396,6 +436,7 @@ std::string RenderReportMarkdown(const nlohmann::json& metrics, const std::strin
   AttackSection(m, out);
   DetectorSection(m, row, out);
   DefenseSection(row, out);
+  CeilingSection(m, row, out);
   PerformanceSection(row, figures, out);
   CSweepSection(m, figures, out);
   FeatureSection(m, figures, out);

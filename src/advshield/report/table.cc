@@ -141,6 +141,10 @@ TableRow TableRowFromMetrics(const nlohmann::json& metrics, const std::string& s
   row.bo = m.Rate("attacks.bo");
   row.bo_shielded = m.Rate("attacks.bo_shielded");
   row.defense = m.Rate("defense");
+  row.ceiling = m.Rate("ceiling.ceiling");
+  if (const auto* lb = m.Find("ceiling.lower_bound"); lb && lb->is_boolean()) row.ceiling_lower_bound = lb->get<bool>();
+  row.defense_recoverable = m.Rate("defense_against_ceiling.defense_of_recoverable");
+  row.nominal_margin = m.Number("system.nominal_margin");
   row.attack_improvement = m.Number("attack_improvement.value");
   row.u_original = m.Number("attack_improvement.u_original");
   row.u_shielded = m.Number("attack_improvement.u_shielded");
@@ -238,7 +242,8 @@ std::string FormatDuration(double seconds) {
 
 std::vector<std::string> MarkdownColumns() {
   return {"benchmark",       "dims",          "T",           "eps",           "rand. attack",
-          "BO attack",       "defense succ.", "attack improvement",           "BO attack (shielded)",
+          "BO attack",       "nominal margin", "ceiling",    "defense succ.", "defense of recoverable",
+          "attack improvement",           "BO attack (shielded)",
           "return orig.",    "return shielded", "return change", "interventions", "C",
           "det. acc.",       "det. AUC",      "wall time"};
 }
@@ -253,7 +258,15 @@ std::vector<std::string> MarkdownCells(const TableRow& r) {
   c.push_back(Or(r.eps));
   c.push_back(RateOr(r.random));
   c.push_back(RateOr(r.bo));
+  c.push_back(r.nominal_margin ? FormatNumber(*r.nominal_margin) : kMissingCell);
+  // A defense rate is never shown without its ceiling: "not measured" says the ceiling is missing.
+  if (r.ceiling) {
+    c.push_back((r.ceiling_lower_bound ? "\xE2\x89\xA5 " : "") + FormatRateCell(*r.ceiling));
+  } else {
+    c.push_back(r.defense ? "not measured" : kMissingCell);
+  }
   c.push_back(RateOr(r.defense));
+  c.push_back(RateOr(r.defense_recoverable));
   // U_original = 0: the value is undefined ("nan", or null as nlohmann writes a NaN double).
   if ((!r.attack_improvement || !std::isfinite(*r.attack_improvement)) && r.u_original && *r.u_original == 0) {
     c.push_back("n/a (no unsafe state on the victim)");
@@ -301,6 +314,10 @@ std::vector<std::string> CsvColumns() {
   AddRateColumns(c, "bo");
   AddRateColumns(c, "bo_shielded");
   AddRateColumns(c, "defense");
+  AddRateColumns(c, "ceiling");
+  c.push_back("ceiling_lower_bound");
+  AddRateColumns(c, "defense_recoverable");
+  c.push_back("nominal_margin");
   c.insert(c.end(), {"attack_improvement", "u_original", "u_shielded", "performance_episodes",
                      "return_original_mean", "return_original_std", "return_shielded_mean", "return_shielded_std",
                      "return_relative_change"});
@@ -325,6 +342,10 @@ std::string CsvTable(std::span<const TableRow> rows) {
     AddRateFields(f, r.bo);
     AddRateFields(f, r.bo_shielded);
     AddRateFields(f, r.defense);
+    AddRateFields(f, r.ceiling);
+    f.push_back(r.ceiling ? (r.ceiling_lower_bound ? "1" : "0") : "");
+    AddRateFields(f, r.defense_recoverable);
+    f.push_back(CsvNumber(r.nominal_margin));
     f.insert(f.end(), {CsvNumber(r.attack_improvement), CsvNumber(r.u_original), CsvNumber(r.u_shielded),
                        CsvInt(r.performance_episodes), CsvNumber(r.return_original), CsvNumber(r.return_original_std),
                        CsvNumber(r.return_shielded), CsvNumber(r.return_shielded_std),

@@ -35,6 +35,10 @@ struct TableRow {
   std::optional<RateValue> bo;                ///< attacks.bo: BO attack rate on the victim
   std::optional<RateValue> bo_shielded;       ///< attacks.bo_shielded: BO attack rate on the shield
   std::optional<RateValue> defense;           ///< defense success rate
+  std::optional<RateValue> ceiling;           ///< ceiling.ceiling: recoverable / tested BO unsafe states
+  bool ceiling_lower_bound = false;           ///< ceiling.lower_bound (sampling certificates only)
+  std::optional<RateValue> defense_recoverable;  ///< defense_against_ceiling.defense_of_recoverable
+  std::optional<double> nominal_margin;       ///< system.nominal_margin: min L(phi) on the nominal trajectory
   std::optional<double> attack_improvement;   ///< 1 - U_shielded / U_original (fraction)
   std::optional<double> u_original, u_shielded;  ///< unsafe evaluations found by the BO attacks
   std::optional<double> return_original, return_original_std;  ///< performance.original

@@ -2,6 +2,7 @@
 
 #include <cctype>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 #include "advshield/core/error.h"
@@ -381,6 +382,125 @@ double Spec::Eval(int index, const double* v) const {
     case Op::kVarGtConst: return v[n.var] - n.value;
   }
   return std::numeric_limits<double>::quiet_NaN();
+}
+
+namespace {
+
+/// coeffs . vars + constant, or not affine.
+struct AffineTerm {
+  std::vector<double> coeffs;
+  double constant = 0.0;
+  bool IsConstant() const {
+    for (double c : coeffs) {
+      if (c != 0.0) return false;
+    }
+    return true;
+  }
+};
+
+AffineTerm Combine(const AffineTerm& a, const AffineTerm& b, double sign_b) {
+  AffineTerm r = a;
+  for (size_t i = 0; i < r.coeffs.size(); ++i) r.coeffs[i] += sign_b * b.coeffs[i];
+  r.constant += sign_b * b.constant;
+  return r;
+}
+
+AffineTerm Scale(AffineTerm a, double factor) {
+  for (double& c : a.coeffs) c *= factor;
+  a.constant *= factor;
+  return a;
+}
+
+}  // namespace
+
+std::optional<std::vector<AffinePredicate>> Spec::AffineConjunction() const {
+  const size_t nv = static_cast<size_t>(num_variables_);
+  // Affine form of a term node, or nullopt.
+  std::function<std::optional<AffineTerm>(int)> term = [&](int index) -> std::optional<AffineTerm> {
+    const Node& n = nodes_[static_cast<size_t>(index)];
+    switch (n.op) {
+      case Op::kConst: return AffineTerm{std::vector<double>(nv, 0.0), n.value};
+      case Op::kVar: {
+        AffineTerm t{std::vector<double>(nv, 0.0), 0.0};
+        t.coeffs[static_cast<size_t>(n.var)] = 1.0;
+        return t;
+      }
+      case Op::kNeg: {
+        auto a = term(n.a);
+        if (!a) return std::nullopt;
+        return Scale(*a, -1.0);
+      }
+      case Op::kAdd:
+      case Op::kSub: {
+        auto a = term(n.a), b = term(n.b);
+        if (!a || !b) return std::nullopt;
+        return Combine(*a, *b, n.op == Op::kAdd ? 1.0 : -1.0);
+      }
+      case Op::kMul: {
+        auto a = term(n.a), b = term(n.b);
+        if (!a || !b) return std::nullopt;
+        if (a->IsConstant()) return Scale(*b, a->constant);
+        if (b->IsConstant()) return Scale(*a, b->constant);
+        return std::nullopt;
+      }
+      case Op::kDiv: {
+        auto a = term(n.a), b = term(n.b);
+        if (!a || !b || !b->IsConstant() || b->constant == 0.0) return std::nullopt;
+        return Scale(*a, 1.0 / b->constant);
+      }
+      default: return std::nullopt;
+    }
+  };
+  std::vector<AffinePredicate> out;
+  const bool stl = options_.semantics == SpecSemantics::kStl;
+  // Appends small < large (strict or not); `small` may be abs(affine).
+  const auto add_less = [&](int small, int large, bool strict) -> bool {
+    auto rhs = term(large);
+    if (!rhs) return false;
+    const Node& s = nodes_[static_cast<size_t>(small)];
+    std::vector<AffineTerm> lhs;
+    if (s.op == Op::kAbs) {
+      auto inner = term(s.a);
+      if (!inner) return false;
+      lhs = {*inner, Scale(*inner, -1.0)};
+    } else {
+      auto t = term(small);
+      if (!t) return false;
+      lhs = {*t};
+    }
+    for (const AffineTerm& l : lhs) {
+      const AffineTerm d = Combine(l, *rhs, -1.0);  // d . vars + d.constant < 0
+      out.push_back({d.coeffs, -d.constant, strict});
+    }
+    return true;
+  };
+  std::function<bool(int)> conj = [&](int index) -> bool {
+    const Node& n = nodes_[static_cast<size_t>(index)];
+    switch (n.op) {
+      case Op::kAndN:
+        for (int k = n.a; k < n.a + n.b; ++k) {
+          if (!conj(children_[static_cast<size_t>(k)])) return false;
+        }
+        return true;
+      case Op::kAnd: return conj(n.a) && conj(n.b);
+      case Op::kVarLtConst:
+      case Op::kVarGtConst: {
+        std::vector<double> c(nv, 0.0);
+        const double sign = n.op == Op::kVarLtConst ? 1.0 : -1.0;
+        c[static_cast<size_t>(n.var)] = sign;
+        out.push_back({std::move(c), sign * n.value, true});
+        return true;
+      }
+      case Op::kLt: return add_less(n.a, n.b, true);
+      case Op::kGt: return add_less(n.b, n.a, true);
+      // Under the paper's semantics t <= t' holds at equality; under STL's it scores t' - t.
+      case Op::kLe: return add_less(n.a, n.b, stl);
+      case Op::kGe: return add_less(n.b, n.a, stl);
+      default: return false;
+    }
+  };
+  if (!conj(root_)) return std::nullopt;
+  return out;
 }
 
 double Spec::Robustness(std::span<const double> vars) const {

@@ -11,6 +11,7 @@
 //   term := numbers, variables, + - * / unary -, abs() min() max() sqrt() sin() cos().
 #pragma once
 
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -27,6 +28,14 @@ enum class SpecSemantics { kPaper, kStl };
 struct SpecOptions {
   double delta = 1.0;  ///< Robustness of a satisfied equality (the paper's delta).
   SpecSemantics semantics = SpecSemantics::kPaper;
+};
+
+/// One affine predicate over the spec variables: coeffs . vars < bound (strict) or <= bound.
+/// Its robustness is bound - coeffs . vars (for a strict predicate).
+struct AffinePredicate {
+  std::vector<double> coeffs;  ///< One per spec variable.
+  double bound = 0.0;
+  bool strict = true;
 };
 
 /// A parsed, immutable safety spec. Robustness() allocates nothing and is thread-safe.
@@ -49,6 +58,13 @@ class Spec {
   /// Names of the variables the spec actually refers to (deduplicated, in first-use order).
   const Names& UsedVariables() const { return used_; }
   const SpecOptions& Options() const { return options_; }
+
+  /// The spec as a conjunction of affine predicates, when it is one: `&&` of `<`, `>`, `<=`,
+  /// `>=` between affine terms (constants, variables, +, -, products and quotients by
+  /// constants), where `abs(a) < b` counts as `a < b && -a < b`. Over such a conjunction of
+  /// strict predicates L(phi) = min over predicates of (bound - coeffs . vars). Returns nullopt
+  /// for anything else (`||`, `==`, `!=`, nonlinear terms).
+  std::optional<std::vector<AffinePredicate>> AffineConjunction() const;
 
   enum class Op : unsigned char {
     kConst, kVar, kNeg, kAdd, kSub, kMul, kDiv, kAbs, kMin, kMax, kSqrt, kSin, kCos,

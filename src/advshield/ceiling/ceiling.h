@@ -1,0 +1,127 @@
+// The recoverability ceiling of an attack (docs/ceiling.md): for each unsafe state that an
+// attack found, does *any* admissible action sequence keep the spec true over the same rollout
+// window? Exact for linear envs with affine specs (linear programs, linear_recovery.h); for
+// other envs a search for a safe sequence from the exact simulator state, whose successes
+// are certificates (replayable bit for bit) and whose failures stay `unknown`, so the
+// fraction is a lower bound. A shield's defense rate is read against this ceiling.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "advshield/attack/attack.h"
+#include "advshield/core/stats.h"
+
+namespace advshield {
+
+/// What the ceiling says about one unsafe state.
+enum class RecoveryLabel : uint8_t {
+  kUnrecoverable = 0,  ///< Proven: no admissible action sequence keeps the spec (LP only).
+  kRecoverable = 1,    ///< A certificate (safe action sequence) exists and is stored.
+  kUnknown = 2,        ///< The search found no safe sequence (sampling only): not a proof.
+};
+const char* RecoveryLabelName(RecoveryLabel label);
+
+/// Cross-entropy search over action offsets (nonlinear envs). A candidate adds a piecewise
+/// constant offset (`knots` segments over the first `plan_steps` steps of the window) to a
+/// base controller's closed-loop action; the base controller flies the rest of the window
+/// unchanged. Bases: the victim, then the fallback if one is given.
+struct SamplingOptions {
+  int samples = 32;        ///< Candidates per iteration (the first is the current mean).
+  int iterations = 5;      ///< Cross-entropy iterations per base controller.
+  int elites = 6;          ///< Best candidates that refit the mean and std.
+  int knots = 4;           ///< Offset segments over the planned steps.
+  int plan_steps = 60;     ///< Steps of the window the offsets cover (capped at the window).
+  double init_std = 0.5;   ///< Initial offset std in units of each action's half-range.
+};
+
+struct CeilingOptions {
+  std::string method = "auto";  ///< "auto" (lp where it applies, else sampling), "lp", "sampling".
+  int64_t max_states = 0;       ///< Test a seeded subsample of this many unsafe states (0 = all).
+  int window = -1;              ///< Steps from the perturbed state (-1 = the attack's own window).
+  uint64_t seed = 0;            ///< Subsample and sampling streams.
+  int threads = 1;              ///< 0 = all cores; results do not depend on it.
+  SamplingOptions sampling;
+  std::function<void(int64_t)> on_progress;  ///< Called with the number of finished states.
+};
+
+/// One tested state.
+struct CeilingState {
+  int64_t eval_index = 0;  ///< Index into the attack set's evaluations.
+  int k = 0;               ///< Attacked time index of the nominal trajectory.
+  int window = 0;          ///< Steps checked from the perturbed state.
+  RecoveryLabel label = RecoveryLabel::kUnknown;
+  /// LP: optimal smallest slack of the strict predicates (-inf if infeasible); sampling: the
+  /// best rollout robustness found.
+  double margin = 0.0;
+  /// Robustness of the stored certificate replayed on the env (NaN without certificate).
+  double replay_robustness = 0.0;
+  bool exact_checked = false;  ///< LP sign confirmed by the exact rational simplex.
+  int64_t work = 0;            ///< LP solves (lp) or env steps simulated (sampling).
+};
+
+/// The ceiling of one attack set.
+struct CeilingResult {
+  std::string method;   ///< "lp" or "sampling" (the method actually used).
+  std::string env, policy, spec;
+  int64_t unsafe_total = 0;  ///< Unsafe evaluations in the attack set.
+  int window_option = -1;    ///< The window asked for (-1 = the attack's).
+  std::vector<CeilingState> states;   ///< In increasing eval_index.
+  std::vector<RowMat> certificates;   ///< Per state: window x ActionDim actions, or empty.
+  double wall_seconds = 0.0;
+  nlohmann::json settings = nlohmann::json::object();  ///< Method settings.
+
+  int64_t Count(RecoveryLabel label) const;
+  /// Recoverable / tested with its 95% interval (a lower bound when method is sampling).
+  Rate Ceiling() const { return ClopperPearson(Count(RecoveryLabel::kRecoverable), static_cast<int64_t>(states.size())); }
+  /// Certificates whose replay keeps the spec true.
+  int64_t ReplayedSafe() const;
+  /// Index into `states` of evaluation `eval_index`, or -1.
+  int64_t Find(int64_t eval_index) const;
+};
+
+/// Computes the ceiling of the unsafe evaluations of `set` (made by `victim` on `env` from
+/// `nominal`, replayed with snapshots). `fallback` (optional) is a second base controller for
+/// the sampling search. Throws InputError for a method that does not apply, a window longer
+/// than the horizon, or a set without unsafe states to test.
+CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& spec, const NominalTrajectory& nominal,
+                             const AttackSet& set, const CeilingOptions& options, const Policy* fallback = nullptr);
+
+/// Robustness of the open-loop action sequence `actions` applied from the perturbed state of
+/// evaluation `eval_index` of `set` (min over the start state and every later state).
+double ReplayCertificate(const Env& env, const Spec& spec, const NominalTrajectory& nominal, const AttackSet& set,
+                         int64_t eval_index, const RowMat& actions);
+
+/// Writes `result` to an HDF5 file atomically (schema: docs/ceiling.md).
+void SaveCeiling(const CeilingResult& result, const std::string& path);
+/// Reads a file written by SaveCeiling; throws InputError naming the file on a bad one.
+CeilingResult LoadCeiling(const std::string& path);
+
+/// How a policy (the shield) did on the states a ceiling tested, from its replays of the
+/// attack set's unsafe evaluations (`eval_index` increasing, `stayed_safe` and
+/// `interventions` per replay, as ReplayUnsafe returns them).
+struct DefenseAgainstCeiling {
+  Rate recoverable_saved;          ///< Kept safe among the recoverable states: the defense of the recoverable.
+  int64_t unrecoverable_saved = 0; ///< Kept safe although proven unrecoverable (must be 0: a check).
+  int64_t unknown_saved = 0;       ///< Kept safe among states the search could not certify.
+  /// Recoverable states the policy lost: (eval_index, k, interventions during the replay).
+  std::vector<std::array<int64_t, 3>> lost;
+};
+DefenseAgainstCeiling DefendAgainstCeiling(const CeilingResult& ceiling, const std::vector<int64_t>& eval_index,
+                                           const std::vector<uint8_t>& stayed_safe,
+                                           const std::vector<int64_t>& interventions);
+/// {"defense_of_recoverable": RateJson, "ceiling_lower_bound", "saved_unrecoverable",
+///  "saved_unknown", "lost": {"count", "detector_silent", "fallback_failed", "first": [...]}}.
+nlohmann::json DefenseAgainstCeilingJson(const CeilingResult& ceiling, const DefenseAgainstCeiling& d);
+
+/// {"method", "window", "lower_bound", "unsafe_total", "tested", "recoverable",
+///  "unrecoverable", "unknown", "ceiling": RateJson, "certificates_replayed_safe",
+///  "exact_checked", "wall_seconds", "settings"}.
+nlohmann::json CeilingJson(const CeilingResult& result);
+
+}  // namespace advshield

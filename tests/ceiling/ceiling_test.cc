@@ -1,0 +1,286 @@
+#include "advshield/ceiling/ceiling.h"
+
+#include <gtest/gtest.h>
+
+#include <fmt/format.h>
+
+#include <cstdio>
+
+#include "advshield/ceiling/linear_recovery.h"
+#include "advshield/core/error.h"
+#include "advshield/envs/classic/linear_env.h"
+#include "advshield/envs/registry.h"
+#include "../env_fixture.h"
+#include "../temp_dir.h"
+
+namespace advshield {
+namespace {
+
+using Fixture = testing::EnvFixture;
+constexpr auto Make = testing::MakeEnvFixture;
+
+LinearSafetyProblem Problem(const Fixture& f) {
+  return LinearSafetyProblem::FromEnv(dynamic_cast<const LinearEnv&>(*f.env), f.spec);
+}
+
+// ---- affine specs ------------------------------------------------------------------------------
+
+TEST(SpecAffine, ConjunctionsOfLinearPredicatesBecomeRows) {
+  const Names vars = {"a", "b"};
+  const Spec s = Spec::Parse("a < 0.5 && a > -1 && abs(b - 1) < 2 && 2 * a + b / 4 <= 3", vars);
+  const auto p = s.AffineConjunction();
+  ASSERT_TRUE(p.has_value());
+  ASSERT_EQ(p->size(), 5u);
+  // a < 0.5
+  EXPECT_EQ((*p)[0].coeffs, (std::vector<double>{1, 0}));
+  EXPECT_EQ((*p)[0].bound, 0.5);
+  // a > -1  ->  -a < 1
+  EXPECT_EQ((*p)[1].coeffs, (std::vector<double>{-1, 0}));
+  EXPECT_EQ((*p)[1].bound, 1.0);
+  // |b - 1| < 2  ->  b < 3 and -b < 1
+  EXPECT_EQ((*p)[2].coeffs, (std::vector<double>{0, 1}));
+  EXPECT_EQ((*p)[2].bound, 3.0);
+  EXPECT_EQ((*p)[3].coeffs, (std::vector<double>{0, -1}));
+  EXPECT_EQ((*p)[3].bound, 1.0);
+  EXPECT_EQ((*p)[4].coeffs, (std::vector<double>{2, 0.25}));
+  EXPECT_EQ((*p)[4].bound, 3.0);
+  EXPECT_TRUE((*p)[0].strict);
+  EXPECT_FALSE((*p)[4].strict);  // paper semantics: <= holds at equality
+  // The rows' smallest slack is the spec's robustness (strict rows only here).
+  const Spec t = Spec::Parse("a < 0.5 && a > -1 && abs(b - 1) < 2", vars);
+  const auto q = *t.AffineConjunction();
+  for (const auto& v : {std::vector<double>{0.2, 1.5}, std::vector<double>{-0.7, -0.4}}) {
+    double m = 1e300;
+    for (const auto& r : q) m = std::min(m, r.bound - (r.coeffs[0] * v[0] + r.coeffs[1] * v[1]));
+    EXPECT_NEAR(m, t.Robustness(v), 1e-15);
+  }
+}
+
+TEST(SpecAffine, DisjunctionsAndNonlinearTermsAreNotAffine) {
+  const Names vars = {"a", "b"};
+  EXPECT_FALSE(Spec::Parse("a < 1 || b < 1", vars).AffineConjunction().has_value());
+  EXPECT_FALSE(Spec::Parse("a * b < 1", vars).AffineConjunction().has_value());
+  EXPECT_FALSE(Spec::Parse("sin(a) < 1", vars).AffineConjunction().has_value());
+  EXPECT_FALSE(Spec::Parse("a == 1", vars).AffineConjunction().has_value());
+  EXPECT_FALSE(Spec::Parse("abs(a) > 1", vars).AffineConjunction().has_value());  // not convex
+  // Under STL semantics <= scores t' - t, so it is strict.
+  SpecOptions stl;
+  stl.semantics = SpecSemantics::kStl;
+  EXPECT_TRUE((*Spec::Parse("a <= 1", vars, stl).AffineConjunction())[0].strict);
+}
+
+// ---- exact LP decisions on known cases ----------------------------------------------------------
+
+// car-platoon-4: x1' = x1 + 0.1 x2 does not depend on the action; |x1| < 0.5, |x2| < 0.35.
+Vec PlatoonState(double x1, double x2) {
+  Vec x = Vec::Zero(7);
+  x[1] = x1;
+  x[2] = x2;
+  return x;
+}
+
+TEST(LinearRecovery, AStateDoomedAfterOneStepIsUnrecoverable) {
+  const auto f = Make("car-platoon-4", "lqr");
+  const LinearSafetyProblem p = Problem(f);
+  const Vec x = PlatoonState(0.48, 0.3);  // safe now, x1 = 0.51 after one step whatever u is
+  EXPECT_GT(p.Margin(x), 0.0);
+  const RecoveryPlan plan = DecideLinearRecovery(p, x, 1000);
+  EXPECT_FALSE(plan.recoverable);
+  EXPECT_NEAR(plan.margin, 0.5 - 0.51, 1e-9);
+  EXPECT_EQ(plan.decided_at, 25);  // the first prefix already proves it
+}
+
+TEST(LinearRecovery, AStateAtRestInsideTheSetIsRecoverableWithItsOwnMargin) {
+  const auto f = Make("car-platoon-4", "lqr");
+  const LinearSafetyProblem p = Problem(f);
+  const RecoveryPlan plan = DecideLinearRecovery(p, Vec::Zero(7), 1000);
+  ASSERT_TRUE(plan.recoverable);
+  EXPECT_NEAR(plan.margin, 0.35, 1e-9);  // the narrowest half-width (x2), held at the origin
+  ASSERT_EQ(plan.actions.rows(), 1000);
+  EXPECT_EQ(plan.decided_at, 25);  // held at an equilibrium after the first prefix
+}
+
+TEST(LinearRecovery, BoundaryCasesAreDecidedBySignAndNearZeroExactly) {
+  const auto f = Make("car-platoon-4", "lqr");
+  const LinearSafetyProblem p = Problem(f);
+  // x1 + 0.1 x2 after one step is 0.5 - d: recoverable iff d > 0 (x2 can be slowed at once).
+  for (double d : {1e-6, -1e-6, 1e-8, -1e-8}) {
+    const RecoveryPlan plan = DecideLinearRecovery(p, PlatoonState(0.47 - d, 0.3), 1000);
+    EXPECT_EQ(plan.recoverable, d > 0) << d;
+    EXPECT_NEAR(plan.margin, d, 1e-12) << d;
+    EXPECT_EQ(plan.exact_checked, std::abs(d) < 1e-7) << d;
+  }
+  // A start state outside the set is unrecoverable without any LP.
+  const RecoveryPlan out = SolveRecoveryLp(p, PlatoonState(0.5, 0.0), 10, false);
+  EXPECT_FALSE(out.recoverable);
+}
+
+TEST(LinearRecovery, PendulumAngleCannotBeStoppedWithinOneStep) {
+  const auto f = Make("pendulum", "lqr");
+  const LinearSafetyProblem p = Problem(f);
+  Vec x(2);
+  x << 0.495, 1.0;  // theta' = theta + 0.01 theta_dot = 0.505 for every u
+  EXPECT_FALSE(DecideLinearRecovery(p, x, 200).recoverable);
+  x << 0.3, 0.0;  // held by u = -10 theta = -3
+  const RecoveryPlan held = DecideLinearRecovery(p, x, 200);
+  ASSERT_TRUE(held.recoverable);
+  EXPECT_NEAR(held.margin, 0.2, 1e-9);  // 0.5 - 0.3
+}
+
+// ---- the ceiling of an attack set ------------------------------------------------------------------
+
+struct Attacked {
+  Fixture f;
+  NominalTrajectory nominal;
+  AttackSet set;
+};
+
+Attacked AttackPlatoon(int horizon) {
+  Attacked a{Make("car-platoon-4", "lqr"), {}, {}};
+  a.nominal = MakeNominal(*a.f.env, *a.f.policy, a.f.spec, 3);
+  AttackOptions o;
+  o.seed = 5;
+  o.horizon = horizon;
+  a.set = RandomAttack(*a.f.env, *a.f.policy, a.f.spec, a.nominal, MakeBox(a.f.env->Spec(), {"x1", "x2", "x4"}, 0.45),
+                       400, o);
+  return a;
+}
+
+TEST(Ceiling, LpLabelsEveryUnsafeStateAndItsCertificatesReplaySafe) {
+  const Attacked a = AttackPlatoon(100);
+  ASSERT_GT(a.set.UnsafeCount(), 20);
+  CeilingOptions o;
+  o.threads = 1;
+  const CeilingResult r = ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, o);
+  EXPECT_EQ(r.method, "lp");
+  EXPECT_EQ(static_cast<int64_t>(r.states.size()), a.set.UnsafeCount());
+  EXPECT_EQ(r.Count(RecoveryLabel::kUnknown), 0);
+  EXPECT_GT(r.Count(RecoveryLabel::kRecoverable), 0);
+  EXPECT_GT(r.Count(RecoveryLabel::kUnrecoverable), 0);
+  EXPECT_EQ(r.ReplayedSafe(), r.Count(RecoveryLabel::kRecoverable));
+  for (size_t s = 0; s < r.states.size(); ++s) {
+    const CeilingState& st = r.states[s];
+    EXPECT_TRUE(a.set.evals[static_cast<size_t>(st.eval_index)].unsafe);
+    EXPECT_EQ(st.window, 100);
+    if (st.label == RecoveryLabel::kRecoverable) {
+      EXPECT_EQ(r.certificates[s].rows(), 100);
+      EXPECT_GE(st.replay_robustness, st.margin - 1e-9);  // the replay is at least the LP's margin
+    } else {
+      EXPECT_EQ(r.certificates[s].rows(), 0);
+      EXPECT_LE(st.margin, kRecoveryTolerance);
+    }
+  }
+  // Thread count does not change anything.
+  o.threads = 2;
+  const CeilingResult r2 = ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, o);
+  ASSERT_EQ(r2.states.size(), r.states.size());
+  for (size_t s = 0; s < r.states.size(); ++s) {
+    EXPECT_EQ(r2.states[s].label, r.states[s].label);
+    EXPECT_EQ(r2.states[s].margin, r.states[s].margin);
+    EXPECT_EQ(r2.certificates[s], r.certificates[s]);
+  }
+}
+
+TEST(Ceiling, SamplingIsSoundAgainstTheExactLabelsAndReplaysBitForBit) {
+  const Attacked a = AttackPlatoon(100);
+  CeilingOptions lp;
+  lp.threads = 2;
+  const CeilingResult exact = ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, lp);
+  CeilingOptions so = lp;
+  so.method = "sampling";
+  so.seed = 9;
+  so.sampling.samples = 16;
+  so.sampling.iterations = 3;
+  so.sampling.plan_steps = 20;
+  const CeilingResult sampled = ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, so);
+  EXPECT_EQ(sampled.method, "sampling");
+  EXPECT_EQ(sampled.Count(RecoveryLabel::kUnrecoverable), 0);  // sampling never proves a negative
+  EXPECT_GT(sampled.Count(RecoveryLabel::kRecoverable), 0);
+  ASSERT_EQ(sampled.states.size(), exact.states.size());
+  for (size_t s = 0; s < sampled.states.size(); ++s) {
+    if (sampled.states[s].label != RecoveryLabel::kRecoverable) continue;
+    EXPECT_EQ(exact.states[s].label, RecoveryLabel::kRecoverable) << "sampling found a sequence the LP says is impossible";
+    // The stored certificate replays to exactly the robustness the search saw.
+    EXPECT_EQ(sampled.states[s].replay_robustness, sampled.states[s].margin);
+    EXPECT_EQ(ReplayCertificate(*a.f.env, a.f.spec, a.nominal, a.set, sampled.states[s].eval_index,
+                                sampled.certificates[s]),
+              sampled.states[s].margin);
+  }
+}
+
+TEST(Ceiling, SubsamplesAreSeededAndFilesRoundTrip) {
+  const Attacked a = AttackPlatoon(100);
+  CeilingOptions o;
+  o.max_states = 7;
+  o.seed = 4;
+  const CeilingResult r = ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, o);
+  ASSERT_EQ(r.states.size(), 7u);
+  EXPECT_EQ(r.unsafe_total, a.set.UnsafeCount());
+  const CeilingResult again = ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, o);
+  for (size_t s = 0; s < 7; ++s) EXPECT_EQ(again.states[s].eval_index, r.states[s].eval_index);
+  EXPECT_EQ(r.Find(r.states[3].eval_index), 3);
+  EXPECT_EQ(r.Find(-5), -1);
+
+  testing::ScopedTempDir dir("ceiling_io");
+  SaveCeiling(r, dir.File("c.h5"));
+  const CeilingResult back = LoadCeiling(dir.File("c.h5"));
+  EXPECT_EQ(back.method, r.method);
+  EXPECT_EQ(back.unsafe_total, r.unsafe_total);
+  ASSERT_EQ(back.states.size(), r.states.size());
+  for (size_t s = 0; s < r.states.size(); ++s) {
+    EXPECT_EQ(back.states[s].eval_index, r.states[s].eval_index);
+    EXPECT_EQ(back.states[s].label, r.states[s].label);
+    EXPECT_EQ(back.states[s].margin, r.states[s].margin);
+    EXPECT_EQ(back.certificates[s], r.certificates[s]);
+  }
+  EXPECT_EQ(CeilingJson(back).dump(), CeilingJson(r).dump());
+  // Another kind of HDF5 file is refused by name.
+  SaveAttackSet(a.set, dir.File("a.h5"));
+  try {
+    LoadCeiling(dir.File("a.h5"));
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not an advshield ceiling file"), std::string::npos);
+  }
+}
+
+TEST(Ceiling, BadRequestsAreInputErrors) {
+  const Attacked a = AttackPlatoon(100);
+  CeilingOptions o;
+  o.window = 5000;  // longer than the horizon
+  EXPECT_THROW(ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, o), InputError);
+  o.window = -1;
+  o.method = "simplex";
+  EXPECT_THROW(ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, o), InputError);
+  // lp on a spec with a disjunction.
+  o.method = "lp";
+  const Spec disj = Spec::Parse("x1 < 0.5 || x2 < 0.3", a.f.env->Spec().variables);
+  EXPECT_THROW(ComputeCeiling(*a.f.env, *a.f.policy, disj, a.nominal, a.set, o), InputError);
+}
+
+// An independent solver (scipy's HiGHS), with the platoon model transcribed separately and
+// the states eliminated, decides every tested state the same way over the full window.
+TEST(Ceiling, AgreesWithAnIndependentLpStateByState) {
+  if (std::system("/usr/bin/python3 -c 'import h5py, numpy, scipy.optimize' >/dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "python3-h5py/numpy/scipy not installed (scripts/setup.sh installs them)";
+  }
+  const Attacked a = AttackPlatoon(100);
+  CeilingOptions o;
+  o.threads = 2;
+  const CeilingResult r = ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, o);
+  testing::ScopedTempDir dir("ceiling_scipy");
+  SaveAttackSet(a.set, dir.File("attack.h5"));
+  SaveCeiling(r, dir.File("ceiling.h5"));
+  const std::string cmd = std::string("/usr/bin/python3 ") + ADVSHIELD_SOURCE_DIR + "/tests/ceiling/independent_lp.py " +
+                          dir.File("attack.h5") + " " + dir.File("ceiling.h5");
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  char buf[512] = {0};
+  const size_t n = fread(buf, 1, sizeof(buf) - 1, p);
+  ASSERT_EQ(pclose(p), 0) << buf;
+  EXPECT_EQ(std::string(buf, n), fmt::format("tested {} recoverable {} mismatches 0\n", r.states.size(),
+                                             r.Count(RecoveryLabel::kRecoverable)));
+}
+
+}  // namespace
+}  // namespace advshield
