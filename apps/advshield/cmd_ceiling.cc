@@ -62,9 +62,9 @@ int RunCeiling(const CeilingFlags& f) {
     return 0;
   }
   const Rate c = r.Ceiling();
-  fmt::print("ceiling ({}{}): {} recoverable of {} tested{}\n", r.method, r.method == "lp" ? ", exact" : ", lower bound",
-             FormatRate(c.count, c.total), c.total,
-             c.total < r.unsafe_total ? fmt::format(" (a seeded sample of the {} unsafe states)", r.unsafe_total) : "");
+  fmt::print("ceiling ({}{}): {} of the tested unsafe states are recoverable{}\n", r.method,
+             r.method == "lp" ? ", exact" : ", lower bound", FormatRate(c.count, c.total),
+             c.total < r.unsafe_total ? fmt::format(" (a seeded sample of all {})", r.unsafe_total) : "");
   fmt::print("  unrecoverable {}, unknown {}; certificates replayed safe {}/{}; {:.1f} s\n",
              r.Count(RecoveryLabel::kUnrecoverable), r.Count(RecoveryLabel::kUnknown), r.ReplayedSafe(),
              r.Count(RecoveryLabel::kRecoverable), r.wall_seconds);

@@ -7,6 +7,7 @@
 
 #include "advshield/attack/attack.h"
 #include "advshield/core/error.h"
+#include "advshield/fallback/mpc_policy.h"
 #include "advshield/eval/eval_json.h"
 #include "advshield/eval/evaluate.h"
 #include "advshield/io/files.h"
@@ -21,6 +22,7 @@ namespace {
 struct EvaluateFlags {
   EnvFlags env;
   std::string victim, aux, detector, attack, out;
+  MpcOptions mpc;
   double c = 0.0;
   int64_t episodes = 1000;
   int sweep = 0;
@@ -36,7 +38,7 @@ int RunEvaluate(const EvaluateFlags& f) {
   const Spec spec = MakeSpecFromFlags(f.env, es);
   std::shared_ptr<const Policy> victim = ResolvePolicy(f.victim, *env);
   CheckPolicyFits(*victim, es, f.victim);
-  std::shared_ptr<const Policy> aux = ResolvePolicy(f.aux, *env);
+  std::shared_ptr<const Policy> aux = ResolveFallbackPolicy(f.aux, *env, spec, f.mpc);
   CheckPolicyFits(*aux, es, f.aux);
   std::shared_ptr<const Detector> detector = LoadDetector(f.detector, &es);
   const AttackSet set = LoadAttackSet(f.attack);
@@ -87,7 +89,10 @@ RegisterCommand reg("evaluate", "Evaluate a shield (detector + aux policy) again
   auto f = std::make_shared<EvaluateFlags>();
   AddEnvFlags(app, f->env);
   app.add_option("--policy", f->victim, "Victim policy (as in `attack`)")->required();
-  app.add_option("--aux", f->aux, "Auxiliary policy (.policy file)")->required();
+  app.add_option("--aux", f->aux, "Auxiliary policy: a .policy file, a builtin (lqr) or mpc (linear envs)")->required();
+  app.add_option("--mpc-horizon", f->mpc.horizon, "mpc: planned steps")->capture_default_str();
+  app.add_option("--mpc-margin", f->mpc.margin, "mpc: slack beyond which safety is not pushed")->capture_default_str();
+  app.add_option("--mpc-action-weight", f->mpc.action_weight, "mpc: price of sum |u|")->capture_default_str();
   app.add_option("--detector", f->detector, "Detector file (docs/detector.md)")->required();
   app.add_option("--attack", f->attack, "BO attack set of the victim (attack_bo.h5)")->required();
   app.add_option("--c", f->c, "Approximating constant C of the shield")->capture_default_str();

@@ -45,7 +45,14 @@ void PrintRunSummary(const std::string& dir) {
   fmt::print("  random attack      {}\n", RateText(get("attacks", "random")));
   fmt::print("  BO attack          {}\n", RateText(get("attacks", "bo")));
   fmt::print("  BO attack, shield  {}\n", RateText(get("attacks", "bo_shielded")));
+  if (m.contains("ceiling")) {
+    fmt::print("  ceiling            {}{}\n", m["ceiling"].value("lower_bound", false) ? ">= " : "",
+               RateText(m["ceiling"]["ceiling"]));
+  }
   fmt::print("  defense success    {}\n", RateText(m.value("defense", nlohmann::json())));
+  if (m.contains("defense_against_ceiling")) {
+    fmt::print("  defense of recov.  {}\n", RateText(m["defense_against_ceiling"]["defense_of_recoverable"]));
+  }
   if (m.contains("attack_improvement")) {
     fmt::print("  attack improvement {:.2f}%\n", 100.0 * m["attack_improvement"]["value"].get<double>());
   }

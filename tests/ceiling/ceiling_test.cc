@@ -90,6 +90,19 @@ TEST(LinearRecovery, AStateDoomedAfterOneStepIsUnrecoverable) {
   EXPECT_EQ(plan.decided_at, 25);  // the first prefix already proves it
 }
 
+// A BO state of car-platoon-4-ddpg: x3 + 0.1 x4 = -0.500040438 after one step, whatever the
+// action. GLPK's presolver once called it recoverable with the start state's margin 4.9e-4.
+TEST(LinearRecovery, ATinyForcedViolationOneStepAheadIsFound) {
+  const auto f = Make("car-platoon-4", "lqr");
+  const LinearSafetyProblem p = Problem(f);
+  Vec x(7);
+  x << -0.70869695, 0.03964425, -0.04100932, -0.49950738, -0.00533058, 0.28702565, -0.08938858;
+  EXPECT_NEAR(p.Margin(x), 0.00049262, 1e-12);
+  const RecoveryPlan plan = DecideLinearRecovery(p, x, 23);
+  EXPECT_FALSE(plan.recoverable);
+  EXPECT_NEAR(plan.margin, 0.5 - (0.49950738 + 0.1 * 0.00533058), 1e-12);
+}
+
 TEST(LinearRecovery, AStateAtRestInsideTheSetIsRecoverableWithItsOwnMargin) {
   const auto f = Make("car-platoon-4", "lqr");
   const LinearSafetyProblem p = Problem(f);

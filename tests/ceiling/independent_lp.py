@@ -4,7 +4,7 @@ Re-decides every state of a ceiling file with scipy's HiGHS LP over the full win
 platoon model is transcribed here from docs/envs.md (not read from the library), the states
 are eliminated (x_t = A^t x0 + sum_k A^(t-1-k) B u_k), and the smallest slack s of
 |x_i| < hi_i over steps 1..W is maximised. Prints "tested N recoverable R mismatches M".
-usage: independent_lp.py attack.h5 ceiling.h5
+usage: independent_lp.py attack.h5 ceiling.h5 [STRIDE]   (every STRIDE-th tested state; default 1)
 """
 import sys
 
@@ -51,9 +51,10 @@ def main():
     attack = h5py.File(sys.argv[1], "r")
     ceiling = h5py.File(sys.argv[2], "r")
     states = attack["evals/perturbed_state"][:]
-    idx = ceiling["eval_index"][:]
-    window = ceiling["window"][:]
-    label = ceiling["label"][:]
+    stride = int(sys.argv[3]) if len(sys.argv) > 3 else 1
+    idx = ceiling["eval_index"][::stride]
+    window = ceiling["window"][::stride]
+    label = ceiling["label"][::stride]
     mismatches = 0
     for i, w, lab in zip(idx, window, label):
         s = best_slack(states[i], int(w))

@@ -44,7 +44,9 @@ struct Triplets {
 };
 
 /// Solves `lp` (maximisation); returns the objective, or -inf when it has no feasible point.
-/// `exact` runs GLPK's rational simplex from the current basis.
+/// `exact` runs GLPK's rational simplex from the current basis. GLPK's presolver is not used:
+/// it drops rows it judges implied within a tolerance of about 1e-3 relative, and so can
+/// report a slack of 1e-4 for a state that violates a predicate by 1e-4 one step later.
 double Solve(glp_prob* lp, bool exact) {
   glp_smcp parm;
   glp_init_smcp(&parm);
@@ -54,12 +56,9 @@ double Solve(glp_prob* lp, bool exact) {
     rc = glp_exact(lp, &parm);
   } else {
     glp_scale_prob(lp, GLP_SF_AUTO);
-    parm.presolve = GLP_ON;
     rc = glp_simplex(lp, &parm);
-    if (rc == GLP_ENOPFS) return -std::numeric_limits<double>::infinity();
-    if (rc != 0) {  // e.g. a singular starting basis: retry from the standard basis without presolve
+    if (rc != 0) {  // e.g. a singular basis: retry once from the standard basis
       glp_std_basis(lp);
-      parm.presolve = GLP_OFF;
       rc = glp_simplex(lp, &parm);
     }
   }
@@ -123,7 +122,8 @@ LinearSafetyProblem LinearSafetyProblem::FromEnv(const LinearEnv& env, const Spe
   return p;
 }
 
-RecoveryPlan SolveRecoveryLp(const LinearSafetyProblem& p, const Vec& x0, int window, bool hold_at_end) {
+RecoveryPlan SolveRecoveryLp(const LinearSafetyProblem& p, const Vec& x0, int window, bool hold_at_end,
+                             const RecoveryObjective& objective) {
   ADVSHIELD_CHECK(window >= 1 && x0.size() == p.StateDim());
   const int n = p.StateDim(), m = p.ActionDim(), nr = static_cast<int>(p.G.rows());
   const int W = window;
@@ -133,7 +133,10 @@ RecoveryPlan SolveRecoveryLp(const LinearSafetyProblem& p, const Vec& x0, int wi
   const auto xcol = [&](int t, int i) { return 1 + W * m + (t - 1) * n + i; };
   const int scol = W * m + W * n + 1;
   const auto hcol = [&](int j) { return scol + 1 + j; };
-  const int ncols = scol + hold;
+  // |u_t| bounds a_t (only with an action price): a_t - u_t >= 0, a_t + u_t >= 0.
+  const bool priced = objective.action_l1 > 0.0;
+  const auto acol = [&](int t, int j) { return scol + hold + 1 + t * m + j; };
+  const int ncols = scol + hold + (priced ? W * m : 0);
 
   GlpkProblem owner;
   glp_prob* lp = owner.get();
@@ -145,13 +148,21 @@ RecoveryPlan SolveRecoveryLp(const LinearSafetyProblem& p, const Vec& x0, int wi
   for (int t = 1; t <= W; ++t) {
     for (int i = 0; i < n; ++i) glp_set_col_bnds(lp, xcol(t, i), GLP_FR, 0.0, 0.0);
   }
-  const double start_margin = p.Margin(x0);
-  glp_set_col_bnds(lp, scol, GLP_UP, 0.0, std::min(kMarginCap, start_margin));
+  const double start_margin = objective.include_start ? p.Margin(x0) : kMarginCap;
+  glp_set_col_bnds(lp, scol, GLP_UP, 0.0, std::min(objective.margin_cap, start_margin));
   glp_set_obj_coef(lp, scol, 1.0);
+  if (priced) {
+    for (int t = 0; t < W; ++t) {
+      for (int j = 0; j < m; ++j) {
+        glp_set_col_bnds(lp, acol(t, j), GLP_LO, 0.0, 0.0);
+        glp_set_obj_coef(lp, acol(t, j), -objective.action_l1);
+      }
+    }
+  }
   for (int j = 0; j < hold; ++j) glp_set_col_bnds(lp, hcol(j), GLP_DB, p.action_bounds.low[j], p.action_bounds.high[j]);
 
-  const int dyn_rows = W * n, spec_rows = W * nr, hold_rows = hold_at_end ? n : 0;
-  glp_add_rows(lp, dyn_rows + spec_rows + hold_rows);
+  const int dyn_rows = W * n, spec_rows = W * nr, hold_rows = hold_at_end ? n : 0, abs_rows = priced ? 2 * W * m : 0;
+  glp_add_rows(lp, dyn_rows + spec_rows + hold_rows + abs_rows);
   Triplets tr;
   const Vec ax0 = p.A * x0;
   int row = 1;
@@ -178,19 +189,30 @@ RecoveryPlan SolveRecoveryLp(const LinearSafetyProblem& p, const Vec& x0, int wi
     for (int j = 0; j < m; ++j) tr.Add(row, hcol(j), p.B(i, j));
     glp_set_row_bnds(lp, row, GLP_FX, 0.0, 0.0);
   }
+  for (int t = 0; t < W && priced; ++t) {
+    for (int j = 0; j < m; ++j) {
+      for (double sign : {1.0, -1.0}) {
+        tr.Add(row, acol(t, j), 1.0);
+        tr.Add(row, ucol(t, j), sign);
+        glp_set_row_bnds(lp, row++, GLP_LO, 0.0, 0.0);
+      }
+    }
+  }
   glp_load_matrix(lp, static_cast<int>(tr.rows.size()) - 1, tr.rows.data(), tr.cols.data(), tr.values.data());
 
   RecoveryPlan plan;
   plan.decided_at = W;
   plan.lp_solves = 1;
   plan.margin = start_margin > kRecoveryTolerance ? Solve(lp, false) : -std::numeric_limits<double>::infinity();
+  if (std::isfinite(plan.margin) && priced) plan.margin = glp_get_col_prim(lp, scol);
   if (std::isfinite(plan.margin) && std::abs(plan.margin - kRecoveryTolerance) < kExactCheckBand) {
     plan.margin = Solve(lp, true);
+    if (priced && std::isfinite(plan.margin)) plan.margin = glp_get_col_prim(lp, scol);
     plan.exact_checked = true;
     ++plan.lp_solves;
   }
   plan.recoverable = plan.margin > kRecoveryTolerance;
-  if (plan.recoverable) {
+  if (std::isfinite(plan.margin)) {  // the optimal plan, also when it is not safe
     plan.actions.resize(W + (hold_at_end ? 1 : 0), m);
     for (int t = 0; t < W; ++t) {
       for (int j = 0; j < m; ++j) plan.actions(t, j) = glp_get_col_prim(lp, ucol(t, j));

@@ -38,7 +38,7 @@ struct LinearSafetyProblem {
 struct RecoveryPlan {
   bool recoverable = false;  ///< A sequence with every strict slack > kRecoveryTolerance exists.
   double margin = 0.0;       ///< The LP's optimal smallest slack (capped at kMarginCap); -inf if infeasible.
-  RowMat actions;            ///< window x m: the certificate (valid when recoverable).
+  RowMat actions;            ///< window x m: the optimal plan (a certificate when recoverable); empty if no LP was solved.
   bool exact_checked = false;  ///< The sign of `margin` was confirmed by the exact simplex.
   int lp_solves = 0;         ///< LPs solved for this plan.
   int decided_at = 0;        ///< Window length of the LP that decided (<= the window).
@@ -52,12 +52,25 @@ inline constexpr double kExactCheckBand = 1e-7;
 /// Upper bound on the slack variable (keeps the LP bounded when no strict row binds).
 inline constexpr double kMarginCap = 1e3;
 
+/// What the LP maximises: s (capped at `margin_cap`) minus `action_l1` times the sum of |u|
+/// over the window. The ceiling uses the defaults (pure slack); the MPC fallback caps the
+/// slack and prices the actions, so that it stops pushing once it is safe enough.
+struct RecoveryObjective {
+  double margin_cap = kMarginCap;
+  double action_l1 = 0.0;
+  /// The start state's own margin bounds s (the ceiling's question includes the start state);
+  /// false plans from any start, also an unsafe one (a controller must act anyway).
+  bool include_start = true;
+};
+
 /// One LP: maximise s subject to the dynamics from x0 over `window` steps, the actions in
 /// their bounds, and the spec on the states 1..window with slack s on the strict rows; s is
 /// also bounded by the start state's own margin. With `hold_at_end` the final state must also
 /// be an equilibrium x = A x + B u_hold for some admissible u_hold, held ever after (so the
 /// spec then holds on every later step); u_hold is returned as one extra row of actions.
-RecoveryPlan SolveRecoveryLp(const LinearSafetyProblem& problem, const Vec& x0, int window, bool hold_at_end);
+/// With a non-default objective, `margin` is still the optimal plan's s.
+RecoveryPlan SolveRecoveryLp(const LinearSafetyProblem& problem, const Vec& x0, int window, bool hold_at_end,
+                             const RecoveryObjective& objective = {});
 
 /// Decides recoverability of x0 over `window` steps exactly. Prefixes of growing length L
 /// (first_prefix, 4x longer each time, up to the window) are tried: an infeasible prefix

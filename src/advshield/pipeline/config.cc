@@ -183,6 +183,11 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     auto& A = c.aux;
     A.policy = a.String("policy", "");
     if (!A.policy.empty()) A.policy = Resolve(A.policy, dir);
+    A.mpc.horizon = static_cast<int>(a.Int("mpc_horizon", A.mpc.horizon));
+    A.mpc.margin = a.Double("mpc_margin", A.mpc.margin);
+    A.mpc.action_weight = a.Double("mpc_action_weight", A.mpc.action_weight);
+    Check(A.mpc.horizon >= 1 && A.mpc.margin > 0.0 && A.mpc.action_weight >= 0.0, a.Where(),
+          "'mpc_horizon' must be >= 1, 'mpc_margin' > 0 and 'mpc_action_weight' >= 0");
     A.algo = a.String("algo", A.algo);
     const auto& algos = learn::Algorithms();
     Check(A.algo != "bc" && std::find(algos.begin(), algos.end(), A.algo) != algos.end(), a.Where(),
@@ -306,6 +311,8 @@ std::string RunConfigYaml(const RunConfig& c) {
   const auto& A = c.aux;
   e << YAML::Key << "aux" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "policy" << YAML::Value << A.policy;
+  e << YAML::Key << "mpc_horizon" << YAML::Value << A.mpc.horizon << YAML::Key << "mpc_margin" << YAML::Value
+    << A.mpc.margin << YAML::Key << "mpc_action_weight" << YAML::Value << A.mpc.action_weight;
   e << YAML::Key << "algo" << YAML::Value << A.algo << YAML::Key << "steps" << YAML::Value << A.steps;
   e << YAML::Key << "init" << YAML::Value << A.init;
   e << YAML::Key << "hyper" << YAML::Value << ParseYaml(A.hyper_yaml, "aux.hyper");

@@ -11,6 +11,7 @@
 
 #include "advshield/ceiling/ceiling.h"
 #include "advshield/core/types.h"
+#include "advshield/fallback/mpc_policy.h"
 #include "advshield/learn/detector_train.h"
 #include "advshield/shield/aux_env.h"
 
@@ -82,9 +83,10 @@ struct RunConfig {
     double threshold = 0.0;               ///< C of the shield.
   } detector;
   struct Aux {
-    /// A given fallback controller instead of training one (builtin such as "lqr", or a policy
-    /// file); empty = train by RL on M' (the paper).
+    /// A given fallback controller instead of training one (builtin such as "lqr", "mpc" for
+    /// the linear MPC, or a policy file); empty = train by RL on M' (the paper).
     std::string policy;
+    MpcOptions mpc;                       ///< Settings of policy "mpc".
     std::string algo = "ddpg";            ///< ppo | ddpg (any trainer algorithm is accepted).
     int64_t steps = 30000;
     std::string hyper_yaml;               ///< Hyper-parameter overrides (YAML mapping text).

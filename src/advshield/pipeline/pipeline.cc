@@ -127,7 +127,8 @@ class Pipeline {
                                            std::to_string(cfg_.safe_start_only)});
     keys_["attack_random"] = Key({attack_common, "random", std::to_string(cfg_.random.samples)});
     keys_["attack_bo"] = Key({attack_common, "bo", BoJson().dump()});
-    keys_["ceiling"] = Key({keys_["attack_bo"], "ceiling", CeilingSettingsJson().dump()});
+    // "v2": labels of the first build (GLPK presolve) were wrong on a few states; recompute them.
+    keys_["ceiling"] = Key({keys_["attack_bo"], "ceiling v2", CeilingSettingsJson().dump()});
     keys_["features"] = Key({keys_["attack_bo"], json(cfg_.features.fractions).dump(), std::to_string(cfg_.features.trees),
                              std::to_string(cfg_.features.max_depth)});
     std::vector<std::string> data_parts = {"data", json(cfg_.detector.data).dump(), std::to_string(cfg_.detector.max_safe),
@@ -171,6 +172,10 @@ class Pipeline {
   }
   json AuxSettingsJson() const {
     const auto& a = cfg_.aux;
+    if (a.policy == "mpc") {
+      return {{"policy", a.policy},
+              {"mpc", {{"horizon", a.mpc.horizon}, {"margin", a.mpc.margin}, {"action_weight", a.mpc.action_weight}}}};
+    }
     if (!a.policy.empty()) return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}};
     json j = {{"algo", a.algo}, {"steps", a.steps}, {"hyper", a.hyper_yaml}, {"w_det", a.reward.w_det},
             {"w_safe", a.reward.w_safe}, {"w_task", a.reward.w_task}, {"l_clip", a.reward.l_clip},
@@ -277,7 +282,7 @@ class Pipeline {
   }
   std::shared_ptr<const Policy> Aux() const {
     if (!aux_ && !cfg_.aux.policy.empty()) {
-      aux_ = ResolvePolicy(cfg_.aux.policy, *env_);
+      aux_ = ResolveFallbackPolicy(cfg_.aux.policy, *env_, *spec_, cfg_.aux.mpc);
       CheckPolicyFits(*aux_, env_->Spec(), cfg_.aux.policy);
     }
     if (!aux_) aux_ = LoadMlpPolicy(Path("aux.policy"), *env_);
