@@ -16,7 +16,7 @@ namespace advshield {
 /// `margin`, minus `action_weight` times the summed |u|, with the final state held at a safe
 /// equilibrium when that is feasible, and applies the first one.
 struct MpcOptions {
-  int horizon = 30;            ///< Planned steps.
+  int horizon = 20;            ///< Planned steps.
   double margin = 0.05;        ///< Slack (spec units) beyond which safety is not pushed further.
   double action_weight = 1e-4; ///< Price of sum |u| in the objective (smooth, economical actions).
 };
