@@ -19,6 +19,9 @@ bo:
   stride: 10
   calls: 40
   initial: 10
+ceiling:
+  max_states: 200          # a seeded sample of the unsafe BO states: the sampling search costs up to
+                           # samples x iterations rollouts per state (docs/ceiling.md)
 features:
   enabled: true
   fractions: [0.2]         # BO re-attacks on the top 20% of dims by forest MDI

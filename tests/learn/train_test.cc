@@ -13,6 +13,7 @@
 #include "advshield/envs/registry.h"
 #include "advshield/learn/gae.h"
 #include "advshield/learn/replay_buffer.h"
+#include "advshield/learn/imitation.h"
 #include "advshield/learn/train.h"
 #include "../temp_dir.h"
 
@@ -243,6 +244,53 @@ TEST(Train, BehaviourCloningReproducesTheLqrAndWarmStartsPpo) {
   TrainOptions no_teacher = opt;
   no_teacher.teacher = nullptr;
   EXPECT_THROW(Train(*env, hp, no_teacher), InputError);
+}
+
+TEST(Train, DaggerDistilsTheTeacherOnTheStatesItLabels) {
+  const testing::ScopedTempDir tmp("train_test_dagger");
+  const auto env = MakeEnv("pendulum");
+  const auto lqr = env->MakeBuiltinPolicy("lqr");
+  const std::shared_ptr<const Policy> weak = ResolvePolicy("0.35*lqr", *env);
+  TrainOptions opt;
+  opt.steps = 6000;
+  opt.seed = 3;
+  opt.out = tmp.File("dagger.policy");
+  opt.teacher = lqr.get();
+  const HyperParams hp = ParseHyperParams("bc", "hidden: [32, 32]\nn_epochs: 20\n", "dagger test");
+  DaggerOptions d;
+  d.rounds = 2;
+  std::vector<bool> had_student;
+  d.driver = [&](std::shared_ptr<const Policy> student) -> std::shared_ptr<const Policy> {
+    had_student.push_back(student != nullptr);
+    return student ? student : weak;  // round 0 is driven by a weak controller, round 1 by the student
+  };
+  d.label_here = [](std::span<const double> obs) { return std::abs(obs[0]) > 0.02; };
+  const TrainResult r = DistillDagger(*env, hp, opt, d);
+  EXPECT_EQ(had_student, (std::vector<bool>{false, true}));
+  EXPECT_EQ(r.steps, 12000);                      // env steps over both rounds
+  EXPECT_LT(r.policy.training_steps, r.steps);    // only the states with |theta| > 0.02 are labelled
+  EXPECT_GT(r.policy.training_steps, 1000);
+  const auto student = LoadMlpPolicy(opt.out, *env);
+  EXPECT_EQ(student->Data().algorithm, "dagger");
+  const EnvSpec& spec = env->Spec();
+  const double half = 0.5 * (spec.action_bounds.high[0] - spec.action_bounds.low[0]);
+  ActContext ctx;
+  std::vector<double> obs(2);
+  double worst = 0.0;
+  for (int i = 0; i < 100; ++i) {  // the teacher's actions on labelled-like states of the initial set
+    auto e = env->Clone();
+    e->Reset(StreamSeed(99, static_cast<uint64_t>(i)));
+    e->Observe(obs);
+    if (std::abs(obs[0]) <= 0.02) continue;
+    double a = 0.0, b = 0.0;
+    lqr->Act(obs, std::span<double>(&a, 1), ctx);
+    student->Act(obs, std::span<double>(&b, 1), ctx);
+    worst = std::max(worst, std::abs(a - b) / half);
+  }
+  EXPECT_LT(worst, 0.05);
+  // A filter that labels nothing leaves nothing to fit: an input error, not a crash.
+  d.label_here = [](std::span<const double>) { return false; };
+  EXPECT_THROW(DistillDagger(*env, hp, opt, d), InputError);
 }
 
 std::string CurveWithoutWall(const std::string& path) {

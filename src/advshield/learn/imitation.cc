@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <functional>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -27,63 +28,70 @@ struct Dataset {
   int64_t episodes = 0;
 };
 
-Dataset Collect(const Env& prototype, const Policy& teacher, const HyperParams& hp, int64_t steps, uint64_t seed) {
+void CheckTeacher(const Env& prototype, const Policy& teacher) {
   const EnvSpec& spec = prototype.Spec();
   const int n = spec.ObsDim(), m = spec.ActionDim();
   if (teacher.ObsDim() != n || teacher.ActionDim() != m) {
     ThrowInput("the teacher '{}' has {} obs / {} actions but env '{}' has {} / {}", teacher.Describe(), teacher.ObsDim(),
                teacher.ActionDim(), spec.name, n, m);
   }
-  const Vec mid = 0.5 * (spec.action_bounds.high + spec.action_bounds.low);
-  const Vec half = 0.5 * (spec.action_bounds.high - spec.action_bounds.low);
   for (int j = 0; j < m; ++j) {
-    if (!std::isfinite(half[j]) || !(half[j] > 0.0)) {
+    const double half = 0.5 * (spec.action_bounds.high[j] - spec.action_bounds.low[j]);
+    if (!std::isfinite(half) || !(half > 0.0)) {
       ThrowInput("behaviour cloning needs finite action bounds, but action {} of env '{}' is unbounded",
                  spec.action_names[j], spec.name);
     }
   }
+}
+
+/// Appends `steps` env steps of data to `d`: episodes from seeded resets (stream numbers
+/// continue from d.episodes), driven by `driver` (its action plus Gaussian noise of std
+/// hp.action_noise in normalised units), every state for which `label_here` is true (all
+/// when empty) labelled with the teacher's action in normalised units, clipped to [-1, 1].
+void Collect(const Env& prototype, const Policy& teacher, const Policy& driver,
+             const std::function<bool(std::span<const double>)>& label_here, const HyperParams& hp, int64_t steps,
+             uint64_t seed, Dataset& d) {
+  const EnvSpec& spec = prototype.Spec();
+  const int n = spec.ObsDim(), m = spec.ActionDim();
+  const Vec mid = 0.5 * (spec.action_bounds.high + spec.action_bounds.low);
+  const Vec half = 0.5 * (spec.action_bounds.high - spec.action_bounds.low);
   const int horizon = spec.horizon > 0 ? spec.horizon : std::numeric_limits<int>::max();
   std::unique_ptr<Env> env = prototype.Clone();
-  Dataset d;
-  d.obs.reserve(static_cast<size_t>(steps * n));
-  d.target.reserve(static_cast<size_t>(steps * m));
   std::vector<double> obs(static_cast<size_t>(n)), clean(static_cast<size_t>(m)), act(static_cast<size_t>(m));
   ActContext ctx;
-  while (d.steps < steps) {
+  for (int64_t done = 0; done < steps;) {
     env->Reset(StreamSeed(StreamSeed(seed, kResetStream), static_cast<uint64_t>(d.episodes)));
     Rng noise(StreamSeed(StreamSeed(seed, kNoiseStream), static_cast<uint64_t>(d.episodes)));
     ++d.episodes;
-    for (int t = 0; t < horizon && d.steps < steps; ++t) {
+    for (int t = 0; t < horizon && done < steps; ++t, ++done) {
       env->Observe(obs);
-      teacher.Act(obs, clean, ctx);
-      d.obs.insert(d.obs.end(), obs.begin(), obs.end());
+      if (!label_here || label_here(obs)) {
+        teacher.Act(obs, clean, ctx);
+        d.obs.insert(d.obs.end(), obs.begin(), obs.end());
+        for (int j = 0; j < m; ++j) d.target.push_back(std::clamp((clean[j] - mid[j]) / half[j], -1.0, 1.0));
+        ++d.steps;
+      }
+      if (&driver != &teacher || (label_here && !label_here(obs))) driver.Act(obs, clean, ctx);
       for (int j = 0; j < m; ++j) {
         const double u = std::clamp((clean[j] - mid[j]) / half[j], -1.0, 1.0);
-        d.target.push_back(u);
         act[j] = mid[j] + half[j] * std::clamp(u + hp.action_noise * noise.Normal(), -1.0, 1.0);
       }
-      ++d.steps;
       const StepResult r = env->Step(act);
       if (r.terminated || r.diverged || !env->Healthy()) break;
     }
   }
-  return d;
 }
 
-}  // namespace
-
-TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptions& opt) {
-  if (opt.teacher == nullptr) ThrowInput("behaviour cloning (--algo bc) needs a teacher controller (--teacher POLICY)");
-  if (opt.resume) ThrowInput("--resume does not apply to --algo bc (cloning is not checkpointed; rerun it)");
-  if (opt.init_policy != nullptr) ThrowInput("--init does not apply to --algo bc (the clone starts from random weights)");
-  if (opt.steps < 10) ThrowInput("--steps {} is too few for behaviour cloning; give at least 10 env steps of data", opt.steps);
-  UseOneThread();
-  torch::manual_seed(opt.seed);
-  const auto t0 = std::chrono::steady_clock::now();
+/// Fits the student on `data` (hp.hidden / hp.activation network, Adam, hp.n_epochs epochs,
+/// mean squared error on 90%, the epoch with the lowest error on the other 10% kept).
+MlpPolicyData Fit(const Env& env, const HyperParams& hp, const TrainOptions& opt, const Dataset& data, std::string& curve,
+                  TrainResult& res) {
   const EnvSpec& spec = env.Spec();
   const int n = spec.ObsDim(), m = spec.ActionDim();
-  const Dataset data = Collect(env, *opt.teacher, hp, opt.steps, opt.seed);
-
+  if (data.steps < 10) {
+    ThrowInput("only {} labelled states were collected; behaviour cloning needs at least 10 (give more --steps)",
+               data.steps);
+  }
   // Normalisation statistics of the data (population variance), as the policy file applies them.
   Vec mean = Vec::Zero(n), var = Vec::Ones(n);
   const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> x(
@@ -117,11 +125,8 @@ TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptio
 
   Mlp net(n, hp.hidden, m, ParseActivation(hp.activation, "activation"));
   torch::optim::Adam optim(net->parameters(), torch::optim::AdamOptions(hp.learning_rate).eps(hp.optimizer_eps));
-  const std::string curve_path = opt.curve.empty() ? opt.out + ".curve.csv" : opt.curve;
-  std::string curve = "epoch,train_mse,validation_mse\n";
   double best = std::numeric_limits<double>::infinity();
   MlpPolicyData best_data;
-  TrainResult res;
   const int64_t batch = std::min<int64_t>(hp.batch_size, n_train);
   for (int epoch = 1; epoch <= hp.n_epochs; ++epoch) {
     Rng shuffle(StreamSeed(StreamSeed(opt.seed, kShuffleStream), static_cast<uint64_t>(epoch)));
@@ -158,14 +163,66 @@ TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptio
   d.action_low = spec.action_bounds.low;
   d.action_high = spec.action_bounds.high;
   d.env = spec.name;
-  d.algorithm = "bc";
   d.seed = opt.seed;
   d.training_steps = data.steps;
-  SaveMlpPolicy(opt.out, d);
-  WriteFileAtomic(curve_path, curve);
-  res.policy = d;
   res.validation_mse = best;
+  return best_data;
+}
+
+}  // namespace
+
+TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptions& opt) {
+  if (opt.teacher == nullptr) ThrowInput("behaviour cloning (--algo bc) needs a teacher controller (--teacher POLICY)");
+  if (opt.resume) ThrowInput("--resume does not apply to --algo bc (cloning is not checkpointed; rerun it)");
+  if (opt.init_policy != nullptr) ThrowInput("--init does not apply to --algo bc (the clone starts from random weights)");
+  if (opt.steps < 10) ThrowInput("--steps {} is too few for behaviour cloning; give at least 10 env steps of data", opt.steps);
+  CheckTeacher(env, *opt.teacher);
+  UseOneThread();
+  torch::manual_seed(opt.seed);
+  const auto t0 = std::chrono::steady_clock::now();
+  Dataset data;
+  Collect(env, *opt.teacher, *opt.teacher, {}, hp, opt.steps, opt.seed, data);
+  TrainResult res;
+  std::string curve = "epoch,train_mse,validation_mse\n";
+  res.policy = Fit(env, hp, opt, data, curve, res);
+  res.policy.algorithm = "bc";
+  SaveMlpPolicy(opt.out, res.policy);
+  WriteFileAtomic(opt.curve.empty() ? opt.out + ".curve.csv" : opt.curve, curve);
   res.steps = data.steps;
+  res.episodes = data.episodes;
+  res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return res;
+}
+
+TrainResult DistillDagger(const Env& env, const HyperParams& hp, const TrainOptions& opt, const DaggerOptions& dagger) {
+  if (opt.teacher == nullptr) ThrowInput("DAgger needs a teacher controller (e.g. aux.teacher: mpc)");
+  if (dagger.rounds < 1) ThrowInput("DAgger rounds {} must be >= 1", dagger.rounds);
+  if (opt.steps < 10) ThrowInput("DAgger steps {} per round are too few; give at least 10", opt.steps);
+  CheckTeacher(env, *opt.teacher);
+  UseOneThread();
+  torch::manual_seed(opt.seed);
+  const auto t0 = std::chrono::steady_clock::now();
+  Dataset data;
+  TrainResult res;
+  std::string curve = "round,epoch,train_mse,validation_mse,labelled_states\n";
+  std::shared_ptr<const Policy> student;
+  for (int round = 0; round < dagger.rounds; ++round) {
+    const std::shared_ptr<const Policy> driver = dagger.driver ? dagger.driver(student) : nullptr;
+    const Policy& drive = driver ? *driver : (student ? *student : *opt.teacher);
+    Collect(env, *opt.teacher, drive, dagger.label_here, hp, opt.steps, StreamSeed(opt.seed, static_cast<uint64_t>(round)),
+            data);
+    std::string round_curve;
+    res.policy = Fit(env, hp, opt, data, round_curve, res);
+    for (size_t a = 0, b; a < round_curve.size(); a = b + 1) {  // prefix each "epoch,train,val" line with the round
+      b = round_curve.find('\n', a);
+      curve += fmt::format("{},{},{}\n", round, round_curve.substr(a, b - a), data.steps);
+    }
+    student = std::make_shared<MlpPolicy>(res.policy);
+  }
+  res.policy.algorithm = "dagger";
+  SaveMlpPolicy(opt.out, res.policy);
+  WriteFileAtomic(opt.curve.empty() ? opt.out + ".curve.csv" : opt.curve, curve);
+  res.steps = static_cast<int64_t>(dagger.rounds) * opt.steps;
   res.episodes = data.episodes;
   res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return res;

@@ -2,6 +2,10 @@
 // start PPO from the F16's LQR instead of from random weights.
 #pragma once
 
+#include <functional>
+#include <memory>
+#include <span>
+
 #include "advshield/learn/train.h"
 
 namespace advshield::learn {
@@ -17,5 +21,19 @@ namespace advshield::learn {
 /// a curve CSV (epoch, train_mse, validation_mse); the policy's output squash is "clip", as
 /// PPO's, so that `TrainOptions::init_policy` can start PPO or A2C from it.
 TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptions& options);
+
+/// DAgger (Ross, Gordon, Bagnell 2011) for a fallback network: round r collects options.steps
+/// env steps driven by `driver(student of round r - 1)` (nullptr in round 0; without a driver
+/// the teacher drives round 0 and the student later rounds), plus hp.action_noise, labels the
+/// visited observations for which `label_here` is true (all when empty) with the teacher's
+/// action, and refits the student from scratch on the data of every round so far, as
+/// CloneTeacher fits. The policy file records algorithm "dagger"; the curve has a row per
+/// round and epoch with the number of labelled states.
+struct DaggerOptions {
+  int rounds = 3;
+  std::function<std::shared_ptr<const Policy>(std::shared_ptr<const Policy> student)> driver;
+  std::function<bool(std::span<const double> obs)> label_here;
+};
+TrainResult DistillDagger(const Env& env, const HyperParams& hp, const TrainOptions& options, const DaggerOptions& dagger);
 
 }  // namespace advshield::learn

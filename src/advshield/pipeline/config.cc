@@ -190,8 +190,12 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
           "'mpc_horizon' must be >= 1, 'mpc_margin' > 0 and 'mpc_action_weight' >= 0");
     A.algo = a.String("algo", A.algo);
     const auto& algos = learn::Algorithms();
-    Check(A.algo != "bc" && std::find(algos.begin(), algos.end(), A.algo) != algos.end(), a.Where(),
-          "'algo' must be ppo, a2c, ddpg, td3 or sac");
+    Check(A.algo == "dagger" || (A.algo != "bc" && std::find(algos.begin(), algos.end(), A.algo) != algos.end()),
+          a.Where(), "'algo' must be ppo, a2c, ddpg, td3, sac or dagger");
+    A.teacher = a.String("teacher", A.teacher);
+    if (A.teacher != "mpc") A.teacher = Resolve(A.teacher, dir);
+    A.dagger_rounds = static_cast<int>(a.Int("dagger_rounds", A.dagger_rounds));
+    Check(A.dagger_rounds >= 1, a.Where(), "'dagger_rounds' must be >= 1");
     A.steps = a.Int("steps", A.steps);
     Check(A.steps >= 1, a.Where(), "'steps' must be >= 1");
     A.init = a.String("init", "");
@@ -207,7 +211,10 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     }
     // Validated and canonical (every key of the algorithm), so that the stage key and the
     // effective config do not depend on how the user wrote the mapping.
-    A.hyper_yaml = learn::HyperParamsYaml(A.algo, learn::ParseHyperParams(A.algo, A.hyper_yaml, a.Where() + ": hyper"));
+    // dagger fits its network with behaviour cloning's settings.
+    const std::string hyper_algo = A.algo == "dagger" ? "bc" : A.algo;
+    A.hyper_yaml =
+        learn::HyperParamsYaml(hyper_algo, learn::ParseHyperParams(hyper_algo, A.hyper_yaml, a.Where() + ": hyper"));
     A.reward.w_det = a.Double("w_det", 1.0);
     A.reward.w_safe = a.Double("w_safe", 1.0);
     A.reward.w_task = a.Double("w_task", 0.0);
@@ -314,6 +321,8 @@ std::string RunConfigYaml(const RunConfig& c) {
   e << YAML::Key << "mpc_horizon" << YAML::Value << A.mpc.horizon << YAML::Key << "mpc_margin" << YAML::Value
     << A.mpc.margin << YAML::Key << "mpc_action_weight" << YAML::Value << A.mpc.action_weight;
   e << YAML::Key << "algo" << YAML::Value << A.algo << YAML::Key << "steps" << YAML::Value << A.steps;
+  e << YAML::Key << "teacher" << YAML::Value << A.teacher << YAML::Key << "dagger_rounds" << YAML::Value
+    << A.dagger_rounds;
   e << YAML::Key << "init" << YAML::Value << A.init;
   e << YAML::Key << "hyper" << YAML::Value << ParseYaml(A.hyper_yaml, "aux.hyper");
   e << YAML::Key << "w_det" << YAML::Value << A.reward.w_det << YAML::Key << "w_safe" << YAML::Value << A.reward.w_safe;

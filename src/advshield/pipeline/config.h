@@ -87,7 +87,9 @@ struct RunConfig {
     /// the linear MPC, or a policy file); empty = train by RL on M' (the paper).
     std::string policy;
     MpcOptions mpc;                       ///< Settings of policy "mpc".
-    std::string algo = "ddpg";            ///< ppo | ddpg (any trainer algorithm is accepted).
+    std::string algo = "ddpg";            ///< ppo | ddpg (any trainer algorithm), or dagger (distil `teacher`).
+    std::string teacher = "mpc";          ///< dagger: the controller imitated (mpc, lqr, a policy file).
+    int dagger_rounds = 3;                ///< dagger: collection rounds (`steps` env steps each).
     int64_t steps = 30000;
     std::string hyper_yaml;               ///< Hyper-parameter overrides (YAML mapping text).
     /// Warm start of the RL training (ppo, a2c): a .policy file the actor starts from, e.g. the

@@ -24,6 +24,7 @@
 #include "advshield/eval/evaluate.h"
 #include "advshield/io/files.h"
 #include "advshield/learn/detector_train.h"
+#include "advshield/learn/imitation.h"
 #include "advshield/learn/train.h"
 #include "advshield/shield/aux_env.h"
 #include "advshield/shield/detector.h"
@@ -182,6 +183,12 @@ class Pipeline {
             {"end_at_unsafe", a.reward.end_at_unsafe}, {"attack_start_fraction", a.reward.attack_start_fraction},
             {"horizon", a.reward.horizon}, {"threshold", a.reward.threshold}};
     if (!a.init.empty()) j["init_hash"] = PolicyHash(a.init);  // absent without: old keys stay valid
+    if (a.algo == "dagger") {
+      j["teacher"] = a.teacher;
+      j["teacher_hash"] = PolicyHash(a.teacher);
+      j["dagger_rounds"] = a.dagger_rounds;
+      j["mpc"] = {{"horizon", a.mpc.horizon}, {"margin", a.mpc.margin}, {"action_weight", a.mpc.action_weight}};
+    }
     return j;
   }
 
@@ -519,6 +526,7 @@ class Pipeline {
     }
     const auto starts = std::make_shared<const RowMat>(AuxStartStates(Set("attack_bo")));
     const auto aux_env = MakeAuxTrainingEnv(*env_, GetDetector(), spec_, starts, cfg_.aux.reward);
+    if (cfg_.aux.algo == "dagger") return RunDagger(*aux_env, starts->rows());
     const learn::HyperParams hp = learn::ParseHyperParams(cfg_.aux.algo, cfg_.aux.hyper_yaml, "aux.hyper");
     learn::TrainOptions t;
     t.algo = cfg_.aux.algo;
@@ -557,6 +565,48 @@ class Pipeline {
     aux_.reset();
     shield_.reset();
     Say(fmt::format("aux policy: {} steps, {} episodes, last mean reward-return {:.4g}", r.steps, r.episodes, last));
+    return {"aux.policy", "aux.json", "aux.curve.csv"};
+  }
+
+  /// The fallback distilled from aux.teacher by DAgger on M' (docs/fallbacks.md): the shield
+  /// drives collection (with the teacher, then the student, as its fallback) and the states
+  /// where its detector hands over are labelled by the teacher.
+  std::vector<std::string> RunDagger(const Env& aux_env, int64_t start_states) {
+    const std::shared_ptr<const Policy> teacher = ResolveFallbackPolicy(cfg_.aux.teacher, *env_, *spec_, cfg_.aux.mpc);
+    CheckPolicyFits(*teacher, env_->Spec(), cfg_.aux.teacher);
+    const learn::HyperParams hp = learn::ParseHyperParams("bc", cfg_.aux.hyper_yaml, "aux.hyper");
+    learn::TrainOptions t;
+    t.algo = "bc";
+    t.steps = cfg_.aux.steps;
+    t.seed = StreamSeed(cfg_.seed, kAuxStream);
+    t.out = Path("aux.policy");
+    t.curve = Path("aux.curve.csv");
+    t.teacher = teacher.get();
+    const auto detector = GetDetector();
+    const double c = cfg_.detector.threshold;
+    learn::DaggerOptions d;
+    d.rounds = cfg_.aux.dagger_rounds;
+    d.driver = [&](std::shared_ptr<const Policy> student) -> std::shared_ptr<const Policy> {
+      return std::make_shared<ShieldPolicy>(victim_, student ? student : teacher, detector, c);
+    };
+    d.label_here = [&](std::span<const double> obs) { return detector->Fires(obs, c); };
+    Say(fmt::format("aux: DAgger from {} ({} rounds of {} steps)", teacher->Describe(), d.rounds, t.steps));
+    const learn::TrainResult r = learn::DistillDagger(aux_env, hp, t, d);
+    const json j = {{"algo", "dagger"},
+                    {"teacher", cfg_.aux.teacher},
+                    {"teacher_description", teacher->Describe()},
+                    {"rounds", d.rounds},
+                    {"steps", r.steps},
+                    {"episodes", r.episodes},
+                    {"labelled_states", r.policy.training_steps},
+                    {"validation_mse", r.validation_mse},
+                    {"wall_seconds", r.wall_seconds},
+                    {"start_states", start_states}};
+    WriteFileAtomic(Path("aux.json"), j.dump(2) + "\n");
+    aux_.reset();
+    shield_.reset();
+    Say(fmt::format("aux policy: DAgger, {} labelled states, validation MSE {:.4g}", r.policy.training_steps,
+                    r.validation_mse));
     return {"aux.policy", "aux.json", "aux.curve.csv"};
   }
 
