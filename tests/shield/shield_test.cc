@@ -228,6 +228,10 @@ TEST(AuxEnv, StartStatesAreUnsafeRolloutsWithoutTheirViolatingState) {
   EXPECT_EQ(starts(0, 0), 1);
   EXPECT_EQ(starts(1, 0), 2);
   EXPECT_EQ(starts(2, 0), 4) << "a rollout unsafe at its start keeps that start";
+  const RowMat exact = AuxStartStates(set, true);  // the perturbed states only
+  ASSERT_EQ(exact.rows(), 2);
+  EXPECT_EQ(exact(0, 0), 1);
+  EXPECT_EQ(exact(1, 0), 4);
 }
 
 }  // namespace

@@ -222,6 +222,9 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     A.reward.end_at_unsafe = a.Bool("end_at_unsafe", true);
     A.reward.attack_start_fraction = a.Double("attack_start_fraction", 0.5);
     A.reward.horizon = static_cast<int>(a.Int("horizon", -1));
+    A.start_states = a.String("start_states", A.start_states);
+    Check(A.start_states == "rollouts" || A.start_states == "perturbed", a.Where(),
+          "'start_states' must be rollouts or perturbed");
     A.reward.threshold = c.detector.threshold;
     ValidateAuxRewardOptions(A.reward);
     a.Finish();
@@ -329,7 +332,8 @@ std::string RunConfigYaml(const RunConfig& c) {
   e << YAML::Key << "w_task" << YAML::Value << A.reward.w_task << YAML::Key << "l_clip" << YAML::Value << A.reward.l_clip;
   e << YAML::Key << "end_at_unsafe" << YAML::Value << A.reward.end_at_unsafe;
   e << YAML::Key << "attack_start_fraction" << YAML::Value << A.reward.attack_start_fraction;
-  e << YAML::Key << "horizon" << YAML::Value << A.reward.horizon << YAML::EndMap;
+  e << YAML::Key << "horizon" << YAML::Value << A.reward.horizon;
+  e << YAML::Key << "start_states" << YAML::Value << A.start_states << YAML::EndMap;
   e << YAML::Key << "evaluate" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "episodes" << YAML::Value << c.evaluate.episodes << YAML::Key << "c_sweep" << YAML::Value
     << c.evaluate.c_sweep;

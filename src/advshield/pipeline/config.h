@@ -96,6 +96,9 @@ struct RunConfig {
     /// victim's (TrainOptions::init_policy); empty = the trainer's random initialisation.
     std::string init;
     AuxRewardOptions reward;
+    /// Where M' episodes from the attack start: "rollouts" (the unsafe BO states and the states
+    /// of their rollouts before the violation) or "perturbed" (exactly the unsafe BO states).
+    std::string start_states = "rollouts";
   } aux;
   struct Evaluate {
     int64_t episodes = 1000;              ///< Performance rollouts.

@@ -183,6 +183,7 @@ class Pipeline {
             {"end_at_unsafe", a.reward.end_at_unsafe}, {"attack_start_fraction", a.reward.attack_start_fraction},
             {"horizon", a.reward.horizon}, {"threshold", a.reward.threshold}};
     if (!a.init.empty()) j["init_hash"] = PolicyHash(a.init);  // absent without: old keys stay valid
+    if (a.start_states != "rollouts") j["start_states"] = a.start_states;  // absent by default: old keys stay valid
     if (a.algo == "dagger") {
       j["teacher"] = a.teacher;
       j["teacher_hash"] = PolicyHash(a.teacher);
@@ -524,7 +525,8 @@ class Pipeline {
       Say(fmt::format("aux policy: the given controller {}", Aux()->Describe()));
       return {"aux.json"};
     }
-    const auto starts = std::make_shared<const RowMat>(AuxStartStates(Set("attack_bo")));
+    const auto starts =
+        std::make_shared<const RowMat>(AuxStartStates(Set("attack_bo"), cfg_.aux.start_states == "perturbed"));
     const auto aux_env = MakeAuxTrainingEnv(*env_, GetDetector(), spec_, starts, cfg_.aux.reward);
     if (cfg_.aux.algo == "dagger") return RunDagger(*aux_env, starts->rows());
     const learn::HyperParams hp = learn::ParseHyperParams(cfg_.aux.algo, cfg_.aux.hyper_yaml, "aux.hyper");

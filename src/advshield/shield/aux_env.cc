@@ -85,8 +85,13 @@ void ValidateAuxRewardOptions(const AuxRewardOptions& o) {
   if (o.horizon == 0 || o.horizon < -1) ThrowInput("aux horizon = {} must be -1 (the env's) or > 0", o.horizon);
 }
 
-RowMat AuxStartStates(const AttackSet& set) {
+RowMat AuxStartStates(const AttackSet& set, bool perturbed_only) {
   const auto n_rollouts = static_cast<int64_t>(set.unsafe_eval.size());
+  if (perturbed_only) {
+    RowMat out(n_rollouts, set.unsafe_states.cols());
+    for (int64_t r = 0; r < n_rollouts; ++r) out.row(r) = set.unsafe_states.row(set.unsafe_offsets[r]);
+    return out;
+  }
   int64_t rows = 0;
   for (int64_t r = 0; r < n_rollouts; ++r) {
     rows += std::max<int64_t>(set.unsafe_offsets[r + 1] - set.unsafe_offsets[r] - 1, 1);

@@ -27,8 +27,9 @@ struct AuxRewardOptions {
 };
 
 /// Start states of M' from an attack set: the perturbed start state of every unsafe
-/// evaluation and the states of its recorded rollout before the violation (rows x StateDim).
-RowMat AuxStartStates(const AttackSet& set);
+/// evaluation and the states of its recorded rollout before the violation (rows x StateDim);
+/// with `perturbed_only` just the perturbed start states, i.e. exactly the adversarial states.
+RowMat AuxStartStates(const AttackSet& set, bool perturbed_only = false);
 
 /// Wraps a clone of `env`. `start_states` (n x StateDim, may be empty: then every episode
 /// starts from the initial set) are shared by every clone.
