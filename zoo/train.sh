@@ -45,7 +45,7 @@ for name in ${@:-$ORDER}; do
     | tee "runs/zoo/$name.log" | tail -1
   cp "runs/zoo/$name.policy" "$dir/$name.policy"
   for p in "$dir/$name.policy" "${BASELINE[$env]:-lqr}"; do
-    $BIN rollout --env "$env" --policy "$p" --episodes 1000 --seed 1 --threads 1 --quiet | tail -2
+    $BIN rollout --env "$env" --policy "$p" --episodes 1000 --seed 1 --threads 1 --quiet | tail -3
   done > "$dir/eval.txt"
   cat "$dir/eval.txt"
 done

@@ -1,6 +1,7 @@
 // advshield rollout: episodes of a controller with safety monitoring.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <iostream>
 
 #include "advshield/core/error.h"
@@ -64,6 +65,11 @@ int RunRollout(const RolloutFlags& f) {
     returns.push_back(r.ret);
   }
   const Rate rate = ClopperPearson(safe, f.episodes);
+  // The victim's margin: how far from the spec's boundary its episodes stay (min over each).
+  std::vector<double> margins;
+  for (const auto& r : results) margins.push_back(r.min_robustness);
+  const double margin_min = *std::min_element(margins.begin(), margins.end());
+  const double margin_median = Quantile(margins, 0.5);
   if (f.json) {
     nlohmann::json j;
     j["env"] = es.name;
@@ -86,6 +92,7 @@ int RunRollout(const RolloutFlags& f) {
     j["diverged_count"] = diverged;
     j["episodes_total"] = f.episodes;
     j["safe_ci95"] = {rate.lo, rate.hi};
+    j["margin"] = {{"min", JsonNumber(margin_min)}, {"median", JsonNumber(margin_median)}};
     std::cout << j.dump(2) << "\n";
     return 0;
   }
@@ -103,6 +110,7 @@ int RunRollout(const RolloutFlags& f) {
   const MeanStd ms = ComputeMeanStd(returns);
   fmt::print("safe: {}  diverged: {}\nreturn: mean {:.6g}, std {:.6g}\n", FormatRate(safe, f.episodes), diverged,
              ms.mean, ms.std);
+  fmt::print("margin (min L(phi) of each episode): min {:.6g}, median {:.6g}\n", margin_min, margin_median);
   return 0;
 }
 
