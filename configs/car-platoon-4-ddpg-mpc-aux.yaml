@@ -38,3 +38,4 @@ evaluate:
   episodes: 1000
   c_sweep: 4             # 4 points x 300 episodes: the MPC costs ~1 ms per shielded step (docs/benchmarks.md)
   c_sweep_episodes: 300
+  reattack: false        # the BO re-attack of the MPC shield (40,000 rollouts) takes about 40 CPU-minutes here

@@ -246,6 +246,46 @@ TEST(Train, BehaviourCloningReproducesTheLqrAndWarmStartsPpo) {
   EXPECT_THROW(Train(*env, hp, no_teacher), InputError);
 }
 
+TEST(Train, OffPolicyActorsWarmStartFromTheirOwnKind) {
+  const testing::ScopedTempDir tmp("train_test_offpolicy_init");
+  const auto env = MakeEnv("pendulum");
+  for (const std::string algo : {"ddpg", "td3", "sac"}) {
+    TrainOptions first;
+    first.algo = algo;
+    first.steps = 128;
+    first.seed = 4;
+    first.out = tmp.File(algo + "_a.policy");
+    Train(*env, ParseHyperParams(algo, TinyConfig(algo), "tiny"), first);
+    const auto a = LoadMlpPolicy(first.out, *env);
+    // A vanishing learning rate leaves the warm-started actor where it started.
+    TrainOptions warm = first;
+    warm.seed = 5;
+    warm.out = tmp.File(algo + "_b.policy");
+    const MlpPolicyData init = a->Data();
+    warm.init_policy = &init;
+    Train(*env, ParseHyperParams(algo, TinyConfig(algo) + "learning_rate: 1.0e-12\n", "tiny"), warm);
+    const auto b = LoadMlpPolicy(warm.out, *env);
+    ASSERT_EQ(b->Data().weights.size(), init.weights.size()) << algo;
+    for (size_t k = 0; k < init.weights.size(); ++k) {
+      EXPECT_LT((b->Data().weights[k] - init.weights[k]).cwiseAbs().maxCoeff(), 1e-5) << algo << " layer " << k;
+    }
+  }
+  // A PPO policy (clipped output) does not fit a tanh-squashed actor.
+  TrainOptions ppo;
+  ppo.algo = "ppo";
+  ppo.steps = 64;
+  ppo.seed = 1;
+  ppo.out = tmp.File("ppo.policy");
+  Train(*env, ParseHyperParams("ppo", TinyConfig("ppo"), "tiny"), ppo);
+  const MlpPolicyData clip = LoadMlpPolicy(ppo.out, *env)->Data();
+  TrainOptions td3;
+  td3.algo = "td3";
+  td3.steps = 64;
+  td3.out = tmp.File("td3.policy");
+  td3.init_policy = &clip;
+  EXPECT_THROW(Train(*env, ParseHyperParams("td3", TinyConfig("td3") + "normalize_obs: true\n", "tiny"), td3), InputError);
+}
+
 TEST(Train, DaggerDistilsTheTeacherOnTheStatesItLabels) {
   const testing::ScopedTempDir tmp("train_test_dagger");
   const auto env = MakeEnv("pendulum");

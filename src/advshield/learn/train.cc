@@ -548,8 +548,29 @@ class OffPolicy final : public Algorithm {
     ExportMlp(*actor_, d, sac_ ? m_ : -1);
     d.squash = OutputSquash::kTanh;
   }
-  void InitActor(const MlpPolicyData&) override {
-    ThrowInput("a warm start (--init) is implemented for ppo and a2c, not {}", algo_);
+  /// The actor (and its target) start from a ddpg, td3 or sac policy; SAC keeps its own
+  /// initial log-std head (the file holds the mean head only).
+  void InitActor(const MlpPolicyData& d) override {
+    if (d.squash != OutputSquash::kTanh) {
+      ThrowInput("the initial policy's output squash is '{}', but {} policies squash with tanh; start from a ddpg, td3 or "
+                 "sac policy",
+                 OutputSquashName(d.squash), algo_);
+    }
+    MlpPolicyData full = d;
+    if (sac_) {
+      MlpPolicyData current;
+      ExportMlp(*actor_, current);
+      if (d.weights.empty() || current.weights.size() != d.weights.size() || d.weights.back().rows() != m_) {
+        ThrowInput("the initial policy has {} layers of output {} but the SAC actor has {} layers; give the same 'hidden' widths",
+                   d.weights.size(), d.weights.empty() ? 0 : d.weights.back().rows(), current.weights.size());
+      }
+      full.weights.back() = current.weights.back();
+      full.biases.back() = current.biases.back();
+      full.weights.back().topRows(m_) = d.weights.back();
+      full.biases.back().head(m_) = d.biases.back();
+    }
+    ImportMlp(full, *actor_);
+    PolyakUpdate(*actor_t_, *actor_, 1.0);
   }
 
  private:

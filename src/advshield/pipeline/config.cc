@@ -201,7 +201,7 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     A.init = a.String("init", "");
     if (!A.init.empty()) {
       A.init = Resolve(A.init, dir);
-      Check(A.algo == "ppo" || A.algo == "a2c", a.Where(), "'init' (warm start) needs 'algo' ppo or a2c");
+      Check(A.algo != "dagger", a.Where(), "'init' (warm start) is for the RL algorithms, not dagger");
       Check(A.policy.empty(), a.Where(), "'init' trains an RL aux policy; drop it or drop 'policy'");
     }
     const YAML::Node hyper = a.Raw("hyper");

@@ -92,8 +92,9 @@ struct RunConfig {
     int dagger_rounds = 3;                ///< dagger: collection rounds (`steps` env steps each).
     int64_t steps = 30000;
     std::string hyper_yaml;               ///< Hyper-parameter overrides (YAML mapping text).
-    /// Warm start of the RL training (ppo, a2c): a .policy file the actor starts from, e.g. the
-    /// victim's (TrainOptions::init_policy); empty = the trainer's random initialisation.
+    /// Warm start of the RL training: a .policy file the actor starts from, e.g. the victim's
+    /// (TrainOptions::init_policy; ppo/a2c from a ppo, a2c or bc policy, ddpg/td3/sac from a
+    /// ddpg, td3 or sac policy); empty = the trainer's random initialisation.
     std::string init;
     AuxRewardOptions reward;
     /// Where M' episodes from the attack start: "rollouts" (the unsafe BO states and the states
