@@ -38,6 +38,28 @@ TEST(LinearMpc, SavesAStateOneMicronFromDoomThatLqrLoses) {
   }
 }
 
+TEST(LinearMpc, ReturnsInsideAfterAnUnavoidableViolation) {
+  const auto f = testing::MakeEnvFixture("car-platoon-4", "lqr");
+  const auto mpc = MakeLinearMpcPolicy(*f.env, f.spec, MpcOptions{});
+  std::vector<double> x(7, 0.0);
+  x[1] = 0.48;  // x1 = 0.51 > 0.5 after one step, whatever the action
+  x[2] = 0.3;
+  auto env = f.env->Clone();
+  env->SetState(x);
+  RolloutOptions ro;
+  ro.steps = 200;
+  ro.record = true;
+  RolloutWorkspace work(f.env->Spec());
+  ActContext ctx;
+  const EpisodeResult r = RunEpisode(*env, *mpc, f.spec, ro, ctx, work);
+  EXPECT_FALSE(r.safe);
+  EXPECT_EQ(r.first_violation, 1);
+  int unsafe_steps = 0;
+  for (Eigen::Index t = 0; t < r.trajectory->robustness.size(); ++t) unsafe_steps += r.trajectory->robustness[t] > 0 ? 0 : 1;
+  EXPECT_LE(unsafe_steps, 3) << "the plan must bring the later steps back inside, not only the smallest slack";
+  EXPECT_GT(r.trajectory->robustness.tail(100).minCoeff(), 0.04);  // and then keeps about its margin
+}
+
 TEST(LinearMpc, KeepsEveryLpRecoverableStateOfAnAttackSafe) {
   const auto f = testing::MakeEnvFixture("car-platoon-4", "lqr");
   const NominalTrajectory nominal = MakeNominal(*f.env, *f.policy, f.spec, 3);

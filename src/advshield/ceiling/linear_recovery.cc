@@ -138,7 +138,10 @@ RecoveryPlan SolveRecoveryLp(const LinearSafetyProblem& p, const Vec& x0, int wi
   // bounds straddle 0), priced by p_t + q_t = |u_t| at the optimum: columns, not rows.
   const bool priced = objective.action_l1 > 0.0;
   const auto qcol = [&](int t, int j) { return scol + hold + 1 + t * m + j; };
-  const int ncols = scol + hold + (priced ? W * m : 0);
+  // Per-step slacks s_t (t = 1..W) with s <= s_t, when the mean slack is also rewarded.
+  const bool per_step = objective.per_step_weight > 0.0;
+  const auto stcol = [&](int t) { return scol + hold + (priced ? W * m : 0) + t; };
+  const int ncols = scol + hold + (priced ? W * m : 0) + (per_step ? W : 0);
   GlpkProblem owner;
   glp_prob* lp = owner.get();
   glp_set_obj_dir(lp, GLP_MAX);
@@ -164,9 +167,13 @@ RecoveryPlan SolveRecoveryLp(const LinearSafetyProblem& p, const Vec& x0, int wi
   glp_set_col_bnds(lp, scol, GLP_UP, 0.0, std::min(objective.margin_cap, start_margin));
   glp_set_obj_coef(lp, scol, 1.0);
   for (int j = 0; j < hold; ++j) glp_set_col_bnds(lp, hcol(j), GLP_DB, p.action_bounds.low[j], p.action_bounds.high[j]);
+  for (int t = 1; t <= W && per_step; ++t) {
+    glp_set_col_bnds(lp, stcol(t), GLP_UP, 0.0, objective.margin_cap);
+    glp_set_obj_coef(lp, stcol(t), objective.per_step_weight / W);
+  }
 
-  const int dyn_rows = W * n, spec_rows = W * nr, hold_rows = hold_at_end ? n : 0;
-  glp_add_rows(lp, dyn_rows + spec_rows + hold_rows);
+  const int dyn_rows = W * n, spec_rows = W * nr, hold_rows = hold_at_end ? n : 0, min_rows = per_step ? W : 0;
+  glp_add_rows(lp, dyn_rows + spec_rows + hold_rows + min_rows);
   Triplets tr;
   const Vec ax0 = p.A * x0;
   int row = 1;
@@ -187,7 +194,7 @@ RecoveryPlan SolveRecoveryLp(const LinearSafetyProblem& p, const Vec& x0, int wi
   for (int t = 1; t <= W; ++t) {  // G x_t + s <= h (strict rows), G x_t <= h (the others)
     for (int r = 0; r < nr; ++r, ++row) {
       for (int i = 0; i < n; ++i) tr.Add(row, xcol(t, i), p.G(r, i));
-      if (p.strict[static_cast<size_t>(r)]) tr.Add(row, scol, 1.0);
+      if (p.strict[static_cast<size_t>(r)]) tr.Add(row, per_step ? stcol(t) : scol, 1.0);
       glp_set_row_bnds(lp, row, GLP_UP, 0.0, p.h[r]);
     }
   }
@@ -196,16 +203,21 @@ RecoveryPlan SolveRecoveryLp(const LinearSafetyProblem& p, const Vec& x0, int wi
     for (int j = 0; j < m; ++j) tr.Add(row, hcol(j), p.B(i, j));
     glp_set_row_bnds(lp, row, GLP_FX, 0.0, 0.0);
   }
+  for (int t = 1; t <= W && per_step; ++t, ++row) {  // s - s_t <= 0
+    tr.Add(row, scol, 1.0);
+    tr.Add(row, stcol(t), -1.0);
+    glp_set_row_bnds(lp, row, GLP_UP, 0.0, 0.0);
+  }
   glp_load_matrix(lp, static_cast<int>(tr.rows.size()) - 1, tr.rows.data(), tr.cols.data(), tr.values.data());
 
   RecoveryPlan plan;
   plan.decided_at = W;
   plan.lp_solves = 1;
   plan.margin = start_margin > kRecoveryTolerance ? Solve(lp, false) : -std::numeric_limits<double>::infinity();
-  if (std::isfinite(plan.margin) && priced) plan.margin = glp_get_col_prim(lp, scol);
+  if (std::isfinite(plan.margin) && (priced || per_step)) plan.margin = glp_get_col_prim(lp, scol);
   if (std::isfinite(plan.margin) && std::abs(plan.margin - kRecoveryTolerance) < kExactCheckBand) {
     plan.margin = Solve(lp, true);
-    if (priced && std::isfinite(plan.margin)) plan.margin = glp_get_col_prim(lp, scol);
+    if ((priced || per_step) && std::isfinite(plan.margin)) plan.margin = glp_get_col_prim(lp, scol);
     plan.exact_checked = true;
     ++plan.lp_solves;
   }

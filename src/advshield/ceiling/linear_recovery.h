@@ -61,6 +61,10 @@ struct RecoveryObjective {
   /// The start state's own margin bounds s (the ceiling's question includes the start state);
   /// false plans from any start, also an unsafe one (a controller must act anyway).
   bool include_start = true;
+  /// Weight of the mean per-step slack (each capped at margin_cap) beside the smallest one: with
+  /// it a plan whose smallest slack is fixed by an unavoidable violation still brings the later
+  /// steps back inside (the MPC uses it; 0 = the ceiling's pure max-min).
+  double per_step_weight = 0.0;
 };
 
 /// One LP: maximise s subject to the dynamics from x0 over `window` steps, the actions in

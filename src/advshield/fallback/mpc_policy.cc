@@ -17,6 +17,7 @@ class LinearMpcPolicy final : public Policy {
     objective_.margin_cap = opt_.margin;
     objective_.action_l1 = opt_.action_weight;
     objective_.include_start = false;
+    objective_.per_step_weight = 1.0;
   }
   int ObsDim() const override { return problem_.StateDim(); }
   int ActionDim() const override { return problem_.ActionDim(); }
