@@ -44,7 +44,15 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   EXPECT_NE(ErrorOf(base + "bo: [1, 2\n").find("YAML syntax error"), std::string::npos);
   EXPECT_EQ(ErrorOf(base), "");
   EXPECT_EQ(ErrorOf(base + "aux: {policy: lqr}\n"), "");
-  EXPECT_NE(ErrorOf(base + "aux: {algo: ddpg, init: x.policy}\n").find("needs 'algo' ppo or a2c"), std::string::npos);
+  EXPECT_EQ(ErrorOf(base + "aux: {algo: ddpg, init: x.policy}\n"), "");  // off-policy actors warm-start too
+  EXPECT_NE(ErrorOf(base + "aux: {algo: dagger, init: x.policy}\n").find("not dagger"), std::string::npos);
+  EXPECT_NE(ErrorOf(base + "aux: {algo: dagger, dagger_rounds: 0}\n").find("'dagger_rounds' must be >= 1"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(base + "aux: {start_states: near}\n").find("'start_states' must be rollouts or perturbed"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(base + "ceiling: {method: simplex}\n").find("'method' must be auto, lp or sampling"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(base + "aux: {mpc_horizon: 0}\n").find("'mpc_horizon' must be >= 1"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {algo: ppo, policy: lqr, init: x.policy}\n").find("drop"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {algo: bc}\n").find("'algo' must be"), std::string::npos);
   EXPECT_EQ(ErrorOf(base + "aux: {algo: ppo, init: x.policy}\n"), "");
