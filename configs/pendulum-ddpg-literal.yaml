@@ -1,4 +1,4 @@
-# pendulum-ddpg with the literal definition of specs/method.md (every unsafe rollout counts, also one
+# pendulum-ddpg with the literal definition of docs/pipeline.md (every unsafe rollout counts, also one
 # whose perturbed start state already violates the spec). docs/results.md compares it with
 # configs/pendulum-ddpg.yaml, which only counts perturbed states that satisfy the spec.
 name: pendulum-ddpg-literal
@@ -7,7 +7,7 @@ victim: ../zoo/pendulum-ddpg/pendulum-ddpg.policy
 seed: 0
 attack:
   eps: "*"
-  safe_start_only: false   # the literal definition of specs/method.md: a perturbed state that violates phi counts
+  safe_start_only: false   # the literal definition of docs/pipeline.md: a perturbed state that violates phi counts
 random:
   samples: 40000
 bo:

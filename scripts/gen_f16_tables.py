@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Generates src/advshield/envs/f16/f16_tables.cc from the numeric tables in ../shared/data/.
+"""Generates src/advshield/envs/f16/f16_tables.cc from the numeric tables in the AeroBench tables (docs/f16.md).
 
 Usage: scripts/gen_f16_tables.py DATA_DIR > src/advshield/envs/f16/f16_tables.cc
 (DATA_DIR = the shared data folder, e.g. /work/shared/data)

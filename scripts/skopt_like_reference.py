@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """A Python re-implementation of scikit-optimize's gp_minimize(acq_func="EI") built from the same
 parts skopt uses (scikit-learn's GaussianProcessRegressor and scipy's fmin_l_bfgs_b), following
-/work/shared/specs/bo-skopt-reference.md. skopt itself is not installable on this machine; this
+docs/bo.md. skopt itself is not installable on this machine; this
 script gives a like-for-like quality and CPU-time reference for `advshield bench bo`.
 
 Usage: /usr/bin/python3 scripts/skopt_like_reference.py branin|hartmann6 SEEDS [CALLS] [INITIAL] [SEED_BASE]

@@ -1,5 +1,5 @@
 // advshield evaluate: defense success, performance of original vs shielded, interventions
-// and the C sweep of a detector + auxiliary policy against a BO attack set (specs/method.md).
+// and the C sweep of a detector + auxiliary policy against a BO attack set (docs/pipeline.md).
 #include <fmt/format.h>
 
 #include <filesystem>

@@ -1,5 +1,5 @@
 // advshield transfer: the transferability matrix of adversarial states between victims of
-// one env (specs/method.md "Transferability"): entry (i, j) is the fraction of victim i's
+// one env (docs/pipeline.md "Transferability"): entry (i, j) is the fraction of victim i's
 // unsafe BO states that are also unsafe under victim j.
 #include <fmt/format.h>
 

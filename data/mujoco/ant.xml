@@ -1,4 +1,4 @@
-<!-- advshield Ant: 3-D quadruped, authored from specs/robots.md §4
+<!-- advshield Ant: 3-D quadruped, authored from docs/mujoco.md
      (compiles to the same mjModel as Gymnasium's Ant v4/v5 asset on MuJoCo 2.2.2).
      Density 5, contact margin 0.01 on every geom; the ankles start outside their ranges (qpos0 = 0).
      The ankle bodies are unnamed in the source; they are named foot_1 ... foot_4 here. -->

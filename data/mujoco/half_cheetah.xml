@@ -1,4 +1,4 @@
-<!-- advshield HalfCheetah: planar quadruped, authored from specs/robots.md §3
+<!-- advshield HalfCheetah: planar quadruped, authored from docs/mujoco.md
      (compiles to the same mjModel as Gymnasium's HalfCheetah v4/v5 asset on MuJoCo 2.2.2).
      Total mass rescaled to 14 kg by the compiler; robot geoms never collide with each other. -->
 <mujoco model="cheetah">

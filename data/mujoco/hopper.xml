@@ -1,4 +1,4 @@
-<!-- advshield Hopper: planar one-legged hopper, authored from specs/robots.md §2
+<!-- advshield Hopper: planar one-legged hopper, authored from docs/mujoco.md
      (compiles to the same mjModel as Gymnasium's Hopper v4/v5 asset on MuJoCo 2.2.2).
      The odd decimal strings are deliberate: they reproduce the compiled doubles bit for bit. -->
 <mujoco model="hopper">

@@ -1,4 +1,4 @@
-<!-- advshield Humanoid: 3-D biped, authored from specs/robots.md §5
+<!-- advshield Humanoid: 3-D biped, authored from docs/mujoco.md
      (compiles to the same mjModel as Gymnasium's Humanoid v4/v5 asset on MuJoCo 2.2.2).
      PGS solver with 50 iterations; the left/right asymmetries (hip_y armature, knee stiffness)
      and the two effect-free tendons are part of the source model and kept on purpose. -->

@@ -79,7 +79,7 @@ TEST(F16Model, MorelliCoefficientsAtAPoint) {
   EXPECT_DOUBLE_EQ(z.cl, 0.0);
   EXPECT_DOUBLE_EQ(z.cn, 0.0);
   // Every term active; reference values from an independent transcription of the
-  // polynomials of specs/benchmarks-classic-f16.md §1.2 (Python, double precision).
+  // polynomials of docs/envs.md and docs/f16.md (Python, double precision).
   const AeroCoefficients c = Morelli(0.2, 0.05, -0.1, 0.08, -0.06, 0.3, -0.2, 0.1, 11.32, 30.0, 500.0, 0.3, 0.35);
   EXPECT_NEAR(c.cx, 0.040656054720896, 1e-14);
   EXPECT_NEAR(c.cy, -0.057871885588, 1e-14);

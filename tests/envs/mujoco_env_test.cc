@@ -1,4 +1,4 @@
-// MuJoCo envs against the fact sheet specs/robots.md §7 (numbers measured on MuJoCo 2.2.2 with
+// MuJoCo envs against the fact sheet docs/mujoco.md (numbers measured on MuJoCo 2.2.2 with
 // the Gymnasium models), plus replay, divergence, attack filter and spec variables.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// advshield aux train: trains the auxiliary policy of a shield on M' (specs/method.md
+// advshield aux train: trains the auxiliary policy of a shield on M' (docs/pipeline.md
 // "Auxiliary policy"; src/advshield/shield/aux_env.h) from a detector and a BO attack set.
 #include <fmt/format.h>
 

@@ -1,4 +1,4 @@
-// Attacks on a victim policy (specs/method.md "Attacks"): a safe nominal trajectory, an
+// Attacks on a victim policy (docs/pipeline.md "Attacks"): a safe nominal trajectory, an
 // L-inf box of natural perturbations on the filtered dims around each of its states, and
 // rollouts of the victim from perturbed states. The random attack samples the boxes
 // uniformly; the BO attack (bo_attack.h) minimises the rollout robustness in each box.
@@ -64,7 +64,7 @@ struct AttackOptions {
   bool record_unsafe = true;       ///< Keep the states and observations of unsafe rollouts.
   /// Only perturbed states that satisfy phi can be adversarial: one that already violates it
   /// is not rolled out, is not unsafe, is flagged start_unsafe and scores -L(s') >= 0 (so BO
-  /// is pushed back into the safe set). Off by default (specs/method.md counts every state).
+  /// is pushed back into the safe set). Off by default (docs/pipeline.md counts every state).
   bool safe_start_only = false;
   int threads = 1;                 ///< 0 = all cores; results do not depend on it.
   uint64_t seed = 0;

@@ -1,4 +1,4 @@
-// BO attack (specs/method.md): for every stride-th state of the nominal trajectory, minimise
+// BO attack (docs/pipeline.md): for every stride-th state of the nominal trajectory, minimise
 // the robustness of the victim's rollout over the perturbation box with GP-EI.
 #include <nlohmann/json.hpp>
 

@@ -1,4 +1,4 @@
-// Epsilon selection (specs/method.md): start at eps0, perturb initial states randomly
+// Epsilon selection (docs/pipeline.md): start at eps0, perturb initial states randomly
 // `trials` times for every victim; if some victim shows no unsafe rollout, add `step` and
 // repeat, up to `max_eps`.
 #pragma once

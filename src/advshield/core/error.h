@@ -1,4 +1,4 @@
-// Error conventions (DESIGN.md "three kinds of failure"):
+// Error conventions (docs/architecture.md "three kinds of failure"):
 //  - a broken invariant is a bug: ADVSHIELD_CHECK aborts with file:line;
 //  - bad input (config, spec text, file, flag) throws InputError with a message that
 //    names the value and the fix; the CLI turns it into exit code 2;

@@ -1,4 +1,4 @@
-// The environment contract (DESIGN.md "Core contracts").
+// The environment contract (docs/architecture.md "Core contracts").
 //
 // An EnvSpec is the immutable description shared by every copy of an environment; an Env
 // is one mutable simulator instance (one per worker thread). Vectors cross the interface

@@ -1,4 +1,4 @@
-// The paper's defense metrics (specs/method.md "Evaluation"): defense success, attack
+// The paper's defense metrics (docs/pipeline.md "Evaluation"): defense success, attack
 // improvement, performance of original vs shielded, the C sweep, transferability. Every
 // rate carries its count and 95% Clopper-Pearson interval (core/stats.h).
 #pragma once

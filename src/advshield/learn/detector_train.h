@@ -1,4 +1,4 @@
-// Training of MLP detectors with libtorch (specs/method.md "Detector"): obs x 128 x 128 x 128
+// Training of MLP detectors with libtorch (docs/pipeline.md "Detector"): obs x 128 x 128 x 128
 // x 2 (ReLU), cross-entropy with balanced class weights, Adam, and the paper's small
 // hyper-parameter search on a validation split. The result runs through the Eigen path.
 #pragma once

@@ -1,4 +1,4 @@
-// Transferability of adversarial states between the victims of one env (specs/method.md
+// Transferability of adversarial states between the victims of one env (docs/pipeline.md
 // "Transferability"): the transfer.json written by `advshield transfer` (schema at the end of
 // docs/run-directory.md), read and shown as a Markdown matrix.
 #pragma once

@@ -1,4 +1,4 @@
-// The training system M' of the auxiliary policy (specs/method.md "Auxiliary policy"): the
+// The training system M' of the auxiliary policy (docs/pipeline.md "Auxiliary policy"): the
 // victim's env with the reward replaced by
 //   r' = w_det * [detector says safe on o(s')] + w_safe * clip(L(phi)(s'), -l_clip, l_clip)
 //        (+ w_task * r, the env's own reward; 0 in the paper),

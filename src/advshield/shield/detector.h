@@ -1,4 +1,4 @@
-// Detectors of adversarial states (specs/method.md "Defense"): a classifier over
+// Detectors of adversarial states (docs/pipeline.md "Defense"): a classifier over
 // observations giving scores S_safe(o), S_unsafe(o) (class probabilities, each in [0, 1],
 // summing to 1). A detector fires iff S_safe(o) <= S_unsafe(o) + C, i.e. iff its margin
 // m(o) = S_safe(o) - S_unsafe(o) (in [-1, 1]) is <= C; C = 0 is the plain argmax rule.

@@ -1,4 +1,4 @@
-// The detector dataset (specs/method.md "Detector dataset"; docs/detector.md "Labelling"):
+// The detector dataset (docs/pipeline.md "Detector dataset"; docs/detector.md "Labelling"):
 // building it from an attack set, merging, stratified splitting and its HDF5 file.
 #include <nlohmann/json.hpp>
 

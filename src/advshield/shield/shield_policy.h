@@ -1,4 +1,4 @@
-// The shield (paper Algorithm 1, specs/method.md "Shield"): at every step the detector looks
+// The shield (paper Algorithm 1, docs/pipeline.md "Shield"): at every step the detector looks
 // at the observation; if it fires (S_safe <= S_unsafe + C) the auxiliary policy acts,
 // otherwise the victim. It is an ordinary Policy, so every attack and evaluation runs
 // against it unchanged; interventions are counted in ActContext::interventions.

@@ -1,11 +1,11 @@
 // Safety specifications: a small language of predicates over named variables and the
-// paper's quantitative robustness L(phi) (specs/method.md):
+// paper's quantitative robustness L(phi) (docs/pipeline.md):
 //   t < t'  -> t' - t            t > t'  -> t - t'
 //   t == t' -> delta * [t == t'] t != t' -> |t - t'|
 //   t <= t' -> max(t' - t, delta * [t == t'])   (kPaper; kStl gives t' - t)
 //   t >= t' -> max(t - t', delta * [t == t'])   (kPaper; kStl gives t - t')
 //   a && b  -> min,  a || b -> max.
-// phi holds on a state iff L > 0. Grammar (DESIGN.md):
+// phi holds on a state iff L > 0. Grammar (docs/architecture.md):
 //   spec := or ; or := and ('||' and)* ; and := unary ('&&' unary)* ;
 //   unary := '(' spec ')' | pred ; pred := term CMP term ;
 //   term := numbers, variables, + - * / unary -, abs() min() max() sqrt() sin() cos().

@@ -1,4 +1,4 @@
-// The four classic-control benchmarks of the paper (specs/benchmarks-classic-f16.md §2).
+// The four classic-control benchmarks of the paper (docs/envs.md and docs/f16.md).
 // Defaults are the paper's Appendix A.1 sets and Table 1 horizons; option variant=vrl
 // selects the VRL artifact's sets where they differ.
 #include <Eigen/Dense>

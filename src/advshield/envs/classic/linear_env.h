@@ -1,5 +1,5 @@
 // Generic linear system with box safety, covering the VRL classic-control benchmarks
-// (specs/benchmarks-classic-f16.md §2): x+ = x + dt (A x + B u) (continuous, Euler) or
+// (docs/envs.md and docs/f16.md): x+ = x + dt (A x + B u) (continuous, Euler) or
 // x+ = A x + B u (discrete), full-state observation, VRL's reward and clipping rules.
 #pragma once
 

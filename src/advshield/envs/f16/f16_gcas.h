@@ -1,4 +1,4 @@
-// The F-16 ground-collision-avoidance loop of AeroBench v1 (specs/benchmarks-classic-f16.md
+// The F-16 ground-collision-avoidance loop of AeroBench v1 (docs/envs.md and docs/f16.md
 // §1.4-1.9): LQR low-level controller with three integrators, the v1 GCAS autopilot state
 // machine, flight-limit checks, and the env "f16-gcas" with two simulators (forward Euler as
 // in the authors' gym env; adaptive Dormand-Prince as in the benchmark's RunF16Sim).

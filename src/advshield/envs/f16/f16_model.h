@@ -1,6 +1,6 @@
 // The F-16 plant of AeroBench v1 (Stevens & Lewis 13-state rigid-body model with the Morelli
 // polynomial aerodynamics, or the Stevens look-up tables), written from the equations of
-// specs/benchmarks-classic-f16.md §1.2-1.3. Units: ft, s, rad (angles inside the Stevens
+// docs/envs.md and docs/f16.md Units: ft, s, rad (angles inside the Stevens
 // tables in degrees), lbf; control u = [throttle (0..1), elevator, aileron, rudder (deg)].
 #pragma once
 

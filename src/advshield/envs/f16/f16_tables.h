@@ -1,5 +1,5 @@
 // Numeric tables of the F-16 GCAS model as C++ data (defined in the generated
-// f16_tables.cc; provenance in its header). Layouts follow specs/benchmarks-classic-f16.md §1:
+// f16_tables.cc; provenance in its header). Layouts follow docs/envs.md and docs/f16.md:
 // thrust T[i_alt][j_mach] (altitude 0..50000 ft step 10000, Mach 0..1 step 0.2, lbf);
 // alpha-indexed tables T[k][...] with alpha = -10:5:45 deg (12 rows).
 #pragma once

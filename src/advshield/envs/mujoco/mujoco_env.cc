@@ -26,7 +26,7 @@ constexpr double kMaxVal = 1e10;
 
 bool Bad(double x) { return !(std::abs(x) <= kMaxVal); }
 
-// Bullet's getEulerFromQuaternion (specs/mujoco-envs.md §1.3) on a MuJoCo quaternion (w, x, y, z).
+// Bullet's getEulerFromQuaternion (docs/mujoco.md) on a MuJoCo quaternion (w, x, y, z).
 void BulletEuler(const double* q, double& roll, double& pitch, double& yaw) {
   const double w = q[0], x = q[1], y = q[2], z = q[3];
   const double sarg = -2.0 * (x * z - w * y);
@@ -293,7 +293,7 @@ void BuildMujocoSetup(MujocoRobot robot, const std::string& path, std::shared_pt
   spec.specs["paper"] = spec.default_spec;
 
   std::string notes = fmt::format(
-      "model {} (authored from specs/robots.md); Gymnasium v5 obs/reward/termination/noise, frame_skip {}; "
+      "model {} (authored from docs/mujoco.md); Gymnasium v5 obs/reward/termination/noise, frame_skip {}; "
       "z = torso COM height, pitch/roll/yaw = Bullet Euler angles of the torso; contact_<body> = 1 if a geom of "
       "the body touches the floor (within MuJoCo's margin); spec 'health' = Gymnasium's termination rule",
       path, s->frame_skip);

@@ -1,6 +1,6 @@
 // MuJoCo locomotion envs (hopper, half-cheetah, ant, humanoid) with the observation, reward,
 // termination, reset noise and frame skip of Gymnasium's v5 environments
-// (specs/robots.md §6) and the paper's safety predicates (specs/mujoco-envs.md §5.4).
+// (docs/mujoco.md) and the paper's safety predicates (docs/mujoco.md).
 // docs/mujoco.md documents the semantics and every deliberate difference.
 //
 // Coordinates (nq, nv from the model; na = 0 for the four robots):
@@ -56,7 +56,7 @@ struct MujocoSetup {
   int floor_geom = 0;           ///< Geom id of the floor plane.
   int obs_qpos_start = 1;       ///< First qpos entry in the observation (1 planar, 2 free root).
   bool three_d = false;         ///< Free-joint root (roll and yaw exist).
-  // Gymnasium v5 reward and health constants (specs/robots.md §6.2).
+  // Gymnasium v5 reward and health constants (docs/mujoco.md).
   double forward_weight = 1.0;
   double healthy_reward = 0.0;
   double ctrl_cost_weight = 0.0;
@@ -120,7 +120,7 @@ class MujocoEnv final : public Env {
   bool Healthy() const override;
   std::unique_ptr<Env> Clone() const override;
 
-  /// Gymnasium's health rule (specs/robots.md §6.2) on the current qpos/qvel.
+  /// Gymnasium's health rule (docs/mujoco.md) on the current qpos/qvel.
   bool GymnasiumHealthy() const;
   const MujocoSetup& Setup() const { return *setup_; }
   const mjModel& Model() const { return *setup_->model; }
