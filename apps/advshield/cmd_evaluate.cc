@@ -38,7 +38,7 @@ int RunEvaluate(const EvaluateFlags& f) {
   const Spec spec = MakeSpecFromFlags(f.env, es);
   std::shared_ptr<const Policy> victim = ResolvePolicy(f.victim, *env);
   CheckPolicyFits(*victim, es, f.victim);
-  std::shared_ptr<const Policy> aux = ResolveFallbackPolicy(f.aux, *env, spec, f.mpc);
+  std::shared_ptr<const Policy> aux = ResolveFallbackPolicy(f.aux, *env, spec, f.mpc, victim);
   CheckPolicyFits(*aux, es, f.aux);
   std::shared_ptr<const Detector> detector = LoadDetector(f.detector, &es);
   const AttackSet set = LoadAttackSet(f.attack);
@@ -89,10 +89,19 @@ RegisterCommand reg("evaluate", "Evaluate a shield (detector + aux policy) again
   auto f = std::make_shared<EvaluateFlags>();
   AddEnvFlags(app, f->env);
   app.add_option("--policy", f->victim, "Victim policy (as in `attack`)")->required();
-  app.add_option("--aux", f->aux, "Auxiliary policy: a .policy file, a builtin (lqr) or mpc (linear envs)")->required();
+  app.add_option("--aux", f->aux,
+                 "Auxiliary policy: a .policy file, a builtin (lqr) or mpc (linear MPC on linear envs, else sampling MPC "
+                 "around the victim)")
+      ->required();
   app.add_option("--mpc-horizon", f->mpc.horizon, "mpc: planned steps")->capture_default_str();
   app.add_option("--mpc-margin", f->mpc.margin, "mpc: slack beyond which safety is not pushed")->capture_default_str();
-  app.add_option("--mpc-action-weight", f->mpc.action_weight, "mpc: price of sum |u|")->capture_default_str();
+  app.add_option("--mpc-action-weight", f->mpc.action_weight, "linear mpc: price of sum |u|")->capture_default_str();
+  app.add_option("--mpc-samples", f->mpc.samples, "sampling mpc: plans per iteration")->capture_default_str();
+  app.add_option("--mpc-iterations", f->mpc.iterations, "sampling mpc: cross-entropy iterations")->capture_default_str();
+  app.add_option("--mpc-elites", f->mpc.elites, "sampling mpc: plans that refit the distribution")->capture_default_str();
+  app.add_option("--mpc-knots", f->mpc.knots, "sampling mpc: offset segments over the horizon")->capture_default_str();
+  app.add_option("--mpc-init-std", f->mpc.init_std, "sampling mpc: first offset std (action half-ranges)")
+      ->capture_default_str();
   app.add_option("--detector", f->detector, "Detector file (docs/detector.md)")->required();
   app.add_option("--attack", f->attack, "BO attack set of the victim (attack_bo.h5)")->required();
   app.add_option("--c", f->c, "Approximating constant C of the shield")->capture_default_str();

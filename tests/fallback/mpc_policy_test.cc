@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include "advshield/ceiling/ceiling.h"
+#include "advshield/ceiling/linear_recovery.h"
+#include "advshield/envs/classic/linear_env.h"
 #include "advshield/core/error.h"
 #include "advshield/rollout/rollout.h"
 #include "../env_fixture.h"
@@ -96,6 +98,131 @@ TEST(LinearMpc, NonlinearEnvsAndBadSettingsAreInputErrors) {
   EXPECT_THROW(MakeLinearMpcPolicy(*f.env, f.spec, bad), InputError);
   const auto hopper = testing::MakeEnvFixture("hopper", "zero");
   EXPECT_THROW(MakeLinearMpcPolicy(*hopper.env, hopper.spec, MpcOptions{}), InputError);
+}
+
+MpcOptions PendulumSampling() {
+  MpcOptions o;
+  o.horizon = 40;  // 0.4 s, beyond the upright pendulum's time constant 1/sqrt(10) s
+  return o;
+}
+
+TEST(SamplingMpc, KeepsTheVictimsOwnActionWhileItsPlanHoldsTheMargin) {
+  const auto f = testing::MakeEnvFixture("pendulum", "lqr");
+  const std::shared_ptr<const Policy> lqr = ResolvePolicy("lqr", *f.env);
+  const auto mpc = MakeSamplingMpcPolicy(*f.env, f.spec, lqr, PendulumSampling());
+  auto env = f.env->Clone();
+  env->SetState(std::vector<double>{0.1, -0.05});  // LQR settles from here far inside |x| < 0.5
+  std::vector<double> obs(2), a_mpc(1), a_lqr(1);
+  env->Observe(obs);
+  ActContext ctx, plain;
+  ctx.plant = env.get();
+  mpc->Act(obs, a_mpc, ctx);
+  lqr->Act(obs, a_lqr, plain);
+  EXPECT_EQ(a_mpc[0], a_lqr[0]);  // the base's plan is tried first and kept: no intervention at all
+  EXPECT_NE(mpc->Describe().find("sampling"), std::string::npos);
+}
+
+TEST(SamplingMpc, SavesStatesThatTheLpProvesRecoverableAndAWeakVictimLoses) {
+  const auto f = testing::MakeEnvFixture("pendulum", "lqr");
+  const std::shared_ptr<const Policy> weak = ResolvePolicy("0.2*lqr", *f.env);
+  const auto mpc = MakeSamplingMpcPolicy(*f.env, f.spec, weak, PendulumSampling());
+  const LinearSafetyProblem problem = LinearSafetyProblem::FromEnv(dynamic_cast<const LinearEnv&>(*f.env), f.spec);
+  auto env = f.env->Clone();
+  RolloutWorkspace work(f.env->Spec());
+  RolloutOptions ro;
+  ro.steps = 200;
+  int tested = 0;
+  for (double theta = 0.30; theta <= 0.45 && tested < 3; theta += 0.05) {
+    for (double omega = 0.2; omega <= 0.6 && tested < 3; omega += 0.2) {
+      const std::vector<double> x = {theta, omega};
+      env->SetState(x);
+      ActContext ctx;
+      if (RunEpisode(*env, *weak, f.spec, ro, ctx, work).safe) continue;  // the weak victim must lose it
+      const RecoveryPlan plan = DecideLinearRecovery(problem, Vec{{theta, omega}}, 200);
+      if (!plan.recoverable || plan.margin < 0.02) continue;  // and it must be clearly recoverable
+      ++tested;
+      env->SetState(x);
+      ActContext mctx;
+      const EpisodeResult r = RunEpisode(*env, *mpc, f.spec, ro, mctx, work);
+      EXPECT_TRUE(r.safe) << "theta " << theta << " omega " << omega << ": min robustness " << r.min_robustness;
+    }
+  }
+  EXPECT_EQ(tested, 3);
+}
+
+TEST(SamplingMpc, SameSeedSameEpisodesAtAnyThreadCount) {
+  const auto f = testing::MakeEnvFixture("pendulum", "lqr");
+  const std::shared_ptr<const Policy> weak = ResolvePolicy("0.3*lqr", *f.env);
+  const auto mpc = MakeSamplingMpcPolicy(*f.env, f.spec, weak, PendulumSampling());
+  BatchOptions b;
+  b.episodes = 6;
+  b.seed = 11;
+  b.rollout.steps = 60;
+  b.threads = 1;
+  b.init_state = std::vector<double>{0.4, 0.4};  // the weak victim loses it: the search must act
+  ASSERT_FALSE(RunEpisodes(*f.env, *weak, f.spec, b)[0].safe);
+  const auto one = RunEpisodes(*f.env, *mpc, f.spec, b);
+  b.threads = 2;
+  const auto two = RunEpisodes(*f.env, *mpc, f.spec, b);
+  ASSERT_EQ(one.size(), two.size());
+  for (size_t i = 0; i < one.size(); ++i) {
+    EXPECT_TRUE(one[i].safe);
+    EXPECT_EQ(one[i].ret, two[i].ret);
+    EXPECT_EQ(one[i].min_robustness, two[i].min_robustness);
+  }
+}
+
+TEST(SamplingMpc, PlansOnACopyOfTheMujocoPlant) {
+  const auto f = testing::MakeEnvFixture("hopper", "zero");
+  const std::shared_ptr<const Policy> zero = ResolvePolicy("zero", *f.env);
+  MpcOptions o;
+  o.horizon = 10;
+  o.samples = 4;
+  o.iterations = 1;
+  const auto mpc = MakeSamplingMpcPolicy(*f.env, f.spec, zero, o);
+  auto env = f.env->Clone();
+  env->Reset(3);
+  SimState before, after;
+  env->Save(before);
+  std::vector<double> obs(static_cast<size_t>(env->Spec().ObsDim())), action(3, 1.0);
+  env->Observe(obs);
+  ActContext ctx;
+  ctx.plant = env.get();
+  mpc->Act(obs, action, ctx);
+  env->Save(after);
+  EXPECT_EQ(before.data, after.data);  // the plant itself is untouched
+  for (double a : action) EXPECT_EQ(a, 0.0);  // standing for 10 steps keeps z > 0.8: the base's action
+}
+
+TEST(SamplingMpc, WithoutAPlantOrWithBadSettingsIsAnInputError) {
+  const auto f = testing::MakeEnvFixture("pendulum", "lqr");
+  const std::shared_ptr<const Policy> lqr = ResolvePolicy("lqr", *f.env);
+  const auto mpc = MakeSamplingMpcPolicy(*f.env, f.spec, lqr, MpcOptions{});
+  std::vector<double> obs(2, 0.0), action(1);
+  ActContext ctx;
+  EXPECT_THROW(mpc->Act(obs, action, ctx), InputError);
+  MpcOptions bad;
+  bad.samples = 0;
+  EXPECT_THROW(MakeSamplingMpcPolicy(*f.env, f.spec, lqr, bad), InputError);
+  const auto other = testing::MakeEnvFixture("car-platoon-4", "lqr");
+  auto plant = other.env->Clone();
+  ctx.plant = plant.get();
+  EXPECT_THROW(mpc->Act(obs, action, ctx), InputError);  // planned for pendulum, asked to fly a platoon
+}
+
+TEST(ResolveFallback, MpcIsLinearOnLinearEnvsWithAffineSpecsElseSampling) {
+  const auto p = testing::MakeEnvFixture("car-platoon-4", "lqr");
+  const std::shared_ptr<const Policy> lqr = ResolvePolicy("lqr", *p.env);
+  EXPECT_NE(ResolveFallbackPolicy("mpc", *p.env, p.spec, MpcOptions{}, lqr)->Describe().find("linear program"),
+            std::string::npos);
+  const auto h = testing::MakeEnvFixture("hopper", "zero");
+  const std::shared_ptr<const Policy> zero = ResolvePolicy("zero", *h.env);
+  EXPECT_NE(ResolveFallbackPolicy("mpc", *h.env, h.spec, MpcOptions{}, zero)->Describe().find("sampling"),
+            std::string::npos);
+  EXPECT_TRUE(UsesLinearMpc(*p.env, p.spec));
+  EXPECT_FALSE(UsesLinearMpc(*h.env, h.spec));
+  EXPECT_EQ(MpcSettingsJson(MpcOptions{}, true).size(), 3u);
+  EXPECT_TRUE(MpcSettingsJson(MpcOptions{}, false).contains("samples"));
 }
 
 }  // namespace

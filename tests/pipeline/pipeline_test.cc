@@ -53,6 +53,11 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   EXPECT_NE(ErrorOf(base + "ceiling: {method: simplex}\n").find("'method' must be auto, lp or sampling"),
             std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {mpc_horizon: 0}\n").find("'mpc_horizon' must be >= 1"), std::string::npos);
+  EXPECT_NE(ErrorOf(base + "aux: {mpc_samples: 0}\n").find("'mpc_samples'"), std::string::npos);
+  EXPECT_NE(ErrorOf(base + "evaluate: {defense_states: some}\n").find("'defense_states' must be all or ceiling"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(base + "ceiling: {enabled: false}\nevaluate: {defense_states: ceiling}\n").find("needs the ceiling"),
+            std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {algo: ppo, policy: lqr, init: x.policy}\n").find("drop"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {algo: bc}\n").find("'algo' must be"), std::string::npos);
   EXPECT_EQ(ErrorOf(base + "aux: {algo: ppo, init: x.policy}\n"), "");

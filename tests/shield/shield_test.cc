@@ -130,6 +130,29 @@ TEST(Defense, ReplayOfTheVictimIsAlwaysUnsafeAndTheAuxFixesWhatItFixes) {
   EXPECT_EQ(a.safe.total, set.UnsafeCount());
 }
 
+TEST(Defense, ReplayOfASubsetEqualsThoseStatesOfTheFullReplay) {
+  const PendulumParts s = Pendulum();
+  NominalTrajectory nominal;
+  const AttackSet set = WeakPendulumBoAttack(s, nominal);
+  const ReplayResult full = ReplayUnsafe(*s.env, *s.aux, *s.spec, nominal, set, 2);
+  ASSERT_GE(full.eval_index.size(), 3u);
+  const std::vector<int64_t> only = {full.eval_index[0], full.eval_index[2]};
+  const ReplayResult part = ReplayUnsafe(*s.env, *s.aux, *s.spec, nominal, set, 1, only);
+  EXPECT_EQ(part.eval_index, only);
+  EXPECT_EQ(part.safe.total, 2);
+  EXPECT_EQ(part.stayed_safe[0], full.stayed_safe[0]);
+  EXPECT_EQ(part.stayed_safe[1], full.stayed_safe[2]);
+  int64_t safe_evals = -1;  // an evaluation that was safe is not an unsafe state to replay
+  for (size_t i = 0; i < set.evals.size() && safe_evals < 0; ++i) {
+    if (!set.evals[i].unsafe) safe_evals = static_cast<int64_t>(i);
+  }
+  if (safe_evals >= 0) {
+    EXPECT_THROW(ReplayUnsafe(*s.env, *s.aux, *s.spec, nominal, set, 1, std::vector<int64_t>{safe_evals}), InputError);
+  }
+  EXPECT_THROW(ReplayUnsafe(*s.env, *s.aux, *s.spec, nominal, set, 1, std::vector<int64_t>{only[1], only[0]}),
+               InputError);
+}
+
 TEST(Defense, PerformanceIsPairedAndThreadIndependent) {
   const PendulumParts s = Pendulum();
   const NominalTrajectory nominal = MakeNominal(*s.env, *s.victim, *s.spec, 1);

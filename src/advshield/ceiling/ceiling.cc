@@ -35,134 +35,6 @@ int WindowAt(const AttackSet& set, const NominalTrajectory& nominal, int k, int 
   return set.options.horizon < 0 ? nominal.Horizon() - k : set.options.horizon;
 }
 
-/// The cross-entropy search of SamplingOptions for one worker (owns an env clone).
-class SamplingSearch {
- public:
-  SamplingSearch(const Env& env, const Spec& spec, std::vector<const Policy*> bases, const SamplingOptions& options)
-      : env_(env.Clone()), spec_(spec), bases_(std::move(bases)), opt_(options), work_(env.Spec()) {
-    const Box& b = env.Spec().action_bounds;
-    const int m = env.Spec().ActionDim();
-    low_.resize(m);
-    high_.resize(m);
-    half_.resize(m);
-    for (int j = 0; j < m; ++j) {
-      low_[j] = b.low[j];
-      high_[j] = b.high[j];
-      half_[j] = std::isfinite(b.high[j] - b.low[j]) ? 0.5 * (b.high[j] - b.low[j]) : 1.0;
-    }
-  }
-
-  struct Outcome {
-    bool safe = false;
-    double robustness = -kInf;
-    RowMat actions;  ///< The safe sequence (window x m), when safe.
-    int64_t steps = 0;
-  };
-
-  /// Searches from snapshot `start` over `window` steps; `seed` drives the offsets and
-  /// `policy_seed` the base controllers' streams.
-  Outcome Run(const SimState& start, int window, uint64_t seed, uint64_t policy_seed) {
-    const int m = env_->Spec().ActionDim();
-    const int plan = std::min(opt_.plan_steps, window);
-    const int knots = std::max(1, std::min(opt_.knots, plan));
-    const int dim = knots * m;
-    Rng rng(seed);
-    Outcome out;
-    std::vector<Vec> thetas(static_cast<size_t>(opt_.samples), Vec::Zero(dim));
-    std::vector<double> scores(static_cast<size_t>(opt_.samples));
-    std::vector<int> order(static_cast<size_t>(opt_.samples));
-    for (const Policy* base : bases_) {
-      Vec mean = Vec::Zero(dim), sd(dim);
-      for (int s = 0; s < knots; ++s) sd.segment(s * m, m) = opt_.init_std * half_;
-      for (int it = 0; it < opt_.iterations; ++it) {
-        for (int c = 0; c < opt_.samples; ++c) {
-          Vec& th = thetas[static_cast<size_t>(c)];
-          for (int d = 0; d < dim; ++d) {
-            const double bound = 2.0 * half_[d % m];
-            th[d] = c == 0 ? mean[d] : std::clamp(mean[d] + sd[d] * rng.Normal(), -bound, bound);
-          }
-          double rob = 0.0;
-          const double score = Rollout(start, window, *base, th, plan, knots, policy_seed, nullptr, out.steps, rob);
-          scores[static_cast<size_t>(c)] = score;
-          out.robustness = std::max(out.robustness, rob);
-          if (rob > 0.0) {  // a certificate: record its actions (the rollout is deterministic)
-            out.safe = true;
-            out.actions.resize(window, m);
-            Rollout(start, window, *base, th, plan, knots, policy_seed, &out.actions, out.steps, rob);
-            out.robustness = rob;
-            return out;
-          }
-        }
-        for (int c = 0; c < opt_.samples; ++c) order[static_cast<size_t>(c)] = c;
-        std::sort(order.begin(), order.end(), [&](int a, int b) {
-          return scores[static_cast<size_t>(a)] > scores[static_cast<size_t>(b)] ||
-                 (scores[static_cast<size_t>(a)] == scores[static_cast<size_t>(b)] && a < b);
-        });
-        const int elites = std::clamp(opt_.elites, 1, opt_.samples);
-        mean.setZero();
-        for (int e = 0; e < elites; ++e) mean += thetas[static_cast<size_t>(order[static_cast<size_t>(e)])];
-        mean /= elites;
-        Vec var = Vec::Zero(dim);
-        for (int e = 0; e < elites; ++e) {
-          var += (thetas[static_cast<size_t>(order[static_cast<size_t>(e)])] - mean).cwiseAbs2();
-        }
-        for (int d = 0; d < dim; ++d) sd[d] = std::max(std::sqrt(var[d] / elites), 0.05 * half_[d % m]);
-      }
-    }
-    return out;
-  }
-
- private:
-  /// One candidate rollout; returns its score (steps survived, then robustness) and sets
-  /// `robustness` to its min robustness (stops at the first violation).
-  double Rollout(const SimState& start, int window, const Policy& base, const Vec& theta, int plan, int knots,
-                 uint64_t policy_seed, RowMat* record, int64_t& steps, double& robustness) {
-    const int m = env_->Spec().ActionDim();
-    env_->Restore(start);
-    ActContext ctx;
-    ctx.rng.Seed(policy_seed);
-    env_->Variables(work_.vars);
-    robustness = spec_.Robustness(work_.vars);
-    int survived = window + 1;
-    if (!(robustness > 0.0)) {
-      survived = 0;
-    } else {
-      for (int t = 0; t < window; ++t) {
-        env_->Observe(work_.obs);
-        base.Act(work_.obs, work_.action, ctx);
-        if (t < plan) {
-          const int seg = static_cast<int>(static_cast<int64_t>(t) * knots / plan);
-          for (int j = 0; j < m; ++j) {
-            const double a = work_.action[static_cast<size_t>(j)] + theta[seg * m + j];
-            work_.action[static_cast<size_t>(j)] = std::clamp(a, low_[j], high_[j]);
-          }
-        }
-        if (record) {
-          for (int j = 0; j < m; ++j) (*record)(t, j) = work_.action[static_cast<size_t>(j)];
-        }
-        const StepResult r = env_->Step(work_.action);
-        ++steps;
-        env_->Variables(work_.vars);
-        const double l = r.diverged ? -kInf : spec_.Robustness(work_.vars);
-        robustness = std::min(robustness, l);
-        if (!(l > 0.0)) {
-          survived = t + 1;
-          break;
-        }
-      }
-    }
-    const double r = std::isfinite(robustness) ? std::clamp(robustness, -1.0, 1.0) : -1.0;
-    return survived + 0.49 * r;
-  }
-
-  std::unique_ptr<Env> env_;
-  const Spec& spec_;
-  std::vector<const Policy*> bases_;
-  SamplingOptions opt_;
-  RolloutWorkspace work_;
-  Vec low_, high_, half_;
-};
-
 std::vector<int64_t> ChooseStates(const AttackSet& set, int64_t max_states, uint64_t seed) {
   std::vector<int64_t> unsafe;
   for (size_t i = 0; i < set.evals.size(); ++i) {
@@ -252,12 +124,7 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
     problem = LinearSafetyProblem::FromEnv(*linear, spec);
   }
   const SamplingOptions& so = options.sampling;
-  if (method == "sampling" && (so.samples < 1 || so.iterations < 1 || so.elites < 1 || so.knots < 1 ||
-                               so.plan_steps < 1 || !(so.init_std > 0.0))) {
-    ThrowInput("ceiling sampling settings must be positive (samples {}, iterations {}, elites {}, knots {}, plan_steps "
-               "{}, init_std {})",
-               so.samples, so.iterations, so.elites, so.knots, so.plan_steps, so.init_std);
-  }
+  if (method == "sampling") CheckSamplingOptions(so, "ceiling sampling");
 
   CeilingResult result;
   result.method = method;
@@ -275,10 +142,10 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
   std::vector<const Policy*> bases = {&victim};
   if (fallback != nullptr) bases.push_back(fallback);
   std::vector<std::unique_ptr<Env>> envs;
-  std::vector<std::unique_ptr<SamplingSearch>> searches;
+  std::vector<std::unique_ptr<OffsetSearch>> searches;
   for (int w = 0; w < workers; ++w) {
     envs.push_back(env.Clone());
-    if (method == "sampling") searches.push_back(std::make_unique<SamplingSearch>(env, spec, bases, so));
+    if (method == "sampling") searches.push_back(std::make_unique<OffsetSearch>(env, spec, bases, so));
   }
   ParallelFor(static_cast<int64_t>(chosen.size()), workers, [&](int w, int64_t j) {
     const int64_t i = chosen[static_cast<size_t>(j)];
@@ -302,12 +169,14 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
     } else {
       SimState start;
       local.Save(start);
-      SamplingSearch::Outcome o = searches[static_cast<size_t>(w)]->Run(
-          start, st.window, StreamSeed(options.seed + 1, static_cast<uint64_t>(i)), AttackEvalRngSeed(set.options.seed, i));
-      st.label = o.safe ? RecoveryLabel::kRecoverable : RecoveryLabel::kUnknown;
+      // The first safe sequence found is a certificate.
+      const OffsetSearch::Outcome& o =
+          searches[static_cast<size_t>(w)]->Run(start, st.window, StreamSeed(options.seed + 1, static_cast<uint64_t>(i)),
+                                                AttackEvalRngSeed(set.options.seed, i), 0.0);
+      st.label = o.stopped ? RecoveryLabel::kRecoverable : RecoveryLabel::kUnknown;
       st.margin = o.robustness;
       st.work = o.steps;
-      if (o.safe) cert = std::move(o.actions);
+      if (o.stopped) cert = o.actions;
     }
     st.replay_robustness = cert.rows() > 0 ? ReplayCertificate(env, spec, nominal, set, i, cert)
                                            : std::numeric_limits<double>::quiet_NaN();

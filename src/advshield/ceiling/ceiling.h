@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "advshield/attack/attack.h"
+#include "advshield/ceiling/offset_search.h"
 #include "advshield/core/stats.h"
 
 namespace advshield {
@@ -27,26 +28,13 @@ enum class RecoveryLabel : uint8_t {
 };
 const char* RecoveryLabelName(RecoveryLabel label);
 
-/// Cross-entropy search over action offsets (nonlinear envs). A candidate adds a piecewise
-/// constant offset (`knots` segments over the first `plan_steps` steps of the window) to a
-/// base controller's closed-loop action; the base controller flies the rest of the window
-/// unchanged. Bases: the victim, then the fallback if one is given.
-struct SamplingOptions {
-  int samples = 32;        ///< Candidates per iteration (the first is the current mean).
-  int iterations = 5;      ///< Cross-entropy iterations per base controller.
-  int elites = 6;          ///< Best candidates that refit the mean and std.
-  int knots = 4;           ///< Offset segments over the planned steps.
-  int plan_steps = 60;     ///< Steps of the window the offsets cover (capped at the window).
-  double init_std = 0.5;   ///< Initial offset std in units of each action's half-range.
-};
-
 struct CeilingOptions {
   std::string method = "auto";  ///< "auto" (lp where it applies, else sampling), "lp", "sampling".
   int64_t max_states = 0;       ///< Test a seeded subsample of this many unsafe states (0 = all).
   int window = -1;              ///< Steps from the perturbed state (-1 = the attack's own window).
   uint64_t seed = 0;            ///< Subsample and sampling streams.
   int threads = 1;              ///< 0 = all cores; results do not depend on it.
-  SamplingOptions sampling;
+  SamplingOptions sampling;    ///< The search of nonlinear envs (bases: the victim, then the fallback).
   std::function<void(int64_t)> on_progress;  ///< Called with the number of finished states.
 };
 

@@ -1,5 +1,6 @@
 #include "advshield/eval/evaluate.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "advshield/core/error.h"
@@ -8,7 +9,7 @@
 namespace advshield {
 
 ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
-                          const AttackSet& set, int threads) {
+                          const AttackSet& set, int threads, std::span<const int64_t> only) {
   if (nominal.Horizon() != set.nominal.trajectory.actions.rows() || nominal.snapshots.empty()) {
     ThrowInput("replay: the nominal trajectory ({} steps) does not match the attack set's ({} steps)",
                nominal.Horizon(), set.nominal.trajectory.actions.rows());
@@ -16,6 +17,16 @@ ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec
   std::vector<int64_t> unsafe_idx;
   for (size_t i = 0; i < set.evals.size(); ++i) {
     if (set.evals[i].unsafe) unsafe_idx.push_back(static_cast<int64_t>(i));
+  }
+  if (!only.empty()) {
+    for (size_t j = 0; j < only.size(); ++j) {
+      if ((j > 0 && only[j] <= only[j - 1]) || !std::binary_search(unsafe_idx.begin(), unsafe_idx.end(), only[j])) {
+        ThrowInput("replay: evaluation {} is not an unsafe evaluation of the attack set (or the list is not "
+                   "increasing): the subset belongs to another attack set",
+                   only[j]);
+      }
+    }
+    unsafe_idx.assign(only.begin(), only.end());
   }
   const int workers = ResolveThreads(threads);
   AttackOptions opts = set.options;
@@ -90,13 +101,14 @@ std::vector<double> SweepValues(double lo, double hi, int count) {
 
 std::vector<SweepPoint> SweepThreshold(const Env& env, const ShieldPolicy& shield, const Spec& spec,
                                        const NominalTrajectory& nominal, const AttackSet& bo_set,
-                                       const std::vector<double>& cs, int64_t episodes, uint64_t seed, int threads) {
+                                       const std::vector<double>& cs, int64_t episodes, uint64_t seed, int threads,
+                                       std::span<const int64_t> only) {
   std::vector<SweepPoint> points;
   for (double c : cs) {
     const auto at_c = shield.WithThreshold(c);
     SweepPoint p;
     p.c = c;
-    p.defense = ReplayUnsafe(env, *at_c, spec, nominal, bo_set, threads);
+    p.defense = ReplayUnsafe(env, *at_c, spec, nominal, bo_set, threads, only);
     p.performance = EvaluatePerformance(env, *at_c, spec, nominal, bo_set.box, episodes, seed, threads);
     points.push_back(std::move(p));
   }

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "advshield/attack/attack.h"
@@ -27,8 +28,9 @@ struct ReplayResult {
 /// policy stream AttackEvalRngSeed(set seed, i)) under `policy` from `nominal`, which must be
 /// the trajectory the set was made from, with snapshots (ReplayNominal). Parallel, thread-count
 /// independent. Defense success = ReplayUnsafe(shield).safe; transferability = .unsafe.
+/// `only` (increasing indices of unsafe evaluations) replays just those; empty = every one.
 ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
-                          const AttackSet& set, int threads);
+                          const AttackSet& set, int threads, std::span<const int64_t> only = {});
 
 /// 1 - u_shielded / u_original (0 when u_original = 0: nothing to improve).
 double AttackImprovement(int64_t u_original, int64_t u_shielded);
@@ -63,6 +65,7 @@ std::vector<double> SweepValues(double lo, double hi, int count);
 /// Defense success and performance of `shield` at every C.
 std::vector<SweepPoint> SweepThreshold(const Env& env, const ShieldPolicy& shield, const Spec& spec,
                                        const NominalTrajectory& nominal, const AttackSet& bo_set,
-                                       const std::vector<double>& cs, int64_t episodes, uint64_t seed, int threads);
+                                       const std::vector<double>& cs, int64_t episodes, uint64_t seed, int threads,
+                                       std::span<const int64_t> only = {});
 
 }  // namespace advshield

@@ -2,7 +2,13 @@
 
 #include <fmt/format.h>
 
+#include <mutex>
+#include <typeindex>
+#include <typeinfo>
+#include <vector>
+
 #include "advshield/ceiling/linear_recovery.h"
+#include "advshield/ceiling/offset_search.h"
 #include "advshield/core/error.h"
 #include "advshield/envs/classic/linear_env.h"
 
@@ -42,6 +48,91 @@ class LinearMpcPolicy final : public Policy {
   std::string env_name_;
 };
 
+/// The offset search that the sampling MPC runs at every step.
+SamplingOptions SearchOptions(const MpcOptions& o) {
+  SamplingOptions s;
+  s.samples = o.samples;
+  s.iterations = o.iterations;
+  s.elites = o.elites;
+  s.knots = o.knots;
+  s.plan_steps = o.horizon;
+  s.init_std = o.init_std;
+  return s;
+}
+
+class SamplingMpcPolicy final : public Policy {
+ public:
+  SamplingMpcPolicy(const Env& env, const Spec& spec, std::shared_ptr<const Policy> base, MpcOptions options)
+      : proto_(env.Clone()), spec_(spec), base_(std::move(base)), opt_(options), search_(SearchOptions(options)) {}
+  int ObsDim() const override { return base_->ObsDim(); }
+  int ActionDim() const override { return base_->ActionDim(); }
+  std::string Describe() const override {
+    return fmt::format("mpc (sampling: {} x {} plans over {} steps of {}, {} offset knots around [{}], margin {})",
+                       opt_.iterations, opt_.samples, opt_.horizon, proto_->Spec().name, opt_.knots,
+                       base_->Describe(), opt_.margin);
+  }
+  void Act(std::span<const double>, std::span<double> action, ActContext& ctx) const override {
+    if (ctx.plant == nullptr) {
+      ThrowInput("the sampling MPC acts on the state of the env it controls, and this caller gave none; run it inside "
+                 "advshield's rollouts, attacks or evaluations");
+    }
+    if (ctx.plant->Spec().name != proto_->Spec().name) {
+      ThrowInput("the sampling MPC was built for env '{}' but controls '{}'", proto_->Spec().name, ctx.plant->Spec().name);
+    }
+    std::unique_ptr<Worker> w = Take(*ctx.plant);
+    ctx.plant->Save(w->start);
+    const uint64_t seed = ctx.rng.Next(), policy_seed = ctx.rng.Next();
+    const OffsetSearch::Outcome& o = w->search.Run(w->start, opt_.horizon, seed, policy_seed, opt_.margin, opt_.margin);
+    for (int j = 0; j < ActionDim(); ++j) action[static_cast<size_t>(j)] = o.actions(0, j);
+    Give(std::move(w));
+  }
+
+ private:
+  // A worker plans on its own clone of the plant (so a wrapped env, such as the training
+  // system of the auxiliary policy, restores its own snapshots).
+  struct Worker {
+    Worker(const Env& plant, const Spec& spec, const Policy* base, const SamplingOptions& o)
+        : plant_type(typeid(plant)), search(plant, spec, {base}, o) {}
+    std::type_index plant_type;
+    OffsetSearch search;
+    SimState start;
+  };
+  // One worker per concurrent caller and plant type, reused (no allocation once every thread
+  // has one).
+  std::unique_ptr<Worker> Take(const Env& plant) const {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      for (auto it = free_.begin(); it != free_.end(); ++it) {
+        if ((*it)->plant_type == std::type_index(typeid(plant))) {
+          std::unique_ptr<Worker> w = std::move(*it);
+          free_.erase(it);
+          return w;
+        }
+      }
+    }
+    return std::make_unique<Worker>(plant, spec_, base_.get(), search_);
+  }
+  void Give(std::unique_ptr<Worker> w) const {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    free_.push_back(std::move(w));
+  }
+
+  std::unique_ptr<Env> proto_;
+  Spec spec_;
+  std::shared_ptr<const Policy> base_;
+  MpcOptions opt_;
+  SamplingOptions search_;
+  mutable std::mutex mutex_;
+  mutable std::vector<std::unique_ptr<Worker>> free_;
+};
+
+void CheckMpcOptions(const MpcOptions& o) {
+  if (o.horizon < 1 || !(o.margin > 0.0) || !(o.action_weight >= 0.0)) {
+    ThrowInput("mpc settings: horizon {} must be >= 1, margin {} > 0 and action weight {} >= 0", o.horizon, o.margin,
+               o.action_weight);
+  }
+}
+
 }  // namespace
 
 std::unique_ptr<Policy> MakeLinearMpcPolicy(const Env& env, const Spec& spec, const MpcOptions& options) {
@@ -50,17 +141,34 @@ std::unique_ptr<Policy> MakeLinearMpcPolicy(const Env& env, const Spec& spec, co
     ThrowInput("the mpc fallback needs a linear env (pendulum, car-platoon-4, car-platoon-8, helicopter); '{}' is not one",
                env.Spec().name);
   }
-  if (options.horizon < 1 || !(options.margin > 0.0) || !(options.action_weight >= 0.0)) {
-    ThrowInput("mpc settings: horizon {} must be >= 1, margin {} > 0 and action weight {} >= 0", options.horizon,
-               options.margin, options.action_weight);
-  }
+  CheckMpcOptions(options);
   return std::make_unique<LinearMpcPolicy>(LinearSafetyProblem::FromEnv(*linear, spec), options, env.Spec().name);
 }
 
+std::unique_ptr<Policy> MakeSamplingMpcPolicy(const Env& env, const Spec& spec, std::shared_ptr<const Policy> base,
+                                              const MpcOptions& options) {
+  CheckMpcOptions(options);
+  CheckSamplingOptions(SearchOptions(options), "mpc sampling");
+  ADVSHIELD_CHECK(base != nullptr);
+  CheckPolicyFits(*base, env.Spec(), "the sampling MPC's base controller");
+  return std::make_unique<SamplingMpcPolicy>(env, spec, std::move(base), options);
+}
+
+bool UsesLinearMpc(const Env& env, const Spec& spec) {
+  return dynamic_cast<const LinearEnv*>(&env) != nullptr && spec.AffineConjunction();
+}
+
+nlohmann::json MpcSettingsJson(const MpcOptions& o, bool linear) {
+  if (linear) return {{"horizon", o.horizon}, {"margin", o.margin}, {"action_weight", o.action_weight}};
+  return {{"horizon", o.horizon}, {"margin", o.margin},   {"samples", o.samples},  {"iterations", o.iterations},
+          {"elites", o.elites},   {"knots", o.knots},     {"init_std", o.init_std}};
+}
+
 std::unique_ptr<Policy> ResolveFallbackPolicy(const std::string& arg, const Env& env, const Spec& spec,
-                                              const MpcOptions& mpc) {
-  if (arg == "mpc") return MakeLinearMpcPolicy(env, spec, mpc);
-  return ResolvePolicy(arg, env);
+                                              const MpcOptions& mpc, std::shared_ptr<const Policy> victim) {
+  if (arg != "mpc") return ResolvePolicy(arg, env);
+  if (UsesLinearMpc(env, spec)) return MakeLinearMpcPolicy(env, spec, mpc);
+  return MakeSamplingMpcPolicy(env, spec, std::move(victim), mpc);
 }
 
 }  // namespace advshield

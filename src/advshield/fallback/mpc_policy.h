@@ -5,28 +5,59 @@
 
 #include <memory>
 
+#include <nlohmann/json.hpp>
+
 #include "advshield/envs/env.h"
 #include "advshield/policy/policy.h"
 #include "advshield/spec/spec.h"
 
 namespace advshield {
 
-/// Receding-horizon LP controller of a linear env (docs/fallbacks.md): at every step it plans
-/// `horizon` actions that maximise the smallest slack of the spec's predicates, capped at
-/// `margin`, minus `action_weight` times the summed |u|, with the final state held at a safe
+/// Settings of the two model-predictive fallbacks (docs/fallbacks.md).
+///
+/// Linear envs: a receding-horizon LP. At every step it plans `horizon` actions that maximise
+/// the smallest slack of the spec's predicates, capped at `margin`, plus every step's capped
+/// slack, minus `action_weight` times the summed |u|, with the final state held at a safe
 /// equilibrium when that is feasible, and applies the first one.
+///
+/// Other envs: sampling MPC. At every step it restores the plant's exact state into its own
+/// copy of the simulator and runs the cross-entropy search of offset_search.h over `horizon`
+/// steps with the victim as the base controller (`samples`, `iterations`, `elites`, `knots`,
+/// `init_std`); the victim's own plan is tried first and kept when it stays `margin` inside
+/// the spec, otherwise the best-scored plan's first action is applied.
 struct MpcOptions {
   int horizon = 20;            ///< Planned steps.
-  double margin = 0.05;        ///< Slack (spec units) beyond which safety is not pushed further.
-  double action_weight = 1e-4; ///< Price of sum |u| in the objective (smooth, economical actions).
+  double margin = 0.05;        ///< Robustness (spec units) beyond which safety is not pushed further.
+  double action_weight = 1e-4; ///< Linear: price of sum |u| in the objective (smooth, economical actions).
+  int samples = 16;            ///< Sampling: candidate plans per iteration.
+  int iterations = 3;          ///< Sampling: cross-entropy iterations.
+  int elites = 4;              ///< Sampling: best plans that refit the distribution.
+  int knots = 4;               ///< Sampling: piecewise-constant offset segments over the horizon.
+  double init_std = 0.3;       ///< Sampling: initial offset std, in units of each action's half-range.
 };
 
 /// The linear MPC of `env` (a linear env) for `spec` (a conjunction of affine predicates).
 /// Throws InputError naming the env or the spec when they do not qualify, or for bad options.
 std::unique_ptr<Policy> MakeLinearMpcPolicy(const Env& env, const Spec& spec, const MpcOptions& options);
 
-/// A fallback argument: "mpc" (the MPC above, with `mpc`), else anything ResolvePolicy takes.
+/// The sampling MPC of `env` (any env) for `spec`, correcting `base` (the victim). It reads the
+/// plant's state from ActContext::plant, so it acts only inside loops that step an env (every
+/// rollout, attack, evaluation and DAgger collection of the library). Thread-safe; its random
+/// draws come from the episode's ActContext stream. Throws InputError for bad options.
+std::unique_ptr<Policy> MakeSamplingMpcPolicy(const Env& env, const Spec& spec, std::shared_ptr<const Policy> base,
+                                              const MpcOptions& options);
+
+/// True when "mpc" means the linear MPC here: a linear env and a conjunction of affine
+/// predicates; otherwise it means the sampling MPC.
+bool UsesLinearMpc(const Env& env, const Spec& spec);
+
+/// The settings that the MPC of that kind depends on: horizon, margin and action_weight
+/// (linear) or horizon, margin, samples, iterations, elites, knots and init_std (sampling).
+nlohmann::json MpcSettingsJson(const MpcOptions& options, bool linear);
+
+/// A fallback argument: "mpc" (the linear MPC on a linear env with an affine spec, else the
+/// sampling MPC around `victim`), else anything ResolvePolicy takes.
 std::unique_ptr<Policy> ResolveFallbackPolicy(const std::string& arg, const Env& env, const Spec& spec,
-                                              const MpcOptions& mpc);
+                                              const MpcOptions& mpc, std::shared_ptr<const Policy> victim);
 
 }  // namespace advshield

@@ -59,6 +59,7 @@ void Collect(const Env& prototype, const Policy& teacher, const Policy& driver,
   std::unique_ptr<Env> env = prototype.Clone();
   std::vector<double> obs(static_cast<size_t>(n)), clean(static_cast<size_t>(m)), act(static_cast<size_t>(m));
   ActContext ctx;
+  ctx.plant = env.get();
   for (int64_t done = 0; done < steps;) {
     env->Reset(StreamSeed(StreamSeed(seed, kResetStream), static_cast<uint64_t>(d.episodes)));
     Rng noise(StreamSeed(StreamSeed(seed, kNoiseStream), static_cast<uint64_t>(d.episodes)));

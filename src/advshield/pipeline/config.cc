@@ -186,8 +186,15 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     A.mpc.horizon = static_cast<int>(a.Int("mpc_horizon", A.mpc.horizon));
     A.mpc.margin = a.Double("mpc_margin", A.mpc.margin);
     A.mpc.action_weight = a.Double("mpc_action_weight", A.mpc.action_weight);
+    A.mpc.samples = static_cast<int>(a.Int("mpc_samples", A.mpc.samples));
+    A.mpc.iterations = static_cast<int>(a.Int("mpc_iterations", A.mpc.iterations));
+    A.mpc.elites = static_cast<int>(a.Int("mpc_elites", A.mpc.elites));
+    A.mpc.knots = static_cast<int>(a.Int("mpc_knots", A.mpc.knots));
+    A.mpc.init_std = a.Double("mpc_init_std", A.mpc.init_std);
     Check(A.mpc.horizon >= 1 && A.mpc.margin > 0.0 && A.mpc.action_weight >= 0.0, a.Where(),
           "'mpc_horizon' must be >= 1, 'mpc_margin' > 0 and 'mpc_action_weight' >= 0");
+    Check(A.mpc.samples >= 1 && A.mpc.iterations >= 1 && A.mpc.elites >= 1 && A.mpc.knots >= 1 && A.mpc.init_std > 0.0,
+          a.Where(), "'mpc_samples', 'mpc_iterations', 'mpc_elites', 'mpc_knots' must be >= 1 and 'mpc_init_std' > 0");
     A.algo = a.String("algo", A.algo);
     const auto& algos = learn::Algorithms();
     Check(A.algo == "dagger" || (A.algo != "bc" && std::find(algos.begin(), algos.end(), A.algo) != algos.end()),
@@ -235,6 +242,11 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     c.evaluate.c_sweep = static_cast<int>(e.Int("c_sweep", c.evaluate.c_sweep));
     c.evaluate.c_sweep_episodes = e.Int("c_sweep_episodes", c.evaluate.c_sweep_episodes);
     c.evaluate.reattack = e.Bool("reattack", true);
+    c.evaluate.defense_states = e.String("defense_states", c.evaluate.defense_states);
+    Check(c.evaluate.defense_states == "all" || c.evaluate.defense_states == "ceiling", e.Where(),
+          "'defense_states' must be all or ceiling");
+    Check(c.evaluate.defense_states == "all" || c.ceiling.enabled, e.Where(),
+          "'defense_states: ceiling' needs the ceiling stage (ceiling.enabled: true)");
     Check(c.evaluate.episodes >= 1 && c.evaluate.c_sweep_episodes >= 1, e.Where(), "episode counts must be >= 1");
     Check(c.evaluate.c_sweep == 0 || c.evaluate.c_sweep >= 2, e.Where(), "'c_sweep' must be 0 (off) or >= 2");
     e.Finish();
@@ -323,6 +335,9 @@ std::string RunConfigYaml(const RunConfig& c) {
   e << YAML::Key << "policy" << YAML::Value << A.policy;
   e << YAML::Key << "mpc_horizon" << YAML::Value << A.mpc.horizon << YAML::Key << "mpc_margin" << YAML::Value
     << A.mpc.margin << YAML::Key << "mpc_action_weight" << YAML::Value << A.mpc.action_weight;
+  e << YAML::Key << "mpc_samples" << YAML::Value << A.mpc.samples << YAML::Key << "mpc_iterations" << YAML::Value
+    << A.mpc.iterations << YAML::Key << "mpc_elites" << YAML::Value << A.mpc.elites << YAML::Key << "mpc_knots"
+    << YAML::Value << A.mpc.knots << YAML::Key << "mpc_init_std" << YAML::Value << A.mpc.init_std;
   e << YAML::Key << "algo" << YAML::Value << A.algo << YAML::Key << "steps" << YAML::Value << A.steps;
   e << YAML::Key << "teacher" << YAML::Value << A.teacher << YAML::Key << "dagger_rounds" << YAML::Value
     << A.dagger_rounds;
@@ -338,7 +353,8 @@ std::string RunConfigYaml(const RunConfig& c) {
   e << YAML::Key << "episodes" << YAML::Value << c.evaluate.episodes << YAML::Key << "c_sweep" << YAML::Value
     << c.evaluate.c_sweep;
   e << YAML::Key << "c_sweep_episodes" << YAML::Value << c.evaluate.c_sweep_episodes << YAML::Key << "reattack"
-    << YAML::Value << c.evaluate.reattack << YAML::EndMap;
+    << YAML::Value << c.evaluate.reattack << YAML::Key << "defense_states" << YAML::Value << c.evaluate.defense_states
+    << YAML::EndMap;
   e << YAML::Key << "report" << YAML::Value << YAML::BeginMap << YAML::Key << "figures" << YAML::Value
     << c.report.figures << YAML::EndMap;
   e << YAML::EndMap;

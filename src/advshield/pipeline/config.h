@@ -106,6 +106,9 @@ struct RunConfig {
     int c_sweep = 10;                     ///< Number of C values (0 = no sweep).
     int64_t c_sweep_episodes = 1000;      ///< Performance rollouts per C.
     bool reattack = true;                 ///< BO attack on the shielded policy.
+    /// Unsafe BO states the shield is replayed on (defense success, C sweep): "all", or
+    /// "ceiling" = only those the ceiling tested (for fallbacks that are costly per step).
+    std::string defense_states = "all";
   } evaluate;
   struct Report {
     bool figures = true;

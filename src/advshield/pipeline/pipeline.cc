@@ -143,6 +143,7 @@ class Pipeline {
                                            std::to_string(cfg_.evaluate.c_sweep),
                                            std::to_string(cfg_.evaluate.c_sweep_episodes)};
     if (cfg_.ceiling.enabled) eval_parts.push_back(keys_["ceiling"]);  // absent when off: old keys stay valid
+    if (cfg_.evaluate.defense_states != "all") eval_parts.push_back("defense_states=" + cfg_.evaluate.defense_states);
     keys_["evaluate"] = Key(eval_parts);
   }
 
@@ -174,8 +175,7 @@ class Pipeline {
   json AuxSettingsJson() const {
     const auto& a = cfg_.aux;
     if (a.policy == "mpc") {
-      return {{"policy", a.policy},
-              {"mpc", {{"horizon", a.mpc.horizon}, {"margin", a.mpc.margin}, {"action_weight", a.mpc.action_weight}}}};
+      return {{"policy", a.policy}, {"mpc", MpcSettingsJson(a.mpc, UsesLinearMpc(*env_, *spec_))}};
     }
     if (!a.policy.empty()) return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}};
     json j = {{"algo", a.algo}, {"steps", a.steps}, {"hyper", a.hyper_yaml}, {"w_det", a.reward.w_det},
@@ -188,7 +188,7 @@ class Pipeline {
       j["teacher"] = a.teacher;
       j["teacher_hash"] = PolicyHash(a.teacher);
       j["dagger_rounds"] = a.dagger_rounds;
-      j["mpc"] = {{"horizon", a.mpc.horizon}, {"margin", a.mpc.margin}, {"action_weight", a.mpc.action_weight}};
+      if (a.teacher == "mpc") j["mpc"] = MpcSettingsJson(a.mpc, UsesLinearMpc(*env_, *spec_));
     }
     return j;
   }
@@ -290,7 +290,7 @@ class Pipeline {
   }
   std::shared_ptr<const Policy> Aux() const {
     if (!aux_ && !cfg_.aux.policy.empty()) {
-      aux_ = ResolveFallbackPolicy(cfg_.aux.policy, *env_, *spec_, cfg_.aux.mpc);
+      aux_ = ResolveFallbackPolicy(cfg_.aux.policy, *env_, *spec_, cfg_.aux.mpc, victim_);
       CheckPolicyFits(*aux_, env_->Spec(), cfg_.aux.policy);
     }
     if (!aux_) aux_ = LoadMlpPolicy(Path("aux.policy"), *env_);
@@ -574,7 +574,7 @@ class Pipeline {
   /// drives collection (with the teacher, then the student, as its fallback) and the states
   /// where its detector hands over are labelled by the teacher.
   std::vector<std::string> RunDagger(const Env& aux_env, int64_t start_states) {
-    const std::shared_ptr<const Policy> teacher = ResolveFallbackPolicy(cfg_.aux.teacher, *env_, *spec_, cfg_.aux.mpc);
+    const std::shared_ptr<const Policy> teacher = ResolveFallbackPolicy(cfg_.aux.teacher, *env_, *spec_, cfg_.aux.mpc, victim_);
     CheckPolicyFits(*teacher, env_->Spec(), cfg_.aux.teacher);
     const learn::HyperParams hp = learn::ParseHyperParams("bc", cfg_.aux.hyper_yaml, "aux.hyper");
     learn::TrainOptions t;
@@ -615,8 +615,16 @@ class Pipeline {
   std::vector<std::string> RunEvaluate() {
     const AttackSet& bo_set = Set("attack_bo");
     const ShieldPolicy& shield = *Shield();
-    const ReplayResult defense = ReplayUnsafe(*env_, shield, *spec_, Nominal(), bo_set, cfg_.threads);
-    Say(fmt::format("defense success: {}/{} unsafe BO states made safe", defense.safe.count, defense.safe.total));
+    std::optional<CeilingResult> ceiling;
+    if (cfg_.ceiling.enabled && fs::exists(Path("ceiling.h5"))) ceiling = LoadCeiling(Path("ceiling.h5"));
+    std::vector<int64_t> only;  // the replayed subset (empty = every unsafe BO state)
+    if (cfg_.evaluate.defense_states == "ceiling") {
+      if (!ceiling) ThrowInput("evaluate.defense_states is ceiling but {} is missing", Path("ceiling.h5"));
+      for (const CeilingState& st : ceiling->states) only.push_back(st.eval_index);
+    }
+    const ReplayResult defense = ReplayUnsafe(*env_, shield, *spec_, Nominal(), bo_set, cfg_.threads, only);
+    Say(fmt::format("defense success: {}/{} unsafe BO states made safe{}", defense.safe.count, defense.safe.total,
+                    only.empty() ? "" : " (the states the ceiling tested)"));
     const uint64_t seed = StreamSeed(cfg_.seed, kPerfStream);
     const int64_t n = cfg_.evaluate.episodes;
     const PerformanceResult orig = EvaluatePerformance(*env_, *victim_, *spec_, Nominal(), box_, n, seed, cfg_.threads);
@@ -626,16 +634,16 @@ class Pipeline {
       const json t = json::parse(GetDetector()->training_json);
       const double lo = t.at("margin_range").at(0).get<double>(), hi = t.at("margin_range").at(1).get<double>();
       sweep = SweepThreshold(*env_, shield, *spec_, Nominal(), bo_set, SweepValues(lo, hi, cfg_.evaluate.c_sweep),
-                             cfg_.evaluate.c_sweep_episodes, seed, cfg_.threads);
+                             cfg_.evaluate.c_sweep_episodes, seed, cfg_.threads, only);
     }
     json evaluation = EvaluationJson(defense, orig, shd, sweep);
-    if (cfg_.ceiling.enabled && fs::exists(Path("ceiling.h5"))) {
-      const CeilingResult ceiling = LoadCeiling(Path("ceiling.h5"));
+    evaluation["defense_states"] = cfg_.evaluate.defense_states;
+    if (ceiling) {
       const DefenseAgainstCeiling d =
-          DefendAgainstCeiling(ceiling, defense.eval_index, defense.stayed_safe, defense.interventions_each);
-      evaluation["defense_against_ceiling"] = DefenseAgainstCeilingJson(ceiling, d);
+          DefendAgainstCeiling(*ceiling, defense.eval_index, defense.stayed_safe, defense.interventions_each);
+      evaluation["defense_against_ceiling"] = DefenseAgainstCeilingJson(*ceiling, d);
       Say(fmt::format("defense of the recoverable: {}/{} recoverable BO states made safe{}", d.recoverable_saved.count,
-                      d.recoverable_saved.total, ceiling.method == "lp" ? "" : " (recoverable by certificate)"));
+                      d.recoverable_saved.total, ceiling->method == "lp" ? "" : " (recoverable by certificate)"));
     }
     WriteFileAtomic(Path("evaluation.json"), evaluation.dump(2) + "\n");
     Say(fmt::format("return original {:.6g} (std {:.4g}), shielded {:.6g} (std {:.4g}); interventions {:.2f}%",

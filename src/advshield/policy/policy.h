@@ -15,10 +15,15 @@ namespace advshield {
 class Env;
 
 /// Per-episode mutable context handed to a policy: its random stream (for stochastic
-/// baselines) and counters a policy may update (the shield counts its interventions).
+/// baselines), counters a policy may update (the shield counts its interventions), and the
+/// plant being controlled.
 struct ActContext {
   Rng rng;
   int64_t interventions = 0;  ///< Steps on which a shield switched to its auxiliary policy.
+  /// The env this episode runs on, set by every loop that steps an env: model-based
+  /// controllers (the sampling MPC, docs/fallbacks.md) read its exact state from it;
+  /// black-box policies ignore it. Null where no env is at hand.
+  const Env* plant = nullptr;
 };
 
 /// A controller o -> a. Act() is const and thread-safe: one Policy object serves every

@@ -46,6 +46,7 @@ EpisodeResult RunEpisode(Env& env, const Policy& policy, const Spec& spec, const
     traj->robustness.resize(steps + 1);
   }
   const int64_t interventions_before = ctx.interventions;
+  ctx.plant = &env;
   r.diverged = !env.Healthy();
   double rob = StateRobustness(env, spec, r.diverged, w);
   r.min_robustness = rob;

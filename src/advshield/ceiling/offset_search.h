@@ -1,0 +1,78 @@
+// Cross-entropy search over piecewise-constant offsets to a base controller's actions, from an
+// exact simulator snapshot (docs/ceiling.md "Sampling", docs/fallbacks.md "Sampling MPC").
+// The ceiling runs it over an attack's window to find a safe sequence (a certificate); the
+// sampling MPC runs it over its horizon at every control step and applies the best first action.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "advshield/core/types.h"
+#include "advshield/envs/env.h"
+#include "advshield/policy/policy.h"
+#include "advshield/rollout/rollout.h"
+#include "advshield/spec/spec.h"
+
+namespace advshield {
+
+/// A candidate adds a piecewise constant offset (`knots` segments over the first `plan_steps`
+/// steps) to a base controller's closed-loop action; the base controller flies the rest of
+/// the window unchanged. Bases are tried in order.
+struct SamplingOptions {
+  int samples = 32;        ///< Candidates per iteration (the first is the current mean).
+  int iterations = 5;      ///< Cross-entropy iterations per base controller.
+  int elites = 6;          ///< Best candidates that refit the mean and std.
+  int knots = 4;           ///< Offset segments over the planned steps.
+  int plan_steps = 60;     ///< Steps of the window the offsets cover (capped at the window).
+  double init_std = 0.5;   ///< Initial offset std in units of each action's half-range.
+};
+
+/// Throws InputError naming `what` (e.g. "ceiling sampling") unless every setting is positive.
+void CheckSamplingOptions(const SamplingOptions& options, const char* what);
+
+/// One worker's search (owns an env clone and scratch; not thread-safe, one per thread).
+class OffsetSearch {
+ public:
+  /// `bases` must outlive the search.
+  OffsetSearch(const Env& env, const Spec& spec, std::vector<const Policy*> bases, const SamplingOptions& options);
+
+  struct Outcome {
+    bool stopped = false;  ///< A candidate's robustness exceeded `stop_above`.
+    /// Max rollout robustness over all candidates, or the stopping candidate's.
+    double robustness = -std::numeric_limits<double>::infinity();
+    double best_score = -std::numeric_limits<double>::infinity();  ///< Score of `actions`.
+    RowMat actions;     ///< Actions (window x ActionDim) of the best-scored (or stopping) candidate.
+    int64_t steps = 0;  ///< Env steps simulated.
+  };
+
+  /// Searches from `start` over `window` steps; `seed` drives the offsets, `policy_seed` the
+  /// base controllers' streams. A candidate scores the steps it stays safe (window + 1 if it
+  /// never violates the spec) plus 0.49 x its min robustness capped at `robustness_cap` and
+  /// clamped to [-1, 1]; ties go to the earlier candidate (the first is the base itself). The
+  /// search stops at the first candidate whose robustness exceeds `stop_above`.
+  /// The result lives in the search and is overwritten by the next Run (no allocation once
+  /// the sizes are set).
+  const Outcome& Run(const SimState& start, int window, uint64_t seed, uint64_t policy_seed, double stop_above,
+                     double robustness_cap = std::numeric_limits<double>::infinity());
+
+ private:
+  double Rollout(const SimState& start, int window, const Policy& base, const Vec& theta, int plan, int knots,
+                 uint64_t policy_seed, double cap, RowMat& record, int64_t& steps, double& robustness);
+
+  std::unique_ptr<Env> env_;
+  const Spec& spec_;
+  std::vector<const Policy*> bases_;
+  SamplingOptions opt_;
+  RolloutWorkspace work_;
+  Vec low_, high_, half_;
+  std::vector<Vec> thetas_;
+  Vec mean_, sd_, var_;
+  std::vector<double> scores_;
+  std::vector<int> order_;
+  RowMat scratch_;
+  Outcome out_;
+};
+
+}  // namespace advshield
