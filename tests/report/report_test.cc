@@ -257,6 +257,13 @@ TEST(ReportTable, CeilingColumnsAndSection) {
   EXPECT_NE(md.find("- Recoverable states lost: 9 (detector never fired: 4; fallback took over and failed: 5)"),
             std::string::npos);
   EXPECT_NE(md.find("could not certify: 12"), std::string::npos);
+  EXPECT_EQ(md.find("replayed only on the states the ceiling tested"), std::string::npos);
+  // A defense replayed only on the ceiling's states says so in the table and the report.
+  m["defense_states"] = "ceiling";
+  c = CellsByColumn(TableRowFromMetrics(m, "m.json"));
+  EXPECT_NE(c["defense succ."].find(" (ceiling's states)"), std::string::npos) << c["defense succ."];
+  EXPECT_NE(RenderReportMarkdown(m, "m.json", none, nullptr).find("replayed only on the states the ceiling tested"),
+            std::string::npos);
   // Without a ceiling the section says the defense rate cannot be read against one.
   const std::string plain = RenderReportMarkdown(PendulumMetrics(), "m.json", none, nullptr);
   EXPECT_NE(plain.find("The ceiling was not measured in this run"), std::string::npos);

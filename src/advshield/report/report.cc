@@ -223,7 +223,9 @@ void DefenseSection(const TableRow& row, std::string& out) {
     return;
   }
   out += "- Defense success rate (unsafe BO states of the victim whose shielded rollout is safe): " +
-         Cell(row.defense) + "\n";
+         Cell(row.defense) +
+         (row.defense_on_ceiling_states ? " (replayed only on the states the ceiling tested: evaluate.defense_states)" : "") +
+         "\n";
   if (row.attack_improvement) {
     std::string s = FormatPercent(*row.attack_improvement);
     if (row.u_original && row.u_shielded) {

@@ -144,6 +144,7 @@ TableRow TableRowFromMetrics(const nlohmann::json& metrics, const std::string& s
   row.ceiling = m.Rate("ceiling.ceiling");
   if (const auto* lb = m.Find("ceiling.lower_bound"); lb && lb->is_boolean()) row.ceiling_lower_bound = lb->get<bool>();
   row.defense_recoverable = m.Rate("defense_against_ceiling.defense_of_recoverable");
+  row.defense_on_ceiling_states = m.String("defense_states").value_or("all") == "ceiling";
   row.nominal_margin = m.Number("system.nominal_margin");
   row.attack_improvement = m.Number("attack_improvement.value");
   row.u_original = m.Number("attack_improvement.u_original");
@@ -265,7 +266,7 @@ std::vector<std::string> MarkdownCells(const TableRow& r) {
   } else {
     c.push_back(r.defense ? "not measured" : kMissingCell);
   }
-  c.push_back(RateOr(r.defense));
+  c.push_back(RateOr(r.defense) + (r.defense && r.defense_on_ceiling_states ? " (ceiling's states)" : ""));
   c.push_back(RateOr(r.defense_recoverable));
   // U_original = 0: the value is undefined ("nan", or null as nlohmann writes a NaN double).
   if ((!r.attack_improvement || !std::isfinite(*r.attack_improvement)) && r.u_original && *r.u_original == 0) {
