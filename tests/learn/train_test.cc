@@ -131,6 +131,17 @@ TEST(HyperParams, StrictYaml) {
   EXPECT_FALSE(sac.auto_entropy);
   EXPECT_EQ(sac.ent_coef, 0.2);
   EXPECT_TRUE(ParseHyperParams("sac", "ent_coef: auto\n", "c").auto_entropy);
+  // TRPO has sb3-contrib's defaults and its own keys, not PPO's.
+  const HyperParams trpo = DefaultHyperParams("trpo");
+  EXPECT_EQ(trpo.learning_rate, 1e-3);
+  EXPECT_EQ(trpo.batch_size, 128);
+  EXPECT_EQ(trpo.target_kl, 0.01);
+  EXPECT_EQ(trpo.cg_max_steps, 15);
+  EXPECT_EQ(ParseHyperParams("trpo", "target_kl: 0.05\n", "c").target_kl, 0.05);
+  EXPECT_NE(ErrorOf([] { ParseHyperParams("trpo", "clip_range: 0.1\n", "c"); }).find("unknown key 'clip_range'"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([] { ParseHyperParams("ppo", "target_kl: 0.1\n", "c"); }).find("unknown key 'target_kl'"),
+            std::string::npos);
   // The YAML writer round-trips.
   const HyperParams td3 = ParseHyperParams("td3", "hidden: [32]\npolicy_delay: 3\n", "c");
   const HyperParams back = ParseHyperParams("td3", HyperParamsYaml("td3", td3), "c");
@@ -143,6 +154,7 @@ TEST(HyperParams, StrictYaml) {
 std::string TinyConfig(const std::string& algo) {
   if (algo == "ppo") return "n_steps: 64\nbatch_size: 32\nn_epochs: 2\nhidden: [8]\nnormalize_obs: true\nnormalize_reward: true\n";
   if (algo == "a2c") return "n_steps: 8\nhidden: [8]\nnormalize_obs: true\nlog_interval: 64\n";
+  if (algo == "trpo") return "n_steps: 64\nbatch_size: 32\nn_critic_updates: 2\nhidden: [8]\nnormalize_obs: true\n";
   return "hidden: [8]\nbatch_size: 16\nlearning_starts: 50\nlog_interval: 64\n";
 }
 
@@ -159,7 +171,7 @@ std::vector<CurvePoint> TrainTiny(const std::string& algo, uint64_t seed, const 
 TEST(Train, SameSeedSameCurveForEveryAlgorithm) {
   const testing::ScopedTempDir tmp("train_test_determinism");
   const fs::path& dir = tmp.path();
-  for (const std::string algo : {"ppo", "a2c", "ddpg", "td3", "sac"}) {
+  for (const std::string algo : {"ppo", "a2c", "trpo", "ddpg", "td3", "sac"}) {
     const auto a = TrainTiny(algo, 3, dir / "a", 256);
     const auto b = TrainTiny(algo, 3, dir / "b", 256);
     const auto c = TrainTiny(algo, 4, dir / "c", 256);

@@ -99,11 +99,11 @@ int RunTrain(const TrainFlags& f) {
   return 0;
 }
 
-RegisterCommand reg("train", "Train an MLP policy (ppo, a2c, ddpg, td3, sac, bc) and write a .policy file",
+RegisterCommand reg("train", "Train an MLP policy (ppo, a2c, trpo, ddpg, td3, sac, bc) and write a .policy file",
                     [](CLI::App& app) -> std::function<int()> {
   auto f = std::make_shared<TrainFlags>();
   AddEnvFlags(app, f->env, /*with_spec=*/false);
-  app.add_option("--algo", f->algo, "ppo | a2c | ddpg | td3 | sac | bc (behaviour cloning of --teacher)")
+  app.add_option("--algo", f->algo, "ppo | a2c | trpo | ddpg | td3 | sac | bc (behaviour cloning of --teacher)")
       ->capture_default_str();
   app.add_option("--steps", f->steps, "Total env steps (including resumed ones; bc: steps of teacher data)")
       ->capture_default_str();

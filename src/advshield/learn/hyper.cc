@@ -1,4 +1,5 @@
 // Hyper-parameter defaults and strict YAML loading (no libtorch here).
+#include <fmt/ranges.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -13,7 +14,7 @@
 namespace advshield::learn {
 
 const std::vector<std::string>& Algorithms() {
-  static const std::vector<std::string> a = {"ppo", "a2c", "ddpg", "td3", "sac", "bc"};
+  static const std::vector<std::string> a = {"ppo", "a2c", "trpo", "ddpg", "td3", "sac", "bc"};
   return a;
 }
 
@@ -21,10 +22,12 @@ namespace {
 
 void CheckAlgo(const std::string& algo) {
   const auto& a = Algorithms();
-  if (std::find(a.begin(), a.end(), algo) == a.end()) ThrowInput("unknown algorithm '{}'; use one of: ppo, a2c, ddpg, td3, sac, bc", algo);
+  if (std::find(a.begin(), a.end(), algo) == a.end()) {
+    ThrowInput("unknown algorithm '{}'; use one of: {}", algo, fmt::join(a, ", "));
+  }
 }
 
-bool OnPolicy(const std::string& algo) { return algo == "ppo" || algo == "a2c"; }
+bool OnPolicy(const std::string& algo) { return algo == "ppo" || algo == "a2c" || algo == "trpo"; }
 
 /// Binding of one YAML key to a field.
 struct Field {
@@ -115,16 +118,23 @@ std::vector<Field> FieldsFor(const std::string& algo) {
   f.push_back(Real("optimizer_eps", &HyperParams::optimizer_eps, 0.0, 1.0));
   f.push_back(Int64("log_interval", &HyperParams::log_interval, 0));
   f.push_back(Int64("checkpoint_interval", &HyperParams::checkpoint_interval, 0));
+  const bool ppo_or_a2c = algo == "ppo" || algo == "a2c";
   if (OnPolicy(algo)) {
     f.push_back(Int("n_steps", &HyperParams::n_steps, 1));
     f.push_back(Real("gae_lambda", &HyperParams::gae_lambda, 0.0, 1.0));
+  }
+  if (ppo_or_a2c) {
     f.push_back(Real("ent_coef", &HyperParams::ent_coef, 0.0, 1e6));
     f.push_back(Real("vf_coef", &HyperParams::vf_coef, 0.0, 1e6));
     f.push_back(Real("max_grad_norm", &HyperParams::max_grad_norm, 0.0, 1e12));
+  }
+  if (OnPolicy(algo)) {
     f.push_back(Bool("normalize_advantage", &HyperParams::normalize_advantage));
     f.push_back(Bool("normalize_reward", &HyperParams::normalize_reward));
     f.push_back(Real("log_std_init", &HyperParams::log_std_init, -20.0, 5.0));
     f.push_back(Bool("ortho_init", &HyperParams::ortho_init));
+  }
+  if (ppo_or_a2c) {
     f.push_back({"optimizer",
                  [](const YAML::Node& n, HyperParams& hp, const std::string& where) {
                    const std::string v = As<std::string>(n, where, "optimizer", "adam or rmsprop");
@@ -133,6 +143,14 @@ std::vector<Field> FieldsFor(const std::string& algo) {
                  },
                  [](const HyperParams& hp) { return hp.optimizer; }});
     f.push_back(Real("rms_alpha", &HyperParams::rms_alpha, 0.0, 1.0));
+  }
+  if (algo == "trpo") {
+    f.push_back(Real("target_kl", &HyperParams::target_kl, 1e-12, 10.0));
+    f.push_back(Real("cg_damping", &HyperParams::cg_damping, 0.0, 1e6));
+    f.push_back(Int("cg_max_steps", &HyperParams::cg_max_steps, 1));
+    f.push_back(Real("line_search_shrinking_factor", &HyperParams::line_search_shrinking_factor, 1e-6, 1.0 - 1e-9));
+    f.push_back(Int("line_search_max_iter", &HyperParams::line_search_max_iter, 1));
+    f.push_back(Int("n_critic_updates", &HyperParams::n_critic_updates, 1));
   }
   if (algo == "ppo") {
     f.push_back(Int("n_epochs", &HyperParams::n_epochs, 1));
@@ -187,6 +205,9 @@ HyperParams DefaultHyperParams(const std::string& algo) {
     hp.optimizer_eps = 1e-5;
   } else if (algo == "ppo") {
     hp.optimizer_eps = 1e-5;
+  } else if (algo == "trpo") {  // sb3-contrib's TRPO defaults
+    hp.learning_rate = 1e-3;
+    hp.batch_size = 128;
   } else if (algo == "bc") {
     hp.learning_rate = 1e-3;
     hp.batch_size = 256;

@@ -1,4 +1,4 @@
-// The training loop and the five algorithms (docs/learning.md).
+// The training loop and the six algorithms (docs/learning.md).
 //
 // Reproducibility: network initialisation uses torch::manual_seed(seed); every other random
 // draw comes from an advshield Rng seeded by a counter (env step, gradient step, rollout
@@ -25,6 +25,7 @@
 #include "advshield/learn/imitation.h"
 #include "advshield/learn/nets.h"
 #include "advshield/learn/replay_buffer.h"
+#include "advshield/learn/trpo.h"
 
 namespace advshield::learn {
 namespace {
@@ -284,12 +285,13 @@ class Algorithm {
 };
 
 
-// ---- PPO and A2C ------------------------------------------------------------------------
+// ---- PPO, A2C and TRPO ------------------------------------------------------------------
 
 class OnPolicy final : public Algorithm {
  public:
-  OnPolicy(bool ppo, const HyperParams& hp, int n, int m, uint64_t seed)
-      : ppo_(ppo), hp_(hp), n_(n), m_(m), seed_(seed), actor_(n, hp.hidden, m, ActOf(hp)), critic_(n, hp.hidden, 1, ActOf(hp)) {
+  OnPolicy(const std::string& algo, const HyperParams& hp, int n, int m, uint64_t seed)
+      : ppo_(algo == "ppo"), trpo_(algo == "trpo"), hp_(hp), n_(n), m_(m), seed_(seed), actor_(n, hp.hidden, m, ActOf(hp)),
+        critic_(n, hp.hidden, 1, ActOf(hp)) {
     if (hp.ortho_init) {
       OrthogonalInit(*actor_, 0.01);
       OrthogonalInit(*critic_, 1.0);
@@ -297,7 +299,10 @@ class OnPolicy final : public Algorithm {
     log_std_ = torch::full({m}, hp.log_std_init, torch::requires_grad());
     auto params = Params({actor_.get(), critic_.get()});
     params.push_back(log_std_);
-    if (hp.optimizer == "rmsprop") {
+    if (trpo_) {  // the actor moves by natural-gradient steps; Adam fits the critic only
+      optim_ = std::make_unique<torch::optim::Adam>(critic_->parameters(),
+                                                    torch::optim::AdamOptions(hp.learning_rate).eps(hp.optimizer_eps));
+    } else if (hp.optimizer == "rmsprop") {
       optim_ = std::make_unique<torch::optim::RMSprop>(
           params, torch::optim::RMSpropOptions(hp.learning_rate).alpha(hp.rms_alpha).eps(hp.optimizer_eps));
     } else {
@@ -352,6 +357,10 @@ class OnPolicy final : public Algorithm {
     const GaeResult g = ComputeGae(rewards_, values, next_values, terminated_, episode_end_, hp_.gamma, hp_.gae_lambda);
     const torch::Tensor adv_all = VecTensor(g.advantages).to(torch::kFloat32);
     const torch::Tensor ret_all = VecTensor(g.returns).to(torch::kFloat32);
+    if (trpo_) {
+      UpdateTrpo(obs, actions, old_logp, adv_all, ret_all);
+      return;
+    }
     const int batch = ppo_ ? std::min(hp_.batch_size, T) : T;
     const int epochs = ppo_ ? hp_.n_epochs : 1;
     const auto params = optim_->param_groups()[0].params();
@@ -391,6 +400,55 @@ class OnPolicy final : public Algorithm {
     RefreshFastActor();
   }
 
+  /// TRPO (sb3-contrib's procedure, docs/learning.md): one natural-gradient step of the actor
+  /// and log std on the whole rollout, then n_critic_updates epochs of critic minibatches.
+  void UpdateTrpo(const torch::Tensor& obs, const torch::Tensor& actions, const torch::Tensor& old_logp,
+                  const torch::Tensor& adv_all, const torch::Tensor& ret_all) {
+    const int T = hp_.n_steps;
+    torch::Tensor adv = adv_all;
+    if (hp_.normalize_advantage && T > 1) adv = (adv - adv.mean()) / (adv.std() + 1e-8);
+    torch::Tensor old_mean;
+    {
+      torch::NoGradGuard ng;
+      old_mean = actor_->forward(obs);
+    }
+    const torch::Tensor old_log_std = log_std_.detach().clone();
+    std::vector<torch::Tensor> params = actor_->parameters();
+    params.push_back(log_std_);
+    const SurrogateAndKl evaluate = [&] {
+      const torch::Tensor mean = actor_->forward(obs);
+      const torch::Tensor logp = GaussianLogProb(actions, mean, log_std_.expand({T, m_}));
+      const torch::Tensor surrogate = (adv * torch::exp(logp - old_logp)).mean();
+      return std::make_pair(surrogate, DiagGaussianKl(mean, log_std_, old_mean, old_log_std));
+    };
+    TrpoStepOptions o;
+    o.target_kl = hp_.target_kl;
+    o.cg_damping = hp_.cg_damping;
+    o.cg_max_steps = hp_.cg_max_steps;
+    o.line_search_shrinking_factor = hp_.line_search_shrinking_factor;
+    o.line_search_max_iter = hp_.line_search_max_iter;
+    TrpoPolicyStep(params, evaluate, o);
+    ++grad_steps_;
+    const int batch = std::min(hp_.batch_size, T);
+    std::vector<int64_t> perm(static_cast<size_t>(T));
+    for (int e = 0; e < hp_.n_critic_updates; ++e) {
+      for (int i = 0; i < T; ++i) perm[i] = i;
+      Rng rng(StreamSeed(StreamSeed(seed_, kShuffleStream), static_cast<uint64_t>(iteration_ * 4096 + e)));
+      for (int i = T - 1; i > 0; --i) std::swap(perm[i], perm[rng.Below(static_cast<uint64_t>(i + 1))]);
+      for (int start = 0; start < T; start += batch) {
+        const int len = std::min(batch, T - start);
+        const torch::Tensor idx = torch::from_blob(perm.data() + start, {len}, torch::kInt64);
+        const torch::Tensor v = critic_->forward(obs.index_select(0, idx)).squeeze(-1);
+        const torch::Tensor loss = (ret_all.index_select(0, idx) - v).pow(2).mean();
+        optim_->zero_grad();
+        loss.backward();
+        optim_->step();
+        ++grad_steps_;
+      }
+    }
+    RefreshFastActor();
+  }
+
   int64_t GradientSteps() const override { return grad_steps_; }
   void Save(torch::serialize::OutputArchive& a) const override {
     SaveModule(a, "actor", actor_);
@@ -416,7 +474,8 @@ class OnPolicy final : public Algorithm {
   }
   void InitActor(const MlpPolicyData& d) override {
     if (d.squash != OutputSquash::kClip) {
-      ThrowInput("the initial policy's output squash is '{}', but PPO and A2C policies clip; start from a ppo, a2c or bc policy",
+      ThrowInput("the initial policy's output squash is '{}', but PPO, A2C and TRPO policies clip; start from a ppo, a2c, trpo "
+                 "or bc policy",
                  OutputSquashName(d.squash));
     }
     ImportMlp(d, *actor_);
@@ -431,7 +490,7 @@ class OnPolicy final : public Algorithm {
     fast_actor_ = std::make_unique<MlpPolicy>(std::move(d));
   }
 
-  bool ppo_;
+  bool ppo_, trpo_;
   HyperParams hp_;
   int n_, m_;
   uint64_t seed_;
@@ -696,7 +755,7 @@ int AlgoIndex(const std::string& algo) {
 TrainResult Train(const Env& env, const HyperParams& hp, const TrainOptions& opt) {
   const auto& algos = Algorithms();
   if (std::find(algos.begin(), algos.end(), opt.algo) == algos.end()) {
-    ThrowInput("unknown algorithm '{}'; use one of: ppo, a2c, ddpg, td3, sac, bc", opt.algo);
+    ThrowInput("unknown algorithm '{}'; use one of: ppo, a2c, trpo, ddpg, td3, sac, bc", opt.algo);
   }
   if (opt.out.empty()) ThrowInput("training needs an output file (--out FILE.policy)");
   if (opt.steps < 1) ThrowInput("--steps {} must be at least 1", opt.steps);
@@ -706,7 +765,7 @@ TrainResult Train(const Env& env, const HyperParams& hp, const TrainOptions& opt
   torch::manual_seed(opt.seed);
   const std::string ckpt = opt.checkpoint.empty() ? opt.out + ".ckpt" : opt.checkpoint;
   const std::string curve_path = opt.curve.empty() ? opt.out + ".curve.csv" : opt.curve;
-  const bool on_policy = opt.algo == "ppo" || opt.algo == "a2c";
+  const bool on_policy = opt.algo == "ppo" || opt.algo == "a2c" || opt.algo == "trpo";
   for (const std::string& f : {opt.out, ckpt, curve_path}) {
     const std::filesystem::path parent = std::filesystem::path(f).parent_path();
     std::error_code ec;
@@ -718,7 +777,7 @@ TrainResult Train(const Env& env, const HyperParams& hp, const TrainOptions& opt
   const int n = runner.ObsDim(), m = runner.ActionDim();
   std::unique_ptr<Algorithm> algo;
   if (on_policy) {
-    algo = std::make_unique<OnPolicy>(opt.algo == "ppo", hp, n, m, opt.seed);
+    algo = std::make_unique<OnPolicy>(opt.algo, hp, n, m, opt.seed);
   } else {
     algo = std::make_unique<OffPolicy>(opt.algo, hp, n, m, opt.seed);
   }

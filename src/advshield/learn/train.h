@@ -1,4 +1,4 @@
-// Training of MLP policies with PPO, A2C, DDPG, TD3 and SAC (docs/learning.md). This header
+// Training of MLP policies with PPO, A2C, TRPO, DDPG, TD3 and SAC (docs/learning.md). This header
 // does not include libtorch, so the CLI can use it cheaply.
 #pragma once
 
@@ -42,6 +42,13 @@ struct HyperParams {
   std::string optimizer = "adam";      ///< adam | rmsprop (A2C's default).
   double rms_alpha = 0.99;             ///< RMSprop smoothing.
   double optimizer_eps = 1e-8;         ///< Adam/RMSprop epsilon.
+  // TRPO (the critic uses learning_rate and batch_size; docs/learning.md "TRPO").
+  double target_kl = 0.01;             ///< Bound on the mean KL(new || old) of a policy step.
+  double cg_damping = 0.1;             ///< Damping of the Fisher-vector product.
+  int cg_max_steps = 15;               ///< Conjugate-gradient iterations.
+  double line_search_shrinking_factor = 0.8;  ///< Step scale per rejected line-search trial.
+  int line_search_max_iter = 10;       ///< Line-search trials.
+  int n_critic_updates = 10;           ///< Critic epochs (minibatches of batch_size) per rollout.
   // Off-policy (DDPG, TD3, SAC).
   int64_t buffer_size = 1000000;
   int64_t learning_starts = 100;       ///< Uniform random actions before this many steps.
@@ -91,7 +98,7 @@ struct TrainOptions {
   std::string curve;                 ///< Learning-curve CSV; empty = out + ".curve.csv".
   bool resume = false;               ///< Continue from the checkpoint.
   int abort_after_checkpoints = 0;   ///< Test hook: std::_Exit(3) after writing this many checkpoints.
-  /// Warm start (ppo, a2c): the actor starts as this policy instead of random weights. Its
+  /// Warm start (ppo, a2c, trpo): the actor starts as this policy instead of random weights. Its
   /// layer sizes and activations must be those of hp, its squash "clip" (as PPO's) and its
   /// normalize_obs that of hp; with normalization its statistics are the starting ones.
   const MlpPolicyData* init_policy = nullptr;

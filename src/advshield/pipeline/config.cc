@@ -198,7 +198,7 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     A.algo = a.String("algo", A.algo);
     const auto& algos = learn::Algorithms();
     Check(A.algo == "dagger" || (A.algo != "bc" && std::find(algos.begin(), algos.end(), A.algo) != algos.end()),
-          a.Where(), "'algo' must be ppo, a2c, ddpg, td3, sac or dagger");
+          a.Where(), "'algo' must be ppo, a2c, trpo, ddpg, td3, sac or dagger");
     A.teacher = a.String("teacher", A.teacher);
     if (A.teacher != "mpc") A.teacher = Resolve(A.teacher, dir);
     A.dagger_rounds = static_cast<int>(a.Int("dagger_rounds", A.dagger_rounds));
