@@ -9,18 +9,22 @@ declare -A STEPS=(
   [car-platoon-4-ppo]=300000 [car-platoon-4-ddpg]=250000
   [car-platoon-8-ppo]=1000000 [car-platoon-8-ddpg]=160000
   [helicopter-ppo]=300000 [helicopter-ddpg]=50000
-  [hopper-ppo]=2000000 [hopper-sac]=1000000 [hopper-td3]=1000000
+  [hopper-ppo]=2000000 [hopper-sac]=1000000 [hopper-td3]=1000000 [hopper-trpo]=1000000 [hopper-a2c]=1000000
+  [half-cheetah-ppo]=1000000 [half-cheetah-trpo]=1000000 [half-cheetah-a2c]=1000000
+  [ant-ppo]=1000000 [ant-trpo]=1000000 [ant-a2c]=1000000
   [f16-gcas-ppo]=600000
   [half-cheetah-td3]=1000000 [half-cheetah-sac]=1000000 [ant-td3]=1000000 [ant-sac]=1000000)
 # Victims that start from a behaviour-cloned teacher (NAME/bc.yaml, 200k steps of teacher data)
 # or from a committed policy (INIT), and train with extra env options.
 declare -A TEACHER=([f16-gcas-ppo]=lqr)
 declare -A INIT=([hopper-ppo]=zoo/hopper-ppo/stage1.policy)
-declare -A ENVOPT=([f16-gcas-ppo]=reward=survive [hopper-ppo]=health=paper [hopper-sac]=health=paper [hopper-td3]=health=paper
+declare -A ENVOPT=([f16-gcas-ppo]=reward=survive [hopper-ppo]=health=paper [hopper-sac]=health=paper [hopper-td3]=health=paper [hopper-trpo]=health=paper [hopper-a2c]=health=paper
+  [half-cheetah-ppo]=health=paper [half-cheetah-trpo]=health=paper [half-cheetah-a2c]=health=paper
+  [ant-ppo]=health=paper [ant-trpo]=health=paper [ant-a2c]=health=paper
   [half-cheetah-td3]=health=paper [half-cheetah-sac]=health=paper [ant-td3]=health=paper [ant-sac]=health=paper)
 # Baseline controller evaluated after the victim (envs without an LQR use the zero controller).
 declare -A BASELINE=([hopper]=zero [half-cheetah]=zero [ant]=zero [humanoid]=zero)
-ORDER="pendulum-ppo pendulum-ddpg car-platoon-4-ppo car-platoon-4-ddpg car-platoon-8-ppo car-platoon-8-ddpg helicopter-ppo helicopter-ddpg hopper-ppo hopper-sac hopper-td3 f16-gcas-ppo half-cheetah-td3 half-cheetah-sac ant-td3 ant-sac"
+ORDER="pendulum-ppo pendulum-ddpg car-platoon-4-ppo car-platoon-4-ddpg car-platoon-8-ppo car-platoon-8-ddpg helicopter-ppo helicopter-ddpg hopper-ppo hopper-sac hopper-td3 hopper-trpo hopper-a2c f16-gcas-ppo half-cheetah-td3 half-cheetah-sac half-cheetah-ppo half-cheetah-trpo half-cheetah-a2c ant-td3 ant-sac ant-ppo ant-trpo ant-a2c"
 mkdir -p runs/zoo
 for name in ${@:-$ORDER}; do
   algo=${name##*-}

@@ -1,0 +1,8 @@
+# PPO victim for ant (advshield train --env ant --env-opt health=paper --algo ppo --config THIS):
+# stable-baselines3's PPO defaults (n_steps 2048, batch 64, 10 epochs, lr 3e-4, clip 0.2) with
+# observation and reward normalisation, as rl-baselines3-zoo trains PPO on Ant (normalize: true).
+hidden: [64, 64]
+activation: tanh
+normalize_obs: true
+normalize_reward: true
+checkpoint_interval: 51200
