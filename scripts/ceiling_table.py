@@ -40,7 +40,7 @@ for d in sys.argv[1:]:
         f"{margin:.4g}" if isinstance(margin, (int, float)) else "—",
         rate(m["attacks"].get("bo")),
         rate(c.get("ceiling"), c.get("lower_bound", False)) if c else "not measured",
-        rate(m.get("defense")),
+        rate(m.get("defense")) + (" (ceiling's states)" if m.get("defense_states") == "ceiling" else ""),
         rate(dc.get("defense_of_recoverable")),
         f"{100 * ai['value']:.2f}% ({ai['u_original']} → {ai['u_shielded']})" if ai.get("value") is not None else "—",
         f"{100 * perf['relative_change']:+.2f}%" if "relative_change" in perf else "—",
