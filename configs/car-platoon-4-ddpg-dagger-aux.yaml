@@ -1,7 +1,10 @@
 # car-platoon-4-ddpg with a fallback network distilled from the linear MPC by DAgger
 # (aux.algo: dagger, docs/fallbacks.md): the shield drives data collection on M' and the
-# states where its detector hands over are labelled with the MPC's action, 3 rounds of 50,000
+# states where its detector hands over are labelled with the MPC's action, rounds of 50,000
 # steps. The deployed shield then costs a forward pass instead of an LP per shielded step.
+# Session 7: M' starts exactly at the BO attack's unsafe states (start_states: perturbed),
+# 4 rounds, a 256-256 network and 50 epochs (the first version, 3 rounds from the rollout
+# states with 64-64 and 30 epochs, kept 76.8% of the recoverable states; docs/results.md).
 # Everything else is car-platoon-4-ddpg.yaml.
 name: car-platoon-4-ddpg-dagger-aux
 env: car-platoon-4
@@ -25,13 +28,14 @@ detector:
 aux:
   algo: dagger
   teacher: mpc
-  dagger_rounds: 3
+  dagger_rounds: 4
+  start_states: perturbed
   steps: 50000
   hyper:
-    hidden: [64, 64]
+    hidden: [256, 256]
     activation: relu
     normalize_obs: true
-    n_epochs: 30
+    n_epochs: 50
     action_noise: 0.05
 evaluate:
   episodes: 1000
