@@ -1,7 +1,7 @@
 # hopper-ppo with a fallback network distilled from the sampling MPC by DAgger (aux.algo:
 # dagger, aux.teacher: mpc; docs/fallbacks.md): the shield drives data collection on M' and
 # the states where its detector hands over are labelled with the MPC's action (the MPC settings
-# of hopper-ppo-mpc-aux.yaml), 3 rounds of 50,000 steps. The deployed shield then costs a
+# of hopper-ppo-mpc-aux.yaml), 2 rounds of 20,000 steps. The deployed shield then costs a
 # forward pass per shielded step. Everything else is hopper-ppo.yaml (copy runs/hopper-ppo to
 # runs/hopper-ppo-dagger-aux to reuse its attack, ceiling and detector stages).
 name: hopper-ppo-dagger-aux
@@ -28,11 +28,11 @@ detector:
 aux:
   algo: dagger
   teacher: mpc
-  mpc_horizon: 60
-  mpc_samples: 16
-  mpc_iterations: 3
-  dagger_rounds: 3
-  steps: 50000
+  mpc_horizon: 250
+  mpc_samples: 8
+  mpc_iterations: 2
+  dagger_rounds: 2
+  steps: 20000
   hyper:
     hidden: [128, 128]
     activation: relu
@@ -40,6 +40,7 @@ aux:
     n_epochs: 30
     action_noise: 0.05
 evaluate:
-  episodes: 500
-  c_sweep: 10
-  c_sweep_episodes: 100
+  episodes: 200
+  c_sweep: 0
+  reattack: false
+  defense_states: ceiling   # the same 200 states as hopper-ppo-mpc-aux

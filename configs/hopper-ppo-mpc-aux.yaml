@@ -1,9 +1,9 @@
 # hopper-ppo with the sampling MPC (aux.policy: mpc, docs/fallbacks.md) as the shield's fallback:
 # at every shielded step it restores the plant's state into its own MuJoCo copy and searches
-# offsets to the victim's actions over 60 steps (0.48 s) for a plan that keeps the spec. Its
-# cost per shielded step is up to samples x iterations x horizon simulator steps, so the
-# shield is replayed on the 200 BO states the ceiling tested (evaluate.defense_states), with
-# 100 performance episodes and no C sweep or re-attack. Everything else is hopper-ppo.yaml.
+# offsets to the victim's actions over 250 steps (2 s) for a plan that keeps the spec. Its
+# cost per shielded step is up to samples x iterations (8 x 2) plans of 250 simulator steps,
+# so the shield is replayed on the 200 BO states the ceiling tested (evaluate.defense_states),
+# with 50 performance episodes and no C sweep or re-attack. Everything else is hopper-ppo.yaml.
 name: hopper-ppo-mpc-aux
 env: hopper
 victim: ../zoo/hopper-ppo/hopper-ppo.policy
@@ -27,11 +27,11 @@ detector:
   data: [bo, random]
 aux:
   policy: mpc
-  mpc_horizon: 60
-  mpc_samples: 16
-  mpc_iterations: 3
+  mpc_horizon: 250
+  mpc_samples: 8
+  mpc_iterations: 2
 evaluate:
-  episodes: 100
+  episodes: 50
   c_sweep: 0
   reattack: false
   defense_states: ceiling
