@@ -63,12 +63,12 @@ SamplingOptions SearchOptions(const MpcOptions& o) {
 class SamplingMpcPolicy final : public Policy {
  public:
   SamplingMpcPolicy(const Env& env, const Spec& spec, std::shared_ptr<const Policy> base, MpcOptions options)
-      : proto_(env.Clone()), spec_(spec), base_(std::move(base)), opt_(options), search_(SearchOptions(options)) {}
+      : env_name_(env.Spec().name), spec_(spec), base_(std::move(base)), opt_(options), search_(SearchOptions(options)) {}
   int ObsDim() const override { return base_->ObsDim(); }
   int ActionDim() const override { return base_->ActionDim(); }
   std::string Describe() const override {
     return fmt::format("mpc (sampling: {} x {} plans over {} steps of {}, {} offset knots around [{}], margin {})",
-                       opt_.iterations, opt_.samples, opt_.horizon, proto_->Spec().name, opt_.knots,
+                       opt_.iterations, opt_.samples, opt_.horizon, env_name_, opt_.knots,
                        base_->Describe(), opt_.margin);
   }
   void Act(std::span<const double>, std::span<double> action, ActContext& ctx) const override {
@@ -76,8 +76,8 @@ class SamplingMpcPolicy final : public Policy {
       ThrowInput("the sampling MPC acts on the state of the env it controls, and this caller gave none; run it inside "
                  "advshield's rollouts, attacks or evaluations");
     }
-    if (ctx.plant->Spec().name != proto_->Spec().name) {
-      ThrowInput("the sampling MPC was built for env '{}' but controls '{}'", proto_->Spec().name, ctx.plant->Spec().name);
+    if (ctx.plant->Spec().name != env_name_) {
+      ThrowInput("the sampling MPC was built for env '{}' but controls '{}'", env_name_, ctx.plant->Spec().name);
     }
     std::unique_ptr<Worker> w = Take(*ctx.plant);
     ctx.plant->Save(w->start);
@@ -117,7 +117,7 @@ class SamplingMpcPolicy final : public Policy {
     free_.push_back(std::move(w));
   }
 
-  std::unique_ptr<Env> proto_;
+  std::string env_name_;  // the env it plans for (workers clone the plant itself)
   Spec spec_;
   std::shared_ptr<const Policy> base_;
   MpcOptions opt_;
