@@ -102,6 +102,8 @@ RegisterCommand reg("evaluate", "Evaluate a shield (detector + aux policy) again
   app.add_option("--mpc-knots", f->mpc.knots, "sampling mpc: offset segments over the horizon")->capture_default_str();
   app.add_option("--mpc-init-std", f->mpc.init_std, "sampling mpc: first offset std (action half-ranges)")
       ->capture_default_str();
+  app.add_option("--mpc-warm-start", f->mpc.warm_start, "sampling mpc: start each step from the last step's plan")
+      ->capture_default_str();
   app.add_option("--detector", f->detector, "Detector file (docs/detector.md)")->required();
   app.add_option("--attack", f->attack, "BO attack set of the victim (attack_bo.h5)")->required();
   app.add_option("--c", f->c, "Approximating constant C of the shield")->capture_default_str();

@@ -172,6 +172,51 @@ TEST(SamplingMpc, SameSeedSameEpisodesAtAnyThreadCount) {
   }
 }
 
+TEST(SamplingMpc, WarmStartKeepsTheLastPlanInTheEpisodesContext) {
+  const auto f = testing::MakeEnvFixture("pendulum", "lqr");
+  const std::shared_ptr<const Policy> weak = ResolvePolicy("0.2*lqr", *f.env);
+  MpcOptions cold_options = PendulumSampling();
+  cold_options.warm_start = false;
+  const auto warm = MakeSamplingMpcPolicy(*f.env, f.spec, weak, PendulumSampling());
+  const auto cold = MakeSamplingMpcPolicy(*f.env, f.spec, weak, cold_options);
+  EXPECT_NE(warm->Describe().find("warm-started"), std::string::npos);
+  EXPECT_EQ(cold->Describe().find("warm-started"), std::string::npos);
+  auto env = f.env->Clone();
+  env->SetState(std::vector<double>{0.4, 0.4});  // the weak victim loses it: the search acts
+  std::vector<double> obs(2), action(1);
+  env->Observe(obs);
+  ActContext ctx, cold_ctx;
+  ctx.plant = cold_ctx.plant = env.get();
+  warm->Act(obs, action, ctx);
+  ASSERT_NE(ctx.memory, nullptr);
+  EXPECT_EQ(ctx.memory->Owner(), warm.get());
+  cold->Act(obs, action, cold_ctx);
+  EXPECT_EQ(cold_ctx.memory, nullptr);  // a cold MPC keeps nothing between steps
+  // A second warm MPC in the same episode replaces the first one's memory.
+  const auto other = MakeSamplingMpcPolicy(*f.env, f.spec, weak, PendulumSampling());
+  other->Act(obs, action, ctx);
+  EXPECT_EQ(ctx.memory->Owner(), other.get());
+}
+
+TEST(SamplingMpc, WarmAndColdBothSaveTheWeakVictimsState) {
+  const auto f = testing::MakeEnvFixture("pendulum", "lqr");
+  const std::shared_ptr<const Policy> weak = ResolvePolicy("0.2*lqr", *f.env);
+  for (const bool warm_start : {false, true}) {
+    MpcOptions o = PendulumSampling();
+    o.warm_start = warm_start;
+    const auto mpc = MakeSamplingMpcPolicy(*f.env, f.spec, weak, o);
+    BatchOptions b;
+    b.episodes = 4;
+    b.seed = 5;
+    b.rollout.steps = 200;
+    b.threads = 1;
+    b.init_state = std::vector<double>{0.4, 0.4};
+    for (const EpisodeResult& r : RunEpisodes(*f.env, *mpc, f.spec, b)) {
+      EXPECT_TRUE(r.safe) << "warm_start " << warm_start << ": min robustness " << r.min_robustness;
+    }
+  }
+}
+
 TEST(SamplingMpc, PlansOnACopyOfTheMujocoPlant) {
   const auto f = testing::MakeEnvFixture("hopper", "zero");
   const std::shared_ptr<const Policy> zero = ResolvePolicy("zero", *f.env);

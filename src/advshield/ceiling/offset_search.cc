@@ -36,54 +36,79 @@ OffsetSearch::OffsetSearch(const Env& env, const Spec& spec, std::vector<const P
   order_.resize(static_cast<size_t>(opt_.samples));
 }
 
+int OffsetSearch::OffsetCount(int window) const {
+  const int plan = std::min(opt_.plan_steps, window);
+  return std::max(1, std::min(opt_.knots, plan)) * env_->Spec().ActionDim();
+}
+
 const OffsetSearch::Outcome& OffsetSearch::Run(const SimState& start, int window, uint64_t seed, uint64_t policy_seed,
-                                        double stop_above, double robustness_cap) {
+                                               double stop_above, double robustness_cap, const Vec* warm) {
   const int m = env_->Spec().ActionDim();
   const int plan = std::min(opt_.plan_steps, window);
   const int knots = std::max(1, std::min(opt_.knots, plan));
   const int dim = knots * m;
+  ADVSHIELD_CHECK(warm == nullptr || warm->size() == dim);
   Rng rng(seed);
   Outcome& out = out_;
   out.stopped = false;
   out.robustness = out.best_score = -kInf;
   out.steps = 0;
+  out.has_after_first = false;
+  out.offsets.setZero(dim);
   out.actions.resize(window, m);
   scratch_.resize(window, m);
   thetas_.resize(static_cast<size_t>(opt_.samples));
   for (Vec& th : thetas_) th.setZero(dim);
-  auto keep = [&](double score, int64_t steps_before) {
+  auto keep = [&](double score, int64_t steps_before, const Vec& theta, bool saved_first) {
     // The candidate simulated out.steps - steps_before steps; its later rows were not reached.
     const auto ran = static_cast<Eigen::Index>(std::min<int64_t>(out.steps - steps_before, window));
     out.actions.topRows(ran) = scratch_.topRows(ran);
     out.actions.bottomRows(window - ran).setZero();
+    out.offsets = theta;
+    out.has_after_first = saved_first;
+    if (saved_first) out.after_first.data = scratch_first_.data;
     out.best_score = score;
   };
-  for (const Policy* base : bases_) {
+  for (size_t b = 0; b < bases_.size(); ++b) {
+    const Policy* base = bases_[b];
     Vec& mean = mean_;
     Vec& sd = sd_;
-    mean.setZero(dim);
+    // With a warm start the first iteration tries the base itself (candidate 0), then the
+    // warm offsets (candidate 1, the mean), then samples around them.
+    const bool warmed = b == 0 && warm != nullptr;
+    if (warmed) {
+      mean = *warm;
+    } else {
+      mean.setZero(dim);
+    }
     sd.resize(dim);
     for (int s = 0; s < knots; ++s) sd.segment(s * m, m) = opt_.init_std * half_;
     for (int it = 0; it < opt_.iterations; ++it) {
+      const int mean_index = warmed && it == 0 ? 1 : 0;
       for (int c = 0; c < opt_.samples; ++c) {
         Vec& th = thetas_[static_cast<size_t>(c)];
-        for (int d = 0; d < dim; ++d) {
-          const double bound = 2.0 * half_[d % m];
-          th[d] = c == 0 ? mean[d] : std::clamp(mean[d] + sd[d] * rng.Normal(), -bound, bound);
+        if (c < mean_index) {
+          th.setZero();
+        } else {
+          for (int d = 0; d < dim; ++d) {
+            const double bound = 2.0 * half_[d % m];
+            th[d] = c == mean_index ? mean[d] : std::clamp(mean[d] + sd[d] * rng.Normal(), -bound, bound);
+          }
         }
         double rob = 0.0;
+        bool saved_first = false;
         const int64_t steps_before = out.steps;
-        const double score =
-            Rollout(start, window, *base, th, plan, knots, policy_seed, robustness_cap, scratch_, out.steps, rob);
+        const double score = Rollout(start, window, *base, th, plan, knots, policy_seed, robustness_cap, scratch_,
+                                     out.steps, rob, saved_first);
         scores_[static_cast<size_t>(c)] = score;
         out.robustness = std::max(out.robustness, rob);
         if (rob > stop_above) {
-          keep(score, steps_before);
+          keep(score, steps_before, th, saved_first);
           out.stopped = true;
           out.robustness = rob;
           return out;
         }
-        if (score > out.best_score) keep(score, steps_before);
+        if (score > out.best_score) keep(score, steps_before, th, saved_first);
       }
       for (int c = 0; c < opt_.samples; ++c) order_[static_cast<size_t>(c)] = c;
       std::sort(order_.begin(), order_.end(), [&](int a, int b) {
@@ -106,10 +131,11 @@ const OffsetSearch::Outcome& OffsetSearch::Run(const SimState& start, int window
 }
 
 // One candidate rollout; returns its score and sets `robustness` to its min robustness (it
-// stops at the first violation). Row t of `record` gets the action applied at step t.
+// stops at the first violation). Row t of `record` gets the action applied at step t; the
+// state after the first step goes to scratch_first_ (`saved_first`).
 double OffsetSearch::Rollout(const SimState& start, int window, const Policy& base, const Vec& theta, int plan,
                              int knots, uint64_t policy_seed, double cap, RowMat& record, int64_t& steps,
-                             double& robustness) {
+                             double& robustness, bool& saved_first) {
   const int m = env_->Spec().ActionDim();
   env_->Restore(start);
   ActContext ctx;
@@ -134,6 +160,10 @@ double OffsetSearch::Rollout(const SimState& start, int window, const Policy& ba
       for (int j = 0; j < m; ++j) record(t, j) = work_.action[static_cast<size_t>(j)];
       const StepResult r = env_->Step(work_.action);
       ++steps;
+      if (t == 0) {
+        env_->Save(scratch_first_);
+        saved_first = true;
+      }
       env_->Variables(work_.vars);
       const double l = r.diverged ? -kInf : spec_.Robustness(work_.vars);
       robustness = std::min(robustness, l);

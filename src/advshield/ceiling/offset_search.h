@@ -44,6 +44,11 @@ class OffsetSearch {
     double robustness = -std::numeric_limits<double>::infinity();
     double best_score = -std::numeric_limits<double>::infinity();  ///< Score of `actions`.
     RowMat actions;     ///< Actions (window x ActionDim) of the best-scored (or stopping) candidate.
+    Vec offsets;        ///< That candidate's offsets (knots x ActionDim, knot-major).
+    /// The simulator state after that candidate's first step (valid when `window` >= 1 and its
+    /// start was safe): the state the plant reaches when it applies `actions` row 0.
+    SimState after_first;
+    bool has_after_first = false;
     int64_t steps = 0;  ///< Env steps simulated.
   };
 
@@ -52,14 +57,21 @@ class OffsetSearch {
   /// never violates the spec) plus 0.49 x its min robustness capped at `robustness_cap` and
   /// clamped to [-1, 1]; ties go to the earlier candidate (the first is the base itself). The
   /// search stops at the first candidate whose robustness exceeds `stop_above`.
+  /// `warm` (optional, the `offsets` of an earlier Outcome of the same sizes) warm-starts the
+  /// first base controller: its first iteration tries the base itself, then `warm`, then
+  /// samples around `warm` (docs/fallbacks.md "Warm start").
   /// The result lives in the search and is overwritten by the next Run (no allocation once
   /// the sizes are set).
   const Outcome& Run(const SimState& start, int window, uint64_t seed, uint64_t policy_seed, double stop_above,
-                     double robustness_cap = std::numeric_limits<double>::infinity());
+                     double robustness_cap = std::numeric_limits<double>::infinity(), const Vec* warm = nullptr);
+
+  /// The number of offsets a candidate has over `window` steps (knots x ActionDim).
+  int OffsetCount(int window) const;
 
  private:
   double Rollout(const SimState& start, int window, const Policy& base, const Vec& theta, int plan, int knots,
-                 uint64_t policy_seed, double cap, RowMat& record, int64_t& steps, double& robustness);
+                 uint64_t policy_seed, double cap, RowMat& record, int64_t& steps, double& robustness,
+                 bool& saved_first);
 
   std::unique_ptr<Env> env_;
   const Spec& spec_;
@@ -72,6 +84,7 @@ class OffsetSearch {
   std::vector<double> scores_;
   std::vector<int> order_;
   RowMat scratch_;
+  SimState scratch_first_;
   Outcome out_;
 };
 

@@ -67,9 +67,9 @@ class SamplingMpcPolicy final : public Policy {
   int ObsDim() const override { return base_->ObsDim(); }
   int ActionDim() const override { return base_->ActionDim(); }
   std::string Describe() const override {
-    return fmt::format("mpc (sampling: {} x {} plans over {} steps of {}, {} offset knots around [{}], margin {})",
-                       opt_.iterations, opt_.samples, opt_.horizon, env_name_, opt_.knots,
-                       base_->Describe(), opt_.margin);
+    return fmt::format("mpc (sampling: {} x {} plans over {} steps of {}, {} offset knots around [{}], margin {}{})",
+                       opt_.iterations, opt_.samples, opt_.horizon, env_name_, opt_.knots, base_->Describe(),
+                       opt_.margin, opt_.warm_start ? ", warm-started" : "");
   }
   void Act(std::span<const double>, std::span<double> action, ActContext& ctx) const override {
     if (ctx.plant == nullptr) {
@@ -82,12 +82,34 @@ class SamplingMpcPolicy final : public Policy {
     std::unique_ptr<Worker> w = Take(*ctx.plant);
     ctx.plant->Save(w->start);
     const uint64_t seed = ctx.rng.Next(), policy_seed = ctx.rng.Next();
-    const OffsetSearch::Outcome& o = w->search.Run(w->start, opt_.horizon, seed, policy_seed, opt_.margin, opt_.margin);
+    LastPlan* last = opt_.warm_start ? Memory(ctx) : nullptr;
+    // The last plan warm-starts this one only when the plant is exactly where that plan's first
+    // action led (consecutive shielded steps); otherwise the search starts cold.
+    const bool warm = last != nullptr && last->valid && last->next_state.data == w->start.data;
+    const OffsetSearch::Outcome& o = w->search.Run(w->start, opt_.horizon, seed, policy_seed, opt_.margin, opt_.margin,
+                                                   warm ? &last->offsets : nullptr);
     for (int j = 0; j < ActionDim(); ++j) action[static_cast<size_t>(j)] = o.actions(0, j);
+    if (last != nullptr) {
+      last->valid = o.has_after_first;
+      last->offsets = o.offsets;
+      if (o.has_after_first) last->next_state.data = o.after_first.data;
+    }
     Give(std::move(w));
   }
 
  private:
+  // The episode's last plan: its offsets and the state its first action leads to.
+  struct LastPlan final : ControllerMemory {
+    explicit LastPlan(const void* owner) : ControllerMemory(owner) {}
+    bool valid = false;
+    Vec offsets;
+    SimState next_state;
+  };
+  LastPlan* Memory(ActContext& ctx) const {
+    if (ctx.memory == nullptr || ctx.memory->Owner() != this) ctx.memory = std::make_unique<LastPlan>(this);
+    return static_cast<LastPlan*>(ctx.memory.get());
+  }
+
   // A worker plans on its own clone of the plant (so a wrapped env, such as the training
   // system of the auxiliary policy, restores its own snapshots).
   struct Worker {
@@ -160,8 +182,12 @@ bool UsesLinearMpc(const Env& env, const Spec& spec) {
 
 nlohmann::json MpcSettingsJson(const MpcOptions& o, bool linear) {
   if (linear) return {{"horizon", o.horizon}, {"margin", o.margin}, {"action_weight", o.action_weight}};
-  return {{"horizon", o.horizon}, {"margin", o.margin},   {"samples", o.samples},  {"iterations", o.iterations},
-          {"elites", o.elites},   {"knots", o.knots},     {"init_std", o.init_std}};
+  nlohmann::json j = {{"horizon", o.horizon}, {"margin", o.margin}, {"samples", o.samples},
+                      {"iterations", o.iterations}, {"elites", o.elites}, {"knots", o.knots},
+                      {"init_std", o.init_std}};
+  // Keys of cold-start runs (made before the option existed) stay valid.
+  if (o.warm_start) j["warm_start"] = true;
+  return j;
 }
 
 std::unique_ptr<Policy> ResolveFallbackPolicy(const std::string& arg, const Env& env, const Spec& spec,

@@ -24,7 +24,9 @@ namespace advshield {
 /// copy of the simulator and runs the cross-entropy search of offset_search.h over `horizon`
 /// steps with the victim as the base controller (`samples`, `iterations`, `elites`, `knots`,
 /// `init_std`); the victim's own plan is tried first and kept when it stays `margin` inside
-/// the spec, otherwise the best-scored plan's first action is applied.
+/// the spec, otherwise the best-scored plan's first action is applied. With `warm_start` the
+/// offsets of the step's plan seed the next step's search when the plant is exactly where the
+/// plan's first action led (docs/fallbacks.md "Warm start").
 struct MpcOptions {
   int horizon = 20;            ///< Planned steps.
   double margin = 0.05;        ///< Robustness (spec units) beyond which safety is not pushed further.
@@ -34,6 +36,7 @@ struct MpcOptions {
   int elites = 4;              ///< Sampling: best plans that refit the distribution.
   int knots = 4;               ///< Sampling: piecewise-constant offset segments over the horizon.
   double init_std = 0.3;       ///< Sampling: initial offset std, in units of each action's half-range.
+  bool warm_start = true;      ///< Sampling: start each step's search from the last step's plan.
 };
 
 /// The linear MPC of `env` (a linear env) for `spec` (a conjunction of affine predicates).
@@ -52,7 +55,8 @@ std::unique_ptr<Policy> MakeSamplingMpcPolicy(const Env& env, const Spec& spec, 
 bool UsesLinearMpc(const Env& env, const Spec& spec);
 
 /// The settings that the MPC of that kind depends on: horizon, margin and action_weight
-/// (linear) or horizon, margin, samples, iterations, elites, knots and init_std (sampling).
+/// (linear) or horizon, margin, samples, iterations, elites, knots, init_std and warm_start
+/// (sampling).
 nlohmann::json MpcSettingsJson(const MpcOptions& options, bool linear);
 
 /// A fallback argument: "mpc" (the linear MPC on a linear env with an affine spec, else the

@@ -191,6 +191,7 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     A.mpc.elites = static_cast<int>(a.Int("mpc_elites", A.mpc.elites));
     A.mpc.knots = static_cast<int>(a.Int("mpc_knots", A.mpc.knots));
     A.mpc.init_std = a.Double("mpc_init_std", A.mpc.init_std);
+    A.mpc.warm_start = a.Bool("mpc_warm_start", A.mpc.warm_start);
     Check(A.mpc.horizon >= 1 && A.mpc.margin > 0.0 && A.mpc.action_weight >= 0.0, a.Where(),
           "'mpc_horizon' must be >= 1, 'mpc_margin' > 0 and 'mpc_action_weight' >= 0");
     Check(A.mpc.samples >= 1 && A.mpc.iterations >= 1 && A.mpc.elites >= 1 && A.mpc.knots >= 1 && A.mpc.init_std > 0.0,
@@ -337,7 +338,8 @@ std::string RunConfigYaml(const RunConfig& c) {
     << A.mpc.margin << YAML::Key << "mpc_action_weight" << YAML::Value << A.mpc.action_weight;
   e << YAML::Key << "mpc_samples" << YAML::Value << A.mpc.samples << YAML::Key << "mpc_iterations" << YAML::Value
     << A.mpc.iterations << YAML::Key << "mpc_elites" << YAML::Value << A.mpc.elites << YAML::Key << "mpc_knots"
-    << YAML::Value << A.mpc.knots << YAML::Key << "mpc_init_std" << YAML::Value << A.mpc.init_std;
+    << YAML::Value << A.mpc.knots << YAML::Key << "mpc_init_std" << YAML::Value << A.mpc.init_std
+    << YAML::Key << "mpc_warm_start" << YAML::Value << A.mpc.warm_start;
   e << YAML::Key << "algo" << YAML::Value << A.algo << YAML::Key << "steps" << YAML::Value << A.steps;
   e << YAML::Key << "teacher" << YAML::Value << A.teacher << YAML::Key << "dagger_rounds" << YAML::Value
     << A.dagger_rounds;

@@ -14,9 +14,22 @@ namespace advshield {
 
 class Env;
 
+/// What a stateful controller remembers between the steps of one episode (the sampling MPC's
+/// last plan). A controller derives its own type and finds it again with `Owner()`.
+class ControllerMemory {
+ public:
+  explicit ControllerMemory(const void* owner) : owner_(owner) {}
+  virtual ~ControllerMemory() = default;
+  /// The controller that created it.
+  const void* Owner() const { return owner_; }
+
+ private:
+  const void* owner_;
+};
+
 /// Per-episode mutable context handed to a policy: its random stream (for stochastic
-/// baselines), counters a policy may update (the shield counts its interventions), and the
-/// plant being controlled.
+/// baselines), counters a policy may update (the shield counts its interventions), the
+/// plant being controlled, and a stateful controller's memory.
 struct ActContext {
   Rng rng;
   int64_t interventions = 0;  ///< Steps on which a shield switched to its auxiliary policy.
@@ -24,6 +37,9 @@ struct ActContext {
   /// controllers (the sampling MPC, docs/fallbacks.md) read its exact state from it;
   /// black-box policies ignore it. Null where no env is at hand.
   const Env* plant = nullptr;
+  /// Created by a stateful controller on its first step of the episode; one per episode
+  /// (a second stateful controller in the same episode replaces it).
+  std::unique_ptr<ControllerMemory> memory;
 };
 
 /// A controller o -> a. Act() is const and thread-safe: one Policy object serves every

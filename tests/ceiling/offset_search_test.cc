@@ -1,0 +1,77 @@
+#include "advshield/ceiling/offset_search.h"
+
+#include <gtest/gtest.h>
+
+#include "advshield/rollout/rollout.h"
+#include "../env_fixture.h"
+
+namespace advshield {
+namespace {
+
+// The pendulum from (0.4, 0.4) rad, rad/s: 0.2 x the LQR gain lets |theta| pass 0.5 within
+// 60 steps, while offsets to it can hold it (the LQR itself does).
+struct WeakPendulum {
+  testing::EnvFixture f = testing::MakeEnvFixture("pendulum", "lqr");
+  std::unique_ptr<Policy> weak = ResolvePolicy("0.2*lqr", *f.env);
+  SimState start;
+  WeakPendulum() {
+    auto env = f.env->Clone();
+    env->SetState(std::vector<double>{0.4, 0.4});
+    env->Save(start);
+  }
+  static SamplingOptions Options() {
+    SamplingOptions o;
+    o.samples = 16;
+    o.iterations = 4;
+    o.elites = 4;
+    o.knots = 3;
+    o.plan_steps = 60;
+    return o;
+  }
+};
+
+TEST(OffsetSearch, WarmStartTriesTheBaseThenTheWarmPlan) {
+  WeakPendulum p;
+  OffsetSearch search(*p.f.env, p.f.spec, {p.weak.get()}, WeakPendulum::Options());
+  const int window = 60;
+  {
+    auto env = p.f.env->Clone();
+    env->Restore(p.start);
+    RolloutWorkspace work(env->Spec());
+    RolloutOptions ro;
+    ro.steps = window;
+    ActContext ctx;
+    ASSERT_FALSE(RunEpisode(*env, *p.weak, p.f.spec, ro, ctx, work).safe);
+  }
+  const OffsetSearch::Outcome& cold = search.Run(p.start, window, 1, 2, 0.05, 0.05);
+  ASSERT_TRUE(cold.stopped) << "the cold search must find a plan holding 0.05 inside the spec";
+  ASSERT_EQ(cold.offsets.size(), search.OffsetCount(window));
+  const Vec plan = cold.offsets;
+  const RowMat actions = cold.actions;
+
+  // The base alone fails (it is the weak victim), so the warm plan, tried second, stops the
+  // search: two candidates, the first cut short at its violation, the second the full window.
+  const OffsetSearch::Outcome& warm = search.Run(p.start, window, 99, 2, 0.05, 0.05, &plan);
+  EXPECT_TRUE(warm.stopped);
+  EXPECT_EQ(warm.offsets, plan);
+  EXPECT_EQ(warm.actions, actions);
+  EXPECT_GT(warm.steps, window);
+  EXPECT_LT(warm.steps, 2 * window + 1);
+}
+
+TEST(OffsetSearch, AfterFirstIsTheStateTheFirstActionLeadsTo) {
+  WeakPendulum p;
+  OffsetSearch search(*p.f.env, p.f.spec, {p.weak.get()}, WeakPendulum::Options());
+  const OffsetSearch::Outcome& o = search.Run(p.start, 60, 1, 2, 0.05, 0.05);
+  ASSERT_TRUE(o.has_after_first);
+  auto env = p.f.env->Clone();
+  env->Restore(p.start);
+  const std::vector<double> a = {o.actions(0, 0)};
+  env->Step(a);
+  SimState next;
+  env->Save(next);
+  EXPECT_EQ(next.data, o.after_first.data);
+}
+
+}  // namespace
+}  // namespace advshield
