@@ -127,7 +127,30 @@ TEST(Pipeline, QuickPendulumRunSkipsOnRerunAndAKilledRunResumesToTheSameNumbers)
   const json after = json::parse(ReadFile(full + "/manifest.json"))["stages"];
   for (const char* s : {"nominal", "attack_bo", "detector", "aux", "evaluate"}) {
     EXPECT_EQ(before[s]["finished"], after[s]["finished"]) << s << " reran";
+    EXPECT_EQ(after[s]["code_version"], 1) << s;
   }
+  EXPECT_EQ(after["ceiling"]["code_version"], 2);
+
+  // Files made by another code version of a stage are recomputed, and the run says why; the
+  // stages before it are kept, and the result is the same numbers (this build made both).
+  const json first = Comparable(full);
+  {
+    json manifest = json::parse(ReadFile(full + "/manifest.json"));
+    manifest["stages"]["detector"]["code_version"] = 0;
+    std::ofstream(full + "/manifest.json") << manifest.dump(2);
+  }
+  const std::string log = (root / "rerun.log").string();
+  ASSERT_EQ(std::system((std::string(ADVSHIELD_CLI_PATH) + " run " + full + "/config.yaml --out " + full +
+                         " --threads 1 > " + log + " 2>&1")
+                            .c_str()),
+            0);
+  EXPECT_NE(ReadFile(log).find("detector: running (its files were made by code version 0, this build's is 1)"),
+            std::string::npos)
+      << ReadFile(log);
+  const json again = json::parse(ReadFile(full + "/manifest.json"))["stages"];
+  EXPECT_EQ(again["attack_bo"]["finished"], after["attack_bo"]["finished"]);
+  EXPECT_EQ(again["detector"]["code_version"], 1);
+  EXPECT_EQ(Comparable(full), first);
 
   // Killed inside the aux training (after its first checkpoint), then resumed.
   EXPECT_EQ(Cli("run " + kQuick + " --out " + killed + " --quiet --threads 1 --abort-aux-after-checkpoints 1"), 3);

@@ -47,6 +47,25 @@ std::string Key(const std::vector<std::string>& parts) {
   return HexDigest(HashBytes(joined));
 }
 
+/// The code version of each stage (docs/pipeline.md "Code versions"). Bump a stage's version
+/// when a change to the code makes it give other outputs for the same settings and inputs:
+/// a rerun then recomputes that stage and every stage that reads it, and says why. Version 1
+/// adds nothing to a key, so keys made before the table existed stay valid.
+int StageCodeVersion(const std::string& stage) {
+  static const std::map<std::string, int> versions = {
+      {"ceiling", 2},  // v2: labels of the first build (GLPK presolve) were wrong on a few states
+  };
+  const auto it = versions.find(stage);
+  return it == versions.end() ? 1 : it->second;
+}
+
+/// `parts` with the stage's code version appended when it is above 1.
+std::vector<std::string> Versioned(const std::string& stage, std::vector<std::string> parts) {
+  const int v = StageCodeVersion(stage);
+  if (v > 1) parts.push_back(fmt::format("{} v{}", stage, v));
+  return parts;
+}
+
 std::string BoxKey(const PerturbationBox& box) {
   std::string s;
   for (int j = 0; j < box.Dim(); ++j) s += fmt::format("{}={:.17g};", box.names[static_cast<size_t>(j)], box.radius[j]);
@@ -120,31 +139,34 @@ class Pipeline {
                              {"compiler", fmt::format("gcc {}.{}.{}", __GNUC__, __GNUC_MINOR__, __GNUC_PATCHLEVEL__)}};
     if (!manifest_.contains("stages")) manifest_["stages"] = json::object();
 
-    keys_["nominal"] = Key({"nominal", cfg_.env, json(cfg_.env_options).dump(), victim_hash_, spec_->Text(),
-                            fmt::format("{:.17g}", cfg_.delta), cfg_.semantics, std::to_string(cfg_.seed),
-                            std::to_string(cfg_.nominal_draws)});
+    keys_["nominal"] = Key(Versioned("nominal", {"nominal", cfg_.env, json(cfg_.env_options).dump(), victim_hash_,
+                                                 spec_->Text(), fmt::format("{:.17g}", cfg_.delta), cfg_.semantics,
+                                                 std::to_string(cfg_.seed), std::to_string(cfg_.nominal_draws)}));
     const std::string attack_common = Key({keys_["nominal"], BoxKey(box_), std::to_string(cfg_.horizon),
                                            std::to_string(cfg_.stop_at_violation),
                                            std::to_string(cfg_.safe_start_only)});
-    keys_["attack_random"] = Key({attack_common, "random", std::to_string(cfg_.random.samples)});
-    keys_["attack_bo"] = Key({attack_common, "bo", BoJson().dump()});
-    // "v2": labels of the first build (GLPK presolve) were wrong on a few states; recompute them.
-    keys_["ceiling"] = Key({keys_["attack_bo"], "ceiling v2", CeilingSettingsJson().dump()});
-    keys_["features"] = Key({keys_["attack_bo"], json(cfg_.features.fractions).dump(), std::to_string(cfg_.features.trees),
-                             std::to_string(cfg_.features.max_depth)});
+    keys_["attack_random"] =
+        Key(Versioned("attack_random", {attack_common, "random", std::to_string(cfg_.random.samples)}));
+    keys_["attack_bo"] = Key(Versioned("attack_bo", {attack_common, "bo", BoJson().dump()}));
+    // The ceiling's key held its version ("ceiling v2") before the table did: it stays there.
+    keys_["ceiling"] = Key({keys_["attack_bo"], fmt::format("ceiling v{}", StageCodeVersion("ceiling")),
+                            CeilingSettingsJson().dump()});
+    keys_["features"] =
+        Key(Versioned("features", {keys_["attack_bo"], json(cfg_.features.fractions).dump(),
+                                   std::to_string(cfg_.features.trees), std::to_string(cfg_.features.max_depth)}));
     std::vector<std::string> data_parts = {"data", json(cfg_.detector.data).dump(), std::to_string(cfg_.detector.max_safe),
                                            std::to_string(cfg_.detector.max_unsafe)};
     for (const auto& d : cfg_.detector.data) data_parts.push_back(keys_["attack_" + d]);
-    keys_["detector_data"] = Key(data_parts);
-    keys_["detector"] = Key({keys_["detector_data"], DetectorSettingsJson().dump()});
-    keys_["aux"] = Key({keys_["detector"], keys_["attack_bo"], AuxSettingsJson().dump()});
-    keys_["attack_bo_shielded"] = Key({keys_["aux"], keys_["attack_bo"], "shielded"});
+    keys_["detector_data"] = Key(Versioned("detector_data", data_parts));
+    keys_["detector"] = Key(Versioned("detector", {keys_["detector_data"], DetectorSettingsJson().dump()}));
+    keys_["aux"] = Key(Versioned("aux", {keys_["detector"], keys_["attack_bo"], AuxSettingsJson().dump()}));
+    keys_["attack_bo_shielded"] = Key(Versioned("attack_bo_shielded", {keys_["aux"], keys_["attack_bo"], "shielded"}));
     std::vector<std::string> eval_parts = {keys_["aux"], keys_["attack_bo"], std::to_string(cfg_.evaluate.episodes),
                                            std::to_string(cfg_.evaluate.c_sweep),
                                            std::to_string(cfg_.evaluate.c_sweep_episodes)};
     if (cfg_.ceiling.enabled) eval_parts.push_back(keys_["ceiling"]);  // absent when off: old keys stay valid
     if (cfg_.evaluate.defense_states != "all") eval_parts.push_back("defense_states=" + cfg_.evaluate.defense_states);
-    keys_["evaluate"] = Key(eval_parts);
+    keys_["evaluate"] = Key(Versioned("evaluate", eval_parts));
   }
 
   json BoJson() const {
@@ -205,20 +227,27 @@ class Pipeline {
   // ---- stage bookkeeping ---------------------------------------------------------------------
   void SaveManifest() { WriteFileAtomic(Path("manifest.json"), manifest_.dump(2) + "\n"); }
 
-  /// True iff the manifest says `stage` ran with `key` and every output still has its hash.
-  bool Fresh(const std::string& stage) const {
-    if (opt_.force || !manifest_["stages"].contains(stage)) return false;
+  /// Empty iff the manifest says `stage` ran with its key and code version and every output
+  /// still has its hash; otherwise why the stage runs.
+  std::string WhyStale(const std::string& stage) const {
+    if (opt_.force) return "--force";
+    if (!manifest_["stages"].contains(stage)) return "first run";
     const json& s = manifest_["stages"][stage];
-    if (s.value("key", "") != keys_.at(stage) || !s.contains("outputs")) return false;
+    const int ran = s.value("code_version", 1), now = StageCodeVersion(stage);
+    if (ran != now) return fmt::format("its files were made by code version {}, this build's is {}", ran, now);
+    if (s.value("key", "") != keys_.at(stage) || !s.contains("outputs")) return "its settings or inputs changed";
     for (const auto& [file, hash] : s["outputs"].items()) {
-      if (!fs::exists(Path(file)) || HashFileHex(Path(file)) != hash.get<std::string>()) return false;
+      if (!fs::exists(Path(file)) || HashFileHex(Path(file)) != hash.get<std::string>()) {
+        return fmt::format("{} is missing or changed", file);
+      }
     }
-    return true;
+    return "";
   }
 
   void Record(const std::string& stage, const std::vector<std::string>& outputs, double wall) {
     json s;
     s["key"] = keys_.count(stage) ? keys_.at(stage) : "";
+    s["code_version"] = StageCodeVersion(stage);
     s["outputs"] = json::object();
     for (const auto& f : outputs) s["outputs"][f] = HashFileHex(Path(f));
     s["wall_seconds"] = wall;
@@ -234,12 +263,13 @@ class Pipeline {
 
   /// Runs `body` (which returns its output files) unless the stage is fresh.
   void Stage(const std::string& stage, const std::function<std::vector<std::string>()>& body) {
-    if (Fresh(stage)) {
+    const std::string why = WhyStale(stage);
+    if (why.empty()) {
       Say(fmt::format("{}: up to date (skipped)", stage));
       skipped_[stage] = true;
       return;
     }
-    Say(fmt::format("{}: running", stage));
+    Say(why == "first run" ? fmt::format("{}: running", stage) : fmt::format("{}: running ({})", stage, why));
     const Stopwatch w;
     const std::vector<std::string> outputs = body();
     Record(stage, outputs, w.WallSeconds());
