@@ -1,7 +1,9 @@
 # f16-ppo with the sampling MPC (aux.policy: mpc, docs/fallbacks.md) as the shield's fallback:
 # at every shielded step it restores the aircraft's exact state into its own copy of the
-# simulator and searches offsets to the victim's surface commands over 300 steps (3 s) for a
-# plan that keeps the flight limits. Its cost per shielded step is up to samples x iterations
+# simulator and searches offsets to the victim's surface commands over 1000 steps (10 s) for a
+# plan that keeps the flight limits. The horizon must reach the crash: the victim's first
+# violation on these BO states comes 600-700 steps after the attack, and at 300 steps the MPC
+# kept the victim's plan until it was too late (docs/results.md). Its cost per shielded step is up to samples x iterations
 # plans, so the shield is replayed on the 200 BO states the ceiling tested
 # (evaluate.defense_states), with 200 performance episodes and no C sweep or re-attack.
 # Everything else is f16-ppo.yaml (copy runs/f16-ppo to runs/f16-ppo-mpc-aux to reuse its
@@ -29,7 +31,7 @@ detector:
   data: [bo, random]
 aux:
   policy: mpc
-  mpc_horizon: 300
+  mpc_horizon: 1000
   mpc_samples: 16
   mpc_iterations: 3
 evaluate:

@@ -10,6 +10,7 @@
 #include "advshield/core/error.h"
 #include "advshield/core/progress.h"
 #include "advshield/io/files.h"
+#include "cli_schema.h"
 #include "cli_util.h"
 #include "command.h"
 
@@ -24,6 +25,7 @@ struct CeilingFlags {
 };
 
 int RunCeiling(const CeilingFlags& f) {
+  ValidateFlags(f.options, "");
   const auto env = MakeEnvFromFlags(f.env);
   const EnvSpec& es = env->Spec();
   const AttackSet set = LoadAttackSet(f.attack);
@@ -77,20 +79,8 @@ RegisterCommand reg("ceiling", "Recoverability ceiling: which unsafe states of a
   AddEnvFlags(app, f->env);
   app.add_option("--policy", f->policy, "The victim the attack set was made with")->required();
   app.add_option("--attack", f->attack, "Attack set (attack_bo.h5 or attack_random.h5)")->required();
-  app.add_option("--method", f->options.method, "auto (lp where it applies), lp (exact, linear envs), sampling")
-      ->capture_default_str();
-  app.add_option("--max-states", f->options.max_states, "Test a seeded sample of this many unsafe states (0 = all)")
-      ->capture_default_str();
-  app.add_option("--window", f->options.window, "Steps to keep safe from the perturbed state (-1 = the attack's window)")
-      ->capture_default_str();
+  AddSchemaFlags(app, f->options, "", "");
   app.add_option("--fallback", f->fallback, "Second base controller for the sampling search (e.g. lqr, aux.policy)");
-  app.add_option("--samples", f->options.sampling.samples, "Sampling: candidates per iteration")->capture_default_str();
-  app.add_option("--iterations", f->options.sampling.iterations, "Sampling: cross-entropy iterations per base")
-      ->capture_default_str();
-  app.add_option("--plan-steps", f->options.sampling.plan_steps, "Sampling: steps the action offsets cover")
-      ->capture_default_str();
-  app.add_option("--knots", f->options.sampling.knots, "Sampling: offset segments over the planned steps")
-      ->capture_default_str();
   app.add_option("--seed", f->options.seed, "Seed of the subsample and the sampling search")->capture_default_str();
   app.add_option("--threads", f->options.threads, "Worker threads (0 = all cores; results do not depend on it)")
       ->capture_default_str();

@@ -13,6 +13,7 @@
 #include "advshield/io/files.h"
 #include "advshield/policy/mlp_policy.h"
 #include "advshield/shield/detector.h"
+#include "cli_schema.h"
 #include "cli_util.h"
 #include "command.h"
 
@@ -33,6 +34,7 @@ struct EvaluateFlags {
 };
 
 int RunEvaluate(const EvaluateFlags& f) {
+  ValidateFlags(f.mpc, "mpc-");
   const auto env = MakeEnvFromFlags(f.env);
   const EnvSpec& es = env->Spec();
   const Spec spec = MakeSpecFromFlags(f.env, es);
@@ -93,17 +95,7 @@ RegisterCommand reg("evaluate", "Evaluate a shield (detector + aux policy) again
                  "Auxiliary policy: a .policy file, a builtin (lqr) or mpc (linear MPC on linear envs, else sampling MPC "
                  "around the victim)")
       ->required();
-  app.add_option("--mpc-horizon", f->mpc.horizon, "mpc: planned steps")->capture_default_str();
-  app.add_option("--mpc-margin", f->mpc.margin, "mpc: slack beyond which safety is not pushed")->capture_default_str();
-  app.add_option("--mpc-action-weight", f->mpc.action_weight, "linear mpc: price of sum |u|")->capture_default_str();
-  app.add_option("--mpc-samples", f->mpc.samples, "sampling mpc: plans per iteration")->capture_default_str();
-  app.add_option("--mpc-iterations", f->mpc.iterations, "sampling mpc: cross-entropy iterations")->capture_default_str();
-  app.add_option("--mpc-elites", f->mpc.elites, "sampling mpc: plans that refit the distribution")->capture_default_str();
-  app.add_option("--mpc-knots", f->mpc.knots, "sampling mpc: offset segments over the horizon")->capture_default_str();
-  app.add_option("--mpc-init-std", f->mpc.init_std, "sampling mpc: first offset std (action half-ranges)")
-      ->capture_default_str();
-  app.add_option("--mpc-warm-start", f->mpc.warm_start, "sampling mpc: start each step from the last step's plan")
-      ->capture_default_str();
+  AddSchemaFlags(app, f->mpc, "mpc-", "");
   app.add_option("--detector", f->detector, "Detector file (docs/detector.md)")->required();
   app.add_option("--attack", f->attack, "BO attack set of the victim (attack_bo.h5)")->required();
   app.add_option("--c", f->c, "Approximating constant C of the shield")->capture_default_str();

@@ -60,7 +60,7 @@ TEST(CeilingCli, LabelsTheUnsafeStatesOfAnAttackAndRefusesMismatchedInputs) {
       {"ceiling --env pendulum --policy lqr --attack " + set, "made on env 'car-platoon-4'"},
       {"ceiling --env car-platoon-4 --policy 0.5*lqr --attack " + set, "another policy"},
       {"ceiling --env car-platoon-4 --policy lqr --attack " + set + " --window 5000", "window 5000"},
-      {"ceiling --env car-platoon-4 --policy lqr --attack " + set + " --method simplex", "'simplex'"},
+      {"ceiling --env car-platoon-4 --policy lqr --attack " + set + " --method simplex", "'--method' must be one of auto, lp, sampling, got simplex"},
       {"ceiling --env car-platoon-4 --policy lqr --attack " + set + " --spec \"x0 < 0.4\"", "is not the spec"},
       {"ceiling --env car-platoon-4 --policy lqr --attack " + dir + "/metrics.json", "metrics.json"},
   };

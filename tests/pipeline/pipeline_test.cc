@@ -50,7 +50,7 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
             std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {start_states: near}\n").find("'start_states' must be rollouts or perturbed"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(base + "ceiling: {method: simplex}\n").find("'method' must be auto, lp or sampling"),
+  EXPECT_NE(ErrorOf(base + "ceiling: {method: simplex}\n").find("'method' must be one of auto, lp, sampling, got simplex"),
             std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {mpc_horizon: 0}\n").find("'mpc_horizon' must be >= 1"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {mpc_samples: 0}\n").find("'mpc_samples'"), std::string::npos);

@@ -15,6 +15,7 @@
 #include "advshield/core/timing.h"
 #include "advshield/envs/classic/linear_env.h"
 #include "advshield/eval/eval_json.h"
+#include "advshield/io/yaml_schema.h"
 
 namespace advshield {
 
@@ -183,10 +184,9 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
     if (options.on_progress) options.on_progress(1);
   });
   if (method == "sampling") {
-    result.settings = {{"samples", so.samples}, {"iterations", so.iterations}, {"elites", so.elites},
-                       {"knots", so.knots},     {"plan_steps", so.plan_steps}, {"init_std", so.init_std},
-                       {"bases", fallback != nullptr ? nlohmann::json({victim.Describe(), fallback->Describe()})
-                                                     : nlohmann::json({victim.Describe()})}};
+    result.settings = schema::ToJson(so);
+    result.settings["bases"] = fallback != nullptr ? nlohmann::json({victim.Describe(), fallback->Describe()})
+                                                   : nlohmann::json({victim.Describe()});
   } else {
     result.settings = {{"solver", "GLPK simplex (exact rational simplex near zero)"},
                        {"tolerance", kRecoveryTolerance},

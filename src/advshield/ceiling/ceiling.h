@@ -38,6 +38,18 @@ struct CeilingOptions {
   std::function<void(int64_t)> on_progress;  ///< Called with the number of finished states.
 };
 
+/// The schema of the settings a run's config and the CLI share (core/schema.h): method,
+/// max_states, window, then the sampling search's fields (one flat list). Seed, threads and
+/// progress are the caller's.
+template <class V>
+void VisitFields(V& v, CeilingOptions& o) {
+  v("method", o.method, "auto (lp where it applies, else sampling), lp (exact, linear envs), sampling",
+    schema::OneOf({"auto", "lp", "sampling"}));
+  v("max_states", o.max_states, "test a seeded sample of this many unsafe states (0 = all)", schema::AtLeast(0));
+  v("window", o.window, "steps to keep safe from the perturbed state", schema::MinusOneOrPositive("the attack's window"));
+  VisitFields(v, o.sampling);
+}
+
 /// One tested state.
 struct CeilingState {
   int64_t eval_index = 0;  ///< Index into the attack set's evaluations.

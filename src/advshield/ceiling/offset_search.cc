@@ -12,12 +12,7 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 }  // namespace
 
-void CheckSamplingOptions(const SamplingOptions& o, const char* what) {
-  if (o.samples < 1 || o.iterations < 1 || o.elites < 1 || o.knots < 1 || o.plan_steps < 1 || !(o.init_std > 0.0)) {
-    ThrowInput("{} settings must be positive (samples {}, iterations {}, elites {}, knots {}, plan_steps {}, init_std {})",
-               what, o.samples, o.iterations, o.elites, o.knots, o.plan_steps, o.init_std);
-  }
-}
+void CheckSamplingOptions(const SamplingOptions& o, const char* what) { schema::Validate(o, what); }
 
 OffsetSearch::OffsetSearch(const Env& env, const Spec& spec, std::vector<const Policy*> bases,
                            const SamplingOptions& options)

@@ -9,6 +9,7 @@
 #include <memory>
 #include <vector>
 
+#include "advshield/core/schema.h"
 #include "advshield/core/types.h"
 #include "advshield/envs/env.h"
 #include "advshield/policy/policy.h"
@@ -29,7 +30,19 @@ struct SamplingOptions {
   double init_std = 0.5;   ///< Initial offset std in units of each action's half-range.
 };
 
-/// Throws InputError naming `what` (e.g. "ceiling sampling") unless every setting is positive.
+/// The schema of SamplingOptions (core/schema.h): config keys, CLI flags, rules.
+template <class V>
+void VisitFields(V& v, SamplingOptions& o) {
+  v("samples", o.samples, "candidates per iteration (the first is the current mean)", schema::AtLeast(1));
+  v("iterations", o.iterations, "cross-entropy iterations per base controller", schema::AtLeast(1));
+  v("elites", o.elites, "best candidates that refit the mean and std", schema::AtLeast(1));
+  v("knots", o.knots, "piecewise-constant offset segments over the planned steps", schema::AtLeast(1));
+  v("plan_steps", o.plan_steps, "steps of the window the offsets cover", schema::AtLeast(1));
+  v("init_std", o.init_std, "first offset std, in action half-ranges", schema::Above(0));
+}
+
+/// Throws InputError naming `what` (e.g. "ceiling sampling") and the first setting that
+/// breaks its rule.
 void CheckSamplingOptions(const SamplingOptions& options, const char* what);
 
 /// One worker's search (owns an env clone and scratch; not thread-safe, one per thread).

@@ -12,7 +12,9 @@ namespace advshield {
 
 class Progress {
  public:
-  /// `label` is printed before the bar; `total` is the number of ticks expected.
+  /// `label` is printed before the bar; `total` is the number of ticks expected. On a
+  /// terminal the bar is redrawn in place; into a file (a background run's log) a plain line
+  /// goes out every 30 s and a last one at the end if any went out.
   /// `enabled` = false silences it (e.g. --json to a terminal still shows it; --quiet hides it).
   Progress(std::string label, int64_t total, bool enabled = true);
   ~Progress();
@@ -29,6 +31,8 @@ class Progress {
   std::string label_;
   int64_t total_;
   bool enabled_;
+  bool terminal_;      // stderr is a terminal: a redrawn bar, else a line every 30 s
+  bool drew_ = false;  // guarded by draw_mutex_
   bool finished_ = false;
   std::atomic<int64_t> done_{0};
   std::atomic<int64_t> last_draw_ns_{0};

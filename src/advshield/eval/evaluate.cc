@@ -9,7 +9,8 @@
 namespace advshield {
 
 ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
-                          const AttackSet& set, int threads, std::span<const int64_t> only) {
+                          const AttackSet& set, int threads, std::span<const int64_t> only,
+                          const std::function<void(int64_t)>& on_progress) {
   if (nominal.Horizon() != set.nominal.trajectory.actions.rows() || nominal.snapshots.empty()) {
     ThrowInput("replay: the nominal trajectory ({} steps) does not match the attack set's ({} steps)",
                nominal.Horizon(), set.nominal.trajectory.actions.rows());
@@ -37,6 +38,7 @@ ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec
     const int64_t i = unsafe_idx[static_cast<size_t>(j)];
     const AttackEvaluation& e = set.evals[static_cast<size_t>(i)];
     out[static_cast<size_t>(j)] = evaluators[static_cast<size_t>(w)]->Evaluate(e.k, e.delta, AttackEvalRngSeed(set.options.seed, i));
+    if (on_progress) on_progress(1);
   });
   ReplayResult r;
   r.eval_index = unsafe_idx;
@@ -61,7 +63,7 @@ double AttackImprovement(int64_t u_original, int64_t u_shielded) {
 
 PerformanceResult EvaluatePerformance(const Env& env, const Policy& policy, const Spec& spec,
                                       const NominalTrajectory& nominal, const PerturbationBox& box, int64_t episodes,
-                                      uint64_t seed, int threads) {
+                                      uint64_t seed, int threads, const std::function<void(int64_t)>& on_progress) {
   if (episodes < 1) ThrowInput("performance episodes {} must be at least 1", episodes);
   AttackOptions opts;
   opts.horizon = -1;
@@ -69,6 +71,7 @@ PerformanceResult EvaluatePerformance(const Env& env, const Policy& policy, cons
   opts.record_unsafe = false;
   opts.threads = threads;
   opts.seed = seed;
+  opts.on_progress = on_progress;
   const AttackSet set = RandomAttack(env, policy, spec, nominal, box, episodes, opts);
   PerformanceResult p;
   p.episodes = episodes;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -29,8 +30,10 @@ struct ReplayResult {
 /// the trajectory the set was made from, with snapshots (ReplayNominal). Parallel, thread-count
 /// independent. Defense success = ReplayUnsafe(shield).safe; transferability = .unsafe.
 /// `only` (increasing indices of unsafe evaluations) replays just those; empty = every one.
+/// `on_progress` (optional) is called with 1 after each replay, from the worker threads.
 ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
-                          const AttackSet& set, int threads, std::span<const int64_t> only = {});
+                          const AttackSet& set, int threads, std::span<const int64_t> only = {},
+                          const std::function<void(int64_t)>& on_progress = nullptr);
 
 /// 1 - u_shielded / u_original (0 when u_original = 0: nothing to improve).
 double AttackImprovement(int64_t u_original, int64_t u_shielded);
@@ -46,10 +49,12 @@ struct PerformanceResult {
   std::vector<double> returns;  ///< Per episode (same order for every policy with the same seed).
 };
 /// Episode i uses the same start (k, delta) and policy stream for every policy given the same
-/// seed, so original and shielded are compared on identical starts.
+/// seed, so original and shielded are compared on identical starts. `on_progress` as in
+/// ReplayUnsafe, after each episode.
 PerformanceResult EvaluatePerformance(const Env& env, const Policy& policy, const Spec& spec,
                                       const NominalTrajectory& nominal, const PerturbationBox& box, int64_t episodes,
-                                      uint64_t seed, int threads);
+                                      uint64_t seed, int threads,
+                                      const std::function<void(int64_t)>& on_progress = nullptr);
 
 /// (shielded - original) / |original|; 0 when original is 0.
 double RelativeChange(double original, double shielded);

@@ -11,6 +11,7 @@
 #include "advshield/ceiling/offset_search.h"
 #include "advshield/core/error.h"
 #include "advshield/envs/classic/linear_env.h"
+#include "advshield/io/yaml_schema.h"
 
 namespace advshield {
 
@@ -148,12 +149,7 @@ class SamplingMpcPolicy final : public Policy {
   mutable std::vector<std::unique_ptr<Worker>> free_;
 };
 
-void CheckMpcOptions(const MpcOptions& o) {
-  if (o.horizon < 1 || !(o.margin > 0.0) || !(o.action_weight >= 0.0)) {
-    ThrowInput("mpc settings: horizon {} must be >= 1, margin {} > 0 and action weight {} >= 0", o.horizon, o.margin,
-               o.action_weight);
-  }
-}
+void CheckMpcOptions(const MpcOptions& o) { schema::Validate(o, "mpc settings"); }
 
 }  // namespace
 
@@ -170,7 +166,6 @@ std::unique_ptr<Policy> MakeLinearMpcPolicy(const Env& env, const Spec& spec, co
 std::unique_ptr<Policy> MakeSamplingMpcPolicy(const Env& env, const Spec& spec, std::shared_ptr<const Policy> base,
                                               const MpcOptions& options) {
   CheckMpcOptions(options);
-  CheckSamplingOptions(SearchOptions(options), "mpc sampling");
   ADVSHIELD_CHECK(base != nullptr);
   CheckPolicyFits(*base, env.Spec(), "the sampling MPC's base controller");
   return std::make_unique<SamplingMpcPolicy>(env, spec, std::move(base), options);
@@ -181,12 +176,11 @@ bool UsesLinearMpc(const Env& env, const Spec& spec) {
 }
 
 nlohmann::json MpcSettingsJson(const MpcOptions& o, bool linear) {
-  if (linear) return {{"horizon", o.horizon}, {"margin", o.margin}, {"action_weight", o.action_weight}};
-  nlohmann::json j = {{"horizon", o.horizon}, {"margin", o.margin}, {"samples", o.samples},
-                      {"iterations", o.iterations}, {"elites", o.elites}, {"knots", o.knots},
-                      {"init_std", o.init_std}};
-  // Keys of cold-start runs (made before the option existed) stay valid.
-  if (o.warm_start) j["warm_start"] = true;
+  nlohmann::json j = schema::ToJson(o);
+  // Each kind keeps the settings it depends on (and the keys of earlier runs stay valid).
+  if (linear) return {{"horizon", j["horizon"]}, {"margin", j["margin"]}, {"action_weight", j["action_weight"]}};
+  j.erase("action_weight");
+  if (!o.warm_start) j.erase("warm_start");
   return j;
 }
 

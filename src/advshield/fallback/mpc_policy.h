@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "advshield/core/schema.h"
 #include "advshield/envs/env.h"
 #include "advshield/policy/policy.h"
 #include "advshield/spec/spec.h"
@@ -38,6 +39,20 @@ struct MpcOptions {
   double init_std = 0.3;       ///< Sampling: initial offset std, in units of each action's half-range.
   bool warm_start = true;      ///< Sampling: start each step's search from the last step's plan.
 };
+
+/// The schema of MpcOptions (core/schema.h): config keys aux.mpc_NAME, flags --mpc-NAME.
+template <class V>
+void VisitFields(V& v, MpcOptions& o) {
+  v("horizon", o.horizon, "mpc: planned steps", schema::AtLeast(1));
+  v("margin", o.margin, "mpc: robustness beyond which safety is not pushed further", schema::Above(0));
+  v("action_weight", o.action_weight, "linear mpc: price of sum |u|", schema::AtLeast(0));
+  v("samples", o.samples, "sampling mpc: candidate plans per iteration", schema::AtLeast(1));
+  v("iterations", o.iterations, "sampling mpc: cross-entropy iterations", schema::AtLeast(1));
+  v("elites", o.elites, "sampling mpc: best plans that refit the distribution", schema::AtLeast(1));
+  v("knots", o.knots, "sampling mpc: offset segments over the horizon", schema::AtLeast(1));
+  v("init_std", o.init_std, "sampling mpc: first offset std, in action half-ranges", schema::Above(0));
+  v("warm_start", o.warm_start, "sampling mpc: start each step's search from the last step's plan");
+}
 
 /// The linear MPC of `env` (a linear env) for `spec` (a conjunction of affine predicates).
 /// Throws InputError naming the env or the spec when they do not qualify, or for bad options.

@@ -9,6 +9,7 @@
 #include "advshield/core/error.h"
 #include "advshield/io/files.h"
 #include "advshield/io/yaml_map.h"
+#include "advshield/io/yaml_schema.h"
 #include "advshield/learn/train.h"
 
 namespace advshield {
@@ -117,22 +118,7 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     StrictMap g = m.Map("ceiling");
     auto& C = c.ceiling;
     C.enabled = g.Bool("enabled", C.enabled);
-    C.options.method = g.String("method", C.options.method);
-    Check(C.options.method == "auto" || C.options.method == "lp" || C.options.method == "sampling", g.Where(),
-          "'method' must be auto, lp or sampling");
-    C.options.max_states = g.Int("max_states", C.options.max_states);
-    Check(C.options.max_states >= 0, g.Where(), "'max_states' must be >= 0 (0 = every unsafe state)");
-    C.options.window = static_cast<int>(g.Int("window", C.options.window));
-    Check(C.options.window == -1 || C.options.window > 0, g.Where(), "'window' must be -1 (the attack's) or > 0");
-    auto& S = C.options.sampling;
-    S.samples = static_cast<int>(g.Int("samples", S.samples));
-    S.iterations = static_cast<int>(g.Int("iterations", S.iterations));
-    S.elites = static_cast<int>(g.Int("elites", S.elites));
-    S.knots = static_cast<int>(g.Int("knots", S.knots));
-    S.plan_steps = static_cast<int>(g.Int("plan_steps", S.plan_steps));
-    S.init_std = g.Double("init_std", S.init_std);
-    Check(S.samples >= 1 && S.iterations >= 1 && S.elites >= 1 && S.knots >= 1 && S.plan_steps >= 1 && S.init_std > 0.0,
-          g.Where(), "'samples', 'iterations', 'elites', 'knots', 'plan_steps' and 'init_std' must be positive");
+    schema::ReadYaml(g, C.options);
     g.Finish();
   }
   {
@@ -183,19 +169,7 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     auto& A = c.aux;
     A.policy = a.String("policy", "");
     if (!A.policy.empty()) A.policy = Resolve(A.policy, dir);
-    A.mpc.horizon = static_cast<int>(a.Int("mpc_horizon", A.mpc.horizon));
-    A.mpc.margin = a.Double("mpc_margin", A.mpc.margin);
-    A.mpc.action_weight = a.Double("mpc_action_weight", A.mpc.action_weight);
-    A.mpc.samples = static_cast<int>(a.Int("mpc_samples", A.mpc.samples));
-    A.mpc.iterations = static_cast<int>(a.Int("mpc_iterations", A.mpc.iterations));
-    A.mpc.elites = static_cast<int>(a.Int("mpc_elites", A.mpc.elites));
-    A.mpc.knots = static_cast<int>(a.Int("mpc_knots", A.mpc.knots));
-    A.mpc.init_std = a.Double("mpc_init_std", A.mpc.init_std);
-    A.mpc.warm_start = a.Bool("mpc_warm_start", A.mpc.warm_start);
-    Check(A.mpc.horizon >= 1 && A.mpc.margin > 0.0 && A.mpc.action_weight >= 0.0, a.Where(),
-          "'mpc_horizon' must be >= 1, 'mpc_margin' > 0 and 'mpc_action_weight' >= 0");
-    Check(A.mpc.samples >= 1 && A.mpc.iterations >= 1 && A.mpc.elites >= 1 && A.mpc.knots >= 1 && A.mpc.init_std > 0.0,
-          a.Where(), "'mpc_samples', 'mpc_iterations', 'mpc_elites', 'mpc_knots' must be >= 1 and 'mpc_init_std' > 0");
+    schema::ReadYaml(a, A.mpc, "mpc_");
     A.algo = a.String("algo", A.algo);
     const auto& algos = learn::Algorithms();
     Check(A.algo == "dagger" || (A.algo != "bc" && std::find(algos.begin(), algos.end(), A.algo) != algos.end()),
@@ -304,15 +278,9 @@ std::string RunConfigYaml(const RunConfig& c) {
     << c.bo.avoid_duplicates << YAML::EndMap;
   const auto& C = c.ceiling;
   e << YAML::Key << "ceiling" << YAML::Value << YAML::BeginMap;
-  e << YAML::Key << "enabled" << YAML::Value << C.enabled << YAML::Key << "method" << YAML::Value << C.options.method;
-  e << YAML::Key << "max_states" << YAML::Value << C.options.max_states << YAML::Key << "window" << YAML::Value
-    << C.options.window;
-  e << YAML::Key << "samples" << YAML::Value << C.options.sampling.samples << YAML::Key << "iterations" << YAML::Value
-    << C.options.sampling.iterations;
-  e << YAML::Key << "elites" << YAML::Value << C.options.sampling.elites << YAML::Key << "knots" << YAML::Value
-    << C.options.sampling.knots;
-  e << YAML::Key << "plan_steps" << YAML::Value << C.options.sampling.plan_steps << YAML::Key << "init_std"
-    << YAML::Value << C.options.sampling.init_std << YAML::EndMap;
+  e << YAML::Key << "enabled" << YAML::Value << C.enabled;
+  schema::WriteYaml(e, C.options);
+  e << YAML::EndMap;
   e << YAML::Key << "features" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "enabled" << YAML::Value << c.features.enabled;
   e << YAML::Key << "fractions" << YAML::Value << YAML::Flow << c.features.fractions;
@@ -334,12 +302,7 @@ std::string RunConfigYaml(const RunConfig& c) {
   const auto& A = c.aux;
   e << YAML::Key << "aux" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "policy" << YAML::Value << A.policy;
-  e << YAML::Key << "mpc_horizon" << YAML::Value << A.mpc.horizon << YAML::Key << "mpc_margin" << YAML::Value
-    << A.mpc.margin << YAML::Key << "mpc_action_weight" << YAML::Value << A.mpc.action_weight;
-  e << YAML::Key << "mpc_samples" << YAML::Value << A.mpc.samples << YAML::Key << "mpc_iterations" << YAML::Value
-    << A.mpc.iterations << YAML::Key << "mpc_elites" << YAML::Value << A.mpc.elites << YAML::Key << "mpc_knots"
-    << YAML::Value << A.mpc.knots << YAML::Key << "mpc_init_std" << YAML::Value << A.mpc.init_std
-    << YAML::Key << "mpc_warm_start" << YAML::Value << A.mpc.warm_start;
+  schema::WriteYaml(e, A.mpc, "mpc_");
   e << YAML::Key << "algo" << YAML::Value << A.algo << YAML::Key << "steps" << YAML::Value << A.steps;
   e << YAML::Key << "teacher" << YAML::Value << A.teacher << YAML::Key << "dagger_rounds" << YAML::Value
     << A.dagger_rounds;

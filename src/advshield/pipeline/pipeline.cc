@@ -23,6 +23,7 @@
 #include "advshield/eval/eval_json.h"
 #include "advshield/eval/evaluate.h"
 #include "advshield/io/files.h"
+#include "advshield/io/yaml_schema.h"
 #include "advshield/learn/detector_train.h"
 #include "advshield/learn/imitation.h"
 #include "advshield/learn/train.h"
@@ -177,11 +178,7 @@ class Pipeline {
     return j;
   }
   json CeilingSettingsJson() const {
-    const CeilingOptions& o = cfg_.ceiling.options;
-    const SamplingOptions& so = o.sampling;
-    return {{"method", o.method},       {"max_states", o.max_states}, {"window", o.window},
-            {"samples", so.samples},    {"iterations", so.iterations}, {"elites", so.elites},
-            {"knots", so.knots},        {"plan_steps", so.plan_steps}, {"init_std", so.init_std}};
+    return schema::ToJson(cfg_.ceiling.options);
   }
   json DetectorSettingsJson() const {
     const auto& d = cfg_.detector;
@@ -233,7 +230,8 @@ class Pipeline {
     if (opt_.force) return "--force";
     if (!manifest_["stages"].contains(stage)) return "first run";
     const json& s = manifest_["stages"][stage];
-    const int ran = s.value("code_version", 1), now = StageCodeVersion(stage);
+    // Records made before versions were recorded hold none: their key decides.
+    const int now = StageCodeVersion(stage), ran = s.value("code_version", now);
     if (ran != now) return fmt::format("its files were made by code version {}, this build's is {}", ran, now);
     if (s.value("key", "") != keys_.at(stage) || !s.contains("outputs")) return "its settings or inputs changed";
     for (const auto& [file, hash] : s["outputs"].items()) {
@@ -652,13 +650,24 @@ class Pipeline {
       if (!ceiling) ThrowInput("evaluate.defense_states is ceiling but {} is missing", Path("ceiling.h5"));
       for (const CeilingState& st : ceiling->states) only.push_back(st.eval_index);
     }
-    const ReplayResult defense = ReplayUnsafe(*env_, shield, *spec_, Nominal(), bo_set, cfg_.threads, only);
+    const auto ticking = [](Progress& p) { return [&p](int64_t n) { p.Tick(n); }; };
+    const int64_t replays = only.empty() ? bo_set.UnsafeCount() : static_cast<int64_t>(only.size());
+    Progress replay_progress("defense replay", replays, !opt_.quiet);
+    const ReplayResult defense =
+        ReplayUnsafe(*env_, shield, *spec_, Nominal(), bo_set, cfg_.threads, only, ticking(replay_progress));
+    replay_progress.Finish();
     Say(fmt::format("defense success: {}/{} unsafe BO states made safe{}", defense.safe.count, defense.safe.total,
                     only.empty() ? "" : " (the states the ceiling tested)"));
     const uint64_t seed = StreamSeed(cfg_.seed, kPerfStream);
     const int64_t n = cfg_.evaluate.episodes;
-    const PerformanceResult orig = EvaluatePerformance(*env_, *victim_, *spec_, Nominal(), box_, n, seed, cfg_.threads);
-    const PerformanceResult shd = EvaluatePerformance(*env_, shield, *spec_, Nominal(), box_, n, seed, cfg_.threads);
+    Progress orig_progress("performance, victim", n, !opt_.quiet);
+    const PerformanceResult orig =
+        EvaluatePerformance(*env_, *victim_, *spec_, Nominal(), box_, n, seed, cfg_.threads, ticking(orig_progress));
+    orig_progress.Finish();
+    Progress shield_progress("performance, shield", n, !opt_.quiet);
+    const PerformanceResult shd =
+        EvaluatePerformance(*env_, shield, *spec_, Nominal(), box_, n, seed, cfg_.threads, ticking(shield_progress));
+    shield_progress.Finish();
     std::vector<SweepPoint> sweep;
     if (cfg_.evaluate.c_sweep > 0) {
       const json t = json::parse(GetDetector()->training_json);

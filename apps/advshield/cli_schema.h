@@ -1,0 +1,37 @@
+// CLI flags from an option schema (core/schema.h): one flag per field, named --PREFIX-NAME
+// with underscores as dashes, the schema's help, the struct's default shown, and the rule
+// checked after parsing with the flag's name in the error.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <string>
+
+#include "advshield/core/schema.h"
+
+namespace advshield::cli {
+
+/// The flag of field `name` under `prefix` (e.g. "mpc-", "init_std" -> "--mpc-init-std").
+inline std::string FlagName(const std::string& prefix, const char* name) {
+  std::string flag = "--" + prefix + name;
+  for (char& c : flag) c = c == '_' ? '-' : c;
+  return flag;
+}
+
+/// Adds a flag for every field of `options` (which must outlive parsing), each line of help
+/// starting with `help_prefix` (e.g. "sampling mpc: ").
+template <class Options>
+void AddSchemaFlags(CLI::App& app, Options& options, const std::string& prefix, const std::string& help_prefix) {
+  auto add = [&](const char* name, auto& value, const char* help, const schema::Rule& = {}) {
+    app.add_option(FlagName(prefix, name), value, help_prefix + help)->capture_default_str();
+  };
+  VisitFields(add, options);
+}
+
+/// Checks the parsed values against the schema's rules; InputError naming the flag.
+template <class Options>
+void ValidateFlags(const Options& options, const std::string& prefix) {
+  schema::Validate(options, "flags", [&](const char* name) { return FlagName(prefix, name); });
+}
+
+}  // namespace advshield::cli

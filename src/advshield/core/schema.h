@@ -1,0 +1,82 @@
+// One declaration per option set (docs/architecture.md "Option schemas"). The module that
+// owns an options struct writes, next to it,
+//
+//   template <class V> void VisitFields(V& v, SamplingOptions& o) {
+//     v("samples", o.samples, "candidates per iteration", schema::AtLeast(1));
+//     ...
+//   }
+//
+// and every reader and writer of those options walks that one list: the strict YAML loader
+// and the effective config (io/yaml_schema.h), the CLI flags (apps/advshield/cli_schema.h),
+// the stage-key JSON and validation (here). A default lives only in the struct's initialiser.
+// A visitor is any callable taking (name, field&, help, rule) for the field types used:
+// bool, int, int64_t, double, std::string.
+#pragma once
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "advshield/core/error.h"
+
+namespace advshield::schema {
+
+/// A constraint on one field; `what` completes "'name' must ..." in errors. The default
+/// accepts every value.
+struct Rule {
+  std::string what;                   ///< e.g. "be >= 1"; empty = no constraint.
+  std::function<bool(double)> number; ///< For numeric fields (ints are converted).
+  std::vector<std::string> one_of;    ///< For string fields: the accepted values.
+};
+
+/// value >= lo.
+inline Rule AtLeast(double lo) {
+  return {fmt::format("be >= {}", lo), [lo](double x) { return x >= lo; }, {}};
+}
+/// value > lo.
+inline Rule Above(double lo) {
+  return {fmt::format("be > {}", lo), [lo](double x) { return x > lo; }, {}};
+}
+/// -1 (meaning `minus_one_means`) or > 0.
+inline Rule MinusOneOrPositive(const char* minus_one_means) {
+  return {fmt::format("be -1 ({}) or > 0", minus_one_means), [](double x) { return x == -1 || x > 0; }, {}};
+}
+/// One of `values`.
+inline Rule OneOf(std::vector<std::string> values) {
+  std::string list;
+  for (const auto& v : values) list += (list.empty() ? "" : ", ") + v;
+  return {"be one of " + list, {}, std::move(values)};
+}
+
+/// True iff `value` satisfies `rule`.
+template <class T>
+bool Satisfies(const Rule& rule, const T& value) {
+  if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
+    return !rule.number || rule.number(static_cast<double>(value));
+  } else if constexpr (std::is_same_v<T, std::string>) {
+    return rule.one_of.empty() || std::find(rule.one_of.begin(), rule.one_of.end(), value) != rule.one_of.end();
+  } else {
+    return true;
+  }
+}
+
+/// Visits every field and throws InputError "`where`: 'NAME' must RULE, got VALUE" for the
+/// first one that breaks its rule; `name_of` spells a field as the caller's user wrote it
+/// (a config key with its prefix, a CLI flag).
+template <class Options>
+void Validate(const Options& options, const std::string& where,
+              const std::function<std::string(const char*)>& name_of = [](const char* n) { return std::string(n); }) {
+  Options copy = options;
+  auto check = [&](const char* name, const auto& value, const char*, const Rule& rule = {}) {
+    if (!Satisfies(rule, value)) ThrowInput("{}: '{}' must {}, got {}", where, name_of(name), rule.what, value);
+  };
+  VisitFields(check, copy);
+}
+
+}  // namespace advshield::schema

@@ -1,0 +1,58 @@
+// Schema visitors for YAML and JSON (core/schema.h): strict loading of a config section,
+// its effective-config form, and the JSON of stage keys and settings records.
+#pragma once
+
+#include <yaml-cpp/yaml.h>
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "advshield/core/error.h"
+#include "advshield/core/schema.h"
+#include "advshield/io/yaml_map.h"
+
+namespace advshield::schema {
+
+/// Reads `options` from the keys `prefix` + name of `map` (absent keys keep the struct's
+/// defaults) and checks each rule: InputError naming the mapping, the key and the rule.
+template <class Options>
+void ReadYaml(StrictMap& map, Options& options, const std::string& prefix = "") {
+  auto read = [&](const char* name, auto& value, const char*, const Rule& rule = {}) {
+    using T = std::remove_reference_t<decltype(value)>;
+    const std::string key = prefix + name;
+    if constexpr (std::is_same_v<T, bool>) {
+      value = map.Bool(key, value);
+    } else if constexpr (std::is_integral_v<T>) {
+      value = static_cast<T>(map.Int(key, static_cast<int64_t>(value)));
+    } else if constexpr (std::is_floating_point_v<T>) {
+      value = map.Double(key, value);
+    } else {
+      value = map.String(key, value);
+    }
+    if (!Satisfies(rule, value)) ThrowInput("{}: '{}' must {}, got {}", map.Where(), key, rule.what, value);
+  };
+  VisitFields(read, options);
+}
+
+/// Emits every field of `options` as `prefix` + name: value pairs into an open mapping.
+template <class Options>
+void WriteYaml(YAML::Emitter& out, const Options& options, const std::string& prefix = "") {
+  Options copy = options;
+  auto write = [&](const char* name, const auto& value, const char*, const Rule& = {}) {
+    out << YAML::Key << prefix + name << YAML::Value << value;
+  };
+  VisitFields(write, copy);
+}
+
+/// Every field of `options` as a JSON object keyed by name.
+template <class Options>
+nlohmann::json ToJson(const Options& options) {
+  Options copy = options;
+  nlohmann::json j = nlohmann::json::object();
+  auto write = [&](const char* name, const auto& value, const char*, const Rule& = {}) { j[name] = value; };
+  VisitFields(write, copy);
+  return j;
+}
+
+}  // namespace advshield::schema
