@@ -217,6 +217,27 @@ TEST(SamplingMpc, WarmAndColdBothSaveTheWeakVictimsState) {
   }
 }
 
+TEST(SamplingMpc, ShortCorrectionsWithALongLookAhead) {
+  const auto f = testing::MakeEnvFixture("pendulum", "lqr");
+  const std::shared_ptr<const Policy> weak = ResolvePolicy("0.2*lqr", *f.env);
+  MpcOptions o = PendulumSampling();
+  EXPECT_FALSE(MpcSettingsJson(o, false).contains("plan_steps"));  // keys of earlier runs stay valid
+  o.plan_steps = 5;
+  EXPECT_EQ(MpcSettingsJson(o, false)["plan_steps"], 5);
+  EXPECT_FALSE(MpcSettingsJson(o, true).contains("plan_steps"));  // the linear MPC ignores it
+  const auto mpc = MakeSamplingMpcPolicy(*f.env, f.spec, weak, o);
+  EXPECT_NE(mpc->Describe().find("over the first 5"), std::string::npos) << mpc->Describe();
+  BatchOptions b;
+  b.episodes = 3;
+  b.seed = 5;
+  b.rollout.steps = 200;
+  b.threads = 1;
+  b.init_state = std::vector<double>{0.4, 0.4};  // the weak victim loses it
+  for (const EpisodeResult& r : RunEpisodes(*f.env, *mpc, f.spec, b)) {
+    EXPECT_TRUE(r.safe) << "min robustness " << r.min_robustness;
+  }
+}
+
 TEST(SamplingMpc, PlansOnACopyOfTheMujocoPlant) {
   const auto f = testing::MakeEnvFixture("hopper", "zero");
   const std::shared_ptr<const Policy> zero = ResolvePolicy("zero", *f.env);

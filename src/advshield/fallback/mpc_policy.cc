@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <mutex>
 #include <typeindex>
 #include <typeinfo>
@@ -56,7 +57,7 @@ SamplingOptions SearchOptions(const MpcOptions& o) {
   s.iterations = o.iterations;
   s.elites = o.elites;
   s.knots = o.knots;
-  s.plan_steps = o.horizon;
+  s.plan_steps = o.plan_steps > 0 ? std::min(o.plan_steps, o.horizon) : o.horizon;
   s.init_std = o.init_std;
   return s;
 }
@@ -68,9 +69,10 @@ class SamplingMpcPolicy final : public Policy {
   int ObsDim() const override { return base_->ObsDim(); }
   int ActionDim() const override { return base_->ActionDim(); }
   std::string Describe() const override {
-    return fmt::format("mpc (sampling: {} x {} plans over {} steps of {}, {} offset knots around [{}], margin {}{})",
-                       opt_.iterations, opt_.samples, opt_.horizon, env_name_, opt_.knots, base_->Describe(),
-                       opt_.margin, opt_.warm_start ? ", warm-started" : "");
+    return fmt::format(
+        "mpc (sampling: {} x {} plans over {} steps of {}, {} offset knots over the first {} around [{}], margin {}{})",
+        opt_.iterations, opt_.samples, opt_.horizon, env_name_, opt_.knots, search_.plan_steps, base_->Describe(),
+        opt_.margin, opt_.warm_start ? ", warm-started" : "");
   }
   void Act(std::span<const double>, std::span<double> action, ActContext& ctx) const override {
     if (ctx.plant == nullptr) {
@@ -181,6 +183,7 @@ nlohmann::json MpcSettingsJson(const MpcOptions& o, bool linear) {
   if (linear) return {{"horizon", j["horizon"]}, {"margin", j["margin"]}, {"action_weight", j["action_weight"]}};
   j.erase("action_weight");
   if (!o.warm_start) j.erase("warm_start");
+  if (o.plan_steps == 0) j.erase("plan_steps");
   return j;
 }
 

@@ -23,7 +23,8 @@ namespace advshield {
 ///
 /// Other envs: sampling MPC. At every step it restores the plant's exact state into its own
 /// copy of the simulator and runs the cross-entropy search of offset_search.h over `horizon`
-/// steps with the victim as the base controller (`samples`, `iterations`, `elites`, `knots`,
+/// steps (offsets over the first `plan_steps` of them, 0 = all) with the victim as the base
+/// controller (`samples`, `iterations`, `elites`, `knots`,
 /// `init_std`); the victim's own plan is tried first and kept when it stays `margin` inside
 /// the spec, otherwise the best-scored plan's first action is applied. With `warm_start` the
 /// offsets of the step's plan seed the next step's search when the plant is exactly where the
@@ -38,6 +39,7 @@ struct MpcOptions {
   int knots = 4;               ///< Sampling: piecewise-constant offset segments over the horizon.
   double init_std = 0.3;       ///< Sampling: initial offset std, in units of each action's half-range.
   bool warm_start = true;      ///< Sampling: start each step's search from the last step's plan.
+  int plan_steps = 0;          ///< Sampling: steps the offsets cover (the victim flies the rest); 0 = horizon.
 };
 
 /// The schema of MpcOptions (core/schema.h): config keys aux.mpc_NAME, flags --mpc-NAME.
@@ -52,6 +54,8 @@ void VisitFields(V& v, MpcOptions& o) {
   v("knots", o.knots, "sampling mpc: offset segments over the horizon", schema::AtLeast(1));
   v("init_std", o.init_std, "sampling mpc: first offset std, in action half-ranges", schema::Above(0));
   v("warm_start", o.warm_start, "sampling mpc: start each step's search from the last step's plan");
+  v("plan_steps", o.plan_steps, "sampling mpc: steps the offsets cover, the victim flying the rest (0 = horizon)",
+    schema::AtLeast(0));
 }
 
 /// The linear MPC of `env` (a linear env) for `spec` (a conjunction of affine predicates).
