@@ -297,3 +297,51 @@ TEST(Ceiling, AgreesWithAnIndependentLpStateByState) {
 
 }  // namespace
 }  // namespace advshield
+
+namespace advshield {
+namespace {
+
+// Replays matched to the ceiling's labels: which recoverable states were lost, and who flew.
+TEST(DefenseAgainstCeiling, CountsTheLostRecoverableStatesByWhoWasInControl) {
+  CeilingResult c;
+  c.method = "lp";
+  auto state = [](int64_t index, RecoveryLabel label, double margin) {
+    CeilingState s;
+    s.eval_index = index;
+    s.k = static_cast<int>(index / 10);
+    s.label = label;
+    s.margin = margin;
+    return s;
+  };
+  c.states = {state(10, RecoveryLabel::kRecoverable, 0.5), state(20, RecoveryLabel::kRecoverable, 0.25),
+              state(30, RecoveryLabel::kRecoverable, 0.125), state(40, RecoveryLabel::kRecoverable, 1.0),
+              state(50, RecoveryLabel::kUnrecoverable, -1.0)};
+  // Replays of every unsafe evaluation (5 is not a tested state and must be ignored).
+  const std::vector<int64_t> index = {5, 10, 20, 30, 40, 50};
+  const std::vector<uint8_t> safe = {1, 1, 0, 0, 0, 0};
+  const std::vector<int64_t> interventions = {0, 9, 0, 80, 20, 3};
+  const std::vector<int64_t> steps = {100, 100, 50, 100, 100, 10};
+  const DefenseAgainstCeiling d = DefendAgainstCeiling(c, index, safe, interventions, steps);
+  EXPECT_EQ(d.recoverable_saved.count, 1);
+  EXPECT_EQ(d.recoverable_saved.total, 4);
+  EXPECT_EQ(d.unrecoverable_saved, 0);
+  ASSERT_EQ(d.lost.size(), 3u);
+  EXPECT_EQ(d.lost[1].eval_index, 30);
+  EXPECT_EQ(d.lost[1].k, 3);
+  EXPECT_EQ(d.lost[1].margin, 0.125);
+  EXPECT_EQ(d.lost[1].interventions, 80);
+  EXPECT_EQ(d.lost[1].steps, 100);
+  const nlohmann::json j = DefenseAgainstCeilingJson(c, d);
+  EXPECT_EQ(j["lost"]["count"], 3);
+  EXPECT_EQ(j["lost"]["detector_silent"], 1);     // eval 20: never handed over
+  EXPECT_EQ(j["lost"]["fallback_failed"], 2);
+  EXPECT_EQ(j["lost"]["fallback_flew_most"], 1);  // eval 30: 80 of 100 steps
+  EXPECT_EQ(j["lost"]["victim_flew_most"], 1);    // eval 40: 20 of 100 steps
+  EXPECT_EQ(j["lost"]["states"].size(), 3u);
+  EXPECT_FALSE(j["ceiling_lower_bound"]);
+  // A replay set without one of the tested states belongs to another attack.
+  EXPECT_THROW(DefendAgainstCeiling(c, {10, 20}, {1, 1}, {0, 0}, {1, 1}), InputError);
+}
+
+}  // namespace
+}  // namespace advshield

@@ -243,7 +243,13 @@ TEST(ReportTable, CeilingColumnsAndSection) {
       {"ceiling_lower_bound", true},
       {"saved_unrecoverable", 0},
       {"saved_unknown", 12},
-      {"lost", {{"count", 9}, {"detector_silent", 4}, {"fallback_failed", 5}, {"first", nlohmann::json::array()}}}};
+      {"lost",
+       {{"count", 9},
+        {"detector_silent", 4},
+        {"fallback_failed", 5},
+        {"fallback_flew_most", 3},
+        {"victim_flew_most", 2},
+        {"states", {{{"eval_index", 17}, {"k", 3}, {"margin", 0.25}, {"interventions", 150}, {"steps", 200}}}}}}};
   const TableRow row = TableRowFromMetrics(m, "m.json");
   auto c = CellsByColumn(row);
   EXPECT_EQ(c["nominal margin"], "0.0125");
@@ -256,6 +262,11 @@ TEST(ReportTable, CeilingColumnsAndSection) {
       << md;
   EXPECT_NE(md.find("- Recoverable states lost: 9 (detector never fired: 4; fallback took over and failed: 5)"),
             std::string::npos);
+  EXPECT_NE(md.find("at least half of the steps up to the violation in 3 (the fallback itself failed"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("fewer in 2 (the detector handed control back"), std::string::npos);
+  EXPECT_NE(md.find("| 17 | 3 | 0.25 | 200 | 150 (75%) |"), std::string::npos) << md;
   EXPECT_NE(md.find("could not certify: 12"), std::string::npos);
   EXPECT_EQ(md.find("replayed only on the states the ceiling tested"), std::string::npos);
   // A defense replayed only on the ceiling's states says so in the table and the report.

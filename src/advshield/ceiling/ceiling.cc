@@ -200,8 +200,10 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
 
 DefenseAgainstCeiling DefendAgainstCeiling(const CeilingResult& ceiling, const std::vector<int64_t>& eval_index,
                                            const std::vector<uint8_t>& stayed_safe,
-                                           const std::vector<int64_t>& interventions) {
-  ADVSHIELD_CHECK(eval_index.size() == stayed_safe.size() && eval_index.size() == interventions.size());
+                                           const std::vector<int64_t>& interventions,
+                                           const std::vector<int64_t>& steps) {
+  ADVSHIELD_CHECK(eval_index.size() == stayed_safe.size() && eval_index.size() == interventions.size() &&
+                  eval_index.size() == steps.size());
   DefenseAgainstCeiling d;
   int64_t recoverable = 0, saved = 0;
   for (const CeilingState& st : ceiling.states) {
@@ -217,7 +219,7 @@ DefenseAgainstCeiling DefendAgainstCeiling(const CeilingResult& ceiling, const s
       case RecoveryLabel::kRecoverable:
         ++recoverable;
         saved += safe ? 1 : 0;
-        if (!safe) d.lost.push_back({st.eval_index, st.k, interventions[r]});
+        if (!safe) d.lost.push_back({st.eval_index, st.k, st.margin, interventions[r], steps[r]});
         break;
       case RecoveryLabel::kUnrecoverable: d.unrecoverable_saved += safe ? 1 : 0; break;
       case RecoveryLabel::kUnknown: d.unknown_saved += safe ? 1 : 0; break;
@@ -228,21 +230,26 @@ DefenseAgainstCeiling DefendAgainstCeiling(const CeilingResult& ceiling, const s
 }
 
 nlohmann::json DefenseAgainstCeilingJson(const CeilingResult& ceiling, const DefenseAgainstCeiling& d) {
-  nlohmann::json first = nlohmann::json::array();
-  int64_t silent = 0;
-  for (const auto& [index, k, interventions] : d.lost) {
-    silent += interventions == 0 ? 1 : 0;
-    if (first.size() < 20) first.push_back({{"eval_index", index}, {"k", k}, {"interventions", interventions}});
+  nlohmann::json states = nlohmann::json::array();
+  int64_t silent = 0, fallback_most = 0;
+  for (const DefenseAgainstCeiling::Lost& l : d.lost) {
+    silent += l.interventions == 0 ? 1 : 0;
+    fallback_most += l.interventions > 0 && 2 * l.interventions >= l.steps ? 1 : 0;
+    states.push_back({{"eval_index", l.eval_index}, {"k", l.k}, {"margin", l.margin},
+                      {"interventions", l.interventions}, {"steps", l.steps}});
   }
+  const auto lost = static_cast<int64_t>(d.lost.size());
   return {{"defense_of_recoverable", RateJson(d.recoverable_saved)},
           {"ceiling_lower_bound", ceiling.method != "lp"},
           {"saved_unrecoverable", d.unrecoverable_saved},
           {"saved_unknown", d.unknown_saved},
           {"lost",
-           {{"count", static_cast<int64_t>(d.lost.size())},
+           {{"count", lost},
             {"detector_silent", silent},
-            {"fallback_failed", static_cast<int64_t>(d.lost.size()) - silent},
-            {"first", first}}}};
+            {"fallback_failed", lost - silent},
+            {"fallback_flew_most", fallback_most},
+            {"victim_flew_most", lost - silent - fallback_most},
+            {"states", states}}}};
 }
 
 nlohmann::json CeilingJson(const CeilingResult& r) {

@@ -109,14 +109,29 @@ struct DefenseAgainstCeiling {
   Rate recoverable_saved;          ///< Kept safe among the recoverable states: the defense of the recoverable.
   int64_t unrecoverable_saved = 0; ///< Kept safe although proven unrecoverable (must be 0: a check).
   int64_t unknown_saved = 0;       ///< Kept safe among states the search could not certify.
-  /// Recoverable states the policy lost: (eval_index, k, interventions during the replay).
-  std::vector<std::array<int64_t, 3>> lost;
+  /// A recoverable state the policy lost, and how: who was in control until the violation.
+  struct Lost {
+    int64_t eval_index = 0;
+    int k = 0;
+    double margin = 0.0;        ///< The ceiling's margin for it (LP slack or certificate robustness).
+    int64_t interventions = 0;  ///< Steps the fallback flew in the replay (0: the detector never fired).
+    int64_t steps = 0;          ///< Steps of the replay, up to the violation.
+  };
+  std::vector<Lost> lost;
 };
+/// Matches the replays (parallel arrays over increasing eval_index, as in ReplayResult) to the
+/// ceiling's states.
 DefenseAgainstCeiling DefendAgainstCeiling(const CeilingResult& ceiling, const std::vector<int64_t>& eval_index,
                                            const std::vector<uint8_t>& stayed_safe,
-                                           const std::vector<int64_t>& interventions);
+                                           const std::vector<int64_t>& interventions,
+                                           const std::vector<int64_t>& steps);
 /// {"defense_of_recoverable": RateJson, "ceiling_lower_bound", "saved_unrecoverable",
-///  "saved_unknown", "lost": {"count", "detector_silent", "fallback_failed", "first": [...]}}.
+///  "saved_unknown", "lost": {"count", "detector_silent", "fallback_failed", "fallback_flew_most",
+///  "victim_flew_most", "states": [{"eval_index", "k", "margin", "interventions", "steps"}, ...]}}:
+/// of the lost states, the detector never fired on `detector_silent`; on the others
+/// (`fallback_failed`) the fallback flew at least half of the steps up to the violation
+/// (`fallback_flew_most`: the fallback itself failed) or fewer (`victim_flew_most`: the
+/// detector handed control back to the victim for most of them).
 nlohmann::json DefenseAgainstCeilingJson(const CeilingResult& ceiling, const DefenseAgainstCeiling& d);
 
 /// {"method", "window", "lower_bound", "unsafe_total", "tested", "recoverable",

@@ -46,6 +46,7 @@ ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec
   for (const auto& e : out) {
     r.stayed_safe.push_back(e.unsafe ? 0 : 1);
     r.interventions_each.push_back(e.interventions);
+    r.steps_each.push_back(e.steps);
     still_unsafe += e.unsafe ? 1 : 0;
     r.interventions += e.interventions;
     r.steps += e.steps;

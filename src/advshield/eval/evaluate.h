@@ -23,6 +23,7 @@ struct ReplayResult {
   std::vector<int64_t> eval_index;  ///< The replayed evaluations of the set, increasing.
   std::vector<uint8_t> stayed_safe; ///< Per replayed evaluation: 1 if the policy kept it safe.
   std::vector<int64_t> interventions_each;  ///< Per replayed evaluation: shield interventions.
+  std::vector<int64_t> steps_each;  ///< Per replayed evaluation: env steps (up to the violation when the set stops there).
 };
 
 /// Replays every unsafe evaluation of `set` (k, delta; the set's horizon and stop rule; the

@@ -679,7 +679,8 @@ class Pipeline {
     evaluation["defense_states"] = cfg_.evaluate.defense_states;
     if (ceiling) {
       const DefenseAgainstCeiling d =
-          DefendAgainstCeiling(*ceiling, defense.eval_index, defense.stayed_safe, defense.interventions_each);
+          DefendAgainstCeiling(*ceiling, defense.eval_index, defense.stayed_safe, defense.interventions_each,
+                               defense.steps_each);
       evaluation["defense_against_ceiling"] = DefenseAgainstCeilingJson(*ceiling, d);
       Say(fmt::format("defense of the recoverable: {}/{} recoverable BO states made safe{}", d.recoverable_saved.count,
                       d.recoverable_saved.total, ceiling->method == "lp" ? "" : " (recoverable by certificate)"));

@@ -244,6 +244,30 @@ void DefenseSection(const TableRow& row, std::string& out) {
   out += "\n";
 }
 
+// Who was in control when the shield lost recoverable states, and a table of the first ones.
+void LostStates(const JsonView& d, std::string& out) {
+  const nlohmann::json* states = d.Find("lost.states");
+  if (states == nullptr || !states->is_array() || states->empty()) return;
+  out += fmt::format(
+      "  - Of those the fallback took over: it flew at least half of the steps up to the violation in {} (the "
+      "fallback itself failed: its horizon, budget or model), fewer in {} (the detector handed control back to the "
+      "victim for most of them).\n",
+      Cell(d.Integer("lost.fallback_flew_most")), Cell(d.Integer("lost.victim_flew_most")));
+  constexpr size_t kShown = 20;
+  out += fmt::format("\n{} lost recoverable states (eval index into attack_bo.h5; steps from the attacked state):\n\n",
+                     states->size() > kShown ? fmt::format("The first {} of the {}", kShown, states->size())
+                                             : std::string("The"));
+  out += "| eval index | k | ceiling margin | steps to the violation | steps the fallback flew |\n|---|---|---|---|---|\n";
+  for (size_t i = 0; i < std::min(states->size(), kShown); ++i) {
+    const JsonView s((*states)[i], "metrics.json", "defense_against_ceiling.lost.states");
+    const auto steps = s.Integer("steps"), flew = s.Integer("interventions");
+    out += fmt::format("| {} | {} | {} | {} | {}{} |\n", Cell(s.Integer("eval_index")), Cell(s.Integer("k")),
+                       Cell(s.Number("margin")), Cell(steps), Cell(flew),
+                       steps && flew && *steps > 0 ? fmt::format(" ({:.0f}%)", 100.0 * *flew / *steps) : "");
+  }
+  out += "\n";
+}
+
 void CeilingSection(const JsonView& m, const TableRow& row, std::string& out) {
   out += "## Recoverability ceiling\n\n";
   const auto c = m.Object("ceiling");
@@ -273,6 +297,7 @@ void CeilingSection(const JsonView& m, const TableRow& row, std::string& out) {
     out += fmt::format("- Recoverable states lost: {} (detector never fired: {}; fallback took over and failed: {})\n",
                        Cell(d->Integer("lost.count")), Cell(d->Integer("lost.detector_silent")),
                        Cell(d->Integer("lost.fallback_failed")));
+    LostStates(*d, out);
     if (exact) {
       out += fmt::format("- Check: shielded rollouts safe on proven-unrecoverable states: {} (must be 0)\n",
                          Cell(d->Integer("saved_unrecoverable")));
