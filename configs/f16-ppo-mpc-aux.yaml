@@ -3,11 +3,11 @@
 # simulator and searches offsets to the victim's surface commands over 1000 steps (10 s) for a
 # plan that keeps the flight limits. The horizon must reach the crash: the victim's first
 # violation on these BO states comes 600-700 steps after the attack, and at 300 steps the MPC
-# kept the victim's plan until it was too late (docs/results.md). Its cost per shielded step is up to samples x iterations
-# plans, so the shield is replayed on the 200 BO states the ceiling tested
-# (evaluate.defense_states), with 200 performance episodes and no C sweep or re-attack.
-# Everything else is f16-ppo.yaml (copy runs/f16-ppo to runs/f16-ppo-mpc-aux to reuse its
-# attack, ceiling and detector stages).
+# kept the victim's plan until it was too late (docs/results.md). Its cost per shielded step
+# is up to samples x iterations plans, so the shield is replayed on the 200 BO states the
+# ceiling tested (evaluate.defense_states), with 200 performance episodes and no C sweep or
+# re-attack. Everything else is f16-ppo.yaml (copy runs/f16-ppo to runs/f16-ppo-mpc-aux to
+# reuse its attack, ceiling and detector stages).
 name: f16-ppo-mpc-aux
 env: f16-gcas
 victim: ../zoo/f16-gcas-ppo/f16-gcas-ppo.policy
