@@ -45,7 +45,7 @@ TEST(OffsetSearch, WarmStartTriesTheBaseThenTheWarmPlan) {
   }
   const OffsetSearch::Outcome& cold = search.Run(p.start, window, 1, 2, 0.05, 0.05);
   ASSERT_TRUE(cold.stopped) << "the cold search must find a plan holding 0.05 inside the spec";
-  ASSERT_EQ(cold.offsets.size(), search.OffsetCount(window));
+  ASSERT_EQ(cold.offsets.size(), 3);  // 3 knots x 1 action
   const Vec plan = cold.offsets;
   const RowMat actions = cold.actions;
 
@@ -59,18 +59,20 @@ TEST(OffsetSearch, WarmStartTriesTheBaseThenTheWarmPlan) {
   EXPECT_LT(warm.steps, 2 * window + 1);
 }
 
-TEST(OffsetSearch, AfterFirstIsTheStateTheFirstActionLeadsTo) {
+TEST(OffsetSearch, StepFirstActionGivesTheStateTheFirstActionLeadsTo) {
   WeakPendulum p;
   OffsetSearch search(*p.f.env, p.f.spec, {p.weak.get()}, WeakPendulum::Options());
   const OffsetSearch::Outcome& o = search.Run(p.start, 60, 1, 2, 0.05, 0.05);
-  ASSERT_TRUE(o.has_after_first);
+  SimState from_search;
+  search.StepFirstAction(p.start, from_search);
   auto env = p.f.env->Clone();
   env->Restore(p.start);
   const std::vector<double> a = {o.actions(0, 0)};
   env->Step(a);
   SimState next;
   env->Save(next);
-  EXPECT_EQ(next.data, o.after_first.data);
+  EXPECT_EQ(next.data, from_search.data);
+  EXPECT_NE(next.data, p.start.data);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include "advshield/ceiling/ceiling.h"
 #include "advshield/core/error.h"
 #include "advshield/fallback/mpc_policy.h"
+#include "advshield/io/json_schema.h"
 #include "advshield/io/yaml_schema.h"
 #include "../cli/cli_test_util.h"
 

@@ -15,7 +15,7 @@
 #include "advshield/core/timing.h"
 #include "advshield/envs/classic/linear_env.h"
 #include "advshield/eval/eval_json.h"
-#include "advshield/io/yaml_schema.h"
+#include "advshield/io/json_schema.h"
 
 namespace advshield {
 

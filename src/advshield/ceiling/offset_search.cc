@@ -31,9 +31,12 @@ OffsetSearch::OffsetSearch(const Env& env, const Spec& spec, std::vector<const P
   order_.resize(static_cast<size_t>(opt_.samples));
 }
 
-int OffsetSearch::OffsetCount(int window) const {
-  const int plan = std::min(opt_.plan_steps, window);
-  return std::max(1, std::min(opt_.knots, plan)) * env_->Spec().ActionDim();
+void OffsetSearch::StepFirstAction(const SimState& start, SimState& next) {
+  ADVSHIELD_CHECK(out_.actions.rows() > 0);
+  env_->Restore(start);
+  for (Eigen::Index j = 0; j < out_.actions.cols(); ++j) work_.action[static_cast<size_t>(j)] = out_.actions(0, j);
+  env_->Step(work_.action);
+  env_->Save(next);
 }
 
 const OffsetSearch::Outcome& OffsetSearch::Run(const SimState& start, int window, uint64_t seed, uint64_t policy_seed,
@@ -48,20 +51,17 @@ const OffsetSearch::Outcome& OffsetSearch::Run(const SimState& start, int window
   out.stopped = false;
   out.robustness = out.best_score = -kInf;
   out.steps = 0;
-  out.has_after_first = false;
   out.offsets.setZero(dim);
   out.actions.resize(window, m);
   scratch_.resize(window, m);
   thetas_.resize(static_cast<size_t>(opt_.samples));
   for (Vec& th : thetas_) th.setZero(dim);
-  auto keep = [&](double score, int64_t steps_before, const Vec& theta, bool saved_first) {
+  auto keep = [&](double score, int64_t steps_before, const Vec& theta) {
     // The candidate simulated out.steps - steps_before steps; its later rows were not reached.
     const auto ran = static_cast<Eigen::Index>(std::min<int64_t>(out.steps - steps_before, window));
     out.actions.topRows(ran) = scratch_.topRows(ran);
     out.actions.bottomRows(window - ran).setZero();
     out.offsets = theta;
-    out.has_after_first = saved_first;
-    if (saved_first) out.after_first.data = scratch_first_.data;
     out.best_score = score;
   };
   for (size_t b = 0; b < bases_.size(); ++b) {
@@ -91,19 +91,18 @@ const OffsetSearch::Outcome& OffsetSearch::Run(const SimState& start, int window
           }
         }
         double rob = 0.0;
-        bool saved_first = false;
         const int64_t steps_before = out.steps;
-        const double score = Rollout(start, window, *base, th, plan, knots, policy_seed, robustness_cap, scratch_,
-                                     out.steps, rob, saved_first);
+        const double score =
+            Rollout(start, window, *base, th, plan, knots, policy_seed, robustness_cap, scratch_, out.steps, rob);
         scores_[static_cast<size_t>(c)] = score;
         out.robustness = std::max(out.robustness, rob);
         if (rob > stop_above) {
-          keep(score, steps_before, th, saved_first);
+          keep(score, steps_before, th);
           out.stopped = true;
           out.robustness = rob;
           return out;
         }
-        if (score > out.best_score) keep(score, steps_before, th, saved_first);
+        if (score > out.best_score) keep(score, steps_before, th);
       }
       for (int c = 0; c < opt_.samples; ++c) order_[static_cast<size_t>(c)] = c;
       std::sort(order_.begin(), order_.end(), [&](int a, int b) {
@@ -126,11 +125,10 @@ const OffsetSearch::Outcome& OffsetSearch::Run(const SimState& start, int window
 }
 
 // One candidate rollout; returns its score and sets `robustness` to its min robustness (it
-// stops at the first violation). Row t of `record` gets the action applied at step t; the
-// state after the first step goes to scratch_first_ (`saved_first`).
+// stops at the first violation). Row t of `record` gets the action applied at step t.
 double OffsetSearch::Rollout(const SimState& start, int window, const Policy& base, const Vec& theta, int plan,
                              int knots, uint64_t policy_seed, double cap, RowMat& record, int64_t& steps,
-                             double& robustness, bool& saved_first) {
+                             double& robustness) {
   const int m = env_->Spec().ActionDim();
   env_->Restore(start);
   ActContext ctx;
@@ -155,10 +153,6 @@ double OffsetSearch::Rollout(const SimState& start, int window, const Policy& ba
       for (int j = 0; j < m; ++j) record(t, j) = work_.action[static_cast<size_t>(j)];
       const StepResult r = env_->Step(work_.action);
       ++steps;
-      if (t == 0) {
-        env_->Save(scratch_first_);
-        saved_first = true;
-      }
       env_->Variables(work_.vars);
       const double l = r.diverged ? -kInf : spec_.Robustness(work_.vars);
       robustness = std::min(robustness, l);

@@ -58,10 +58,6 @@ class OffsetSearch {
     double best_score = -std::numeric_limits<double>::infinity();  ///< Score of `actions`.
     RowMat actions;     ///< Actions (window x ActionDim) of the best-scored (or stopping) candidate.
     Vec offsets;        ///< That candidate's offsets (knots x ActionDim, knot-major).
-    /// The simulator state after that candidate's first step (valid when `window` >= 1 and its
-    /// start was safe): the state the plant reaches when it applies `actions` row 0.
-    SimState after_first;
-    bool has_after_first = false;
     int64_t steps = 0;  ///< Env steps simulated.
   };
 
@@ -78,13 +74,13 @@ class OffsetSearch {
   const Outcome& Run(const SimState& start, int window, uint64_t seed, uint64_t policy_seed, double stop_above,
                      double robustness_cap = std::numeric_limits<double>::infinity(), const Vec* warm = nullptr);
 
-  /// The number of offsets a candidate has over `window` steps (knots x ActionDim).
-  int OffsetCount(int window) const;
+  /// Writes to `next` the state that `start` (the last Run's) reaches under the last
+  /// Outcome's first action: where the plant will be when it applies `actions` row 0.
+  void StepFirstAction(const SimState& start, SimState& next);
 
  private:
   double Rollout(const SimState& start, int window, const Policy& base, const Vec& theta, int plan, int knots,
-                 uint64_t policy_seed, double cap, RowMat& record, int64_t& steps, double& robustness,
-                 bool& saved_first);
+                 uint64_t policy_seed, double cap, RowMat& record, int64_t& steps, double& robustness);
 
   std::unique_ptr<Env> env_;
   const Spec& spec_;
@@ -97,7 +93,6 @@ class OffsetSearch {
   std::vector<double> scores_;
   std::vector<int> order_;
   RowMat scratch_;
-  SimState scratch_first_;
   Outcome out_;
 };
 

@@ -8,7 +8,8 @@
 //
 // and every reader and writer of those options walks that one list: the strict YAML loader
 // and the effective config (io/yaml_schema.h), the CLI flags (apps/advshield/cli_schema.h),
-// the stage-key JSON and validation (here). A default lives only in the struct's initialiser.
+// the stage-key JSON (io/json_schema.h) and validation (here). A default lives only in the
+// struct's initialiser.
 // A visitor is any callable taking (name, field&, help, rule) for the field types used:
 // bool, int, int64_t, double, std::string.
 #pragma once

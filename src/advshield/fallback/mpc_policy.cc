@@ -12,7 +12,7 @@
 #include "advshield/ceiling/offset_search.h"
 #include "advshield/core/error.h"
 #include "advshield/envs/classic/linear_env.h"
-#include "advshield/io/yaml_schema.h"
+#include "advshield/io/json_schema.h"
 
 namespace advshield {
 
@@ -88,23 +88,22 @@ class SamplingMpcPolicy final : public Policy {
     LastPlan* last = opt_.warm_start ? Memory(ctx) : nullptr;
     // The last plan warm-starts this one only when the plant is exactly where that plan's first
     // action led (consecutive shielded steps); otherwise the search starts cold.
-    const bool warm = last != nullptr && last->valid && last->next_state.data == w->start.data;
+    const bool warm = last != nullptr && last->next_state.data == w->start.data;
     const OffsetSearch::Outcome& o = w->search.Run(w->start, opt_.horizon, seed, policy_seed, opt_.margin, opt_.margin,
                                                    warm ? &last->offsets : nullptr);
     for (int j = 0; j < ActionDim(); ++j) action[static_cast<size_t>(j)] = o.actions(0, j);
     if (last != nullptr) {
-      last->valid = o.has_after_first;
       last->offsets = o.offsets;
-      if (o.has_after_first) last->next_state.data = o.after_first.data;
+      w->search.StepFirstAction(w->start, last->next_state);
     }
     Give(std::move(w));
   }
 
  private:
-  // The episode's last plan: its offsets and the state its first action leads to.
+  // The episode's last plan: its offsets and the state its first action leads to (empty
+  // before the first plan, so it matches no plant state).
   struct LastPlan final : ControllerMemory {
     explicit LastPlan(const void* owner) : ControllerMemory(owner) {}
-    bool valid = false;
     Vec offsets;
     SimState next_state;
   };

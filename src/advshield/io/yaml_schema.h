@@ -1,11 +1,10 @@
-// Schema visitors for YAML and JSON (core/schema.h): strict loading of a config section,
-// its effective-config form, and the JSON of stage keys and settings records.
+// Schema visitors for YAML (core/schema.h): strict loading of a config section and its
+// effective-config form.
 #pragma once
 
 #include <yaml-cpp/yaml.h>
 
 #include <cstdint>
-#include <nlohmann/json.hpp>
 #include <string>
 
 #include "advshield/core/error.h"
@@ -43,16 +42,6 @@ void WriteYaml(YAML::Emitter& out, const Options& options, const std::string& pr
     out << YAML::Key << prefix + name << YAML::Value << value;
   };
   VisitFields(write, copy);
-}
-
-/// Every field of `options` as a JSON object keyed by name.
-template <class Options>
-nlohmann::json ToJson(const Options& options) {
-  Options copy = options;
-  nlohmann::json j = nlohmann::json::object();
-  auto write = [&](const char* name, const auto& value, const char*, const Rule& = {}) { j[name] = value; };
-  VisitFields(write, copy);
-  return j;
 }
 
 }  // namespace advshield::schema

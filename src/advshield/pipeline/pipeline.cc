@@ -23,7 +23,7 @@
 #include "advshield/eval/eval_json.h"
 #include "advshield/eval/evaluate.h"
 #include "advshield/io/files.h"
-#include "advshield/io/yaml_schema.h"
+#include "advshield/io/json_schema.h"
 #include "advshield/learn/detector_train.h"
 #include "advshield/learn/imitation.h"
 #include "advshield/learn/train.h"
@@ -224,11 +224,12 @@ class Pipeline {
   // ---- stage bookkeeping ---------------------------------------------------------------------
   void SaveManifest() { WriteFileAtomic(Path("manifest.json"), manifest_.dump(2) + "\n"); }
 
+  static constexpr const char* kFirstRun = "first run";  // a reason not worth printing
   /// Empty iff the manifest says `stage` ran with its key and code version and every output
   /// still has its hash; otherwise why the stage runs.
   std::string WhyStale(const std::string& stage) const {
     if (opt_.force) return "--force";
-    if (!manifest_["stages"].contains(stage)) return "first run";
+    if (!manifest_["stages"].contains(stage)) return kFirstRun;
     const json& s = manifest_["stages"][stage];
     // Records made before versions were recorded hold none: their key decides.
     const int now = StageCodeVersion(stage), ran = s.value("code_version", now);
@@ -267,7 +268,7 @@ class Pipeline {
       skipped_[stage] = true;
       return;
     }
-    Say(why == "first run" ? fmt::format("{}: running", stage) : fmt::format("{}: running ({})", stage, why));
+    Say(why == kFirstRun ? fmt::format("{}: running", stage) : fmt::format("{}: running ({})", stage, why));
     const Stopwatch w;
     const std::vector<std::string> outputs = body();
     Record(stage, outputs, w.WallSeconds());
