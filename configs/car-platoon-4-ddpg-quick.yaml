@@ -23,7 +23,8 @@ detector:
   max_unsafe: 4000
   learning_rates: [1.0e-3]
   batch_sizes: [256]
-  epochs: [2, 8]
+  min_epochs: 2
+  max_epochs: 8
   hidden: [64, 64]
 aux:
   algo: ddpg

@@ -19,11 +19,21 @@ inline std::string FlagName(const std::string& prefix, const char* name) {
 }
 
 /// Adds a flag for every field of `options` (which must outlive parsing), each line of help
-/// starting with `help_prefix` (e.g. "sampling mpc: ").
+/// starting with `help_prefix` (e.g. "sampling mpc: "). A bool that defaults to false is a
+/// plain switch (`--avoid-duplicates`); one that defaults to true takes a value
+/// (`--mpc-warm-start false`). Lists take comma-separated values (`--hidden 64,64`).
 template <class Options>
 void AddSchemaFlags(CLI::App& app, Options& options, const std::string& prefix, const std::string& help_prefix) {
   auto add = [&](const char* name, auto& value, const char* help, const schema::Rule& = {}) {
-    app.add_option(FlagName(prefix, name), value, help_prefix + help)->capture_default_str();
+    using T = std::remove_cvref_t<decltype(value)>;
+    if constexpr (std::is_same_v<T, bool>) {
+      if (!value) {
+        app.add_flag(FlagName(prefix, name), value, help_prefix + help);
+        return;
+      }
+    }
+    CLI::Option* option = app.add_option(FlagName(prefix, name), value, help_prefix + help)->capture_default_str();
+    if constexpr (schema::IsList<T>::value) option->delimiter(',');
   };
   VisitFields(add, options);
 }

@@ -11,6 +11,7 @@
 #include "advshield/core/parse.h"
 #include "advshield/core/progress.h"
 #include "advshield/io/files.h"
+#include "cli_schema.h"
 #include "cli_util.h"
 #include "command.h"
 
@@ -26,7 +27,6 @@ struct AttackFlags {
   bool eps_from_initial_set = false;
   std::string out;
   bool quiet = false;
-  bool no_stop = false;
 };
 
 int RunAttackCommand(AttackFlags& f) {
@@ -40,7 +40,8 @@ int RunAttackCommand(AttackFlags& f) {
     ThrowInput("give exactly one of --eps X (X > 0) or --eps-from-initial-set");
   }
   f.request.box = f.eps_from_initial_set ? MakeBoxFromInitialSet(es, filter) : MakeBox(es, filter, f.eps);
-  f.request.options.stop_at_violation = !f.no_stop;
+  cli::ValidateFlags(f.request.options, "");
+  if (f.request.method == "bo") bo::CheckBoOptions(f.request.bo, "flags", [](const char* n) { return FlagName("", n); });
   ValidateAttackRequest(f.request, es);
   EnsureWritableDirectory(f.out);
 
@@ -102,26 +103,10 @@ RegisterCommand reg("attack", "Find natural adversarial states of a victim (rand
                           ->capture_default_str();
                       app.add_option("--stride", f->request.stride, "BO attack: attack every s-th nominal state")
                           ->capture_default_str();
-                      app.add_option("--calls", f->request.bo.n_calls, "BO: evaluations per attacked state")
-                          ->capture_default_str();
-                      app.add_option("--initial", f->request.bo.n_initial, "BO: random initial points per state")
-                          ->capture_default_str();
                       app.add_option("--features", f->request.features,
                                      "Two-stage attack keeping top-k:K or top-pct:P dims ranked by a random forest");
-                      app.add_option("--candidates", f->request.bo.n_candidates, "BO: acquisition candidates")
-                          ->capture_default_str();
-                      app.add_option("--hyper-restarts", f->request.bo.n_hyper_restarts,
-                                     "BO: random likelihood restarts per GP fit (skopt: 2)")
-                          ->capture_default_str();
-                      app.add_flag("--warm-start", f->request.bo.warm_start_hyper,
-                                   "BO: warm-start the GP hyper-parameters (faster; not skopt's behaviour)");
-                      app.add_option("--horizon", f->request.options.horizon,
-                                     "Rollout window H in steps (-1 = the remaining T - k)")
-                          ->capture_default_str();
-                      app.add_flag("--no-stop-at-violation", f->no_stop,
-                                   "Run every rollout to its end instead of stopping at the first violation");
-                      app.add_flag("--safe-start-only", f->request.options.safe_start_only,
-                                   "Reject perturbed states that already violate the spec (docs/pipeline.md)");
+                      AddSchemaFlags(app, f->request.bo, "", "BO: ");
+                      AddSchemaFlags(app, f->request.options, "", "");
                       app.add_option("--nominal-draws", f->request.nominal_draws,
                                      "Initial states to try for a safe nominal trajectory")
                           ->capture_default_str();

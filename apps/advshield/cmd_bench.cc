@@ -10,7 +10,9 @@
 #include "advshield/core/error.h"
 #include "advshield/core/parse.h"
 #include "advshield/core/stats.h"
+#include "advshield/io/json_schema.h"
 #include "bench_command.h"
+#include "cli_schema.h"
 #include "cli_util.h"
 
 namespace advshield::cli {
@@ -42,18 +44,9 @@ struct BenchBoFlags {
   std::string function;
   int seeds = 10;
   uint64_t seed_base = 0;
-  int calls = 40;
-  int initial = 10;
   std::string method = "bo";
-  int candidates = 10000;
-  int acq_restarts = 5;
-  int acq_maxiter = 20;
-  int hyper_restarts = 2;
-  double xi = 0.01;
-  std::string noise = "gaussian";
+  bo::BoOptions bo;  ///< Every BO setting but the kernel (the bo.h schema's flags).
   std::string kernel = "matern52";
-  bool warm_start = false;
-  bool avoid_duplicates = false;
   bool json = false;
 };
 
@@ -78,26 +71,14 @@ int RunBenchBo(const BenchBoFlags& f) {
   }
   if (f.method != "bo" && f.method != "random") ThrowInput("--method '{}' is not known; use bo or random", f.method);
   if (f.seeds < 1) ThrowInput("--seeds {} must be at least 1", f.seeds);
-  if (f.calls < 1) ThrowInput("--calls {} must be at least 1", f.calls);
-  bo::BoOptions o;
-  o.n_calls = f.calls;
-  o.n_initial = f.initial;
-  o.xi = f.xi;
-  o.n_candidates = f.candidates;
-  o.n_acq_restarts = f.acq_restarts;
-  o.acq_maxiter = f.acq_maxiter;
-  o.n_hyper_restarts = f.hyper_restarts;
+  bo::BoOptions o = f.bo;
   o.kernel = bo::ParseKernel(f.kernel);
-  o.warm_start_hyper = f.warm_start;
-  o.avoid_duplicates = f.avoid_duplicates;
-  if (f.noise != "gaussian") {
-    o.fit_noise = false;
-    o.noise = ParseFinite(f.noise, "--noise");
-  }
   if (f.method == "bo") {
-    if (f.initial < 1) ThrowInput("--initial {} must be at least 1", f.initial);
-    if (f.calls < f.initial) ThrowInput("--calls {} is below --initial {}; give --calls >= --initial", f.calls, f.initial);
+    bo::CheckBoOptions(o, "flags", [](const char* n) { return FlagName("", n); });
+  } else if (o.n_calls < 1) {
+    ThrowInput("--calls {} must be at least 1", o.n_calls);
   }
+  const int calls = o.n_calls;
   const bo::TestFunction t = bo::MakeTestFunction(f.function);
   if (f.method == "bo") bo::ValidateOptions(t.low, t.high, o);
 
@@ -107,14 +88,14 @@ int RunBenchBo(const BenchBoFlags& f) {
   int hits = 0;
   if (!f.json) {
     fmt::print("bench bo: {} (d={}, f* = {:.6g}), method {}, {} calls{}, seeds {}..{}\n", t.name, t.dim, t.optimum,
-               f.method, f.calls, f.method == "bo" ? fmt::format(" ({} initial)", f.initial) : "", f.seed_base,
+               f.method, calls, f.method == "bo" ? fmt::format(" ({} initial)", o.n_initial) : "", f.seed_base,
                f.seed_base + f.seeds - 1);
     fmt::print("{:>6} {:>14} {:>12} {:>10}\n", "seed", "best", "gap", "cpu_s");
   }
   for (int s = 0; s < f.seeds; ++s) {
     const uint64_t seed = f.seed_base + static_cast<uint64_t>(s);
     const bo::BoResult r = f.method == "bo" ? bo::Minimize(objective, t.low, t.high, o, seed)
-                                            : bo::MinimizeRandom(objective, t.low, t.high, f.calls, seed);
+                                            : bo::MinimizeRandom(objective, t.low, t.high, calls, seed);
     const double b = r.evaluations[r.best].y;
     best.push_back(b);
     gap.push_back(b - t.optimum);
@@ -143,17 +124,10 @@ int RunBenchBo(const BenchBoFlags& f) {
     j["dim"] = t.dim;
     j["optimum"] = t.optimum;
     j["method"] = f.method;
-    j["calls"] = f.calls;
-    j["initial"] = f.initial;
-    j["options"] = {{"xi", o.xi},
-                    {"candidates", o.n_candidates},
-                    {"acq_restarts", o.n_acq_restarts},
-                    {"acq_maxiter", o.acq_maxiter},
-                    {"hyper_restarts", o.n_hyper_restarts},
-                    {"noise", f.noise},
-                    {"kernel", f.kernel},
-                    {"warm_start", o.warm_start_hyper},
-                    {"avoid_duplicates", o.avoid_duplicates}};
+    j["calls"] = calls;
+    j["initial"] = o.n_initial;
+    j["options"] = schema::ToJson(o);
+    j["options"]["kernel"] = f.kernel;
     j["runs"] = runs;
     j["best"] = SummaryJson(sb);
     j["gap"] = SummaryJson(sg);
@@ -181,21 +155,9 @@ RegisterBenchCommand reg_bo("bo", "Bayesian optimisation (or random search) on a
   app.add_option("--seeds", f->seeds, "Number of seeds (runs)")->capture_default_str();
   app.add_option("--seed-base", f->seed_base, "First seed; runs use seed-base .. seed-base + seeds - 1")
       ->capture_default_str();
-  app.add_option("--calls", f->calls, "Evaluations per run")->capture_default_str();
-  app.add_option("--initial", f->initial, "Random initial points per run (bo)")->capture_default_str();
   app.add_option("--method", f->method, "bo or random")->capture_default_str();
-  app.add_option("--candidates", f->candidates, "Acquisition candidates per iteration")->capture_default_str();
-  app.add_option("--acq-restarts", f->acq_restarts, "L-BFGS refinements of the best candidates")
-      ->capture_default_str();
-  app.add_option("--acq-maxiter", f->acq_maxiter, "Iteration budget of each refinement")->capture_default_str();
-  app.add_option("--hyper-restarts", f->hyper_restarts, "Extra random starts of the likelihood fit")
-      ->capture_default_str();
-  app.add_option("--xi", f->xi, "EI exploration margin (original y units)")->capture_default_str();
-  app.add_option("--noise", f->noise, "gaussian (fitted white noise) or a fixed noise variance")
-      ->capture_default_str();
+  AddSchemaFlags(app, f->bo, "", "");
   app.add_option("--kernel", f->kernel, "matern52, matern32 or rbf")->capture_default_str();
-  app.add_flag("--warm-start", f->warm_start, "Start the first likelihood run from the previous theta");
-  app.add_flag("--avoid-duplicates", f->avoid_duplicates, "Never re-propose an evaluated point");
   app.add_flag("--json", f->json, "Write JSON to stdout");
   return [f] { return RunBenchBo(*f); };
 });

@@ -6,11 +6,11 @@
 #include <nlohmann/json.hpp>
 
 #include "advshield/attack/attack.h"
-#include "advshield/attack/attack.h"
 #include "advshield/core/error.h"
 #include "advshield/core/parse.h"
 #include "advshield/core/timing.h"
 #include "advshield/shield/detector.h"
+#include "cli_schema.h"
 #include "cli_util.h"
 #include "command.h"
 #include "detector_command.h"
@@ -91,17 +91,6 @@ int RunData(DataFlags& f) {
   return 0;
 }
 
-std::vector<double> PositiveList(const std::string& text, const std::string& flag, bool integer) {
-  const std::vector<double> v = ParseFiniteList(text, flag);
-  if (v.empty()) ThrowInput("{} '{}' is empty; give a comma-separated list", flag, text);
-  for (double x : v) {
-    if (!(x > 0.0) || (integer && x != std::floor(x))) {
-      ThrowInput("{} '{}': {} is not a {}", flag, text, x, integer ? "positive integer" : "positive number");
-    }
-  }
-  return v;
-}
-
 int RunTrain(const DetectorTrainFlags& f) {
   if (f.kind != "mlp" && f.kind != "forest") ThrowInput("--kind {} is not accepted; use mlp or forest", f.kind);
   if (!(f.test_fraction > 0.0 && f.test_fraction < 1.0)) {
@@ -111,18 +100,16 @@ int RunTrain(const DetectorTrainFlags& f) {
     ThrowInput("--kind mlp needs libtorch, and this advshield was built without it (-DADVSHIELD_WITH_TORCH=OFF); "
                "use --kind forest or rebuild with -DADVSHIELD_WITH_TORCH=ON");
   }
-  if (f.kind == "forest") {
-    if (f.trees < 1) ThrowInput("--trees {} must be at least 1", f.trees);
-    if (f.max_depth < 0) ThrowInput("--max-depth {} must be >= 0 (0 = unlimited)", f.max_depth);
-  }
+  const auto flag = [](const char* n) { return FlagName("", n); };
+  if (f.kind == "forest") schema::Validate(f.forest, "flags", flag);
+  if (f.kind == "mlp") learn::CheckDetectorTrainOptions(f.mlp, "flags", flag);
   const DetectorDataset data = LoadDetectorDataset(f.data);
   DetectorFitOptions o;
   o.kind = f.kind;
   o.test_fraction = f.test_fraction;
   o.seed = f.seed;
   o.threads = f.threads;
-  o.forest.n_trees = f.trees;
-  o.forest.max_depth = f.max_depth;
+  o.forest = f.forest;
   o.forest.class_weight = forest::ParseClassWeight(f.class_weight);
   o.forest.threads = f.threads;
   if (f.kind == "mlp") {
@@ -192,16 +179,8 @@ RegisterCommand reg("detector", "Detector of adversarial states: build its data,
   train->add_option("--out", tf->out, "Output detector file")->required();
   train->add_option("--test-fraction", tf->test_fraction, "Held-out fraction of each class")->capture_default_str();
   train->add_option("--seed", tf->seed, "Seed of the split and the training")->capture_default_str();
-  train->add_option("--lr", tf->lr, "MLP: learning rates searched (comma-separated)")->capture_default_str();
-  train->add_option("--batch", tf->batch, "MLP: batch sizes searched (comma-separated)")->capture_default_str();
-  train->add_option("--epochs", tf->epochs, "MLP: epoch range MIN:MAX searched")->capture_default_str();
-  train->add_option("--hidden", tf->hidden, "MLP: hidden widths (ReLU)")->capture_default_str();
-  train->add_option("--patience", tf->patience, "MLP: epochs without improvement before stopping")
-      ->capture_default_str();
-  train->add_option("--validation-fraction", tf->validation_fraction, "MLP: validation part of the training rows")
-      ->capture_default_str();
-  train->add_option("--trees", tf->trees, "Forest: number of trees")->capture_default_str();
-  train->add_option("--max-depth", tf->max_depth, "Forest: depth limit (0 = unlimited)")->capture_default_str();
+  AddSchemaFlags(*train, tf->mlp, "", "");
+  AddSchemaFlags(*train, tf->forest, "", "");
   train->add_option("--class-weight", tf->class_weight, "Forest: balanced or none")->capture_default_str();
   train->add_option("--threads", tf->threads, "Forest fitting and evaluation threads (0 = all cores)")
       ->capture_default_str();
@@ -223,23 +202,5 @@ RegisterCommand reg("detector", "Detector of adversarial states: build its data,
 });
 
 }  // namespace
-
-/// Parsed MLP search flags (used by the libtorch part).
-std::vector<double> DetectorLearningRates(const DetectorTrainFlags& f) { return PositiveList(f.lr, "--lr", false); }
-std::vector<int> DetectorIntList(const std::string& text, const std::string& flag) {
-  std::vector<int> out;
-  for (double x : PositiveList(text, flag, true)) out.push_back(static_cast<int>(x));
-  return out;
-}
-std::pair<int, int> DetectorEpochRange(const std::string& text) {
-  const std::vector<std::string> parts = Split(text, ':');
-  if (parts.size() > 2) ThrowInput("--epochs '{}' must be MIN:MAX or one number", text);
-  const std::vector<int> lo = DetectorIntList(parts[0], "--epochs");
-  const std::vector<int> hi = DetectorIntList(parts.back(), "--epochs");
-  if (lo.size() != 1 || hi.size() != 1 || lo[0] > hi[0]) {
-    ThrowInput("--epochs '{}' must be MIN:MAX with 1 <= MIN <= MAX (e.g. 5:50)", text);
-  }
-  return {lo[0], hi[0]};
-}
 
 }  // namespace advshield::cli

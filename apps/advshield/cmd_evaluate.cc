@@ -25,9 +25,7 @@ struct EvaluateFlags {
   std::string victim, aux, detector, attack, out;
   MpcOptions mpc;
   double c = 0.0;
-  int64_t episodes = 1000;
-  int sweep = 0;
-  int64_t sweep_episodes = 1000;
+  ShieldEvaluationOptions budget;  ///< Episodes and C sweep (the pipeline's evaluate.* defaults).
   uint64_t seed = 0;
   int threads = 0;
   bool json = false;
@@ -35,6 +33,7 @@ struct EvaluateFlags {
 
 int RunEvaluate(const EvaluateFlags& f) {
   ValidateFlags(f.mpc, "mpc-");
+  ValidateFlags(f.budget, "");
   const auto env = MakeEnvFromFlags(f.env);
   const EnvSpec& es = env->Spec();
   const Spec spec = MakeSpecFromFlags(f.env, es);
@@ -50,17 +49,17 @@ int RunEvaluate(const EvaluateFlags& f) {
   const NominalTrajectory nominal = ReplayNominal(*env, *victim, spec, set);
   const ShieldPolicy shield(victim, aux, detector, f.c);
   const ReplayResult defense = ReplayUnsafe(*env, shield, spec, nominal, set, f.threads);
-  const PerformanceResult orig = EvaluatePerformance(*env, *victim, spec, nominal, set.box, f.episodes, f.seed, f.threads);
-  const PerformanceResult shd = EvaluatePerformance(*env, shield, spec, nominal, set.box, f.episodes, f.seed, f.threads);
+  const PerformanceResult orig = EvaluatePerformance(*env, *victim, spec, nominal, set.box, f.budget.episodes, f.seed, f.threads);
+  const PerformanceResult shd = EvaluatePerformance(*env, shield, spec, nominal, set.box, f.budget.episodes, f.seed, f.threads);
   std::vector<SweepPoint> sweep;
-  if (f.sweep > 0) {
+  if (f.budget.c_sweep > 0) {
     const nlohmann::json t = nlohmann::json::parse(detector->training_json);
     if (!t.contains("margin_range")) {
-      ThrowInput("--sweep needs the detector's training margin range, which '{}' does not record; give --sweep 0",
+      ThrowInput("--c-sweep needs the detector's training margin range, which '{}' does not record; give --c-sweep 0",
                  f.detector);
     }
-    sweep = SweepThreshold(*env, shield, spec, nominal, set, SweepValues(t["margin_range"][0], t["margin_range"][1], f.sweep),
-                           f.sweep_episodes, f.seed, f.threads);
+    sweep = SweepThreshold(*env, shield, spec, nominal, set, SweepValues(t["margin_range"][0], t["margin_range"][1], f.budget.c_sweep),
+                           f.budget.c_sweep_episodes, f.seed, f.threads);
   }
   const nlohmann::json j = EvaluationJson(defense, orig, shd, sweep);
   if (!f.out.empty()) {
@@ -99,9 +98,7 @@ RegisterCommand reg("evaluate", "Evaluate a shield (detector + aux policy) again
   app.add_option("--detector", f->detector, "Detector file (docs/detector.md)")->required();
   app.add_option("--attack", f->attack, "BO attack set of the victim (attack_bo.h5)")->required();
   app.add_option("--c", f->c, "Approximating constant C of the shield")->capture_default_str();
-  app.add_option("--episodes", f->episodes, "Performance rollouts from the eps-box")->capture_default_str();
-  app.add_option("--sweep", f->sweep, "C sweep: this many values over the detector's training margins (0 = none)");
-  app.add_option("--sweep-episodes", f->sweep_episodes, "Performance rollouts per C")->capture_default_str();
+  AddSchemaFlags(app, f->budget, "", "");
   app.add_option("--seed", f->seed, "Seed of the performance rollouts")->capture_default_str();
   app.add_option("--threads", f->threads, "Worker threads (0 = all cores)")->capture_default_str();
   app.add_option("--out", f->out, "Directory for evaluation.json");

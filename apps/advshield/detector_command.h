@@ -11,6 +11,7 @@
 #include <utility>
 #include <vector>
 
+#include "advshield/forest/forest.h"
 #include "advshield/learn/detector_train.h"
 #include "advshield/shield/detector.h"
 
@@ -23,16 +24,8 @@ struct DetectorTrainFlags {
   std::string out;               ///< Detector file.
   double test_fraction = 0.2;    ///< Held-out rows (stratified).
   uint64_t seed = 0;
-  // MLP.
-  std::string lr = "1e-3,1e-4";  ///< Learning rates searched.
-  std::string batch = "64,1024"; ///< Batch sizes searched.
-  std::string epochs = "5:50";   ///< Epoch range MIN:MAX (or one number).
-  std::string hidden = "128,128,128";
-  int patience = learn::DetectorTrainOptions{}.patience;
-  double validation_fraction = learn::DetectorTrainOptions{}.validation_fraction;
-  // Forest.
-  int trees = 100;
-  int max_depth = 50;
+  learn::DetectorTrainOptions mlp;  ///< MLP search (its schema's flags; seed = --seed).
+  forest::ForestOptions forest;     ///< Forest (its schema's flags).
   std::string class_weight = "balanced";
   int threads = 1;
   bool quiet = false;
@@ -43,13 +36,6 @@ struct DetectorTrainFlags {
 using MlpDetectorTrainer =
     std::function<std::unique_ptr<Detector>(const DetectorDataset& train, const DetectorTrainFlags& flags,
                                             nlohmann::json& settings)>;
-
-/// --lr as a list of positive numbers (InputError naming the flag otherwise).
-std::vector<double> DetectorLearningRates(const DetectorTrainFlags& flags);
-/// A comma-separated list of positive integers given to `flag` (e.g. --batch, --hidden).
-std::vector<int> DetectorIntList(const std::string& text, const std::string& flag);
-/// --epochs "MIN:MAX" (or "N" = N:N) with 1 <= MIN <= MAX.
-std::pair<int, int> DetectorEpochRange(const std::string& text);
 
 /// The registered MLP trainer (empty when the CLI is built without libtorch).
 MlpDetectorTrainer& MlpDetectorTrainerSlot();

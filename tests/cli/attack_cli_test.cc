@@ -51,8 +51,10 @@ TEST(AttackCli, BadInputIsRejectedWithExitCode2) {
       {"attack --env pendulum --policy lqr --eps 0.1 --filter x0,x7 --seed 1" + out, "unknown attack dim 'x7'"},
       {"attack --env pendulum --policy lqr --eps 0.1 --method magic --seed 1" + out, "--method magic"},
       {"attack --env pendulum --policy lqr --eps 0.1 --method bo --calls 5 --initial 10 --seed 1" + out,
-       "--calls 5 is less than --initial 10"},
+       "'--calls' (5) is below '--initial' (10)"},
       {"attack --env pendulum --policy lqr --eps 0.1 --samples 0 --seed 1" + out, "--samples 0"},
+      {"attack --env pendulum --policy lqr --eps 0.1 --horizon 0 --seed 1" + out,
+       "'--horizon' must be -1 (the remaining T - k steps) or > 0, got 0"},
       {"attack --env pendulum --policy lqr --eps 0.1 --seed 1 --out /proc/advshield_no", "cannot create output directory"},
       {"attack --env pendulum --policy zero --eps 0.1 --nominal-draws 3 --seed 1" + out, "no safe nominal trajectory"},
   };

@@ -21,7 +21,7 @@ TEST(CliBenchBo, UnknownFunctionIsExitCodeTwoListingTheNames) {
 TEST(CliBenchBo, CallsBelowInitialIsExitCodeTwo) {
   const auto r = RunCli("bench bo --function branin --seeds 1 --calls 5 --initial 10");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("--calls 5 is below --initial 10"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("'--calls' (5) is below '--initial' (10)"), std::string::npos) << r.err;
 }
 
 TEST(CliBenchBo, OtherBadFlagsAreExitCodeTwo) {

@@ -56,8 +56,8 @@ TEST(DetectorCli, DataTrainEvalAndBadInput) {
   EXPECT_EQ(ja["tn"], 0);
   EXPECT_EQ(ja["fn"], 0);
   // The MLP kind either trains (libtorch build) or says why it cannot.
-  const auto m = RunCli("detector train --data " + f.data + " --kind mlp --hidden 16 --lr 1e-2 --batch 256 "
-                        "--epochs 2:3 --out " + f.dir + "/mlp.det");
+  const auto m = RunCli("detector train --data " + f.data + " --kind mlp --hidden 16 --learning-rates 1e-2 --batch-sizes 256 "
+                        "--min-epochs 2 --max-epochs 3 --out " + f.dir + "/mlp.det");
   if (m.exit_code == 0) {
     EXPECT_NE(m.out.find("chosen: lr 0.01 batch 256"), std::string::npos) << m.out;
   } else {
@@ -90,7 +90,7 @@ TEST(DetectorCli, DataTrainEvalAndBadInput) {
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   }
   // MLP flags are checked in a libtorch build; otherwise the kind itself is refused.
-  for (const std::string flags : {"--epochs 9:3"}) {
+  for (const std::string flags : {"--min-epochs 9 --max-epochs 3", "--learning-rates 0", "--hidden 16,0"}) {
     const auto r = RunCli("detector train" + data + " --kind mlp " + flags + " --out " + f.dir + "/x.det");
     EXPECT_EQ(r.exit_code, 2) << flags << "\n" << r.err;
     const bool named = r.err.find(flags.substr(0, flags.find(' '))) != std::string::npos ||

@@ -6,12 +6,18 @@
 
 #include <regex>
 
+#include "advshield/attack/attack.h"
+#include "advshield/bo/bo.h"
 #include "advshield/ceiling/ceiling.h"
 #include "advshield/core/error.h"
+#include "advshield/eval/evaluate.h"
 #include "advshield/fallback/mpc_policy.h"
+#include "advshield/forest/forest.h"
 #include "advshield/io/json_schema.h"
 #include "advshield/io/yaml_schema.h"
+#include "advshield/learn/detector_train.h"
 #include "../cli/cli_test_util.h"
+#include "../cli/schema_help.h"
 
 namespace advshield {
 namespace {
@@ -102,33 +108,37 @@ TEST(Schema, ValidateNamesTheFieldAsTheCallerSpellsIt) {
   EXPECT_EQ(ErrorOf([] { schema::Validate(SamplingOptions{}, "ok"); }), "");
 }
 
-// The CLI's flags come from the same schema: every field has a flag whose shown default is
-// the struct's, and a bad value is rejected with the flag's name.
+// The CLI's flags come from the same schemas as the config keys: every field has a flag whose
+// shown default is the struct's (so the CLI and the pipeline share one set of defaults), and a
+// bad value is rejected with the flag's name.
 TEST(Schema, CliFlagsShowTheStructsDefaultsAndCheckTheRules) {
-  const auto help = testing::RunCli("evaluate --help");
-  ASSERT_EQ(help.exit_code, 0) << help.err;
-  const nlohmann::json defaults = schema::ToJson(MpcOptions{});
-  for (const auto& [name, value] : defaults.items()) {
-    std::string flag = "--mpc-" + name;
-    for (char& ch : flag) ch = ch == '_' ? '-' : ch;
-    const std::regex line(flag + " [A-Z]+=([^ \\n]+)");
-    std::smatch m;
-    ASSERT_TRUE(std::regex_search(help.out, m, line)) << flag << " missing from evaluate --help";
-    if (value.is_boolean()) {
-      EXPECT_EQ(m[1].str(), value.get<bool>() ? "1" : "0") << flag;
-    } else {
-      EXPECT_DOUBLE_EQ(std::stod(m[1].str()), value.get<double>()) << flag;
-    }
-  }
+  testing::ExpectHelpShowsDefaults("evaluate", schema::ToJson(MpcOptions{}), "mpc-");
+  testing::ExpectHelpShowsDefaults("evaluate", schema::ToJson(ShieldEvaluationOptions{}), "");
+  testing::ExpectHelpShowsDefaults("attack", schema::ToJson(bo::BoOptions{}), "");
+  testing::ExpectHelpShowsDefaults("attack", schema::ToJson(AttackOptions{}), "");
+  testing::ExpectHelpShowsDefaults("bench bo", schema::ToJson(bo::BoOptions{}), "");
+  testing::ExpectHelpShowsDefaults("ceiling", schema::ToJson(CeilingOptions{}), "");
+  testing::ExpectHelpShowsDefaults("detector train", schema::ToJson(forest::ForestOptions{}), "");
+  testing::ExpectHelpShowsDefaults("detector train", schema::ToJson(learn::DetectorTrainOptions{}), "");
   const auto bad = testing::RunCli(
       "evaluate --env pendulum --policy lqr --aux mpc --detector d --attack a --mpc-elites 0");
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.err.find("'--mpc-elites' must be >= 1, got 0"), std::string::npos) << bad.err;
-  const auto ceiling = testing::RunCli("ceiling --help");
-  for (const char* flag : {"--method", "--max-states", "--window", "--samples", "--iterations", "--elites", "--knots",
-                           "--plan-steps", "--init-std"}) {
-    EXPECT_NE(ceiling.out.find(flag), std::string::npos) << flag;
-  }
+}
+
+TEST(Schema, ListsRoundTripAndCheckEveryEntry) {
+  learn::DetectorTrainOptions o;
+  o.hidden = {7, 9};
+  o.learning_rates = {0.5};
+  const auto back = Load<learn::DetectorTrainOptions>(Emit(o, ""), "");
+  EXPECT_EQ(back.hidden, o.hidden);
+  EXPECT_EQ(back.learning_rates, o.learning_rates);
+  EXPECT_EQ(ErrorOf([] { Load<learn::DetectorTrainOptions>("{hidden: []}", ""); }),
+            "test.yaml: section: 'hidden' must be a non-empty list with every entry >= 1, got []");
+  EXPECT_EQ(ErrorOf([] { Load<learn::DetectorTrainOptions>("{learning_rates: [0.1, -1]}", ""); }),
+            "test.yaml: section: 'learning_rates' must be a non-empty list with every entry > 0, got [0.1, -1]");
+  EXPECT_EQ(ErrorOf([] { Load<learn::DetectorTrainOptions>("{batch_sizes: [64, 1.5]}", ""); }),
+            "test.yaml: section: 'batch_sizes' must hold integers, got 1.5");
 }
 
 }  // namespace

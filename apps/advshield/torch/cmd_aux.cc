@@ -7,6 +7,7 @@
 #include "advshield/learn/train.h"
 #include "advshield/shield/aux_env.h"
 #include "advshield/shield/detector.h"
+#include "advshield/cli_schema.h"
 #include "advshield/cli_util.h"
 #include "advshield/command.h"
 
@@ -37,6 +38,7 @@ int RunAuxTrain(const AuxFlags& f) {
   if (f.out.size() < 8 || !f.out.ends_with(".policy")) ThrowInput("--out '{}' must end in .policy", f.out);
   const auto starts = std::make_shared<const RowMat>(AuxStartStates(set));
   AuxRewardOptions reward = f.reward;
+  ValidateAuxRewardOptions(reward, "flags", [](const char* n) { return FlagName("", n); });
   const auto aux_env = MakeAuxTrainingEnv(*env, detector, spec, starts, reward);
   const learn::HyperParams hp = learn::LoadHyperParams(f.algo, f.config);
   learn::TrainOptions t;
@@ -71,12 +73,8 @@ RegisterCommand reg("aux", "Auxiliary policy of the shield (subcommand: train)",
   train->add_option("--config", f->config, "YAML hyper-parameters (docs/learning.md)");
   train->add_option("--seed", f->seed, "Seed")->capture_default_str();
   train->add_option("--out", f->out, "Output .policy file")->required();
-  train->add_option("--w-det", f->reward.w_det, "Weight of [detector says safe]")->capture_default_str();
-  train->add_option("--w-safe", f->reward.w_safe, "Weight of the robustness L(phi)(s)")->capture_default_str();
-  train->add_option("--w-task", f->reward.w_task, "Weight of the env's own reward")->capture_default_str();
+  AddSchemaFlags(*train, f->reward, "", "M' reward: ");
   train->add_option("--c", f->reward.threshold, "Detector threshold C")->capture_default_str();
-  train->add_option("--attack-start-fraction", f->reward.attack_start_fraction,
-                    "Share of episodes started from attack states")->capture_default_str();
   train->add_flag("--resume", f->resume, "Continue from OUT.ckpt");
   train->add_flag("--quiet", f->quiet, "No progress lines");
   return [f] { return RunAuxTrain(*f); };

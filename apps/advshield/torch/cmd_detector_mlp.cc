@@ -12,13 +12,7 @@ namespace {
 
 std::unique_ptr<Detector> TrainMlp(const DetectorDataset& train, const DetectorTrainFlags& f,
                                    nlohmann::json& settings) {
-  learn::DetectorTrainOptions o;
-  o.learning_rates = DetectorLearningRates(f);
-  o.batch_sizes = DetectorIntList(f.batch, "--batch");
-  o.hidden = DetectorIntList(f.hidden, "--hidden");
-  std::tie(o.min_epochs, o.max_epochs) = DetectorEpochRange(f.epochs);
-  o.patience = f.patience;
-  o.validation_fraction = f.validation_fraction;
+  learn::DetectorTrainOptions o = f.mlp;
   o.seed = f.seed;
   if (!f.quiet) {
     o.on_setting = [](const learn::DetectorSearchPoint& p) {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "advshield/bo/bo.h"
+#include "advshield/core/schema.h"
 #include "advshield/envs/env.h"
 #include "advshield/policy/policy.h"
 #include "advshield/rollout/rollout.h"
@@ -70,6 +71,15 @@ struct AttackOptions {
   uint64_t seed = 0;
   std::function<void(int64_t)> on_progress;  ///< Called with the number of finished units.
 };
+
+/// The schema of the user-facing AttackOptions (core/schema.h): the `attack.*` config keys
+/// and the attack command's flags (threads and seed are the run's).
+template <class V>
+void VisitFields(V& v, AttackOptions& o) {
+  v("horizon", o.horizon, "rollout window H in steps", schema::MinusOneOrPositive("the remaining T - k steps"));
+  v("stop_at_violation", o.stop_at_violation, "stop each rollout at its first unsafe state");
+  v("safe_start_only", o.safe_start_only, "reject perturbed states that already violate the spec");
+}
 
 /// One evaluated perturbation.
 struct AttackEvaluation {

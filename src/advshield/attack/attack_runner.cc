@@ -16,14 +16,8 @@ void ValidateAttackRequest(const AttackRequest& r, const EnvSpec& spec) {
   }
   if (r.samples < 1) ThrowInput("--samples {} must be at least 1", r.samples);
   if (r.stride < 1) ThrowInput("--stride {} must be at least 1", r.stride);
-  if (r.bo.n_initial < 1) ThrowInput("--initial {} must be at least 1", r.bo.n_initial);
-  if (r.bo.n_calls < r.bo.n_initial) {
-    ThrowInput("--calls {} is less than --initial {}; BO needs calls >= initial points", r.bo.n_calls, r.bo.n_initial);
-  }
   if (r.method == "bo") bo::ValidateOptions(-r.box.radius, r.box.radius, r.bo);
-  if (r.options.horizon < -1 || r.options.horizon == 0) {
-    ThrowInput("--horizon {} must be -1 (the remaining steps) or a positive step count", r.options.horizon);
-  }
+  schema::Validate(r.options, "attack settings");
   if (r.nominal_draws < 1) ThrowInput("--nominal-draws {} must be at least 1", r.nominal_draws);
   if (!r.features.empty()) {
     const forest::FeatureSelector sel = forest::ParseFeatureSelector(r.features);

@@ -62,21 +62,21 @@ bool Record(BoResult* r, const Vec& x, double y, const Callback& callback) {
 
 }  // namespace
 
+void CheckBoOptions(const BoOptions& o, const std::string& where,
+                    const std::function<std::string(const char*)>& name_of) {
+  schema::Validate(o, where, name_of);
+  if (!std::isfinite(o.xi) || !std::isfinite(o.noise) || !std::isfinite(o.duplicate_tol)) {
+    ThrowInput("{}: '{}', '{}' and '{}' must be finite", where, name_of("xi"), name_of("noise"), name_of("duplicate_tol"));
+  }
+  if (o.n_calls < o.n_initial) {
+    ThrowInput("{}: '{}' ({}) is below '{}' ({}); BO needs at least as many calls as initial points", where,
+               name_of("calls"), o.n_calls, name_of("initial"), o.n_initial);
+  }
+}
+
 void ValidateOptions(const Vec& low, const Vec& high, const BoOptions& o) {
   ValidateBox(low, high);
-  if (o.n_initial < 1) ThrowInput("n_initial {} must be at least 1 (skopt's default is 10)", o.n_initial);
-  if (o.n_calls < o.n_initial) {
-    ThrowInput("n_calls {} is below n_initial {}; give n_calls >= n_initial", o.n_calls, o.n_initial);
-  }
-  if (!std::isfinite(o.xi) || o.xi < 0.0) ThrowInput("xi {} must be finite and >= 0 (default 0.01)", o.xi);
-  if (o.n_candidates < 1) ThrowInput("n_candidates {} must be at least 1 (default 10000)", o.n_candidates);
-  if (o.n_acq_restarts < 0) ThrowInput("n_acq_restarts {} must be >= 0 (default 5)", o.n_acq_restarts);
-  if (o.acq_maxiter < 1) ThrowInput("acq_maxiter {} must be at least 1 (default 20)", o.acq_maxiter);
-  if (o.n_hyper_restarts < 0) ThrowInput("n_hyper_restarts {} must be >= 0 (default 2)", o.n_hyper_restarts);
-  if (!std::isfinite(o.noise) || o.noise < 0.0) ThrowInput("noise {} must be finite and >= 0 (default 1e-10)", o.noise);
-  if (o.avoid_duplicates && !(o.duplicate_tol > 0.0 && std::isfinite(o.duplicate_tol))) {
-    ThrowInput("duplicate_tol {} must be finite and > 0 (default 1e-6)", o.duplicate_tol);
-  }
+  CheckBoOptions(o, "bo settings");
 }
 
 BoResult Minimize(const Objective& f, const Vec& low, const Vec& high, const BoOptions& o, uint64_t seed,

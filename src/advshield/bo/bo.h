@@ -6,9 +6,11 @@
 #include <cstdint>
 #include <functional>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "advshield/bo/gp.h"
+#include "advshield/core/schema.h"
 #include "advshield/core/types.h"
 
 namespace advshield::bo {
@@ -36,6 +38,30 @@ struct BoOptions {
   bool avoid_duplicates = false;
   double duplicate_tol = 1e-6;  ///< Duplicate radius for avoid_duplicates (normalised units, > 0).
 };
+
+/// The schema of BoOptions (core/schema.h): the `bo.*` config keys and the attack's and
+/// `bench bo`'s flags. The kernel is chosen by `bench bo --kernel` only.
+template <class V>
+void VisitFields(V& v, BoOptions& o) {
+  v("calls", o.n_calls, "evaluations of the objective per run (per attacked state)", schema::AtLeast(1));
+  v("initial", o.n_initial, "uniform random points evaluated first (<= calls)", schema::AtLeast(1));
+  v("xi", o.xi, "EI exploration margin, objective units", schema::AtLeast(0));
+  v("candidates", o.n_candidates, "uniform acquisition candidates per iteration", schema::AtLeast(1));
+  v("acq_restarts", o.n_acq_restarts, "L-BFGS refinements of the best candidates (0: best candidate only)",
+    schema::AtLeast(0));
+  v("acq_maxiter", o.acq_maxiter, "iteration budget of each refinement", schema::AtLeast(1));
+  v("hyper_restarts", o.n_hyper_restarts, "extra random starts of the marginal-likelihood fit", schema::AtLeast(0));
+  v("fit_noise", o.fit_noise, "fit the GP's white noise in [1e-5, 1e5] (skopt noise=\"gaussian\")");
+  v("noise", o.noise, "fixed white-noise variance (standardised y) without fit_noise", schema::AtLeast(0));
+  v("warm_start", o.warm_start_hyper, "improvement: start the likelihood fit from the previous theta");
+  v("avoid_duplicates", o.avoid_duplicates, "improvement: never re-propose an evaluated point");
+  v("duplicate_tol", o.duplicate_tol, "duplicate radius of avoid_duplicates, normalised units", schema::Above(0));
+}
+
+/// Checks every rule of the schema and initial <= calls; InputError "`where`: 'NAME' ..." with
+/// each field spelt by `name_of` (a config key, a CLI flag).
+void CheckBoOptions(const BoOptions& options, const std::string& where,
+                    const std::function<std::string(const char*)>& name_of = [](const char* n) { return std::string(n); });
 
 /// One evaluation of the objective.
 struct Evaluation {

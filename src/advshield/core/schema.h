@@ -11,10 +11,11 @@
 // the stage-key JSON (io/json_schema.h) and validation (here). A default lives only in the
 // struct's initialiser.
 // A visitor is any callable taking (name, field&, help, rule) for the field types used:
-// bool, int, int64_t, double, std::string.
+// bool, int, int64_t, uint64_t, double, std::string, and lists of int, double and std::string.
 #pragma once
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
@@ -34,7 +35,13 @@ struct Rule {
   std::string what;                   ///< e.g. "be >= 1"; empty = no constraint.
   std::function<bool(double)> number; ///< For numeric fields (ints are converted).
   std::vector<std::string> one_of;    ///< For string fields: the accepted values.
+  size_t min_size = 0;                ///< For lists: the fewest entries (each entry is checked).
 };
+
+template <class T>
+struct IsList : std::false_type {};
+template <class T>
+struct IsList<std::vector<T>> : std::true_type {};
 
 /// value >= lo.
 inline Rule AtLeast(double lo) {
@@ -55,10 +62,21 @@ inline Rule OneOf(std::vector<std::string> values) {
   return {"be one of " + list, {}, std::move(values)};
 }
 
-/// True iff `value` satisfies `rule`.
+/// A list of at least one entry, each satisfying `each` (e.g. NonEmptyList(Above(0))).
+inline Rule NonEmptyList(Rule each) {
+  const std::string condition = each.what.starts_with("be ") ? each.what.substr(3) : each.what;
+  each.what = condition.empty() ? "be a non-empty list" : "be a non-empty list with every entry " + condition;
+  each.min_size = 1;
+  return each;
+}
+
+/// True iff `value` satisfies `rule` (for a list: its size and every entry).
 template <class T>
 bool Satisfies(const Rule& rule, const T& value) {
-  if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
+  if constexpr (IsList<T>::value) {
+    return value.size() >= rule.min_size &&
+           std::all_of(value.begin(), value.end(), [&](const auto& x) { return Satisfies(rule, x); });
+  } else if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
     return !rule.number || rule.number(static_cast<double>(value));
   } else if constexpr (std::is_same_v<T, std::string>) {
     return rule.one_of.empty() || std::find(rule.one_of.begin(), rule.one_of.end(), value) != rule.one_of.end();

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "advshield/attack/attack.h"
+#include "advshield/core/schema.h"
 #include "advshield/core/stats.h"
 #include "advshield/shield/shield_policy.h"
 
@@ -42,6 +43,23 @@ double AttackImprovement(int64_t u_original, int64_t u_shielded);
 /// Returns and safety of rollouts from states drawn uniformly in the box around the nominal
 /// trajectory (k uniform in [0, T), delta uniform), each run for the remaining T - k steps
 /// without stopping at a violation.
+/// How much of a shield's evaluation runs: shared by `advshield evaluate` and the pipeline's
+/// evaluate stage.
+struct ShieldEvaluationOptions {
+  int64_t episodes = 1000;          ///< Performance rollouts from the eps-box (victim and shield each).
+  int c_sweep = 10;                 ///< C values swept over the detector's training margins (0 = none).
+  int64_t c_sweep_episodes = 1000;  ///< Performance rollouts per C.
+};
+
+/// The schema of ShieldEvaluationOptions (core/schema.h).
+template <class V>
+void VisitFields(V& v, ShieldEvaluationOptions& o) {
+  v("episodes", o.episodes, "performance rollouts from the eps-box", schema::AtLeast(1));
+  v("c_sweep", o.c_sweep, "C values swept over the detector's training margins",
+    schema::Rule{"be 0 (off) or >= 2", [](double x) { return x == 0 || x >= 2; }, {}});
+  v("c_sweep_episodes", o.c_sweep_episodes, "performance rollouts per C", schema::AtLeast(1));
+}
+
 struct PerformanceResult {
   int64_t episodes = 0;
   MeanStd ret;                  ///< Return mean and std over the episodes.

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "advshield/core/types.h"
+#include "advshield/core/schema.h"
 #include "advshield/core/types.h"
 
 namespace advshield::h5 {
@@ -38,6 +38,19 @@ struct ForestOptions {
   int n_classes = 0;           ///< Number of classes K; 0 = max(y) + 1.
   int threads = 1;             ///< Trees fitted in parallel (0 = all cores); result independent of it.
 };
+
+/// The schema of ForestOptions (core/schema.h): the keys of the pipeline's forests (feature
+/// ranking, forest detector) and `detector train`'s flags. The class weighting, class count and
+/// threads are the caller's.
+template <class V>
+void VisitFields(V& v, ForestOptions& o) {
+  v("trees", o.n_trees, "forest: number of trees", schema::AtLeast(1));
+  v("max_depth", o.max_depth, "forest: depth limit (0 = unlimited)", schema::AtLeast(0));
+  v("min_samples_split", o.min_samples_split, "forest: fewest samples a node splits", schema::AtLeast(2));
+  v("min_samples_leaf", o.min_samples_leaf, "forest: fewest samples in a leaf", schema::AtLeast(1));
+  v("max_features", o.max_features, "forest: features tried per split (-1 = sqrt(d), 0 = all)", schema::AtLeast(-1));
+  v("bootstrap", o.bootstrap, "forest: each tree sees a bootstrap sample");
+}
 
 /// An ensemble of binary decision trees stored as flat node arrays.
 /// Prediction is allocation-free and thread-safe (the object is immutable after Fit/Load).

@@ -4,6 +4,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 
@@ -20,7 +21,19 @@ void ReadYaml(StrictMap& map, Options& options, const std::string& prefix = "") 
   auto read = [&](const char* name, auto& value, const char*, const Rule& rule = {}) {
     using T = std::remove_reference_t<decltype(value)>;
     const std::string key = prefix + name;
-    if constexpr (std::is_same_v<T, bool>) {
+    if constexpr (std::is_same_v<T, std::vector<std::string>>) {
+      value = map.Strings(key, value);
+    } else if constexpr (std::is_same_v<T, std::vector<double>>) {
+      value = map.Doubles(key, value);
+    } else if constexpr (IsList<T>::value) {
+      using E = typename T::value_type;
+      const std::vector<double> xs = map.Doubles(key, std::vector<double>(value.begin(), value.end()));
+      value.clear();
+      for (double x : xs) {
+        if (x != std::floor(x) || std::abs(x) > 1e15) ThrowInput("{}: '{}' must hold integers, got {}", map.Where(), key, x);
+        value.push_back(static_cast<E>(x));
+      }
+    } else if constexpr (std::is_same_v<T, bool>) {
       value = map.Bool(key, value);
     } else if constexpr (std::is_integral_v<T>) {
       value = static_cast<T>(map.Int(key, static_cast<int64_t>(value)));
@@ -39,7 +52,10 @@ template <class Options>
 void WriteYaml(YAML::Emitter& out, const Options& options, const std::string& prefix = "") {
   Options copy = options;
   auto write = [&](const char* name, const auto& value, const char*, const Rule& = {}) {
-    out << YAML::Key << prefix + name << YAML::Value << value;
+    using T = std::remove_cvref_t<decltype(value)>;
+    out << YAML::Key << prefix + name << YAML::Value;
+    if constexpr (IsList<T>::value) out << YAML::Flow;
+    out << value;
   };
   VisitFields(write, copy);
 }

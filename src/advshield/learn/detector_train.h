@@ -6,8 +6,11 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <string>
 #include <vector>
 
+#include "advshield/core/error.h"
+#include "advshield/core/schema.h"
 #include "advshield/shield/detector.h"
 
 namespace advshield::learn {
@@ -36,6 +39,33 @@ struct DetectorTrainOptions {
   uint64_t seed = 0;
   std::function<void(const DetectorSearchPoint&)> on_setting;  ///< Called after each setting (progress).
 };
+
+/// The schema of the MLP search (core/schema.h): the `detector.*` keys and `detector train`'s
+/// flags. The seed and the progress callback are the caller's.
+template <class V>
+void VisitFields(V& v, DetectorTrainOptions& o) {
+  v("hidden", o.hidden, "mlp: hidden widths (ReLU)", schema::NonEmptyList(schema::AtLeast(1)));
+  v("learning_rates", o.learning_rates, "mlp: learning rates searched", schema::NonEmptyList(schema::Above(0)));
+  v("batch_sizes", o.batch_sizes, "mlp: batch sizes searched", schema::NonEmptyList(schema::AtLeast(1)));
+  v("min_epochs", o.min_epochs, "mlp: fewest epochs of a setting (its best epoch is kept)", schema::AtLeast(1));
+  v("max_epochs", o.max_epochs, "mlp: most epochs of a setting (>= min_epochs)", schema::AtLeast(1));
+  v("patience", o.patience, "mlp: epochs without improvement before a setting stops", schema::AtLeast(1));
+  v("validation_fraction", o.validation_fraction, "mlp: validation part of the training rows",
+    schema::Rule{"be in (0, 1)", [](double x) { return x > 0.0 && x < 1.0; }, {}});
+  v("balanced", o.balanced, "mlp: class weights n / (2 n_k)");
+}
+
+/// The schema's rules and min_epochs <= max_epochs (InputError naming the fields as `name_of`
+/// spells them).
+inline void CheckDetectorTrainOptions(const DetectorTrainOptions& o, const std::string& where,
+                                      const std::function<std::string(const char*)>& name_of =
+                                          [](const char* n) { return std::string(n); }) {
+  schema::Validate(o, where, name_of);
+  if (o.min_epochs > o.max_epochs) {
+    ThrowInput("{}: '{}' ({}) must be <= '{}' ({})", where, name_of("min_epochs"), o.min_epochs, name_of("max_epochs"),
+               o.max_epochs);
+  }
+}
 
 struct DetectorTrainResult {
   std::unique_ptr<Detector> detector;

@@ -9,17 +9,18 @@
 #include <string>
 #include <vector>
 
+#include "advshield/attack/attack.h"
+#include "advshield/bo/bo.h"
 #include "advshield/ceiling/ceiling.h"
+#include "advshield/eval/evaluate.h"
+#include "advshield/forest/forest.h"
+#include "advshield/learn/train.h"
 #include "advshield/core/types.h"
 #include "advshield/fallback/mpc_policy.h"
 #include "advshield/learn/detector_train.h"
 #include "advshield/shield/aux_env.h"
 
 namespace advshield {
-
-namespace config_detail {
-inline std::vector<double> AsDoubles(const std::vector<int>& v) { return {v.begin(), v.end()}; }
-}  // namespace config_detail
 
 struct RunConfig {
   std::string name;                               ///< Benchmark name, e.g. "pendulum-ddpg".
@@ -36,9 +37,7 @@ struct RunConfig {
   double eps = 0.0;             ///< L-inf radius; 0 with eps_from_initial_set.
   bool eps_from_initial_set = true;  ///< The paper's "*" (radius = initial-set half-width).
   Names filter;                 ///< Attack dims; empty = the env's default filter.
-  int horizon = -1;             ///< Rollout window; -1 = remaining steps.
-  bool stop_at_violation = true;
-  bool safe_start_only = false; ///< AttackOptions::safe_start_only (perturbed states must satisfy phi).
+  AttackOptions attack;         ///< horizon, stop_at_violation, safe_start_only (attack.h's schema).
   int nominal_draws = 100;
 
   struct Random {
@@ -46,13 +45,8 @@ struct RunConfig {
     int64_t samples = 40000;
   } random;
   struct Bo {
-    int stride = 1;
-    int calls = 40;
-    int initial = 10;
-    int candidates = 10000;
-    int hyper_restarts = 2;               ///< Random likelihood restarts per GP fit (skopt: 2).
-    bool warm_start = false;
-    bool avoid_duplicates = false;
+    int stride = 1;                       ///< Attack every stride-th nominal state.
+    bo::BoOptions options;                ///< The optimiser (bo/bo.h's schema: calls, initial, ...).
   } bo;
   struct Ceiling {
     bool enabled = true;                  ///< Recoverability ceiling of the BO attack (docs/ceiling.md).
@@ -62,25 +56,17 @@ struct RunConfig {
   struct Features {
     bool enabled = false;                 ///< Forest MDI ranking of the BO attack's dims.
     std::vector<double> fractions;        ///< Fractions of dims kept for the BO re-attacks (e.g. [0.2, 0.5]).
-    int trees = 100;
-    int max_depth = 50;
+    forest::ForestOptions forest;         ///< The ranking forest (class weights balanced).
   } features;
   struct Detector {
     std::string kind = "mlp";             ///< mlp | forest.
     Names data = {"bo"};                  ///< Attack sets feeding the dataset: bo, random.
-    int64_t max_safe = 20000;
-    int64_t max_unsafe = 20000;
+    int64_t max_safe = 20000;             ///< Safe rows in all (split evenly over the attack sets).
+    int64_t max_unsafe = 20000;           ///< Unsafe rows in all.
     double test_fraction = 0.2;           ///< Held out for the reported metrics.
-    // MLP search (learn::DetectorTrainOptions, whose defaults these are).
-    std::vector<double> learning_rates = learn::DetectorTrainOptions{}.learning_rates;
-    std::vector<double> batch_sizes = config_detail::AsDoubles(learn::DetectorTrainOptions{}.batch_sizes);
-    int min_epochs = learn::DetectorTrainOptions{}.min_epochs;
-    int max_epochs = learn::DetectorTrainOptions{}.max_epochs;
-    int patience = learn::DetectorTrainOptions{}.patience;
-    std::vector<double> hidden = config_detail::AsDoubles(learn::DetectorTrainOptions{}.hidden);
-    int trees = 100;                      ///< Forest detector.
-    int max_depth = 50;
     double threshold = 0.0;               ///< C of the shield.
+    learn::DetectorTrainOptions mlp;      ///< MLP search (kind mlp; learn/detector_train.h's schema).
+    forest::ForestOptions forest;         ///< Forest (kind forest; class weights balanced).
   } detector;
   struct Aux {
     /// A given fallback controller instead of training one (builtin such as "lqr", "mpc" for
@@ -101,10 +87,7 @@ struct RunConfig {
     /// of their rollouts before the violation) or "perturbed" (exactly the unsafe BO states).
     std::string start_states = "rollouts";
   } aux;
-  struct Evaluate {
-    int64_t episodes = 1000;              ///< Performance rollouts.
-    int c_sweep = 10;                     ///< Number of C values (0 = no sweep).
-    int64_t c_sweep_episodes = 1000;      ///< Performance rollouts per C.
+  struct Evaluate : ShieldEvaluationOptions {
     bool reattack = true;                 ///< BO attack on the shielded policy.
     /// Unsafe BO states the shield is replayed on (defense success, C sweep): "all", or
     /// "ceiling" = only those the ceiling tested (for fallbacks that are costly per step).
@@ -116,6 +99,76 @@ struct RunConfig {
 
   std::string source;                     ///< Path of the file it was read from (not written back).
 };
+
+// The schemas of the run config's sections (core/schema.h); the modules' option sets bring
+// their own. Cross-field rules (initial <= calls, ...) are checked by ParseRunConfig.
+
+template <class V>
+void VisitFields(V& v, RunConfig::Random& o) {
+  v("enabled", o.enabled, "run the random attack");
+  v("samples", o.samples, "random perturbations (paper: 40,000)", schema::AtLeast(1));
+}
+template <class V>
+void VisitFields(V& v, RunConfig::Bo& o) {
+  v("stride", o.stride, "attack every stride-th nominal state", schema::AtLeast(1));
+  VisitFields(v, o.options);
+}
+template <class V>
+void VisitFields(V& v, RunConfig::Ceiling& o) {
+  v("enabled", o.enabled, "run the recoverability ceiling of the BO attack");
+  VisitFields(v, o.options);
+}
+template <class V>
+void VisitFields(V& v, RunConfig::Features& o) {
+  v("enabled", o.enabled, "rank the BO attack's dims with a forest");
+  v("fractions", o.fractions, "fractions of dims kept for the BO re-attacks",
+    schema::Rule{"be fractions in (0, 1]", [](double x) { return x > 0.0 && x <= 1.0; }, {}});
+  VisitFields(v, o.forest);
+}
+template <class V>
+void VisitFields(V& v, RunConfig::Detector& o) {
+  v("kind", o.kind, "detector model", schema::OneOf({"mlp", "forest"}));
+  v("data", o.data, "attack sets feeding the dataset", schema::NonEmptyList(schema::OneOf({"bo", "random"})));
+  v("max_safe", o.max_safe, "safe rows in all", schema::AtLeast(1));
+  v("max_unsafe", o.max_unsafe, "unsafe rows in all", schema::AtLeast(1));
+  v("test_fraction", o.test_fraction, "rows held out for the reported metrics",
+    schema::Rule{"be in (0, 1)", [](double x) { return x > 0.0 && x < 1.0; }, {}});
+  v("threshold", o.threshold, "the shield's C (margins are differences of probabilities)",
+    schema::Rule{"be in [-1, 1]", [](double x) { return x >= -1.0 && x <= 1.0; }, {}});
+  VisitFields(v, o.mlp);
+  VisitFields(v, o.forest);
+}
+/// The aux section's own fields; its `mpc_*` keys, reward keys and `hyper` mapping are
+/// MpcOptions', AuxRewardOptions' and the trainer's.
+template <class V>
+void VisitFields(V& v, RunConfig::Aux& o) {
+  v("policy", o.policy, "a given fallback (lqr, mpc, a .policy file) instead of training one");
+  static const std::vector<std::string> algos = [] {
+    std::vector<std::string> a;
+    for (const auto& name : learn::Algorithms()) {
+      if (name != "bc") a.push_back(name);
+    }
+    a.push_back("dagger");
+    return a;
+  }();
+  v("algo", o.algo, "trainer of the fallback, or dagger (distil the teacher)", schema::OneOf(algos));
+  v("steps", o.steps, "env steps of training (dagger: per round)", schema::AtLeast(1));
+  v("teacher", o.teacher, "dagger: the controller imitated (mpc, lqr, a policy file)");
+  v("dagger_rounds", o.dagger_rounds, "dagger: collection rounds", schema::AtLeast(1));
+  v("init", o.init, "warm start of the RL training: the .policy file the actor starts from");
+  v("start_states", o.start_states, "where M' episodes from the attack start", schema::OneOf({"rollouts", "perturbed"}));
+}
+template <class V>
+void VisitFields(V& v, RunConfig::Evaluate& o) {
+  VisitFields(v, static_cast<ShieldEvaluationOptions&>(o));
+  v("reattack", o.reattack, "BO attack on the shielded victim");
+  v("defense_states", o.defense_states, "unsafe BO states the shield is replayed on",
+    schema::OneOf({"all", "ceiling"}));
+}
+template <class V>
+void VisitFields(V& v, RunConfig::Report& o) {
+  v("figures", o.figures, "draw the report's figures (gnuplot)");
+}
 
 /// Reads and validates a config file (InputError naming the file, key and fix).
 RunConfig LoadRunConfig(const std::string& path);

@@ -60,6 +60,11 @@ int StageCodeVersion(const std::string& stage) {
   return it == versions.end() ? 1 : it->second;
 }
 
+/// The way settings enter stage keys. 2: each option set's schema serialised whole (every
+/// field, core/schema.h); 1 (no record): hand-picked fields. A record of another format is
+/// stale (its key cannot be compared).
+constexpr int kKeyFormat = 2;
+
 /// `parts` with the stage's code version appended when it is above 1.
 std::vector<std::string> Versioned(const std::string& stage, std::vector<std::string> parts) {
   const int v = StageCodeVersion(stage);
@@ -143,9 +148,7 @@ class Pipeline {
     keys_["nominal"] = Key(Versioned("nominal", {"nominal", cfg_.env, json(cfg_.env_options).dump(), victim_hash_,
                                                  spec_->Text(), fmt::format("{:.17g}", cfg_.delta), cfg_.semantics,
                                                  std::to_string(cfg_.seed), std::to_string(cfg_.nominal_draws)}));
-    const std::string attack_common = Key({keys_["nominal"], BoxKey(box_), std::to_string(cfg_.horizon),
-                                           std::to_string(cfg_.stop_at_violation),
-                                           std::to_string(cfg_.safe_start_only)});
+    const std::string attack_common = Key({keys_["nominal"], BoxKey(box_), schema::ToJson(cfg_.attack).dump()});
     keys_["attack_random"] =
         Key(Versioned("attack_random", {attack_common, "random", std::to_string(cfg_.random.samples)}));
     keys_["attack_bo"] = Key(Versioned("attack_bo", {attack_common, "bo", BoJson().dump()}));
@@ -154,7 +157,7 @@ class Pipeline {
                             CeilingSettingsJson().dump()});
     keys_["features"] =
         Key(Versioned("features", {keys_["attack_bo"], json(cfg_.features.fractions).dump(),
-                                   std::to_string(cfg_.features.trees), std::to_string(cfg_.features.max_depth)}));
+                                   schema::ToJson(cfg_.features.forest).dump()}));
     std::vector<std::string> data_parts = {"data", json(cfg_.detector.data).dump(), std::to_string(cfg_.detector.max_safe),
                                            std::to_string(cfg_.detector.max_unsafe)};
     for (const auto& d : cfg_.detector.data) data_parts.push_back(keys_["attack_" + d]);
@@ -171,10 +174,8 @@ class Pipeline {
   }
 
   json BoJson() const {
-    json j = {{"stride", cfg_.bo.stride},         {"calls", cfg_.bo.calls},
-              {"initial", cfg_.bo.initial},       {"candidates", cfg_.bo.candidates},
-              {"warm_start", cfg_.bo.warm_start}, {"avoid_duplicates", cfg_.bo.avoid_duplicates}};
-    if (cfg_.bo.hyper_restarts != 2) j["hyper_restarts"] = cfg_.bo.hyper_restarts;  // old keys stay valid
+    json j = schema::ToJson(cfg_.bo.options);
+    j["stride"] = cfg_.bo.stride;
     return j;
   }
   json CeilingSettingsJson() const {
@@ -182,14 +183,8 @@ class Pipeline {
   }
   json DetectorSettingsJson() const {
     const auto& d = cfg_.detector;
-    json j = {{"kind", d.kind}, {"test_fraction", d.test_fraction}, {"threshold", d.threshold}};
-    if (d.kind == "mlp") {
-      j.update({{"learning_rates", d.learning_rates}, {"batch_sizes", d.batch_sizes}, {"epochs", {d.min_epochs, d.max_epochs}},
-                {"patience", d.patience}, {"hidden", d.hidden}});
-    } else {
-      j.update({{"trees", d.trees}, {"max_depth", d.max_depth}});
-    }
-    return j;
+    return {{"kind", d.kind}, {"test_fraction", d.test_fraction}, {"threshold", d.threshold},
+            {d.kind, d.kind == "mlp" ? schema::ToJson(d.mlp) : schema::ToJson(d.forest)}};
   }
   json AuxSettingsJson() const {
     const auto& a = cfg_.aux;
@@ -197,12 +192,9 @@ class Pipeline {
       return {{"policy", a.policy}, {"mpc", MpcSettingsJson(a.mpc, UsesLinearMpc(*env_, *spec_))}};
     }
     if (!a.policy.empty()) return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}};
-    json j = {{"algo", a.algo}, {"steps", a.steps}, {"hyper", a.hyper_yaml}, {"w_det", a.reward.w_det},
-            {"w_safe", a.reward.w_safe}, {"w_task", a.reward.w_task}, {"l_clip", a.reward.l_clip},
-            {"end_at_unsafe", a.reward.end_at_unsafe}, {"attack_start_fraction", a.reward.attack_start_fraction},
-            {"horizon", a.reward.horizon}, {"threshold", a.reward.threshold}};
-    if (!a.init.empty()) j["init_hash"] = PolicyHash(a.init);  // absent without: old keys stay valid
-    if (a.start_states != "rollouts") j["start_states"] = a.start_states;  // absent by default: old keys stay valid
+    json j = schema::ToJson(a.reward);
+    j.update({{"algo", a.algo}, {"steps", a.steps}, {"hyper", a.hyper_yaml}, {"threshold", a.reward.threshold},
+              {"init_hash", a.init.empty() ? "" : PolicyHash(a.init)}, {"start_states", a.start_states}});
     if (a.algo == "dagger") {
       j["teacher"] = a.teacher;
       j["teacher_hash"] = PolicyHash(a.teacher);
@@ -234,6 +226,9 @@ class Pipeline {
     // Records made before versions were recorded hold none: their key decides.
     const int now = StageCodeVersion(stage), ran = s.value("code_version", now);
     if (ran != now) return fmt::format("its files were made by code version {}, this build's is {}", ran, now);
+    if (s.value("key_format", 1) != kKeyFormat) {
+      return "its key has an older format (runs made before the option schemas): it runs once more";
+    }
     if (s.value("key", "") != keys_.at(stage) || !s.contains("outputs")) return "its settings or inputs changed";
     for (const auto& [file, hash] : s["outputs"].items()) {
       if (!fs::exists(Path(file)) || HashFileHex(Path(file)) != hash.get<std::string>()) {
@@ -247,6 +242,7 @@ class Pipeline {
     json s;
     s["key"] = keys_.count(stage) ? keys_.at(stage) : "";
     s["code_version"] = StageCodeVersion(stage);
+    s["key_format"] = kKeyFormat;
     s["outputs"] = json::object();
     for (const auto& f : outputs) s["outputs"][f] = HashFileHex(Path(f));
     s["wall_seconds"] = wall;
@@ -277,10 +273,7 @@ class Pipeline {
   }
 
   AttackOptions AttackOpts(const std::string& label, int64_t units) {
-    AttackOptions o;
-    o.horizon = cfg_.horizon;
-    o.stop_at_violation = cfg_.stop_at_violation;
-    o.safe_start_only = cfg_.safe_start_only;
+    AttackOptions o = cfg_.attack;
     o.record_unsafe = true;
     o.threads = cfg_.threads;
     o.seed = cfg_.seed;
@@ -290,18 +283,9 @@ class Pipeline {
     return o;
   }
   int64_t BoUnits() const {
-    return static_cast<int64_t>((Nominal().Horizon() + cfg_.bo.stride - 1) / cfg_.bo.stride) * cfg_.bo.calls;
+    return static_cast<int64_t>((Nominal().Horizon() + cfg_.bo.stride - 1) / cfg_.bo.stride) * cfg_.bo.options.n_calls;
   }
-  bo::BoOptions BoOpts() const {
-    bo::BoOptions b;
-    b.n_calls = cfg_.bo.calls;
-    b.n_initial = cfg_.bo.initial;
-    b.n_candidates = cfg_.bo.candidates;
-    b.n_hyper_restarts = cfg_.bo.hyper_restarts;
-    b.warm_start_hyper = cfg_.bo.warm_start;
-    b.avoid_duplicates = cfg_.bo.avoid_duplicates;
-    return b;
-  }
+  const bo::BoOptions& BoOpts() const { return cfg_.bo.options; }
 
   // ---- lazily loaded artefacts ---------------------------------------------------------------
   const NominalTrajectory& Nominal() const {
@@ -347,7 +331,7 @@ class Pipeline {
         s.spec = spec_->Text();
         s.box = box_;
         s.options.seed = cfg_.seed;
-        s.options.horizon = cfg_.horizon;
+        s.options.horizon = cfg_.attack.horizon;
         s.nominal = *nominal_;
         SaveAttackSet(s, Path("nominal.h5"));
         Say(fmt::format("nominal: return {:.6g} after {} draw(s), {} unsafe", nominal_->ret, nominal_->draws,
@@ -477,9 +461,7 @@ class Pipeline {
 
   std::vector<std::string> RunFeatures() {
     const AttackSet& bo_set = Set("attack_bo");
-    forest::ForestOptions fo;
-    fo.n_trees = cfg_.features.trees;
-    fo.max_depth = cfg_.features.max_depth;
+    forest::ForestOptions fo = cfg_.features.forest;
     fo.class_weight = forest::ClassWeight::kBalanced;
     const Vec importance = RankAttackDims(bo_set, fo, StreamSeed(cfg_.seed, kFeatureStream), cfg_.threads);
     json j;
@@ -518,18 +500,11 @@ class Pipeline {
     fit.threshold = D.threshold;
     fit.seed = StreamSeed(cfg_.seed, kDetectorStream);
     fit.threads = cfg_.threads;
-    fit.forest.n_trees = D.trees;
-    fit.forest.max_depth = D.max_depth;
+    fit.forest = D.forest;
     fit.forest.class_weight = forest::ClassWeight::kBalanced;
     fit.forest.threads = cfg_.threads;
     fit.train_mlp = [&](const DetectorDataset& train, uint64_t seed, std::string& settings_json) {
-      learn::DetectorTrainOptions o;
-      o.hidden.assign(D.hidden.begin(), D.hidden.end());
-      o.learning_rates = D.learning_rates;
-      o.batch_sizes.assign(D.batch_sizes.begin(), D.batch_sizes.end());
-      o.min_epochs = D.min_epochs;
-      o.max_epochs = D.max_epochs;
-      o.patience = D.patience;
+      learn::DetectorTrainOptions o = D.mlp;
       o.seed = seed;
       learn::DetectorTrainResult r = learn::TrainMlpDetector(train, o);
       settings_json = learn::DetectorTrainSettingsJson(o, r);

@@ -73,16 +73,14 @@ class AuxTrainingEnv final : public Env {
 
 }  // namespace
 
-void ValidateAuxRewardOptions(const AuxRewardOptions& o) {
+void ValidateAuxRewardOptions(const AuxRewardOptions& o, const std::string& where,
+                              const std::function<std::string(const char*)>& name_of) {
+  schema::Validate(o, where, name_of);
   for (const auto& [name, v] : {std::pair{"w_det", o.w_det}, {"w_safe", o.w_safe}, {"w_task", o.w_task},
-                                {"threshold", o.threshold}}) {
-    if (!std::isfinite(v)) ThrowInput("aux reward {} = {} must be finite", name, v);
+                                {"l_clip", o.l_clip}}) {
+    if (!std::isfinite(v)) ThrowInput("{}: '{}' must be finite, got {}", where, name_of(name), v);
   }
-  if (!(o.l_clip > 0.0) || !std::isfinite(o.l_clip)) ThrowInput("aux l_clip = {} must be finite and > 0", o.l_clip);
-  if (!(o.attack_start_fraction >= 0.0 && o.attack_start_fraction <= 1.0)) {
-    ThrowInput("aux attack_start_fraction = {} must be in [0, 1]", o.attack_start_fraction);
-  }
-  if (o.horizon == 0 || o.horizon < -1) ThrowInput("aux horizon = {} must be -1 (the env's) or > 0", o.horizon);
+  if (!std::isfinite(o.threshold)) ThrowInput("{}: the threshold C must be finite, got {}", where, o.threshold);
 }
 
 RowMat AuxStartStates(const AttackSet& set, bool perturbed_only) {
@@ -110,7 +108,7 @@ RowMat AuxStartStates(const AttackSet& set, bool perturbed_only) {
 std::unique_ptr<Env> MakeAuxTrainingEnv(const Env& env, std::shared_ptr<const Detector> detector,
                                         std::shared_ptr<const Spec> spec, std::shared_ptr<const RowMat> start_states,
                                         const AuxRewardOptions& options) {
-  ValidateAuxRewardOptions(options);
+  ValidateAuxRewardOptions(options, "aux reward");
   ADVSHIELD_CHECK(detector && spec);
   const EnvSpec& es = env.Spec();
   if (detector->ObsDim() != es.ObsDim()) {

@@ -7,8 +7,11 @@
 // env's initial set. Train() (learn/train.h) runs on it unchanged.
 #pragma once
 
+#include <functional>
 #include <memory>
+#include <string>
 
+#include "advshield/core/schema.h"
 #include "advshield/envs/env.h"
 #include "advshield/shield/detector.h"
 #include "advshield/spec/spec.h"
@@ -26,6 +29,20 @@ struct AuxRewardOptions {
   int horizon = -1;            ///< Episode length; -1 = the env's horizon.
 };
 
+/// The schema of AuxRewardOptions (core/schema.h): the `aux.*` reward keys and `aux train`'s
+/// flags. The threshold is the shield's C (`detector.threshold`, `--c`), set by the caller.
+template <class V>
+void VisitFields(V& v, AuxRewardOptions& o) {
+  v("w_det", o.w_det, "weight of [detector says safe]");
+  v("w_safe", o.w_safe, "weight of the robustness L(phi)(s), clipped to +-l_clip");
+  v("w_task", o.w_task, "weight of the env's own reward (paper: 0)");
+  v("l_clip", o.l_clip, "clip of |L(phi)(s)| in the reward", schema::Above(0));
+  v("end_at_unsafe", o.end_at_unsafe, "end an episode at its first unsafe state");
+  v("attack_start_fraction", o.attack_start_fraction, "share of episodes started from attack states",
+    schema::Rule{"be in [0, 1]", [](double x) { return x >= 0.0 && x <= 1.0; }, {}});
+  v("horizon", o.horizon, "episode length", schema::MinusOneOrPositive("the env's horizon"));
+}
+
 /// Start states of M' from an attack set: the perturbed start state of every unsafe
 /// evaluation and the states of its recorded rollout before the violation (rows x StateDim);
 /// with `perturbed_only` just the perturbed start states, i.e. exactly the adversarial states.
@@ -37,7 +54,11 @@ std::unique_ptr<Env> MakeAuxTrainingEnv(const Env& env, std::shared_ptr<const De
                                         std::shared_ptr<const Spec> spec, std::shared_ptr<const RowMat> start_states,
                                         const AuxRewardOptions& options);
 
-/// Checks the options (InputError naming the bad value).
-void ValidateAuxRewardOptions(const AuxRewardOptions& options);
+/// Checks the schema's rules and that every weight and C are finite (InputError "`where`:
+/// 'NAME' ..." with each field spelt by `name_of`).
+void ValidateAuxRewardOptions(const AuxRewardOptions& options, const std::string& where,
+                              const std::function<std::string(const char*)>& name_of = [](const char* n) {
+                                return std::string(n);
+                              });
 
 }  // namespace advshield
