@@ -198,6 +198,35 @@ TEST(SamplingMpc, WarmStartKeepsTheLastPlanInTheEpisodesContext) {
   EXPECT_EQ(ctx.memory->Owner(), other.get());
 }
 
+// Consecutive steps of one episode warm-start even when another controller moved the plant in
+// between (a DAgger student): the kept offsets are tried right after the victim's own plan.
+TEST(SamplingMpc, ConsecutiveStepsWarmStartEvenFromAnotherState) {
+  const auto f = testing::MakeEnvFixture("pendulum", "lqr");
+  const std::shared_ptr<const Policy> weak = ResolvePolicy("0.2*lqr", *f.env);
+  const auto mpc = MakeSamplingMpcPolicy(*f.env, f.spec, weak, PendulumSampling());
+  auto env = f.env->Clone();
+  std::vector<double> obs1(2), obs2(2), a1(1), a2_next(1), a2_later(1), w1(1), w2(1);
+  ActContext next, later, plain;
+  next.plant = later.plant = env.get();
+  env->SetState(std::vector<double>{0.4, 0.4});  // the weak victim loses it: the search acts
+  env->Observe(obs1);
+  next.step = later.step = 0;
+  mpc->Act(obs1, a1, next);
+  mpc->Act(obs1, a1, later);  // same streams, same plan
+  weak->Act(obs1, w1, plain);
+  ASSERT_NE(a1[0], w1[0]);
+  // Not where the plan's first action leads: only the step numbers tell the two apart.
+  env->SetState(std::vector<double>{0.4 + 1e-9, 0.4});
+  env->Observe(obs2);
+  weak->Act(obs2, w2, plain);
+  next.step = 1;
+  later.step = 7;
+  mpc->Act(obs2, a2_next, next);
+  mpc->Act(obs2, a2_later, later);
+  EXPECT_NEAR(a2_next[0], w2[0] + (a1[0] - w1[0]), 1e-9);  // the kept offset, applied to the new state
+  EXPECT_GT(std::abs(a2_later[0] - a2_next[0]), 1e-6);    // a cold search samples anew
+}
+
 TEST(SamplingMpc, WarmAndColdBothSaveTheWeakVictimsState) {
   const auto f = testing::MakeEnvFixture("pendulum", "lqr");
   const std::shared_ptr<const Policy> weak = ResolvePolicy("0.2*lqr", *f.env);

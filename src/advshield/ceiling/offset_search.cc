@@ -142,6 +142,7 @@ double OffsetSearch::Rollout(const SimState& start, int window, const Policy& ba
   } else {
     for (int t = 0; t < window; ++t) {
       env_->Observe(work_.obs);
+      ctx.step = t;
       base.Act(work_.obs, work_.action, ctx);
       if (t < plan) {
         const int seg = static_cast<int>(static_cast<int64_t>(t) * knots / plan);

@@ -86,14 +86,18 @@ class SamplingMpcPolicy final : public Policy {
     ctx.plant->Save(w->start);
     const uint64_t seed = ctx.rng.Next(), policy_seed = ctx.rng.Next();
     LastPlan* last = opt_.warm_start ? Memory(ctx) : nullptr;
-    // The last plan warm-starts this one only when the plant is exactly where that plan's first
-    // action led (consecutive shielded steps); otherwise the search starts cold.
-    const bool warm = last != nullptr && last->next_state.data == w->start.data;
+    // The last plan warm-starts this one when the plant is exactly where that plan's first
+    // action led, or when that plan was made at the episode's previous step (another controller,
+    // such as a DAgger student, applied its own action in between); otherwise the search starts
+    // cold.
+    const bool warm = last != nullptr && (last->next_state.data == w->start.data ||
+                                          (ctx.step > 0 && ctx.step == last->step + 1));
     const OffsetSearch::Outcome& o = w->search.Run(w->start, opt_.horizon, seed, policy_seed, opt_.margin, opt_.margin,
                                                    warm ? &last->offsets : nullptr);
     for (int j = 0; j < ActionDim(); ++j) action[static_cast<size_t>(j)] = o.actions(0, j);
     if (last != nullptr) {
       last->offsets = o.offsets;
+      last->step = ctx.step;
       w->search.StepFirstAction(w->start, last->next_state);
     }
     Give(std::move(w));
@@ -106,6 +110,7 @@ class SamplingMpcPolicy final : public Policy {
     explicit LastPlan(const void* owner) : ControllerMemory(owner) {}
     Vec offsets;
     SimState next_state;
+    int64_t step = -2;  // ActContext::step of the plan (-2: none yet)
   };
   LastPlan* Memory(ActContext& ctx) const {
     if (ctx.memory == nullptr || ctx.memory->Owner() != this) ctx.memory = std::make_unique<LastPlan>(this);

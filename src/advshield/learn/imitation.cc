@@ -66,6 +66,7 @@ void Collect(const Env& prototype, const Policy& teacher, const Policy& driver,
     ++d.episodes;
     for (int t = 0; t < horizon && done < steps; ++t, ++done) {
       env->Observe(obs);
+      ctx.step = t;
       if (!label_here || label_here(obs)) {
         teacher.Act(obs, clean, ctx);
         d.obs.insert(d.obs.end(), obs.begin(), obs.end());

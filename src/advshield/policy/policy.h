@@ -37,6 +37,9 @@ struct ActContext {
   /// controllers (the sampling MPC, docs/fallbacks.md) read its exact state from it;
   /// black-box policies ignore it. Null where no env is at hand.
   const Env* plant = nullptr;
+  /// Index of the env step being decided within the episode (0 = its first), set with
+  /// `plant`; -1 where unknown. Lets a stateful controller tell consecutive calls apart.
+  int64_t step = -1;
   /// Created by a stateful controller on its first step of the episode; one per episode
   /// (a second stateful controller in the same episode replaces it).
   std::unique_ptr<ControllerMemory> memory;

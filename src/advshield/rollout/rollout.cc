@@ -60,6 +60,7 @@ EpisodeResult RunEpisode(Env& env, const Policy& policy, const Spec& spec, const
   if (!stop_now) {
     for (; t < steps; ++t) {
       env.Observe(w.obs);
+      ctx.step = t;
       policy.Act(w.obs, w.action, ctx);
       const StepResult sr = env.Step(w.action);
       r.ret += sr.reward;
