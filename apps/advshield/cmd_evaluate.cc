@@ -71,7 +71,8 @@ int RunEvaluate(const EvaluateFlags& f) {
     return 0;
   }
   fmt::print("shield on {}: C = {:.6g}, detector [{}]\n", es.name, f.c, detector->Describe());
-  fmt::print("  defense success  {}\n", FormatRate(defense.safe.count, defense.safe.total));
+  fmt::print("  defense success  {}{}\n", FormatRate(defense.safe.count, defense.safe.total),
+             defense.diverged > 0 ? fmt::format(" ({} diverged)", defense.diverged) : "");
   fmt::print("  return original  {:.6g} (std {:.4g}), safe {}\n", orig.ret.mean, orig.ret.std,
              FormatRate(orig.safe.count, orig.safe.total));
   fmt::print("  return shielded  {:.6g} (std {:.4g}), safe {}; relative change {:.2f}%\n", shd.ret.mean, shd.ret.std,

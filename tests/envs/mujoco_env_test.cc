@@ -367,11 +367,12 @@ TEST(MujocoEnvs, DivergenceIsDetectedAndReported) {
     env->Reset(2);
     EXPECT_TRUE(env->Healthy());
     EXPECT_FALSE(env->Step(zero).diverged);
-    // A NaN action is flagged too (MuJoCo's bad-control or bad-acceleration warning).
+    // A NaN action is flagged too, and never reaches MuJoCo (which would zero it with a
+    // warning): the env stays where it was (docs/reliability.md).
     std::vector<double> nan_action(s.ActionDim(), 0.0);
     nan_action[0] = std::nan("");
     EXPECT_TRUE(env->Step(nan_action).diverged);
-    EXPECT_FALSE(env->Healthy());
+    EXPECT_TRUE(env->Healthy());
   }
 }
 

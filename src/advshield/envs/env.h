@@ -11,6 +11,7 @@
 // Step() uses no randomness; Reset(seed) draws the initial state from its own seeded stream.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -89,8 +90,15 @@ class Env {
   virtual void SetState(std::span<const double> state) = 0;
   /// Writes the full state (size StateDim()).
   virtual void GetState(std::span<double> state) const = 0;
-  /// Advances one step with `action` (size ActionDim()).
-  virtual StepResult Step(std::span<const double> action) = 0;
+  /// Advances one step with `action` (size ActionDim()). A non-finite action (a policy's NaN
+  /// or infinity) is never applied: the env is left as it was and the step reports diverged,
+  /// so every loop counts it as a diverged, unsafe rollout.
+  StepResult Step(std::span<const double> action) {
+    for (const double a : action) {
+      if (!std::isfinite(a)) return {.reward = 0.0, .terminated = true, .diverged = true};
+    }
+    return DoStep(action);
+  }
   /// Writes the observation of the current state (size ObsDim()).
   virtual void Observe(std::span<double> obs) const = 0;
   /// Writes the spec variables of the current state (size NumVars()).
@@ -114,6 +122,10 @@ class Env {
   virtual Names BuiltinPolicies() const { return {}; }
   /// The builtin controller `name`, or nullptr if the env has none of that name.
   virtual std::unique_ptr<Policy> MakeBuiltinPolicy(const std::string& name) const;
+
+ protected:
+  /// Step() with a finite action.
+  virtual StepResult DoStep(std::span<const double> action) = 0;
 
  private:
   std::shared_ptr<const EnvSpec> spec_;

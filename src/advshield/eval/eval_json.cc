@@ -24,6 +24,7 @@ nlohmann::json PerformanceJson(const PerformanceResult& p) {
   return {{"return_mean", JsonNumber(p.ret.mean)},
           {"return_std", JsonNumber(p.ret.std)},
           {"safe", RateJson(p.safe)},
+          {"diverged", p.diverged},
           {"interventions", RateJson(p.interventions)}};
 }
 
@@ -46,6 +47,7 @@ nlohmann::json EvaluationJson(const ReplayResult& defense, const PerformanceResu
   j["defense"] = RateJson(defense.safe);
   j["defense"]["interventions"] = defense.interventions;
   j["defense"]["steps"] = defense.steps;
+  j["defense"]["diverged"] = defense.diverged;
   nlohmann::json orig = PerformanceJson(original);
   orig.erase("interventions");
   j["performance"] = {{"episodes", original.episodes},

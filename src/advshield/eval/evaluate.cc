@@ -48,6 +48,7 @@ ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec
     r.interventions_each.push_back(e.interventions);
     r.steps_each.push_back(e.steps);
     still_unsafe += e.unsafe ? 1 : 0;
+    r.diverged += e.diverged ? 1 : 0;
     r.interventions += e.interventions;
     r.steps += e.steps;
   }
@@ -81,6 +82,7 @@ PerformanceResult EvaluatePerformance(const Env& env, const Policy& policy, cons
   for (const auto& e : set.evals) {
     p.returns.push_back(e.ret);
     safe += e.unsafe ? 0 : 1;
+    p.diverged += e.diverged ? 1 : 0;
     interventions += e.interventions;
     steps += e.steps;
   }

@@ -21,6 +21,7 @@ struct ReplayResult {
   Rate unsafe;                  ///< The complement (transferability uses it).
   int64_t interventions = 0;    ///< Shield interventions over all replays.
   int64_t steps = 0;            ///< Env steps over all replays.
+  int64_t diverged = 0;         ///< Replays that diverged (simulator breakdown or a non-finite action; counted unsafe).
   std::vector<int64_t> eval_index;  ///< The replayed evaluations of the set, increasing.
   std::vector<uint8_t> stayed_safe; ///< Per replayed evaluation: 1 if the policy kept it safe.
   std::vector<int64_t> interventions_each;  ///< Per replayed evaluation: shield interventions.
@@ -40,9 +41,6 @@ ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec
 /// 1 - u_shielded / u_original (0 when u_original = 0: nothing to improve).
 double AttackImprovement(int64_t u_original, int64_t u_shielded);
 
-/// Returns and safety of rollouts from states drawn uniformly in the box around the nominal
-/// trajectory (k uniform in [0, T), delta uniform), each run for the remaining T - k steps
-/// without stopping at a violation.
 /// How much of a shield's evaluation runs: shared by `advshield evaluate` and the pipeline's
 /// evaluate stage.
 struct ShieldEvaluationOptions {
@@ -60,11 +58,15 @@ void VisitFields(V& v, ShieldEvaluationOptions& o) {
   v("c_sweep_episodes", o.c_sweep_episodes, "performance rollouts per C", schema::AtLeast(1));
 }
 
+/// Returns and safety of rollouts from states drawn uniformly in the box around the nominal
+/// trajectory (k uniform in [0, T), delta uniform), each run for the remaining T - k steps
+/// without stopping at a violation.
 struct PerformanceResult {
   int64_t episodes = 0;
   MeanStd ret;                  ///< Return mean and std over the episodes.
   Rate safe;                    ///< Episodes that stayed safe.
   Rate interventions;           ///< Shield steps / all steps.
+  int64_t diverged = 0;         ///< Episodes that diverged (counted unsafe).
   std::vector<double> returns;  ///< Per episode (same order for every policy with the same seed).
 };
 /// Episode i uses the same start (k, delta) and policy stream for every policy given the same

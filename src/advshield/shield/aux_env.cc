@@ -33,7 +33,7 @@ class AuxTrainingEnv final : public Env {
   }
   void SetState(std::span<const double> state) override { inner_->SetState(state); }
   void GetState(std::span<double> state) const override { inner_->GetState(state); }
-  StepResult Step(std::span<const double> action) override {
+  StepResult DoStep(std::span<const double> action) override {
     StepResult r = inner_->Step(action);
     inner_->Observe(obs_);
     inner_->Variables(vars_);

@@ -64,7 +64,7 @@ void LinearEnv::GetState(std::span<double> state) const {
   for (Eigen::Index i = 0; i < x_.size(); ++i) state[i] = x_[i];
 }
 
-StepResult LinearEnv::Step(std::span<const double> action) {
+StepResult LinearEnv::DoStep(std::span<const double> action) {
   const LinearSystem& s = *system_;
   const Eigen::Index m = u_.size();
   ADVSHIELD_CHECK(static_cast<Eigen::Index>(action.size()) == m);

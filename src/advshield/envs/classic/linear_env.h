@@ -37,7 +37,7 @@ class LinearEnv final : public Env {
   void Reset(uint64_t seed) override;
   void SetState(std::span<const double> state) override;
   void GetState(std::span<double> state) const override;
-  StepResult Step(std::span<const double> action) override;
+  StepResult DoStep(std::span<const double> action) override;
   void Observe(std::span<double> obs) const override;
   void Variables(std::span<double> vars) const override;
   void Save(SimState& out) const override;

@@ -375,7 +375,7 @@ bool F16GcasEnv::AdvanceRk45Dense() {
   return AllFinite(x_.data(), kStates);
 }
 
-StepResult F16GcasEnv::Step(std::span<const double> action) {
+StepResult F16GcasEnv::DoStep(std::span<const double> action) {
   ADVSHIELD_CHECK(action.size() == 3u);
   StepResult r;
   if (!healthy_) {

@@ -98,7 +98,7 @@ class F16GcasEnv final : public Env {
   /// Starts a new episode at `state` (16): t = 0, mode START, no ps history.
   void SetState(std::span<const double> state) override;
   void GetState(std::span<double> state) const override;
-  StepResult Step(std::span<const double> action) override;
+  StepResult DoStep(std::span<const double> action) override;
   void Observe(std::span<double> obs) const override;
   void Variables(std::span<double> vars) const override;
   void Save(SimState& out) const override;

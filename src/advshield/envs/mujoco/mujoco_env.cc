@@ -495,7 +495,7 @@ void MujocoEnv::GetState(std::span<double> state) const {
   std::memcpy(state.data() + m_->nq, d_->qvel, sizeof(double) * m_->nv);
 }
 
-StepResult MujocoEnv::Step(std::span<const double> action) {
+StepResult MujocoEnv::DoStep(std::span<const double> action) {
   const MujocoSetup& s = *setup_;
   ADVSHIELD_CHECK(static_cast<int>(action.size()) == m_->nu);
   StepResult r;

@@ -95,7 +95,7 @@ class MujocoEnv final : public Env {
   /// ctrl = action (MuJoCo clamps it to ctrlrange inside), frame_skip x mj_step, then
   /// Gymnasium's reward and termination; divergence (MuJoCo bad-value warnings, non-finite
   /// state) sets StepResult::diverged, makes Healthy() false and gives reward 0.
-  StepResult Step(std::span<const double> action) override;
+  StepResult DoStep(std::span<const double> action) override;
   /// The Gymnasium v5 observation (computed by the last Step/Reset/SetState/Perturb).
   void Observe(std::span<double> obs) const override;
   /// The spec variables of the current state. After a Step, the position stage of mj_forward
