@@ -14,6 +14,7 @@ option(ADVSHIELD_WITH_TORCH "Build the libtorch learning stack (learn/, train co
 option(ADVSHIELD_WERROR "Treat compiler warnings as errors" OFF)
 option(ADVSHIELD_NATIVE "Compile for the host CPU (-march=native)" ON)
 option(ADVSHIELD_SANITIZE "Build with AddressSanitizer and UBSan (needs ADVSHIELD_WITH_TORCH=OFF)" OFF)
+option(ADVSHIELD_TSAN "Build with ThreadSanitizer (needs ADVSHIELD_WITH_TORCH=OFF; plain threads replace TBB)" OFF)
 option(ADVSHIELD_BENCH "Build the Google Benchmark programs in bench/" ON)
 
 add_compile_options(-Wall -Wextra)
@@ -29,7 +30,7 @@ if(ADVSHIELD_NATIVE)
   add_compile_options(-march=native)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
     add_compile_options(-Wno-maybe-uninitialized)
-    if(ADVSHIELD_SANITIZE OR NOT CMAKE_BUILD_TYPE STREQUAL "Release")
+    if(ADVSHIELD_SANITIZE OR ADVSHIELD_TSAN OR NOT CMAKE_BUILD_TYPE STREQUAL "Release")
       add_compile_options(-mno-avx512f)
     endif()
   endif()
@@ -40,6 +41,16 @@ if(ADVSHIELD_SANITIZE)
   endif()
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(ADVSHIELD_TSAN)
+  if(ADVSHIELD_WITH_TORCH OR ADVSHIELD_SANITIZE)
+    message(FATAL_ERROR "ADVSHIELD_TSAN=ON needs -DADVSHIELD_WITH_TORCH=OFF and ADVSHIELD_SANITIZE=OFF")
+  endif()
+  # Debian's oneTBB is not built with ThreadSanitizer, which then cannot see the ordering its
+  # scheduler provides: ParallelFor runs on plain std::threads in this build (core/parallel.cc).
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+  add_compile_definitions(ADVSHIELD_PLAIN_THREADS)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -117,7 +128,7 @@ target_compile_definitions(advshield_tests PRIVATE
   ADVSHIELD_CLI_PATH="$<TARGET_FILE:advshield_cli>"
   ADVSHIELD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 add_dependencies(advshield_tests advshield_cli)
-gtest_discover_tests(advshield_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+gtest_discover_tests(advshield_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS core)
 
 if(TARGET advshield_learn)
   file(GLOB_RECURSE ADVSHIELD_LEARN_TEST_SOURCES CONFIGURE_DEPENDS tests/learn/*_test.cc tests/pipeline/*_test.cc)
@@ -128,7 +139,7 @@ if(TARGET advshield_learn)
       ADVSHIELD_CLI_PATH="$<TARGET_FILE:advshield_cli>"
       ADVSHIELD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
     add_dependencies(advshield_learn_tests advshield_cli)
-    gtest_discover_tests(advshield_learn_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900)
+    gtest_discover_tests(advshield_learn_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900 LABELS torch)
   endif()
 endif()
 

@@ -1,18 +1,21 @@
 #!/usr/bin/env bash
 # Installs dependencies, builds (Release, warnings as errors) and runs the whole test suite
-# through CTest; then the sanitizer build (address + undefined) of the non-libtorch targets.
+# through CTest; then the sanitizer builds of the non-libtorch targets: address + undefined
+# (the whole suite) and thread (the tests that run work on several threads: the tsan preset's list).
 # Usage: scripts/test.sh [--no-sanitize]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 jobs=$(nproc)
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DADVSHIELD_WERROR=ON
-cmake --build build -j "$jobs"
-ctest --test-dir build --output-on-failure -j "$jobs"
+# The builds are the presets of CMakePresets.json (release, asan, tsan).
+cmake --preset release
+cmake --build --preset release -j "$jobs"
+ctest --preset release -j "$jobs"
 if [ "${1:-}" != "--no-sanitize" ]; then
-  cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DADVSHIELD_WERROR=ON \
-    -DADVSHIELD_WITH_TORCH=OFF -DADVSHIELD_SANITIZE=ON -DADVSHIELD_BENCH=OFF
-  cmake --build build-asan -j "$jobs"
-  ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-    ctest --test-dir build-asan --output-on-failure -j "$jobs" -LE slow
+  cmake --preset asan
+  cmake --build --preset asan -j "$jobs"
+  ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs"
+  cmake --preset tsan
+  cmake --build --preset tsan -j "$jobs"
+  TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" ctest --preset tsan -j "$jobs"
 fi

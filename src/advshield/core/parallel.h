@@ -1,4 +1,5 @@
-// Deterministic parallel loops over independent tasks (oneTBB underneath).
+// Deterministic parallel loops over independent tasks (oneTBB underneath; plain threads in
+// the ThreadSanitizer build).
 // Each task i must write only its own output slot and seed itself from StreamSeed(seed, i);
 // then results are identical for any thread count.
 #pragma once

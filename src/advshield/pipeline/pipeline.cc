@@ -48,29 +48,11 @@ std::string Key(const std::vector<std::string>& parts) {
   return HexDigest(HashBytes(joined));
 }
 
-/// The code version of each stage (docs/pipeline.md "Code versions"). Bump a stage's version
-/// when a change to the code makes it give other outputs for the same settings and inputs:
-/// a rerun then recomputes that stage and every stage that reads it, and says why. Version 1
-/// adds nothing to a key, so keys made before the table existed stay valid.
-int StageCodeVersion(const std::string& stage) {
-  static const std::map<std::string, int> versions = {
-      {"ceiling", 2},  // v2: labels of the first build (GLPK presolve) were wrong on a few states
-  };
-  const auto it = versions.find(stage);
-  return it == versions.end() ? 1 : it->second;
-}
-
-/// The way settings enter stage keys. 2: each option set's schema serialised whole (every
-/// field, core/schema.h); 1 (no record): hand-picked fields. A record of another format is
-/// stale (its key cannot be compared).
+/// The way stage keys are made. 2: the stage's name and code version, its settings as its
+/// option sets' whole serialised schemas (core/schema.h) and the keys of the stages it reads;
+/// 1 (no record): hand-picked fields. A record of another format is stale (its key cannot be
+/// compared).
 constexpr int kKeyFormat = 2;
-
-/// `parts` with the stage's code version appended when it is above 1.
-std::vector<std::string> Versioned(const std::string& stage, std::vector<std::string> parts) {
-  const int v = StageCodeVersion(stage);
-  if (v > 1) parts.push_back(fmt::format("{} v{}", stage, v));
-  return parts;
-}
 
 std::string BoxKey(const PerturbationBox& box) {
   std::string s;
@@ -101,10 +83,11 @@ class Pipeline {
       ThrowInput("--stop-after {} is not a stage; stages: {}", opt_.stop_after, fmt::join(stages, ", "));
     }
     const Stopwatch total;
-    for (size_t i = 0; i < stages.size(); ++i) {
+    for (size_t i = 0; i < Table().size(); ++i) {
+      const StageEntry& e = Table()[i];
       stage_index_ = static_cast<int>(i);
-      RunStage(stages[i]);
-      if (stages[i] == opt_.stop_after) break;
+      if ((this->*e.applies)()) Stage(e);
+      if (e.name == opt_.stop_after) break;
     }
     manifest_["wall_seconds_last_invocation"] = total.WallSeconds();
     SaveManifest();
@@ -145,48 +128,108 @@ class Pipeline {
                              {"compiler", fmt::format("gcc {}.{}.{}", __GNUC__, __GNUC_MINOR__, __GNUC_PATCHLEVEL__)}};
     if (!manifest_.contains("stages")) manifest_["stages"] = json::object();
 
-    keys_["nominal"] = Key(Versioned("nominal", {"nominal", cfg_.env, json(cfg_.env_options).dump(), victim_hash_,
-                                                 spec_->Text(), fmt::format("{:.17g}", cfg_.delta), cfg_.semantics,
-                                                 std::to_string(cfg_.seed), std::to_string(cfg_.nominal_draws)}));
-    const std::string attack_common = Key({keys_["nominal"], BoxKey(box_), schema::ToJson(cfg_.attack).dump()});
-    keys_["attack_random"] =
-        Key(Versioned("attack_random", {attack_common, "random", std::to_string(cfg_.random.samples)}));
-    keys_["attack_bo"] = Key(Versioned("attack_bo", {attack_common, "bo", BoJson().dump()}));
-    // The ceiling's key held its version ("ceiling v2") before the table did: it stays there.
-    keys_["ceiling"] = Key({keys_["attack_bo"], fmt::format("ceiling v{}", StageCodeVersion("ceiling")),
-                            CeilingSettingsJson().dump()});
-    keys_["features"] =
-        Key(Versioned("features", {keys_["attack_bo"], json(cfg_.features.fractions).dump(),
-                                   schema::ToJson(cfg_.features.forest).dump()}));
-    std::vector<std::string> data_parts = {"data", json(cfg_.detector.data).dump(), std::to_string(cfg_.detector.max_safe),
-                                           std::to_string(cfg_.detector.max_unsafe)};
-    for (const auto& d : cfg_.detector.data) data_parts.push_back(keys_["attack_" + d]);
-    keys_["detector_data"] = Key(Versioned("detector_data", data_parts));
-    keys_["detector"] = Key(Versioned("detector", {keys_["detector_data"], DetectorSettingsJson().dump()}));
-    keys_["aux"] = Key(Versioned("aux", {keys_["detector"], keys_["attack_bo"], AuxSettingsJson().dump()}));
-    keys_["attack_bo_shielded"] = Key(Versioned("attack_bo_shielded", {keys_["aux"], keys_["attack_bo"], "shielded"}));
-    std::vector<std::string> eval_parts = {keys_["aux"], keys_["attack_bo"], std::to_string(cfg_.evaluate.episodes),
-                                           std::to_string(cfg_.evaluate.c_sweep),
-                                           std::to_string(cfg_.evaluate.c_sweep_episodes)};
-    if (cfg_.ceiling.enabled) eval_parts.push_back(keys_["ceiling"]);  // absent when off: old keys stay valid
-    if (cfg_.evaluate.defense_states != "all") eval_parts.push_back("defense_states=" + cfg_.evaluate.defense_states);
-    keys_["evaluate"] = Key(Versioned("evaluate", eval_parts));
+    for (const StageEntry& e : Table()) {
+      std::vector<std::string> parts = {e.name, fmt::format("v{}", e.code_version), (this->*e.settings)().dump()};
+      for (const std::string& input : (this->*e.inputs)()) parts.push_back(keys_.at(input));
+      keys_[e.name] = Key(parts);
+    }
   }
 
-  json BoJson() const {
-    json j = schema::ToJson(cfg_.bo.options);
-    j["stride"] = cfg_.bo.stride;
+  // ---- the stage table ------------------------------------------------------------------
+ public:
+  /// One stage: what it reads and how it is keyed, when it applies, what it does. Its key hashes
+  /// its name, its code version, its own settings and the keys of the stages it reads, so a
+  /// changed setting reruns exactly the stages downstream of it. Adding a stage is one entry
+  /// here and its functions below.
+  struct StageEntry {
+    std::string name;
+    /// Bump when a change to the code makes the stage give other outputs for the same settings
+    /// and inputs (docs/pipeline.md "Code versions"): a rerun recomputes it and says why.
+    int code_version;
+    std::vector<std::string> (Pipeline::*inputs)() const;  ///< Stages whose keys enter this key.
+    json (Pipeline::*settings)() const;                    ///< The stage's own settings.
+    /// False: the stage does not apply to this run (it may add a note) and is not run.
+    bool (Pipeline::*applies)();
+    std::vector<std::string> (Pipeline::*run)();           ///< The work; returns the files written.
+  };
+  static const std::vector<StageEntry>& Table() {
+    using P = Pipeline;
+    static const std::vector<StageEntry> table = {
+        {"nominal", 1, &P::NoInputs, &P::NominalSettings, &P::Always, &P::RunNominal},
+        {"attack_random", 1, &P::NominalInput, &P::RandomSettings, &P::RandomApplies, &P::RunRandomAttack},
+        {"attack_bo", 1, &P::NominalInput, &P::BoSettings, &P::Always, &P::RunBoAttack},
+        // v2: labels of the first build (GLPK presolve) were wrong on a few states.
+        {"ceiling", 2, &P::BoInput, &P::CeilingSettings, &P::CeilingApplies, &P::RunCeiling},
+        {"features", 1, &P::BoInput, &P::FeatureSettings, &P::FeaturesApply, &P::RunFeatures},
+        {"detector_data", 1, &P::DataInputs, &P::DataSettings, &P::DefenseApplies, &P::RunDetectorData},
+        {"detector", 1, &P::DetectorInputs, &P::DetectorSettings, &P::DefenseApplies, &P::RunDetector},
+        {"aux", 1, &P::AuxInputs, &P::AuxSettings, &P::DefenseApplies, &P::RunAux},
+        {"attack_bo_shielded", 1, &P::ShieldInputs, &P::NoSettings, &P::ReattackApplies, &P::RunShieldedAttack},
+        {"evaluate", 1, &P::EvaluateInputs, &P::EvaluateSettings, &P::DefenseApplies, &P::RunEvaluate},
+        {"report", 1, &P::NoInputs, &P::NoSettings, &P::Always, &P::RunReport},
+    };
+    return table;
+  }
+  static const StageEntry& Entry(const std::string& stage) {
+    for (const StageEntry& e : Table()) {
+      if (e.name == stage) return e;
+    }
+    ADVSHIELD_CHECK(false, "no stage " + stage);
+    return Table().front();
+  }
+
+ private:
+
+  // Inputs (the stages each stage reads).
+  std::vector<std::string> NoInputs() const { return {}; }
+  std::vector<std::string> NominalInput() const { return {"nominal"}; }
+  std::vector<std::string> BoInput() const { return {"attack_bo"}; }
+  std::vector<std::string> DataInputs() const {
+    std::vector<std::string> in;
+    for (const auto& d : cfg_.detector.data) in.push_back("attack_" + d);
+    return in;
+  }
+  std::vector<std::string> DetectorInputs() const { return {"detector_data"}; }
+  std::vector<std::string> AuxInputs() const { return {"detector", "attack_bo"}; }
+  std::vector<std::string> ShieldInputs() const { return {"aux", "attack_bo"}; }
+  std::vector<std::string> EvaluateInputs() const {
+    std::vector<std::string> in = {"aux", "attack_bo"};
+    if (cfg_.ceiling.enabled) in.push_back("ceiling");
+    return in;
+  }
+
+  // Settings (each stage's own part of the config).
+  json NoSettings() const { return json::object(); }
+  json NominalSettings() const {
+    return {{"env", cfg_.env},          {"env_options", cfg_.env_options}, {"victim_hash", victim_hash_},
+            {"spec", spec_->Text()},    {"delta", fmt::format("{:.17g}", cfg_.delta)},
+            {"semantics", cfg_.semantics}, {"seed", cfg_.seed},            {"nominal_draws", cfg_.nominal_draws}};
+  }
+  json AttackSettings() const { return {{"box", BoxKey(box_)}, {"attack", schema::ToJson(cfg_.attack)}}; }
+  json RandomSettings() const {
+    json j = AttackSettings();
+    j["random"] = schema::ToJson(cfg_.random);
     return j;
   }
-  json CeilingSettingsJson() const {
-    return schema::ToJson(cfg_.ceiling.options);
+  json BoSettings() const {
+    json j = AttackSettings();
+    j["bo"] = schema::ToJson(cfg_.bo);
+    return j;
   }
-  json DetectorSettingsJson() const {
+  json CeilingSettings() const { return schema::ToJson(cfg_.ceiling.options); }
+  json FeatureSettings() const {
+    return {{"fractions", cfg_.features.fractions}, {"forest", schema::ToJson(cfg_.features.forest)}};
+  }
+  json DataSettings() const {
+    return {{"data", cfg_.detector.data}, {"max_safe", cfg_.detector.max_safe}, {"max_unsafe", cfg_.detector.max_unsafe}};
+  }
+  json EvaluateSettings() const { return schema::ToJson(cfg_.evaluate); }
+  json DetectorSettings() const {
     const auto& d = cfg_.detector;
     return {{"kind", d.kind}, {"test_fraction", d.test_fraction}, {"threshold", d.threshold},
             {d.kind, d.kind == "mlp" ? schema::ToJson(d.mlp) : schema::ToJson(d.forest)}};
   }
-  json AuxSettingsJson() const {
+  json AuxSettings() const {
     const auto& a = cfg_.aux;
     if (a.policy == "mpc") {
       return {{"policy", a.policy}, {"mpc", MpcSettingsJson(a.mpc, UsesLinearMpc(*env_, *spec_))}};
@@ -224,7 +267,7 @@ class Pipeline {
     if (!manifest_["stages"].contains(stage)) return kFirstRun;
     const json& s = manifest_["stages"][stage];
     // Records made before versions were recorded hold none: their key decides.
-    const int now = StageCodeVersion(stage), ran = s.value("code_version", now);
+    const int now = Entry(stage).code_version, ran = s.value("code_version", now);
     if (ran != now) return fmt::format("its files were made by code version {}, this build's is {}", ran, now);
     if (s.value("key_format", 1) != kKeyFormat) {
       return "its key has an older format (runs made before the option schemas): it runs once more";
@@ -241,7 +284,7 @@ class Pipeline {
   void Record(const std::string& stage, const std::vector<std::string>& outputs, double wall) {
     json s;
     s["key"] = keys_.count(stage) ? keys_.at(stage) : "";
-    s["code_version"] = StageCodeVersion(stage);
+    s["code_version"] = Entry(stage).code_version;
     s["key_format"] = kKeyFormat;
     s["outputs"] = json::object();
     for (const auto& f : outputs) s["outputs"][f] = HashFileHex(Path(f));
@@ -256,8 +299,13 @@ class Pipeline {
     std::fflush(stdout);
   }
 
-  /// Runs `body` (which returns its output files) unless the stage is fresh.
-  void Stage(const std::string& stage, const std::function<std::vector<std::string>()>& body) {
+  /// Runs the stage unless it is fresh.
+  void Stage(const StageEntry& e) {
+    const std::string& stage = e.name;
+    if (stage == "report") {  // always runs, from the other stages' files
+      (this->*e.run)();
+      return;
+    }
     const std::string why = WhyStale(stage);
     if (why.empty()) {
       Say(fmt::format("{}: up to date (skipped)", stage));
@@ -266,7 +314,7 @@ class Pipeline {
     }
     Say(why == kFirstRun ? fmt::format("{}: running", stage) : fmt::format("{}: running ({})", stage, why));
     const Stopwatch w;
-    const std::vector<std::string> outputs = body();
+    const std::vector<std::string> outputs = (this->*e.run)();
     Record(stage, outputs, w.WallSeconds());
     skipped_[stage] = false;
     Say(fmt::format("{}: done in {:.1f} s", stage, w.WallSeconds()));
@@ -320,74 +368,90 @@ class Pipeline {
   }
 
   // ---- the stages ----------------------------------------------------------------------------
-  void RunStage(const std::string& stage) {
-    if (stage == "nominal") {
-      Stage(stage, [&] {
-        nominal_ = MakeNominal(*env_, *victim_, *spec_, cfg_.seed, cfg_.nominal_draws);
-        AttackSet s;
-        s.method = "nominal";
-        s.env = env_->Spec().name;
-        s.policy = victim_->Describe();
-        s.spec = spec_->Text();
-        s.box = box_;
-        s.options.seed = cfg_.seed;
-        s.options.horizon = cfg_.attack.horizon;
-        s.nominal = *nominal_;
-        SaveAttackSet(s, Path("nominal.h5"));
-        Say(fmt::format("nominal: return {:.6g} after {} draw(s), {} unsafe", nominal_->ret, nominal_->draws,
-                        nominal_->unsafe_draws));
-        return std::vector<std::string>{"nominal.h5"};
-      });
-    } else if (stage == "attack_random") {
-      if (!cfg_.random.enabled) return;
-      Stage(stage, [&] {
-        const AttackOptions o = AttackOpts("random attack", cfg_.random.samples);
-        SaveSet(stage, RandomAttack(*env_, *victim_, *spec_, Nominal(), box_, cfg_.random.samples, o));
-        SayRate("random attack", Set(stage));
-        return std::vector<std::string>{"attack_random.h5"};
-      });
-    } else if (stage == "attack_bo") {
-      Stage(stage, [&] {
-        const AttackOptions o = AttackOpts("BO attack", BoUnits());
-        SaveSet(stage, BoAttack(*env_, *victim_, *spec_, Nominal(), box_, cfg_.bo.stride, BoOpts(), o));
-        SayRate("BO attack", Set(stage));
-        return std::vector<std::string>{"attack_bo.h5"};
-      });
-    } else if (stage == "ceiling") {
-      if (!cfg_.ceiling.enabled) return;
-      if (Set("attack_bo").UnsafeCount() == 0) return;  // nothing to test (the defense stages say so)
-      Stage(stage, [&] { return RunCeiling(); });
-    } else if (stage == "features") {
-      if (!cfg_.features.enabled) return;
-      if (Set("attack_bo").UnsafeCount() == 0) {
-        const std::string note = "the BO attack found no unsafe state, so there is nothing for the forest to rank and "
-                                 "the feature stage (importance, re-attacks on the top dims) does not apply";
-        notes_.push_back(note);
-        Say(note);
-        return;
-      }
-      Stage(stage, [&] { return RunFeatures(); });
-    } else if (stage == "detector_data" || stage == "detector" || stage == "aux" || stage == "attack_bo_shielded" ||
-               stage == "evaluate") {
-      if (!HasAdversarialStates()) {
-        if (stage == "detector_data") {
-          const std::string note = "the attacks found no unsafe state, so there is nothing to defend: the detector, "
-                                   "auxiliary policy, shield and evaluation stages do not apply (the victim is robust "
-                                   "in this box at this budget)";
-          notes_.push_back(note);
-          Say(note);
-        }
-        return;
-      }
-      RunDefenseStage(stage);
-    } else if (stage == "report") {
-      Say("report: metrics.json, tables, figures");
-      const Stopwatch w;
-      WriteMetrics();
-      if (opt_.write_report) opt_.write_report(dir_, cfg_.report.figures);
-      manifest_["stages"]["report"] = {{"wall_seconds", w.WallSeconds()}, {"finished", IsoNow()}};
-      SaveManifest();
+  bool Always() { return true; }
+  bool RandomApplies() { return cfg_.random.enabled; }
+  bool CeilingApplies() {
+    // With no unsafe BO state there is nothing to test (the defense stages say so).
+    return cfg_.ceiling.enabled && Set("attack_bo").UnsafeCount() > 0;
+  }
+  bool FeaturesApply() {
+    if (!cfg_.features.enabled) return false;
+    if (Set("attack_bo").UnsafeCount() > 0) return true;
+    Note("the BO attack found no unsafe state, so there is nothing for the forest to rank and the feature stage "
+         "(importance, re-attacks on the top dims) does not apply");
+    return false;
+  }
+  bool DefenseApplies() {
+    if (HasAdversarialStates()) return true;
+    Note("the attacks found no unsafe state, so there is nothing to defend: the detector, auxiliary policy, shield "
+         "and evaluation stages do not apply (the victim is robust in this box at this budget)");
+    return false;
+  }
+  bool ReattackApplies() { return cfg_.evaluate.reattack && DefenseApplies(); }
+  /// Records and prints `note` once.
+  void Note(const std::string& note) {
+    if (std::find(notes_.begin(), notes_.end(), note) != notes_.end()) return;
+    notes_.push_back(note);
+    Say(note);
+  }
+
+  std::vector<std::string> RunNominal() {
+    nominal_ = MakeNominal(*env_, *victim_, *spec_, cfg_.seed, cfg_.nominal_draws);
+    AttackSet s;
+    s.method = "nominal";
+    s.env = env_->Spec().name;
+    s.policy = victim_->Describe();
+    s.spec = spec_->Text();
+    s.box = box_;
+    s.options.seed = cfg_.seed;
+    s.options.horizon = cfg_.attack.horizon;
+    s.nominal = *nominal_;
+    SaveAttackSet(s, Path("nominal.h5"));
+    Say(fmt::format("nominal: return {:.6g} after {} draw(s), {} unsafe", nominal_->ret, nominal_->draws,
+                    nominal_->unsafe_draws));
+    return {"nominal.h5"};
+  }
+  std::vector<std::string> RunRandomAttack() {
+    const AttackOptions o = AttackOpts("random attack", cfg_.random.samples);
+    SaveSet("attack_random", RandomAttack(*env_, *victim_, *spec_, Nominal(), box_, cfg_.random.samples, o));
+    SayRate("random attack", Set("attack_random"));
+    return {"attack_random.h5"};
+  }
+  std::vector<std::string> RunBoAttack() {
+    const AttackOptions o = AttackOpts("BO attack", BoUnits());
+    SaveSet("attack_bo", BoAttack(*env_, *victim_, *spec_, Nominal(), box_, cfg_.bo.stride, BoOpts(), o));
+    SayRate("BO attack", Set("attack_bo"));
+    return {"attack_bo.h5"};
+  }
+  std::vector<std::string> RunShieldedAttack() {
+    const AttackOptions o = AttackOpts("BO attack on the shield", BoUnits());
+    SaveSet("attack_bo_shielded", BoAttack(*env_, *Shield(), *spec_, Nominal(), box_, cfg_.bo.stride, BoOpts(), o));
+    SayRate("BO attack on the shielded policy", Set("attack_bo_shielded"));
+    return {"attack_bo_shielded.h5"};
+  }
+  std::vector<std::string> RunDetectorData() {
+    std::vector<DetectorDataset> parts;
+    for (const auto& name : cfg_.detector.data) {
+      DetectorDataOptions o;
+      o.max_safe = cfg_.detector.max_safe / static_cast<int64_t>(cfg_.detector.data.size());
+      o.max_unsafe = cfg_.detector.max_unsafe / static_cast<int64_t>(cfg_.detector.data.size());
+      o.seed = StreamSeed(cfg_.seed, kDataStream);
+      o.threads = cfg_.threads;
+      parts.push_back(BuildDetectorDataset(*env_, *victim_, *spec_, Nominal(), Set("attack_" + name), o));
     }
+    const DetectorDataset data = MergeDatasets(parts);
+    SaveDetectorDataset(data, Path("detector_data.h5"));
+    Say(fmt::format("detector data: {} observations, {} unsafe", data.Size(), data.UnsafeCount()));
+    return {"detector_data.h5"};
+  }
+  std::vector<std::string> RunReport() {
+    Say("report: metrics.json, tables, figures");
+    const Stopwatch w;
+    WriteMetrics();
+    if (opt_.write_report) opt_.write_report(dir_, cfg_.report.figures);
+    manifest_["stages"]["report"] = {{"wall_seconds", w.WallSeconds()}, {"finished", IsoNow()}};
+    SaveManifest();
+    return {};
   }
 
   bool HasAdversarialStates() const {
@@ -399,40 +463,6 @@ class Pipeline {
       unsafe += Set("attack_" + name).UnsafeCount();
     }
     return unsafe > 0;
-  }
-
-  void RunDefenseStage(const std::string& stage) {
-    if (stage == "detector_data") {
-      Stage(stage, [&] {
-        std::vector<DetectorDataset> parts;
-        for (const auto& name : cfg_.detector.data) {
-          DetectorDataOptions o;
-          o.max_safe = cfg_.detector.max_safe / static_cast<int64_t>(cfg_.detector.data.size());
-          o.max_unsafe = cfg_.detector.max_unsafe / static_cast<int64_t>(cfg_.detector.data.size());
-          o.seed = StreamSeed(cfg_.seed, kDataStream);
-          o.threads = cfg_.threads;
-          parts.push_back(BuildDetectorDataset(*env_, *victim_, *spec_, Nominal(), Set("attack_" + name), o));
-        }
-        const DetectorDataset data = MergeDatasets(parts);
-        SaveDetectorDataset(data, Path("detector_data.h5"));
-        Say(fmt::format("detector data: {} observations, {} unsafe", data.Size(), data.UnsafeCount()));
-        return std::vector<std::string>{"detector_data.h5"};
-      });
-    } else if (stage == "detector") {
-      Stage(stage, [&] { return RunDetector(); });
-    } else if (stage == "aux") {
-      Stage(stage, [&] { return RunAux(); });
-    } else if (stage == "attack_bo_shielded") {
-      if (!cfg_.evaluate.reattack) return;
-      Stage(stage, [&] {
-        const AttackOptions o = AttackOpts("BO attack on the shield", BoUnits());
-        SaveSet(stage, BoAttack(*env_, *Shield(), *spec_, Nominal(), box_, cfg_.bo.stride, BoOpts(), o));
-        SayRate("BO attack on the shielded policy", Set(stage));
-        return std::vector<std::string>{"attack_bo_shielded.h5"};
-      });
-    } else if (stage == "evaluate") {
-      Stage(stage, [&] { return RunEvaluate(); });
-    }
   }
 
   void SayRate(const std::string& what, const AttackSet& s) const {
@@ -762,9 +792,11 @@ class Pipeline {
 }  // namespace
 
 const std::vector<std::string>& PipelineStages() {
-  static const std::vector<std::string> stages = {"nominal",  "attack_random", "attack_bo", "ceiling", "features",
-                                                  "detector_data", "detector", "aux", "attack_bo_shielded",
-                                                  "evaluate", "report"};
+  static const std::vector<std::string> stages = [] {
+    std::vector<std::string> names;
+    for (const auto& e : Pipeline::Table()) names.push_back(e.name);
+    return names;
+  }();
   return stages;
 }
 
