@@ -28,8 +28,8 @@ Setup Make(const std::string& env_name, const std::string& policy_name, double e
 
 void SetStepCounters(benchmark::State& state, int64_t steps) {
   state.counters["env_steps_per_s"] = benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kIsRate);
-  state.counters["ns_per_step"] = benchmark::Counter(static_cast<double>(steps) * 1e-9,
-                                                     benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_step"] =
+      benchmark::Counter(static_cast<double>(steps) * 1e-9, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
 // Plain rollouts of the given step counts, from reset states (no restore, perturbation or records).
@@ -93,14 +93,22 @@ void BM_PlainForBo(benchmark::State& state, const std::string& env_name, const s
   SetStepCounters(state, total);
 }
 
-BENCHMARK_CAPTURE(BM_RandomAttack, platoon4_lqr, std::string("car-platoon-4"), std::string("lqr"), 0.1)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_PlainForRandom, platoon4_lqr, std::string("car-platoon-4"), std::string("lqr"), 0.1)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_RandomAttack, f16_lqr, std::string("f16-gcas"), std::string("lqr"), 0.001)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_PlainForRandom, f16_lqr, std::string("f16-gcas"), std::string("lqr"), 0.001)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_BoAttack, platoon4_lqr, std::string("car-platoon-4"), std::string("lqr"), 0.1)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_PlainForBo, platoon4_lqr, std::string("car-platoon-4"), std::string("lqr"), 0.1)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_BoAttack, f16_lqr, std::string("f16-gcas"), std::string("lqr"), 0.001)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_PlainForBo, f16_lqr, std::string("f16-gcas"), std::string("lqr"), 0.001)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_RandomAttack, platoon4_lqr, std::string("car-platoon-4"), std::string("lqr"), 0.1)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PlainForRandom, platoon4_lqr, std::string("car-platoon-4"), std::string("lqr"), 0.1)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_RandomAttack, f16_lqr, std::string("f16-gcas"), std::string("lqr"), 0.001)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PlainForRandom, f16_lqr, std::string("f16-gcas"), std::string("lqr"), 0.001)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BoAttack, platoon4_lqr, std::string("car-platoon-4"), std::string("lqr"), 0.1)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PlainForBo, platoon4_lqr, std::string("car-platoon-4"), std::string("lqr"), 0.1)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BoAttack, f16_lqr, std::string("f16-gcas"), std::string("lqr"), 0.001)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PlainForBo, f16_lqr, std::string("f16-gcas"), std::string("lqr"), 0.001)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace advshield

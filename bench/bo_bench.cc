@@ -74,8 +74,8 @@ void BM_MaximizeEi(benchmark::State& state) {
     benchmark::DoNotOptimize(p);
   }
   state.counters["exact_sigma_share"] = exact / (static_cast<double>(a.n_candidates) * state.iterations());
-  state.counters["candidates/s"] = benchmark::Counter(static_cast<double>(a.n_candidates) * state.iterations(),
-                                                      benchmark::Counter::kIsRate);
+  state.counters["candidates/s"] =
+      benchmark::Counter(static_cast<double>(a.n_candidates) * state.iterations(), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_MaximizeEi)->Args({2, 20})->Args({2, 39})->Args({6, 39})->Unit(benchmark::kMicrosecond);
 

@@ -59,7 +59,7 @@ void BM_ForestDetectorMargin(benchmark::State& state) {
   Rng rng(4);
   for (int64_t r = 0; r < data.obs.rows(); ++r) {
     data.labels.push_back(data.obs(r, 0) + 0.5 * data.obs(r, 1 % d) + 0.3 * rng.Normal() > 0.4 ? kUnsafeLabel
-                                                                                              : kSafeLabel);
+                                                                                               : kSafeLabel);
   }
   for (int j = 0; j < d; ++j) data.obs_names.push_back(fmt::format("x{}", j));
   forest::ForestOptions o;

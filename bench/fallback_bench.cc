@@ -7,10 +7,10 @@
 #include <benchmark/benchmark.h>
 
 #include "advshield/ceiling/linear_recovery.h"
+#include "advshield/core/rng.h"
 #include "advshield/envs/classic/linear_env.h"
 #include "advshield/envs/registry.h"
 #include "advshield/fallback/mpc_policy.h"
-#include "advshield/core/rng.h"
 
 namespace advshield {
 namespace {
@@ -45,7 +45,8 @@ void MpcStep(benchmark::State& state, const std::string& env_name) {
     mpc->Act(s.states[i++ % s.states.size()], action, ctx);
     benchmark::DoNotOptimize(action.data());
   }
-  state.counters["steps_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["steps_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
 // Hopper states: resets (arg 0) or resets moved by a uniform +-0.11 perturbation of every
@@ -90,7 +91,8 @@ void SamplingMpcStep(benchmark::State& state) {
     mpc->Act(obs, action, ctx);
     benchmark::DoNotOptimize(action.data());
   }
-  state.counters["steps_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["steps_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
 void CeilingDecision(benchmark::State& state, const std::string& env_name) {
@@ -99,21 +101,37 @@ void CeilingDecision(benchmark::State& state, const std::string& env_name) {
   size_t i = 0;
   for (auto _ : state) {
     const std::vector<double>& x = s.states[i++ % s.states.size()];
-    const RecoveryPlan p = DecideLinearRecovery(problem, Eigen::Map<const Vec>(x.data(), static_cast<Eigen::Index>(x.size())),
-                                                static_cast<int>(state.range(0)));
+    const RecoveryPlan p =
+        DecideLinearRecovery(problem, Eigen::Map<const Vec>(x.data(), static_cast<Eigen::Index>(x.size())),
+                             static_cast<int>(state.range(0)));
     benchmark::DoNotOptimize(p.margin);
   }
 }
 
 // Horizon 0 = the env's LQR, for scale.
-BENCHMARK_CAPTURE(MpcStep, car_platoon_4, std::string("car-platoon-4"))->Arg(0)->Arg(10)->Arg(30)->Arg(60)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(MpcStep, car_platoon_4, std::string("car-platoon-4"))
+    ->Arg(0)
+    ->Arg(10)
+    ->Arg(30)
+    ->Arg(60)
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(MpcStep, car_platoon_8, std::string("car-platoon-8"))->Arg(0)->Arg(30)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(MpcStep, pendulum, std::string("pendulum"))->Arg(0)->Arg(30)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(MpcStep, helicopter, std::string("helicopter"))->Arg(0)->Arg(30)->Unit(benchmark::kMicrosecond);
 // {0 = resets, 1 = perturbed by eps 0.11, 2 = every plan simulated} x horizon.
-BENCHMARK(SamplingMpcStep)->Args({0, 20})->Args({1, 20})->Args({1, 60})->Args({2, 20})->Args({2, 60})->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(CeilingDecision, car_platoon_4, std::string("car-platoon-4"))->Arg(1000)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(CeilingDecision, car_platoon_8, std::string("car-platoon-8"))->Arg(2000)->Unit(benchmark::kMillisecond);
+BENCHMARK(SamplingMpcStep)
+    ->Args({0, 20})
+    ->Args({1, 20})
+    ->Args({1, 60})
+    ->Args({2, 20})
+    ->Args({2, 60})
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(CeilingDecision, car_platoon_4, std::string("car-platoon-4"))
+    ->Arg(1000)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(CeilingDecision, car_platoon_8, std::string("car-platoon-8"))
+    ->Arg(2000)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace advshield

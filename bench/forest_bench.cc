@@ -47,8 +47,8 @@ void BM_ForestFit(benchmark::State& state) {
   }
   state.counters["nodes"] = static_cast<double>(nodes);
   state.counters["max_depth"] = depth;
-  state.counters["trees/s"] = benchmark::Counter(static_cast<double>(o.n_trees) * state.iterations(),
-                                                 benchmark::Counter::kIsRate);
+  state.counters["trees/s"] =
+      benchmark::Counter(static_cast<double>(o.n_trees) * state.iterations(), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_ForestFit)
     ->Args({10000, 30, 100, 1})
@@ -93,7 +93,11 @@ void BM_ForestPredictBatch(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * query.X.rows());
 }
-BENCHMARK(BM_ForestPredictBatch)->Args({100000, 30, 1})->Args({100000, 30, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ForestPredictBatch)
+    ->Args({100000, 30, 1})
+    ->Args({100000, 30, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 

@@ -14,9 +14,9 @@
 #include <fmt/format.h>
 
 #include <Eigen/Core>
+#include <chrono>
 #include <cstring>
 #include <ctime>
-#include <chrono>
 #include <map>
 #include <mutex>
 
@@ -131,7 +131,7 @@ Robot& GetRobot(const std::string& name) {
 struct Summary {
   double raw[3] = {0, 0, 0}, env[3] = {0, 0, 0}, raw_cpu[3] = {0, 0, 0}, env_cpu[3] = {0, 0, 0};
   double mlp_us = 0;
-  double paired_ratio = 0;  // env+MLP / raw, CPU time of interleaved episodes
+  double paired_ratio = 0;                       // env+MLP / raw, CPU time of interleaved episodes
   double raw_us = 0, env_us = 0, policy_us = 0;  // per env step, from BM_Paired
   double thread_cpu_eff = 0, thread_wall = 0, cores1 = 0, cores2 = 0;  // from BM_Threads
   bool replay_exact = true;
@@ -350,8 +350,16 @@ int main(int argc, char** argv) {
   for (const char* robot : {"hopper", "half-cheetah", "ant", "humanoid"}) {
     for (int width : {64, 256}) {
       const std::string n = fmt::format("{}:{}", robot, width);
-      benchmark::RegisterBenchmark(("raw/" + n).c_str(), BM_Raw, n)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
-      benchmark::RegisterBenchmark(("env/" + n).c_str(), BM_Env, n)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+      benchmark::RegisterBenchmark(("raw/" + n).c_str(), BM_Raw, n)
+          ->Arg(1)
+          ->Arg(2)
+          ->UseRealTime()
+          ->Unit(benchmark::kMillisecond);
+      benchmark::RegisterBenchmark(("env/" + n).c_str(), BM_Env, n)
+          ->Arg(1)
+          ->Arg(2)
+          ->UseRealTime()
+          ->Unit(benchmark::kMillisecond);
       benchmark::RegisterBenchmark(("paired/" + n).c_str(), BM_Paired, n)->Unit(benchmark::kMillisecond);
       benchmark::RegisterBenchmark(("threads/" + n).c_str(), BM_Threads, n)->Unit(benchmark::kMillisecond);
       benchmark::RegisterBenchmark(("mlp/" + n).c_str(), BM_Mlp, n)->Unit(benchmark::kMicrosecond);
@@ -369,21 +377,27 @@ int main(int argc, char** argv) {
              "replay");
   for (const auto& [robot, s] : Summaries()) {
     if (s.raw_cpu[1] == 0 || s.env_cpu[1] == 0) continue;
-    fmt::print("{:<17} {:>8.0f} [{:>7.0f}] {:>8.0f} [{:>7.0f}] {:>7.1f}% {:>7.1f}% {:>7.2f} {:>8.0f} [{:>7.0f}] {:>4.2f}/{:<4.2f} {:>8.2f}x {:>8.2f}x {:>7}\n",
-               robot, s.raw_cpu[1], s.raw[1], s.env_cpu[1], s.env[1], 100.0 * s.env_cpu[1] / s.raw_cpu[1],
-               100.0 * s.paired_ratio, s.mlp_us, s.env_cpu[2], s.env[2], s.cores1, s.cores2,
-               2.0 * s.thread_cpu_eff, s.thread_wall, s.replay_exact ? "exact" : "DIFFERS");
+    fmt::print(
+        "{:<17} {:>8.0f} [{:>7.0f}] {:>8.0f} [{:>7.0f}] {:>7.1f}% {:>7.1f}% {:>7.2f} {:>8.0f} [{:>7.0f}] "
+        "{:>4.2f}/{:<4.2f} {:>8.2f}x {:>8.2f}x {:>7}\n",
+        robot, s.raw_cpu[1], s.raw[1], s.env_cpu[1], s.env[1], 100.0 * s.env_cpu[1] / s.raw_cpu[1],
+        100.0 * s.paired_ratio, s.mlp_us, s.env_cpu[2], s.env[2], s.cores1, s.cores2, 2.0 * s.thread_cpu_eff,
+        s.thread_wall, s.replay_exact ? "exact" : "DIFFERS");
   }
-  fmt::print("\nPer env step (interleaved, thread CPU clock): simulator | env overhead (obs, reward, variables, "
-             "spec, rollout loop) | policy\n");
+  fmt::print(
+      "\nPer env step (interleaved, thread CPU clock): simulator | env overhead (obs, reward, variables, "
+      "spec, rollout loop) | policy\n");
   for (const auto& [robot, s] : Summaries()) {
-    if (s.raw_us > 0) fmt::print("{:<17} {:8.2f} us | {:6.2f} us | {:6.2f} us\n", robot, s.raw_us, s.env_us, s.policy_us);
+    if (s.raw_us > 0)
+      fmt::print("{:<17} {:8.2f} us | {:6.2f} us | {:6.2f} us\n", robot, s.raw_us, s.env_us, s.policy_us);
   }
-  fmt::print("env/raw = ratio of the separate runs; paired = ratio of interleaved raw/env episodes (thread CPU "
-             "clock), the robust one on a loaded machine.\n");
-  fmt::print("threads/*: 2t/1t = 2 x (env steps per CPU-second with 2 threads) / (with 1 thread), interleaved: the "
-             "speed-up on two idle cores; (wall) = measured wall-clock speed-up on this machine; cores 1/2 = "
-             "CPU-seconds per wall-second the process got with 1 and 2 threads.\n");
+  fmt::print(
+      "env/raw = ratio of the separate runs; paired = ratio of interleaved raw/env episodes (thread CPU "
+      "clock), the robust one on a loaded machine.\n");
+  fmt::print(
+      "threads/*: 2t/1t = 2 x (env steps per CPU-second with 2 threads) / (with 1 thread), interleaved: the "
+      "speed-up on two idle cores; (wall) = measured wall-clock speed-up on this machine; cores 1/2 = "
+      "CPU-seconds per wall-second the process got with 1 and 2 threads.\n");
   benchmark::Shutdown();
   return 0;
 }

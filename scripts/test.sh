@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
-# Installs dependencies, builds (Release, warnings as errors) and runs the whole test suite
-# through CTest; then the sanitizer builds of the non-libtorch targets: address + undefined
-# (the whole suite) and thread (the tests that run work on several threads: the tsan preset's list).
+# Installs dependencies, checks the C++ style (.clang-format), builds (Release, warnings as
+# errors) and runs the whole test suite through CTest; then the sanitizer builds of the
+# non-libtorch targets: address + undefined (the whole suite) and thread (the tests that run
+# work on several threads: the tsan preset's list).
 # Usage: scripts/test.sh [--no-sanitize]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 jobs=$(nproc)
+# Style first (.clang-format): a file that differs is named and the run stops.
+git ls-files '*.cc' '*.h' | xargs clang-format-14 --dry-run -Werror
 # The builds are the presets of CMakePresets.json (release, asan, tsan).
 cmake --preset release
 cmake --build --preset release -j "$jobs"

@@ -18,7 +18,7 @@ namespace advshield::cli {
 /// Flags that select an environment and its safety spec.
 struct EnvFlags {
   std::string env;
-  std::string env_options;   ///< "k=v,..." for --env-opt.
+  std::string env_options;       ///< "k=v,..." for --env-opt.
   std::string spec = "default";  ///< Spec name or text.
   double delta = 1.0;
   std::string semantics = "paper";
@@ -30,7 +30,6 @@ void AddEnvFlags(CLI::App& app, EnvFlags& flags, bool with_spec = true);
 std::unique_ptr<Env> MakeEnvFromFlags(const EnvFlags& flags);
 /// Parses the spec named by the flags against the env's variables.
 Spec MakeSpecFromFlags(const EnvFlags& flags, const EnvSpec& spec);
-
 
 /// The report writer the pipeline calls after writing metrics.json (docs/report.md).
 std::function<void(const std::string& dir, bool figures)> WriteReportHook();

@@ -41,7 +41,8 @@ int RunAttackCommand(AttackFlags& f) {
   }
   f.request.box = f.eps_from_initial_set ? MakeBoxFromInitialSet(es, filter) : MakeBox(es, filter, f.eps);
   cli::ValidateFlags(f.request.options, "");
-  if (f.request.method == "bo") bo::CheckBoOptions(f.request.bo, "flags", [](const char* n) { return FlagName("", n); });
+  if (f.request.method == "bo")
+    bo::CheckBoOptions(f.request.bo, "flags", [](const char* n) { return FlagName("", n); });
   ValidateAttackRequest(f.request, es);
   EnsureWritableDirectory(f.out);
 
@@ -77,46 +78,44 @@ int RunAttackCommand(AttackFlags& f) {
     fmt::print("stage 1 (all {} dims): unsafe {}\n", run.stage1->box.Dim(),
                FormatRate(run.stage1->UnsafeCount(), static_cast<int64_t>(run.stage1->evals.size())));
     fmt::print("dim importance:");
-    for (int j = 0; j < run.stage1->box.Dim(); ++j) fmt::print(" {}={:.3f}", run.stage1->box.names[j], run.importance[j]);
+    for (int j = 0; j < run.stage1->box.Dim(); ++j)
+      fmt::print(" {}={:.3f}", run.stage1->box.names[j], run.importance[j]);
     fmt::print("\nstage 2 keeps:");
     for (const auto& n : set.box.names) fmt::print(" {}", n);
     fmt::print("\n");
   }
   fmt::print("unsafe: {}  diverged: {}\nenv steps: {}  wall {:.2f} s  cpu {:.2f} s\nwrote {} and {}\n",
-             FormatRate(set.UnsafeCount(), static_cast<int64_t>(set.evals.size())), set.DivergedCount(),
-             set.env_steps, set.wall_seconds, set.cpu_seconds, h5, metrics_path);
+             FormatRate(set.UnsafeCount(), static_cast<int64_t>(set.evals.size())), set.DivergedCount(), set.env_steps,
+             set.wall_seconds, set.cpu_seconds, h5, metrics_path);
   return 0;
 }
 
-RegisterCommand reg("attack", "Find natural adversarial states of a victim (random or BO attack)",
-                    [](CLI::App& app) -> std::function<int()> {
-                      auto f = std::make_shared<AttackFlags>();
-                      AddEnvFlags(app, f->env);
-                      app.add_option("--policy", f->policy, "Victim: a builtin, zero, random or a policy file")
-                          ->required();
-                      app.add_option("--method", f->request.method, "random or bo")->capture_default_str();
-                      app.add_option("--eps", f->eps, "L-inf radius of the perturbation box (> 0)");
-                      app.add_flag("--eps-from-initial-set", f->eps_from_initial_set,
-                                   "Radius per dim = half-width of the env's initial set (the paper's '*')");
-                      app.add_option("--filter", f->filter, "Attack dims, comma-separated (default: the env's filter)");
-                      app.add_option("--samples", f->request.samples, "Random attack: number of samples")
-                          ->capture_default_str();
-                      app.add_option("--stride", f->request.stride, "BO attack: attack every s-th nominal state")
-                          ->capture_default_str();
-                      app.add_option("--features", f->request.features,
-                                     "Two-stage attack keeping top-k:K or top-pct:P dims ranked by a random forest");
-                      AddSchemaFlags(app, f->request.bo, "", "BO: ");
-                      AddSchemaFlags(app, f->request.options, "", "");
-                      app.add_option("--nominal-draws", f->request.nominal_draws,
-                                     "Initial states to try for a safe nominal trajectory")
-                          ->capture_default_str();
-                      app.add_option("--threads", f->request.options.threads, "Worker threads (0 = all cores)")
-                          ->capture_default_str();
-                      app.add_option("--seed", f->request.options.seed, "Seed")->required();
-                      app.add_option("--out", f->out, "Output directory")->required();
-                      app.add_flag("--quiet", f->quiet, "No progress bar");
-                      return [f] { return RunAttackCommand(*f); };
-                    });
+RegisterCommand reg(
+    "attack", "Find natural adversarial states of a victim (random or BO attack)",
+    [](CLI::App& app) -> std::function<int()> {
+      auto f = std::make_shared<AttackFlags>();
+      AddEnvFlags(app, f->env);
+      app.add_option("--policy", f->policy, "Victim: a builtin, zero, random or a policy file")->required();
+      app.add_option("--method", f->request.method, "random or bo")->capture_default_str();
+      app.add_option("--eps", f->eps, "L-inf radius of the perturbation box (> 0)");
+      app.add_flag("--eps-from-initial-set", f->eps_from_initial_set,
+                   "Radius per dim = half-width of the env's initial set (the paper's '*')");
+      app.add_option("--filter", f->filter, "Attack dims, comma-separated (default: the env's filter)");
+      app.add_option("--samples", f->request.samples, "Random attack: number of samples")->capture_default_str();
+      app.add_option("--stride", f->request.stride, "BO attack: attack every s-th nominal state")
+          ->capture_default_str();
+      app.add_option("--features", f->request.features,
+                     "Two-stage attack keeping top-k:K or top-pct:P dims ranked by a random forest");
+      AddSchemaFlags(app, f->request.bo, "", "BO: ");
+      AddSchemaFlags(app, f->request.options, "", "");
+      app.add_option("--nominal-draws", f->request.nominal_draws, "Initial states to try for a safe nominal trajectory")
+          ->capture_default_str();
+      app.add_option("--threads", f->request.options.threads, "Worker threads (0 = all cores)")->capture_default_str();
+      app.add_option("--seed", f->request.options.seed, "Seed")->required();
+      app.add_option("--out", f->out, "Output directory")->required();
+      app.add_flag("--quiet", f->quiet, "No progress bar");
+      return [f] { return RunAttackCommand(*f); };
+    });
 
 }  // namespace
 }  // namespace advshield::cli

@@ -54,9 +54,7 @@ struct Summary {
   double median, q25, q75;
 };
 
-Summary Summarize(const std::vector<double>& v) {
-  return {Quantile(v, 0.5), Quantile(v, 0.25), Quantile(v, 0.75)};
-}
+Summary Summarize(const std::vector<double>& v) { return {Quantile(v, 0.5), Quantile(v, 0.25), Quantile(v, 0.75)}; }
 
 nlohmann::json SummaryJson(const Summary& s) {
   return {{"median", JsonNumber(s.median)}, {"q25", JsonNumber(s.q25)}, {"q75", JsonNumber(s.q75)}};
@@ -148,19 +146,20 @@ int RunBenchBo(const BenchBoFlags& f) {
 
 RegisterBenchCommand reg_bo("bo", "Bayesian optimisation (or random search) on a test function over seeds",
                             [](CLI::App& app) -> std::function<int()> {
-  auto f = std::make_shared<BenchBoFlags>();
-  std::string names;
-  for (const auto& n : bo::TestFunctionNames()) names += (names.empty() ? "" : ", ") + n;
-  app.add_option("--function", f->function, "Test function (" + names + ")")->required();
-  app.add_option("--seeds", f->seeds, "Number of seeds (runs)")->capture_default_str();
-  app.add_option("--seed-base", f->seed_base, "First seed; runs use seed-base .. seed-base + seeds - 1")
-      ->capture_default_str();
-  app.add_option("--method", f->method, "bo or random")->capture_default_str();
-  AddSchemaFlags(app, f->bo, "", "");
-  app.add_option("--kernel", f->kernel, "matern52, matern32 or rbf")->capture_default_str();
-  app.add_flag("--json", f->json, "Write JSON to stdout");
-  return [f] { return RunBenchBo(*f); };
-});
+                              auto f = std::make_shared<BenchBoFlags>();
+                              std::string names;
+                              for (const auto& n : bo::TestFunctionNames()) names += (names.empty() ? "" : ", ") + n;
+                              app.add_option("--function", f->function, "Test function (" + names + ")")->required();
+                              app.add_option("--seeds", f->seeds, "Number of seeds (runs)")->capture_default_str();
+                              app.add_option("--seed-base", f->seed_base,
+                                             "First seed; runs use seed-base .. seed-base + seeds - 1")
+                                  ->capture_default_str();
+                              app.add_option("--method", f->method, "bo or random")->capture_default_str();
+                              AddSchemaFlags(app, f->bo, "", "");
+                              app.add_option("--kernel", f->kernel, "matern52, matern32 or rbf")->capture_default_str();
+                              app.add_flag("--json", f->json, "Write JSON to stdout");
+                              return [f] { return RunBenchBo(*f); };
+                            });
 
 }  // namespace
 }  // namespace advshield::cli

@@ -29,7 +29,8 @@ int RunCeiling(const CeilingFlags& f) {
   const auto env = MakeEnvFromFlags(f.env);
   const EnvSpec& es = env->Spec();
   const AttackSet set = LoadAttackSet(f.attack);
-  if (set.env != es.name) ThrowInput("'{}' was made on env '{}', not '{}'; pass --env {}", f.attack, set.env, es.name, set.env);
+  if (set.env != es.name)
+    ThrowInput("'{}' was made on env '{}', not '{}'; pass --env {}", f.attack, set.env, es.name, set.env);
   // The ceiling tests the attack's own spec: 'default' means the set's spec text.
   EnvFlags spec_flags = f.env;
   if (spec_flags.spec == "default") spec_flags.spec = set.spec;
@@ -73,22 +74,24 @@ int RunCeiling(const CeilingFlags& f) {
   return 0;
 }
 
-RegisterCommand reg("ceiling", "Recoverability ceiling: which unsafe states of an attack any controller could save",
-                    [](CLI::App& app) -> std::function<int()> {
-  auto f = std::make_shared<CeilingFlags>();
-  AddEnvFlags(app, f->env);
-  app.add_option("--policy", f->policy, "The victim the attack set was made with")->required();
-  app.add_option("--attack", f->attack, "Attack set (attack_bo.h5 or attack_random.h5)")->required();
-  AddSchemaFlags(app, f->options, "", "");
-  app.add_option("--fallback", f->fallback, "Second base controller for the sampling search (e.g. lqr, aux.policy)");
-  app.add_option("--seed", f->options.seed, "Seed of the subsample and the sampling search")->capture_default_str();
-  app.add_option("--threads", f->options.threads, "Worker threads (0 = all cores; results do not depend on it)")
-      ->capture_default_str();
-  app.add_option("--out", f->out, "Directory for ceiling.h5 and ceiling.json");
-  app.add_flag("--json", f->json, "Print the JSON summary");
-  app.add_flag("--quiet", f->quiet, "No progress bar");
-  return [f] { return RunCeiling(*f); };
-});
+RegisterCommand reg(
+    "ceiling", "Recoverability ceiling: which unsafe states of an attack any controller could save",
+    [](CLI::App& app) -> std::function<int()> {
+      auto f = std::make_shared<CeilingFlags>();
+      AddEnvFlags(app, f->env);
+      app.add_option("--policy", f->policy, "The victim the attack set was made with")->required();
+      app.add_option("--attack", f->attack, "Attack set (attack_bo.h5 or attack_random.h5)")->required();
+      AddSchemaFlags(app, f->options, "", "");
+      app.add_option("--fallback", f->fallback,
+                     "Second base controller for the sampling search (e.g. lqr, aux.policy)");
+      app.add_option("--seed", f->options.seed, "Seed of the subsample and the sampling search")->capture_default_str();
+      app.add_option("--threads", f->options.threads, "Worker threads (0 = all cores; results do not depend on it)")
+          ->capture_default_str();
+      app.add_option("--out", f->out, "Directory for ceiling.h5 and ceiling.json");
+      app.add_flag("--json", f->json, "Print the JSON summary");
+      app.add_flag("--quiet", f->quiet, "No progress bar");
+      return [f] { return RunCeiling(*f); };
+    });
 
 }  // namespace
 }  // namespace advshield::cli

@@ -82,8 +82,8 @@ int RunData(DataFlags& f) {
     } catch (const InputError& e) {
       ThrowInput("attack set '{}': {}", path, e.what());
     }
-    fmt::print("{} ({} attack, {} evaluations, {} unsafe): {}\n", path, set.method, set.evals.size(),
-               set.UnsafeCount(), Counts(parts.back()));
+    fmt::print("{} ({} attack, {} evaluations, {} unsafe): {}\n", path, set.method, set.evals.size(), set.UnsafeCount(),
+               Counts(parts.back()));
   }
   const DetectorDataset data = MergeDatasets(parts);
   SaveDetectorDataset(data, f.out);
@@ -97,8 +97,9 @@ int RunTrain(const DetectorTrainFlags& f) {
     ThrowInput("--test-fraction {} must be in (0, 1)", f.test_fraction);
   }
   if (f.kind == "mlp" && !MlpDetectorTrainerSlot()) {
-    ThrowInput("--kind mlp needs libtorch, and this advshield was built without it (-DADVSHIELD_WITH_TORCH=OFF); "
-               "use --kind forest or rebuild with -DADVSHIELD_WITH_TORCH=ON");
+    ThrowInput(
+        "--kind mlp needs libtorch, and this advshield was built without it (-DADVSHIELD_WITH_TORCH=OFF); "
+        "use --kind forest or rebuild with -DADVSHIELD_WITH_TORCH=ON");
   }
   const auto flag = [](const char* n) { return FlagName("", n); };
   if (f.kind == "forest") schema::Validate(f.forest, "flags", flag);
@@ -155,51 +156,54 @@ int RunEval(const EvalFlags& f) {
   return 0;
 }
 
-RegisterCommand reg("detector", "Detector of adversarial states: build its data, train it, evaluate it",
-                    [](CLI::App& app) -> std::function<int()> {
-  app.require_subcommand(1);
-  auto df = std::make_shared<DataFlags>();
-  CLI::App* data = app.add_subcommand("data", "Label the states of attack sets into a detector dataset");
-  AddEnvFlags(*data, df->env);
-  data->add_option("--policy", df->policy, "The victim the attack sets were made on")->required();
-  data->add_option("--attack", df->attacks, "Attack set (HDF5); repeat for several")->required();
-  data->add_option("--out", df->out, "Output dataset (HDF5)")->required();
-  data->add_option("--max-safe", df->options.max_safe, "Cap on safe rows per attack set (uniform subsample)")
-      ->capture_default_str();
-  data->add_option("--max-unsafe", df->options.max_unsafe, "Cap on unsafe rows per attack set")->capture_default_str();
-  data->add_flag("--no-nominal", df->no_nominal, "Do not add the nominal trajectory's states as safe rows");
-  data->add_option("--seed", df->options.seed, "Subsampling seed")->capture_default_str();
-  data->add_option("--threads", df->options.threads, "Worker threads for the replays (0 = all cores)")
-      ->capture_default_str();
+RegisterCommand reg(
+    "detector", "Detector of adversarial states: build its data, train it, evaluate it",
+    [](CLI::App& app) -> std::function<int()> {
+      app.require_subcommand(1);
+      auto df = std::make_shared<DataFlags>();
+      CLI::App* data = app.add_subcommand("data", "Label the states of attack sets into a detector dataset");
+      AddEnvFlags(*data, df->env);
+      data->add_option("--policy", df->policy, "The victim the attack sets were made on")->required();
+      data->add_option("--attack", df->attacks, "Attack set (HDF5); repeat for several")->required();
+      data->add_option("--out", df->out, "Output dataset (HDF5)")->required();
+      data->add_option("--max-safe", df->options.max_safe, "Cap on safe rows per attack set (uniform subsample)")
+          ->capture_default_str();
+      data->add_option("--max-unsafe", df->options.max_unsafe, "Cap on unsafe rows per attack set")
+          ->capture_default_str();
+      data->add_flag("--no-nominal", df->no_nominal, "Do not add the nominal trajectory's states as safe rows");
+      data->add_option("--seed", df->options.seed, "Subsampling seed")->capture_default_str();
+      data->add_option("--threads", df->options.threads, "Worker threads for the replays (0 = all cores)")
+          ->capture_default_str();
 
-  auto tf = std::make_shared<DetectorTrainFlags>();
-  CLI::App* train = app.add_subcommand("train", "Train a detector (mlp or forest) and report held-out metrics");
-  train->add_option("--data", tf->data, "Detector dataset (from `advshield detector data`)")->required();
-  train->add_option("--kind", tf->kind, "mlp (needs libtorch) or forest")->capture_default_str();
-  train->add_option("--out", tf->out, "Output detector file")->required();
-  train->add_option("--test-fraction", tf->test_fraction, "Held-out fraction of each class")->capture_default_str();
-  train->add_option("--seed", tf->seed, "Seed of the split and the training")->capture_default_str();
-  AddSchemaFlags(*train, tf->mlp, "", "");
-  AddSchemaFlags(*train, tf->forest, "", "");
-  train->add_option("--class-weight", tf->class_weight, "Forest: balanced or none")->capture_default_str();
-  train->add_option("--threads", tf->threads, "Forest fitting and evaluation threads (0 = all cores)")
-      ->capture_default_str();
-  train->add_flag("--quiet", tf->quiet, "No progress lines");
+      auto tf = std::make_shared<DetectorTrainFlags>();
+      CLI::App* train = app.add_subcommand("train", "Train a detector (mlp or forest) and report held-out metrics");
+      train->add_option("--data", tf->data, "Detector dataset (from `advshield detector data`)")->required();
+      train->add_option("--kind", tf->kind, "mlp (needs libtorch) or forest")->capture_default_str();
+      train->add_option("--out", tf->out, "Output detector file")->required();
+      train->add_option("--test-fraction", tf->test_fraction, "Held-out fraction of each class")->capture_default_str();
+      train->add_option("--seed", tf->seed, "Seed of the split and the training")->capture_default_str();
+      AddSchemaFlags(*train, tf->mlp, "", "");
+      AddSchemaFlags(*train, tf->forest, "", "");
+      train->add_option("--class-weight", tf->class_weight, "Forest: balanced or none")->capture_default_str();
+      train->add_option("--threads", tf->threads, "Forest fitting and evaluation threads (0 = all cores)")
+          ->capture_default_str();
+      train->add_flag("--quiet", tf->quiet, "No progress lines");
 
-  auto ef = std::make_shared<EvalFlags>();
-  CLI::App* eval = app.add_subcommand("eval", "Confusion counts, TPR, FPR and ROC AUC of a detector on a dataset");
-  eval->add_option("--detector", ef->detector, "Detector file")->required();
-  eval->add_option("--data", ef->data, "Detector dataset")->required();
-  eval->add_option("--c", ef->c, "Threshold C: the detector fires iff S_safe - S_unsafe <= C")->capture_default_str();
-  eval->add_flag("--json", ef->json, "Print the metrics as JSON");
-  eval->add_option("--threads", ef->threads, "Threads (0 = all cores)")->capture_default_str();
+      auto ef = std::make_shared<EvalFlags>();
+      CLI::App* eval = app.add_subcommand("eval", "Confusion counts, TPR, FPR and ROC AUC of a detector on a dataset");
+      eval->add_option("--detector", ef->detector, "Detector file")->required();
+      eval->add_option("--data", ef->data, "Detector dataset")->required();
+      eval->add_option("--c", ef->c, "Threshold C: the detector fires iff S_safe - S_unsafe <= C")
+          ->capture_default_str();
+      eval->add_flag("--json", ef->json, "Print the metrics as JSON");
+      eval->add_option("--threads", ef->threads, "Threads (0 = all cores)")->capture_default_str();
 
-  return [=]() -> int {
-    if (data->parsed()) return RunData(*df);
-    if (train->parsed()) return RunTrain(*tf);
-    return RunEval(*ef);
-  };
-});
+      return [=]() -> int {
+        if (data->parsed()) return RunData(*df);
+        if (train->parsed()) return RunTrain(*tf);
+        return RunEval(*ef);
+      };
+    });
 
 }  // namespace
 

@@ -46,9 +46,9 @@ RegisterCommand reg("envs", "List the benchmark environments with dimensions, ho
                             continue;
                           }
                           const EnvSpec& s = env->Spec();
-                          fmt::print("{}{}\n  {}\n  obs/state/action dims {}/{}/{}, horizon {}, dt {} s\n",
-                                     s.name, s.reconstructed ? "  [reconstructed]" : "", s.description,
-                                     s.ObsDim(), s.StateDim(), s.ActionDim(), s.horizon, s.dt);
+                          fmt::print("{}{}\n  {}\n  obs/state/action dims {}/{}/{}, horizon {}, dt {} s\n", s.name,
+                                     s.reconstructed ? "  [reconstructed]" : "", s.description, s.ObsDim(),
+                                     s.StateDim(), s.ActionDim(), s.horizon, s.dt);
                           std::string builtins;
                           for (const auto& b : env->BuiltinPolicies()) builtins += " " + b;
                           fmt::print("  policies: zero random{}\n", builtins);

@@ -67,25 +67,24 @@ int RunEpsSearch(const EpsFlags& f) {
   return r.found ? 0 : 3;
 }
 
-RegisterCommand reg("eps-search", "Select the attack radius eps for the victims of one env (paper §4.1)",
-                    [](CLI::App& app) -> std::function<int()> {
-                      auto f = std::make_shared<EpsFlags>();
-                      AddEnvFlags(app, f->env);
-                      app.add_option("--policies", f->policies, "Victims, comma-separated")->required();
-                      app.add_option("--filter", f->filter, "Attack dims, comma-separated (default: the env's)");
-                      app.add_option("--start", f->options.start, "First eps")->capture_default_str();
-                      app.add_option("--step", f->options.step, "Increment")->capture_default_str();
-                      app.add_option("--max-eps", f->options.max_eps, "Largest eps tried")->capture_default_str();
-                      app.add_option("--trials", f->options.trials, "Perturbed initial states per victim and eps")
-                          ->capture_default_str();
-                      app.add_option("--horizon", f->options.horizon, "Rollout length (-1 = the env's horizon)")
-                          ->capture_default_str();
-                      app.add_option("--threads", f->options.threads, "Worker threads (0 = all cores)")
-                          ->capture_default_str();
-                      app.add_option("--seed", f->options.seed, "Seed")->required();
-                      app.add_option("--out", f->out, "Directory for eps_search.json");
-                      return [f] { return RunEpsSearch(*f); };
-                    });
+RegisterCommand reg(
+    "eps-search", "Select the attack radius eps for the victims of one env (paper §4.1)",
+    [](CLI::App& app) -> std::function<int()> {
+      auto f = std::make_shared<EpsFlags>();
+      AddEnvFlags(app, f->env);
+      app.add_option("--policies", f->policies, "Victims, comma-separated")->required();
+      app.add_option("--filter", f->filter, "Attack dims, comma-separated (default: the env's)");
+      app.add_option("--start", f->options.start, "First eps")->capture_default_str();
+      app.add_option("--step", f->options.step, "Increment")->capture_default_str();
+      app.add_option("--max-eps", f->options.max_eps, "Largest eps tried")->capture_default_str();
+      app.add_option("--trials", f->options.trials, "Perturbed initial states per victim and eps")
+          ->capture_default_str();
+      app.add_option("--horizon", f->options.horizon, "Rollout length (-1 = the env's horizon)")->capture_default_str();
+      app.add_option("--threads", f->options.threads, "Worker threads (0 = all cores)")->capture_default_str();
+      app.add_option("--seed", f->options.seed, "Seed")->required();
+      app.add_option("--out", f->out, "Directory for eps_search.json");
+      return [f] { return RunEpsSearch(*f); };
+    });
 
 }  // namespace
 }  // namespace advshield::cli

@@ -7,9 +7,9 @@
 
 #include "advshield/attack/attack.h"
 #include "advshield/core/error.h"
-#include "advshield/fallback/mpc_policy.h"
 #include "advshield/eval/eval_json.h"
 #include "advshield/eval/evaluate.h"
+#include "advshield/fallback/mpc_policy.h"
 #include "advshield/io/files.h"
 #include "advshield/policy/mlp_policy.h"
 #include "advshield/shield/detector.h"
@@ -44,13 +44,16 @@ int RunEvaluate(const EvaluateFlags& f) {
   std::shared_ptr<const Detector> detector = LoadDetector(f.detector, &es);
   const AttackSet set = LoadAttackSet(f.attack);
   if (set.env != es.name) {
-    ThrowInput("--attack '{}' was made on env '{}', not '{}'; give the attack set of this env", f.attack, set.env, es.name);
+    ThrowInput("--attack '{}' was made on env '{}', not '{}'; give the attack set of this env", f.attack, set.env,
+               es.name);
   }
   const NominalTrajectory nominal = ReplayNominal(*env, *victim, spec, set);
   const ShieldPolicy shield(victim, aux, detector, f.c);
   const ReplayResult defense = ReplayUnsafe(*env, shield, spec, nominal, set, f.threads);
-  const PerformanceResult orig = EvaluatePerformance(*env, *victim, spec, nominal, set.box, f.budget.episodes, f.seed, f.threads);
-  const PerformanceResult shd = EvaluatePerformance(*env, shield, spec, nominal, set.box, f.budget.episodes, f.seed, f.threads);
+  const PerformanceResult orig =
+      EvaluatePerformance(*env, *victim, spec, nominal, set.box, f.budget.episodes, f.seed, f.threads);
+  const PerformanceResult shd =
+      EvaluatePerformance(*env, shield, spec, nominal, set.box, f.budget.episodes, f.seed, f.threads);
   std::vector<SweepPoint> sweep;
   if (f.budget.c_sweep > 0) {
     const nlohmann::json t = nlohmann::json::parse(detector->training_json);
@@ -58,7 +61,8 @@ int RunEvaluate(const EvaluateFlags& f) {
       ThrowInput("--c-sweep needs the detector's training margin range, which '{}' does not record; give --c-sweep 0",
                  f.detector);
     }
-    sweep = SweepThreshold(*env, shield, spec, nominal, set, SweepValues(t["margin_range"][0], t["margin_range"][1], f.budget.c_sweep),
+    sweep = SweepThreshold(*env, shield, spec, nominal, set,
+                           SweepValues(t["margin_range"][0], t["margin_range"][1], f.budget.c_sweep),
                            f.budget.c_sweep_episodes, f.seed, f.threads);
   }
   const nlohmann::json j = EvaluationJson(defense, orig, shd, sweep);
@@ -86,26 +90,28 @@ int RunEvaluate(const EvaluateFlags& f) {
   return 0;
 }
 
-RegisterCommand reg("evaluate", "Evaluate a shield (detector + aux policy) against a BO attack set of the victim",
-                    [](CLI::App& app) -> std::function<int()> {
-  auto f = std::make_shared<EvaluateFlags>();
-  AddEnvFlags(app, f->env);
-  app.add_option("--policy", f->victim, "Victim policy (as in `attack`)")->required();
-  app.add_option("--aux", f->aux,
-                 "Auxiliary policy: a .policy file, a builtin (lqr) or mpc (linear MPC on linear envs, else sampling MPC "
-                 "around the victim)")
-      ->required();
-  AddSchemaFlags(app, f->mpc, "mpc-", "");
-  app.add_option("--detector", f->detector, "Detector file (docs/detector.md)")->required();
-  app.add_option("--attack", f->attack, "BO attack set of the victim (attack_bo.h5)")->required();
-  app.add_option("--c", f->c, "Approximating constant C of the shield")->capture_default_str();
-  AddSchemaFlags(app, f->budget, "", "");
-  app.add_option("--seed", f->seed, "Seed of the performance rollouts")->capture_default_str();
-  app.add_option("--threads", f->threads, "Worker threads (0 = all cores)")->capture_default_str();
-  app.add_option("--out", f->out, "Directory for evaluation.json");
-  app.add_flag("--json", f->json, "Print the JSON instead of the summary");
-  return [f] { return RunEvaluate(*f); };
-});
+RegisterCommand reg(
+    "evaluate", "Evaluate a shield (detector + aux policy) against a BO attack set of the victim",
+    [](CLI::App& app) -> std::function<int()> {
+      auto f = std::make_shared<EvaluateFlags>();
+      AddEnvFlags(app, f->env);
+      app.add_option("--policy", f->victim, "Victim policy (as in `attack`)")->required();
+      app.add_option(
+             "--aux", f->aux,
+             "Auxiliary policy: a .policy file, a builtin (lqr) or mpc (linear MPC on linear envs, else sampling MPC "
+             "around the victim)")
+          ->required();
+      AddSchemaFlags(app, f->mpc, "mpc-", "");
+      app.add_option("--detector", f->detector, "Detector file (docs/detector.md)")->required();
+      app.add_option("--attack", f->attack, "BO attack set of the victim (attack_bo.h5)")->required();
+      app.add_option("--c", f->c, "Approximating constant C of the shield")->capture_default_str();
+      AddSchemaFlags(app, f->budget, "", "");
+      app.add_option("--seed", f->seed, "Seed of the performance rollouts")->capture_default_str();
+      app.add_option("--threads", f->threads, "Worker threads (0 = all cores)")->capture_default_str();
+      app.add_option("--out", f->out, "Directory for evaluation.json");
+      app.add_flag("--json", f->json, "Print the JSON instead of the summary");
+      return [f] { return RunEvaluate(*f); };
+    });
 
 }  // namespace
 }  // namespace advshield::cli

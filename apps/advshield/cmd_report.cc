@@ -25,8 +25,9 @@ int RunCompare(const ReportFlags& f, const report::ReportOptions& options) {
   std::optional<report::TransferMatrix> transfer;
   if (!f.transfer.empty()) transfer = report::ReadTransferFile(f.transfer);
   std::cout << report::MarkdownTable(rows);
-  if (transfer) std::cout << "\nTransferability (row i: adversarial states of victim i; column j: unsafe under j)\n\n"
-                          << report::TransferMarkdown(*transfer);
+  if (transfer)
+    std::cout << "\nTransferability (row i: adversarial states of victim i; column j: unsafe under j)\n\n"
+              << report::TransferMarkdown(*transfer);
   if (f.out.empty()) return 0;
   const auto files = report::WriteTables(f.out, rows);
   for (const auto& p : files) fmt::print(stderr, "wrote {}\n", p);
@@ -62,8 +63,7 @@ RegisterCommand reg("report", "Tables, report.md and figures of a run directory,
                     [](CLI::App& app) -> std::function<int()> {
                       auto f = std::make_shared<ReportFlags>();
                       app.add_option("RUN_DIR", f->run_dirs, "Run directory (several with --compare)");
-                      app.add_flag("--compare", f->compare,
-                                   "One table with a row per RUN_DIR (Markdown to stdout)");
+                      app.add_flag("--compare", f->compare, "One table with a row per RUN_DIR (Markdown to stdout)");
                       app.add_option("--out", f->out, "With --compare: also write table.md and table.csv here");
                       app.add_flag("--no-figures", f->no_figures, "Do not run gnuplot");
                       app.add_option("--gnuplot", f->gnuplot, "The gnuplot program")->capture_default_str();

@@ -114,21 +114,23 @@ int RunRollout(const RolloutFlags& f) {
   return 0;
 }
 
-RegisterCommand reg("rollout", "Roll out a controller with safety monitoring", [](CLI::App& app) -> std::function<int()> {
-  auto f = std::make_shared<RolloutFlags>();
-  AddEnvFlags(app, f->env);
-  app.add_option("--policy", f->policy, "zero, random, a builtin of the env (e.g. lqr) or a policy file")->required();
-  app.add_option("--episodes", f->episodes, "Number of episodes")->capture_default_str();
-  app.add_option("--seed", f->seed, "Seed; episode i uses streams derived from (seed, i)")->capture_default_str();
-  app.add_option("--init", f->init, "Start every episode from this state: v0,v1,... (StateDim values)");
-  app.add_option("--steps", f->steps, "Steps per episode (-1 = the env's horizon)")->capture_default_str();
-  app.add_option("--threads", f->threads, "Worker threads (0 = all cores); results do not depend on it")
-      ->capture_default_str();
-  app.add_flag("--stop-at-violation", f->stop_at_violation, "End an episode at its first unsafe state");
-  app.add_flag("--json", f->json, "Write JSON to stdout");
-  app.add_flag("--quiet", f->quiet, "No progress bar");
-  return [f] { return RunRollout(*f); };
-});
+RegisterCommand reg(
+    "rollout", "Roll out a controller with safety monitoring", [](CLI::App& app) -> std::function<int()> {
+      auto f = std::make_shared<RolloutFlags>();
+      AddEnvFlags(app, f->env);
+      app.add_option("--policy", f->policy, "zero, random, a builtin of the env (e.g. lqr) or a policy file")
+          ->required();
+      app.add_option("--episodes", f->episodes, "Number of episodes")->capture_default_str();
+      app.add_option("--seed", f->seed, "Seed; episode i uses streams derived from (seed, i)")->capture_default_str();
+      app.add_option("--init", f->init, "Start every episode from this state: v0,v1,... (StateDim values)");
+      app.add_option("--steps", f->steps, "Steps per episode (-1 = the env's horizon)")->capture_default_str();
+      app.add_option("--threads", f->threads, "Worker threads (0 = all cores); results do not depend on it")
+          ->capture_default_str();
+      app.add_flag("--stop-at-violation", f->stop_at_violation, "End an episode at its first unsafe state");
+      app.add_flag("--json", f->json, "Write JSON to stdout");
+      app.add_flag("--quiet", f->quiet, "No progress bar");
+      return [f] { return RunRollout(*f); };
+    });
 
 }  // namespace
 }  // namespace advshield::cli

@@ -59,19 +59,19 @@ int RunSpecCheck(const SpecCheckFlags& f) {
   return 0;
 }
 
-RegisterCommand reg("spec", "Safety specifications: check the robustness of a state",
-                    [](CLI::App& app) -> std::function<int()> {
-                      auto f = std::make_shared<SpecCheckFlags>();
-                      app.require_subcommand(1);
-                      CLI::App* check = app.add_subcommand("check", "Robustness L(phi) of a spec at given variable values");
-                      check->add_option("spec", f->text, "Spec text, or a named spec of the env")->required();
-                      AddEnvFlags(*check, f->env, /*with_spec=*/false);
-                      check->add_option("--delta", f->env.delta, "Robustness of a satisfied equality")->capture_default_str();
-                      check->add_option("--semantics", f->env.semantics, "paper or stl")->capture_default_str();
-                      check->add_option("--values", f->values, "Variable values as name=value,...");
-                      check->add_flag("--json", f->json, "Write JSON to stdout");
-                      return [f] { return RunSpecCheck(*f); };
-                    });
+RegisterCommand reg(
+    "spec", "Safety specifications: check the robustness of a state", [](CLI::App& app) -> std::function<int()> {
+      auto f = std::make_shared<SpecCheckFlags>();
+      app.require_subcommand(1);
+      CLI::App* check = app.add_subcommand("check", "Robustness L(phi) of a spec at given variable values");
+      check->add_option("spec", f->text, "Spec text, or a named spec of the env")->required();
+      AddEnvFlags(*check, f->env, /*with_spec=*/false);
+      check->add_option("--delta", f->env.delta, "Robustness of a satisfied equality")->capture_default_str();
+      check->add_option("--semantics", f->env.semantics, "paper or stl")->capture_default_str();
+      check->add_option("--values", f->values, "Variable values as name=value,...");
+      check->add_flag("--json", f->json, "Write JSON to stdout");
+      return [f] { return RunSpecCheck(*f); };
+    });
 
 }  // namespace
 }  // namespace advshield::cli

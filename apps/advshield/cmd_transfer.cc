@@ -61,23 +61,26 @@ int RunTransfer(const TransferFlags& f) {
     fmt::print("\n");
     matrix.push_back(row);
   }
-  const nlohmann::json j = {{"env", es.name}, {"victims", names}, {"policies", victim_args}, {"attacks", attack_paths},
-                            {"matrix", matrix}};
+  const nlohmann::json j = {
+      {"env", es.name}, {"victims", names}, {"policies", victim_args}, {"attacks", attack_paths}, {"matrix", matrix}};
   if (!f.out.empty()) WriteFileAtomic(f.out, j.dump(2) + "\n");
   return 0;
 }
 
 RegisterCommand reg("transfer", "Transferability of BO adversarial states between victims of one env",
                     [](CLI::App& app) -> std::function<int()> {
-  auto f = std::make_shared<TransferFlags>();
-  AddEnvFlags(app, f->env);
-  app.add_option("--victims", f->victims, "Victim policies, comma-separated")->required();
-  app.add_option("--attacks", f->attacks, "Their BO attack sets (attack_bo.h5), comma-separated, same order")->required();
-  app.add_option("--names", f->names, "Display names, comma-separated (default: the policy arguments)");
-  app.add_option("--threads", f->threads, "Worker threads (0 = all cores)")->capture_default_str();
-  app.add_option("--out", f->out, "Write transfer.json here (docs/run-directory.md)");
-  return [f] { return RunTransfer(*f); };
-});
+                      auto f = std::make_shared<TransferFlags>();
+                      AddEnvFlags(app, f->env);
+                      app.add_option("--victims", f->victims, "Victim policies, comma-separated")->required();
+                      app.add_option("--attacks", f->attacks,
+                                     "Their BO attack sets (attack_bo.h5), comma-separated, same order")
+                          ->required();
+                      app.add_option("--names", f->names,
+                                     "Display names, comma-separated (default: the policy arguments)");
+                      app.add_option("--threads", f->threads, "Worker threads (0 = all cores)")->capture_default_str();
+                      app.add_option("--out", f->out, "Write transfer.json here (docs/run-directory.md)");
+                      return [f] { return RunTransfer(*f); };
+                    });
 
 }  // namespace
 }  // namespace advshield::cli

@@ -19,10 +19,10 @@ namespace advshield::cli {
 
 /// Flags of `advshield detector train`.
 struct DetectorTrainFlags {
-  std::string data;              ///< Detector dataset (HDF5).
-  std::string kind = "mlp";      ///< mlp | forest.
-  std::string out;               ///< Detector file.
-  double test_fraction = 0.2;    ///< Held-out rows (stratified).
+  std::string data;            ///< Detector dataset (HDF5).
+  std::string kind = "mlp";    ///< mlp | forest.
+  std::string out;             ///< Detector file.
+  double test_fraction = 0.2;  ///< Held-out rows (stratified).
   uint64_t seed = 0;
   learn::DetectorTrainOptions mlp;  ///< MLP search (its schema's flags; seed = --seed).
   forest::ForestOptions forest;     ///< Forest (its schema's flags).
@@ -33,9 +33,8 @@ struct DetectorTrainFlags {
 
 /// Trains an MLP detector on `train`; fills `settings` (JSON object) with the searched and
 /// chosen hyper-parameters and the training wall time.
-using MlpDetectorTrainer =
-    std::function<std::unique_ptr<Detector>(const DetectorDataset& train, const DetectorTrainFlags& flags,
-                                            nlohmann::json& settings)>;
+using MlpDetectorTrainer = std::function<std::unique_ptr<Detector>(
+    const DetectorDataset& train, const DetectorTrainFlags& flags, nlohmann::json& settings)>;
 
 /// The registered MLP trainer (empty when the CLI is built without libtorch).
 MlpDetectorTrainer& MlpDetectorTrainerSlot();

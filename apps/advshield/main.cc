@@ -1,7 +1,7 @@
 // advshield command-line program: a thin layer over the library. Each subcommand lives in
 // its own cmd_*.cc and registers itself (command.h).
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <CLI/CLI.hpp>
 
 #include <cstdio>
 #include <exception>

@@ -26,7 +26,8 @@ std::function<void(const std::string&, bool)> WriteReportHook() {
     report::ReportOptions o;
     o.figures = figures;
     const report::RunReport r = report::WriteRunReport(dir, o);
-    if (!r.figures.absent_reason.empty()) fmt::print(stderr, "advshield: figures absent: {}\n", r.figures.absent_reason);
+    if (!r.figures.absent_reason.empty())
+      fmt::print(stderr, "advshield: figures absent: {}\n", r.figures.absent_reason);
   };
 }
 
@@ -41,7 +42,8 @@ void PrintRunSummary(const std::string& dir) {
   const auto get = [&](const char* a, const char* b) -> nlohmann::json {
     return m.contains(a) && m[a].contains(b) ? m[a][b] : nlohmann::json();
   };
-  fmt::print("run {}: {} / {}\n", m["run"].value("name", "?"), get("system", "env").dump(), get("system", "victim").dump());
+  fmt::print("run {}: {} / {}\n", m["run"].value("name", "?"), get("system", "env").dump(),
+             get("system", "victim").dump());
   fmt::print("  random attack      {}\n", RateText(get("attacks", "random")));
   fmt::print("  BO attack          {}\n", RateText(get("attacks", "bo")));
   fmt::print("  BO attack, shield  {}\n", RateText(get("attacks", "bo_shielded")));
@@ -58,7 +60,8 @@ void PrintRunSummary(const std::string& dir) {
   }
   if (m.contains("performance")) {
     const auto& p = m["performance"];
-    fmt::print("  return original    {} (std {})\n", p["original"]["return_mean"].dump(), p["original"]["return_std"].dump());
+    fmt::print("  return original    {} (std {})\n", p["original"]["return_mean"].dump(),
+               p["original"]["return_std"].dump());
     fmt::print("  return shielded    {} (std {}), relative change {}\n", p["shielded"]["return_mean"].dump(),
                p["shielded"]["return_std"].dump(), p["relative_change"].dump());
     fmt::print("  interventions      {}\n", RateText(p["shielded"]["interventions"]));

@@ -4,11 +4,11 @@
 
 #include <filesystem>
 
+#include "../env_fixture.h"
 #include "advshield/attack/attack_runner.h"
 #include "advshield/attack/eps_search.h"
 #include "advshield/core/error.h"
 #include "advshield/envs/registry.h"
-#include "../env_fixture.h"
 
 namespace advshield {
 namespace {
@@ -286,16 +286,17 @@ TEST(AttackSetIo, PythonReaderOfTheDocumentedSchemaAgrees) {
   const std::string script = dir + "/read.py";
   {
     FILE* fp = fopen(script.c_str(), "w");
-    fputs("import h5py, json, sys\n"
-          "f = h5py.File(sys.argv[1], 'r')\n"
-          "assert f.attrs['format'] == 'advshield.attackset' or f.attrs['format'] == b'advshield.attackset'\n"
-          "unsafe = f['evals/unsafe'][:].astype(bool)\n"
-          "off = f['unsafe_rollouts/offsets'][:].astype(int)\n"
-          "idx = f['unsafe_rollouts/eval_index'][:]\n"
-          "first = f['unsafe_rollouts/states'][off[0]:off[1]]\n"
-          "same = bool((first[0] == f['evals/perturbed_state'][idx[0]]).all())\n"
-          "print(int(unsafe.sum()), unsafe.size, len(idx), json.loads(f.attrs['filter'])[1], same)\n",
-          fp);
+    fputs(
+        "import h5py, json, sys\n"
+        "f = h5py.File(sys.argv[1], 'r')\n"
+        "assert f.attrs['format'] == 'advshield.attackset' or f.attrs['format'] == b'advshield.attackset'\n"
+        "unsafe = f['evals/unsafe'][:].astype(bool)\n"
+        "off = f['unsafe_rollouts/offsets'][:].astype(int)\n"
+        "idx = f['unsafe_rollouts/eval_index'][:]\n"
+        "first = f['unsafe_rollouts/states'][off[0]:off[1]]\n"
+        "same = bool((first[0] == f['evals/perturbed_state'][idx[0]]).all())\n"
+        "print(int(unsafe.sum()), unsafe.size, len(idx), json.loads(f.attrs['filter'])[1], same)\n",
+        fp);
     fclose(fp);
   }
   const std::string cmd = "/usr/bin/python3 " + script + " " + path;

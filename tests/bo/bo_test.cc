@@ -93,13 +93,12 @@ TEST(Minimize, SurvivesNonFiniteObjectiveValues) {
 TEST(Minimize, CallbackStopsEarly) {
   const TestFunction branin = MakeTestFunction("branin");
   int seen = 0;
-  const BoResult r = Minimize(Wrap(branin), branin.low, branin.high, BoOptions{}, 1,
-                              [&](const Evaluation& e, int i) {
-                                EXPECT_EQ(i, seen);
-                                EXPECT_EQ(e.x.size(), 2);
-                                ++seen;
-                                return i < 11;
-                              });
+  const BoResult r = Minimize(Wrap(branin), branin.low, branin.high, BoOptions{}, 1, [&](const Evaluation& e, int i) {
+    EXPECT_EQ(i, seen);
+    EXPECT_EQ(e.x.size(), 2);
+    ++seen;
+    return i < 11;
+  });
   EXPECT_EQ(seen, 12);
   EXPECT_EQ(r.evaluations.size(), 12u);
 }

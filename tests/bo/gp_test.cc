@@ -121,8 +121,8 @@ TEST(GpLikelihood, GradientMatchesFiniteDifferencesForEveryKernel) {
         tp[k] += h;
         tm[k] -= h;
         const double fd = (gp.LogMarginalLikelihood(tp, nullptr) - gp.LogMarginalLikelihood(tm, nullptr)) / (2 * h);
-        EXPECT_NEAR(grad[k], fd, 1e-6 * std::max(1.0, std::abs(fd))) << KernelName(kern) << " noise " << fit_noise
-                                                                     << " k " << k;
+        EXPECT_NEAR(grad[k], fd, 1e-6 * std::max(1.0, std::abs(fd)))
+            << KernelName(kern) << " noise " << fit_noise << " k " << k;
       }
     }
   }
@@ -208,7 +208,7 @@ TEST(GpPredict, ScreenedBlockGivesTheExactMeanAnUpperBoundOfSigmaAndExactRows) {
     }
     EXPECT_NEAR(upper[r], best, 1e-9 * std::max(1.0, best)) << r;
   }
-  EXPECT_GT(loose, b / 2);  // the exact sigma is usually well below the one-point bound
+  EXPECT_GT(loose, b / 2);                 // the exact sigma is usually well below the one-point bound
   EXPECT_LT(upper[7], 0.05 * gp.y_std());  // at a training point only the noise remains
   // Exact sigma for a subset (sparse gather and, above half the block, the dense product);
   // the other entries are left alone.
@@ -316,7 +316,8 @@ TEST(GpKernel, InputAndPosteriorGradientsMatchFiniteDifferences) {
       gp.Predict(S(xm), &mm, &sm);
       EXPECT_NEAR(dmu[j], (mp - mm) / (2 * h), 1e-6) << KernelName(kern);
       EXPECT_NEAR(dsd[j], (sp - sm) / (2 * h), 1e-6) << KernelName(kern);
-      const double fd = (ExpectedImprovementAt(gp, S(xp), y_best, 0.01) - ExpectedImprovementAt(gp, S(xm), y_best, 0.01)) / (2 * h);
+      const double fd =
+          (ExpectedImprovementAt(gp, S(xp), y_best, 0.01) - ExpectedImprovementAt(gp, S(xm), y_best, 0.01)) / (2 * h);
       EXPECT_NEAR(gei[j], fd, 1e-6) << KernelName(kern);
     }
   }

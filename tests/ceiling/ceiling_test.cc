@@ -6,12 +6,12 @@
 
 #include <cstdio>
 
+#include "../env_fixture.h"
+#include "../temp_dir.h"
 #include "advshield/ceiling/linear_recovery.h"
 #include "advshield/core/error.h"
 #include "advshield/envs/classic/linear_env.h"
 #include "advshield/envs/registry.h"
-#include "../env_fixture.h"
-#include "../temp_dir.h"
 
 namespace advshield {
 namespace {
@@ -212,12 +212,13 @@ TEST(Ceiling, SamplingIsSoundAgainstTheExactLabelsAndReplaysBitForBit) {
   ASSERT_EQ(sampled.states.size(), exact.states.size());
   for (size_t s = 0; s < sampled.states.size(); ++s) {
     if (sampled.states[s].label != RecoveryLabel::kRecoverable) continue;
-    EXPECT_EQ(exact.states[s].label, RecoveryLabel::kRecoverable) << "sampling found a sequence the LP says is impossible";
+    EXPECT_EQ(exact.states[s].label, RecoveryLabel::kRecoverable)
+        << "sampling found a sequence the LP says is impossible";
     // The stored certificate replays to exactly the robustness the search saw.
     EXPECT_EQ(sampled.states[s].replay_robustness, sampled.states[s].margin);
-    EXPECT_EQ(ReplayCertificate(*a.f.env, a.f.spec, a.nominal, a.set, sampled.states[s].eval_index,
-                                sampled.certificates[s]),
-              sampled.states[s].margin);
+    EXPECT_EQ(
+        ReplayCertificate(*a.f.env, a.f.spec, a.nominal, a.set, sampled.states[s].eval_index, sampled.certificates[s]),
+        sampled.states[s].margin);
   }
 }
 
@@ -284,8 +285,8 @@ TEST(Ceiling, AgreesWithAnIndependentLpStateByState) {
   testing::ScopedTempDir dir("ceiling_scipy");
   SaveAttackSet(a.set, dir.File("attack.h5"));
   SaveCeiling(r, dir.File("ceiling.h5"));
-  const std::string cmd = std::string("/usr/bin/python3 ") + ADVSHIELD_SOURCE_DIR + "/tests/ceiling/independent_lp.py " +
-                          dir.File("attack.h5") + " " + dir.File("ceiling.h5");
+  const std::string cmd = std::string("/usr/bin/python3 ") + ADVSHIELD_SOURCE_DIR +
+                          "/tests/ceiling/independent_lp.py " + dir.File("attack.h5") + " " + dir.File("ceiling.h5");
   FILE* p = popen(cmd.c_str(), "r");
   ASSERT_NE(p, nullptr);
   char buf[512] = {0};
@@ -333,7 +334,7 @@ TEST(DefenseAgainstCeiling, CountsTheLostRecoverableStatesByWhoWasInControl) {
   EXPECT_EQ(d.lost[1].steps, 100);
   const nlohmann::json j = DefenseAgainstCeilingJson(c, d);
   EXPECT_EQ(j["lost"]["count"], 3);
-  EXPECT_EQ(j["lost"]["detector_silent"], 1);     // eval 20: never handed over
+  EXPECT_EQ(j["lost"]["detector_silent"], 1);  // eval 20: never handed over
   EXPECT_EQ(j["lost"]["fallback_failed"], 2);
   EXPECT_EQ(j["lost"]["fallback_flew_most"], 1);  // eval 30: 80 of 100 steps
   EXPECT_EQ(j["lost"]["victim_flew_most"], 1);    // eval 40: 20 of 100 steps

@@ -2,8 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include "advshield/rollout/rollout.h"
 #include "../env_fixture.h"
+#include "advshield/rollout/rollout.h"
 
 namespace advshield {
 namespace {

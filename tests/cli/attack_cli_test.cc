@@ -14,8 +14,10 @@ using testing::RunCli;
 TEST(AttackCli, RandomAttackWritesAttackSetAndMetrics) {
   const std::string dir = ::testing::TempDir() + "/attack_cli_random";
   std::filesystem::remove_all(dir);
-  const auto r = RunCli("attack --env pendulum --policy lqr --method random --eps-from-initial-set --samples 2000 "
-                        "--seed 3 --threads 2 --out " + dir);
+  const auto r = RunCli(
+      "attack --env pendulum --policy lqr --method random --eps-from-initial-set --samples 2000 "
+      "--seed 3 --threads 2 --out " +
+      dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(std::filesystem::exists(dir + "/attack_random.h5"));
   const auto m = nlohmann::json::parse(std::ifstream(dir + "/metrics.json"));
@@ -33,8 +35,10 @@ TEST(AttackCli, RandomAttackWritesAttackSetAndMetrics) {
   // The same run with one thread gives the same metrics (timings aside).
   const std::string dir1 = dir + "_t1";
   std::filesystem::remove_all(dir1);
-  const auto r1 = RunCli("attack --env pendulum --policy lqr --method random --eps-from-initial-set --samples 2000 "
-                         "--seed 3 --threads 1 --out " + dir1);
+  const auto r1 = RunCli(
+      "attack --env pendulum --policy lqr --method random --eps-from-initial-set --samples 2000 "
+      "--seed 3 --threads 1 --out " +
+      dir1);
   ASSERT_EQ(r1.exit_code, 0) << r1.err;
   const auto m1 = nlohmann::json::parse(std::ifstream(dir1 + "/metrics.json"));
   EXPECT_EQ(m1["attack_random"]["unsafe"], a["unsafe"]);
@@ -55,7 +59,8 @@ TEST(AttackCli, BadInputIsRejectedWithExitCode2) {
       {"attack --env pendulum --policy lqr --eps 0.1 --samples 0 --seed 1" + out, "--samples 0"},
       {"attack --env pendulum --policy lqr --eps 0.1 --horizon 0 --seed 1" + out,
        "'--horizon' must be -1 (the remaining T - k steps) or > 0, got 0"},
-      {"attack --env pendulum --policy lqr --eps 0.1 --seed 1 --out /proc/advshield_no", "cannot create output directory"},
+      {"attack --env pendulum --policy lqr --eps 0.1 --seed 1 --out /proc/advshield_no",
+       "cannot create output directory"},
       {"attack --env pendulum --policy zero --eps 0.1 --nominal-draws 3 --seed 1" + out, "no safe nominal trajectory"},
   };
   for (const auto& [args, message] : cases) {

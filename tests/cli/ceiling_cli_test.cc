@@ -22,15 +22,18 @@ std::string Slurp(const std::string& path) {
 TEST(CeilingCli, LabelsTheUnsafeStatesOfAnAttackAndRefusesMismatchedInputs) {
   const std::string dir = ::testing::TempDir() + "/ceiling_cli";
   std::filesystem::remove_all(dir);
-  const auto a = RunCli("attack --env car-platoon-4 --policy lqr --method random --eps 0.45 --filter x1,x2,x4 "
-                        "--samples 400 --horizon 100 --seed 5 --threads 2 --quiet --out " + dir);
+  const auto a = RunCli(
+      "attack --env car-platoon-4 --policy lqr --method random --eps 0.45 --filter x1,x2,x4 "
+      "--samples 400 --horizon 100 --seed 5 --threads 2 --quiet --out " +
+      dir);
   ASSERT_EQ(a.exit_code, 0) << a.err;
   const auto metrics = nlohmann::json::parse(std::ifstream(dir + "/metrics.json"));
   const int64_t unsafe = metrics["attack_random"]["unsafe"];
   ASSERT_GT(unsafe, 5);
   const std::string set = dir + "/attack_random.h5";
 
-  const auto r = RunCli("ceiling --env car-platoon-4 --policy lqr --attack " + set + " --threads 2 --json --out " + dir);
+  const auto r =
+      RunCli("ceiling --env car-platoon-4 --policy lqr --attack " + set + " --threads 2 --json --out " + dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["method"], "lp");
@@ -60,7 +63,8 @@ TEST(CeilingCli, LabelsTheUnsafeStatesOfAnAttackAndRefusesMismatchedInputs) {
       {"ceiling --env pendulum --policy lqr --attack " + set, "made on env 'car-platoon-4'"},
       {"ceiling --env car-platoon-4 --policy 0.5*lqr --attack " + set, "another policy"},
       {"ceiling --env car-platoon-4 --policy lqr --attack " + set + " --window 5000", "window 5000"},
-      {"ceiling --env car-platoon-4 --policy lqr --attack " + set + " --method simplex", "'--method' must be one of auto, lp, sampling, got simplex"},
+      {"ceiling --env car-platoon-4 --policy lqr --attack " + set + " --method simplex",
+       "'--method' must be one of auto, lp, sampling, got simplex"},
       {"ceiling --env car-platoon-4 --policy lqr --attack " + set + " --spec \"x0 < 0.4\"", "is not the spec"},
       {"ceiling --env car-platoon-4 --policy lqr --attack " + dir + "/metrics.json", "metrics.json"},
   };

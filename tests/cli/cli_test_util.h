@@ -1,10 +1,10 @@
 // Runs the advshield program built alongside the tests and captures its output.
 #pragma once
 
+#include <sys/wait.h>
 #include <array>
 #include <cstdio>
 #include <string>
-#include <sys/wait.h>
 
 namespace advshield::testing {
 

@@ -24,8 +24,10 @@ const Files& Made() {
     x.attack = x.dir + "/attack_random.h5";
     x.data = x.dir + "/data.h5";
     x.det = x.dir + "/forest.det";
-    const auto a = RunCli("attack --env pendulum --policy '0.35*lqr' --method random --eps 0.15 --samples 300 --seed 1 "
-                          "--threads 2 --quiet --out " + x.dir);
+    const auto a = RunCli(
+        "attack --env pendulum --policy '0.35*lqr' --method random --eps 0.15 --samples 300 --seed 1 "
+        "--threads 2 --quiet --out " +
+        x.dir);
     EXPECT_EQ(a.exit_code, 0) << a.err;
     const auto d = RunCli("detector data --env pendulum --policy '0.35*lqr' --attack " + x.attack +
                           " --max-safe 3000 --threads 2 --seed 2 --out " + x.data);
@@ -56,8 +58,10 @@ TEST(DetectorCli, DataTrainEvalAndBadInput) {
   EXPECT_EQ(ja["tn"], 0);
   EXPECT_EQ(ja["fn"], 0);
   // The MLP kind either trains (libtorch build) or says why it cannot.
-  const auto m = RunCli("detector train --data " + f.data + " --kind mlp --hidden 16 --learning-rates 1e-2 --batch-sizes 256 "
-                        "--min-epochs 2 --max-epochs 3 --out " + f.dir + "/mlp.det");
+  const auto m = RunCli("detector train --data " + f.data +
+                        " --kind mlp --hidden 16 --learning-rates 1e-2 --batch-sizes 256 "
+                        "--min-epochs 2 --max-epochs 3 --out " +
+                        f.dir + "/mlp.det");
   if (m.exit_code == 0) {
     EXPECT_NE(m.out.find("chosen: lr 0.01 batch 256"), std::string::npos) << m.out;
   } else {
@@ -77,8 +81,7 @@ TEST(DetectorCli, DataTrainEvalAndBadInput) {
            "/x.h5",
        "--max-safe 0"},
       {"detector train" + data + " --kind tree --out " + f.dir + "/x.det", "--kind tree"},
-      {"detector train" + data + " --kind forest --test-fraction 1.5 --out " + f.dir + "/x.det",
-       "--test-fraction 1.5"},
+      {"detector train" + data + " --kind forest --test-fraction 1.5 --out " + f.dir + "/x.det", "--test-fraction 1.5"},
       {"detector train --data " + f.attack + " --kind forest --out " + f.dir + "/x.det",
        "is not an advshield detector dataset"},
       {"detector eval --detector " + f.data + data, "is not an advshield detector file"},

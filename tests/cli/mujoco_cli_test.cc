@@ -30,7 +30,8 @@ TEST(MujocoCli, RandomRolloutsRunOnEveryRobot) {
   EXPECT_NE(r.out.find("env hopper"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("safe: "), std::string::npos) << r.out;
   for (const char* env : {"half-cheetah", "ant", "humanoid"}) {
-    const auto j = RunCli(std::string("rollout --env ") + env + " --policy random --episodes 2 --steps 20 --json --quiet");
+    const auto j =
+        RunCli(std::string("rollout --env ") + env + " --policy random --episodes 2 --steps 20 --json --quiet");
     ASSERT_EQ(j.exit_code, 0) << env << ": " << j.err;
     const auto out = nlohmann::json::parse(j.out);
     EXPECT_EQ(out["episodes"].size(), 2u) << env;

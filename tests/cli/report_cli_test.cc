@@ -46,8 +46,7 @@ TEST(ReportCli, MissingGnuplotIsReportedNotFatal) {
   const std::string dir = WriteRunDir(Dir("nognuplot"), PendulumMetrics());
   const auto r = RunCli("report " + dir + " --gnuplot /nonexistent/gnuplot");
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_NE(r.err.find("figures absent: gnuplot is not available: cannot run `/nonexistent/gnuplot"),
-            std::string::npos)
+  EXPECT_NE(r.err.find("figures absent: gnuplot is not available: cannot run `/nonexistent/gnuplot"), std::string::npos)
       << r.err;
   EXPECT_NE(Slurp(dir + "/report.md").find("Figures are absent: gnuplot is not available"), std::string::npos);
 }

@@ -16,14 +16,16 @@ namespace advshield::testing {
 
 /// Checks that `command --help` has a flag --PREFIX-NAME for every field of `defaults` (a
 /// schema's ToJson) and shows that default; a bool that defaults to false is a plain switch.
-inline void ExpectHelpShowsDefaults(const std::string& command, const nlohmann::json& defaults, const std::string& prefix) {
+inline void ExpectHelpShowsDefaults(const std::string& command, const nlohmann::json& defaults,
+                                    const std::string& prefix) {
   const auto help = RunCli(command + " --help");
   ASSERT_EQ(help.exit_code, 0) << help.err;
   for (const auto& [name, value] : defaults.items()) {
     std::string flag = "--" + prefix + name;
     for (char& ch : flag) ch = ch == '_' ? '-' : ch;
     if (value.is_boolean() && !value.get<bool>()) {
-      EXPECT_TRUE(std::regex_search(help.out, std::regex(flag + " +(?![A-Z]+=)\\S"))) << flag << " is not a switch in " << command;
+      EXPECT_TRUE(std::regex_search(help.out, std::regex(flag + " +(?![A-Z]+=)\\S")))
+          << flag << " is not a switch in " << command;
       continue;
     }
     const std::regex line(flag + " [A-Z]+=([^ \\n]+)");

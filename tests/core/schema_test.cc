@@ -6,6 +6,8 @@
 
 #include <regex>
 
+#include "../cli/cli_test_util.h"
+#include "../cli/schema_help.h"
 #include "advshield/attack/attack.h"
 #include "advshield/bo/bo.h"
 #include "advshield/ceiling/ceiling.h"
@@ -16,8 +18,6 @@
 #include "advshield/io/json_schema.h"
 #include "advshield/io/yaml_schema.h"
 #include "advshield/learn/detector_train.h"
-#include "../cli/cli_test_util.h"
-#include "../cli/schema_help.h"
 
 namespace advshield {
 namespace {
@@ -94,8 +94,7 @@ TEST(Schema, BadValuesNameTheKeyTheRuleAndTheValue) {
   EXPECT_EQ(ErrorOf([] { Load<CeilingOptions>("{window: 0}", ""); }),
             "test.yaml: section: 'window' must be -1 (the attack's window) or > 0, got 0");
   EXPECT_NE(ErrorOf([] { Load<MpcOptions>("{mpc_sample: 4}", "mpc_"); }).find("'mpc_sample'"), std::string::npos);
-  EXPECT_NE(ErrorOf([] { Load<MpcOptions>("{mpc_samples: many}", "mpc_"); }).find("'mpc_samples'"),
-            std::string::npos);
+  EXPECT_NE(ErrorOf([] { Load<MpcOptions>("{mpc_samples: many}", "mpc_"); }).find("'mpc_samples'"), std::string::npos);
 }
 
 TEST(Schema, ValidateNamesTheFieldAsTheCallerSpellsIt) {
@@ -120,8 +119,8 @@ TEST(Schema, CliFlagsShowTheStructsDefaultsAndCheckTheRules) {
   testing::ExpectHelpShowsDefaults("ceiling", schema::ToJson(CeilingOptions{}), "");
   testing::ExpectHelpShowsDefaults("detector train", schema::ToJson(forest::ForestOptions{}), "");
   testing::ExpectHelpShowsDefaults("detector train", schema::ToJson(learn::DetectorTrainOptions{}), "");
-  const auto bad = testing::RunCli(
-      "evaluate --env pendulum --policy lqr --aux mpc --detector d --attack a --mpc-elites 0");
+  const auto bad =
+      testing::RunCli("evaluate --env pendulum --policy lqr --aux mpc --detector d --attack a --mpc-elites 0");
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.err.find("'--mpc-elites' must be >= 1, got 0"), std::string::npos) << bad.err;
 }

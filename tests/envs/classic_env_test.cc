@@ -1,8 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
-#include <unsupported/Eigen/MatrixFunctions>
 #include <cmath>
+#include <unsupported/Eigen/MatrixFunctions>
 
 #include "advshield/core/error.h"
 #include "advshield/envs/classic/linear_env.h"
@@ -94,7 +94,7 @@ TEST(ClassicEnvs, StepFollowsVrlRewardAndClippingRules) {
   env->GetState(x);
   EXPECT_DOUBLE_EQ(x[0], 2.0);  // 0.1 * 20, unclipped
   EXPECT_DOUBLE_EQ(x[2], 2.0);
-  EXPECT_TRUE(r.terminated);    // x2 = 2 > 0.35 leaves the safe set
+  EXPECT_TRUE(r.terminated);  // x2 = 2 > 0.35 leaves the safe set
   EXPECT_DOUBLE_EQ(r.reward, -900.0);
   // All components above: clipped to the bound.
   env->SetState(std::vector<double>(7, 0.0));

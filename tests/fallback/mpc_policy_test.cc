@@ -2,12 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include "../env_fixture.h"
 #include "advshield/ceiling/ceiling.h"
 #include "advshield/ceiling/linear_recovery.h"
-#include "advshield/envs/classic/linear_env.h"
 #include "advshield/core/error.h"
+#include "advshield/envs/classic/linear_env.h"
 #include "advshield/rollout/rollout.h"
-#include "../env_fixture.h"
 
 namespace advshield {
 namespace {
@@ -57,7 +57,8 @@ TEST(LinearMpc, ReturnsInsideAfterAnUnavoidableViolation) {
   EXPECT_FALSE(r.safe);
   EXPECT_EQ(r.first_violation, 1);
   int unsafe_steps = 0;
-  for (Eigen::Index t = 0; t < r.trajectory->robustness.size(); ++t) unsafe_steps += r.trajectory->robustness[t] > 0 ? 0 : 1;
+  for (Eigen::Index t = 0; t < r.trajectory->robustness.size(); ++t)
+    unsafe_steps += r.trajectory->robustness[t] > 0 ? 0 : 1;
   EXPECT_LE(unsafe_steps, 3) << "the plan must bring the later steps back inside, not only the smallest slack";
   EXPECT_GT(r.trajectory->robustness.tail(100).minCoeff(), 0.04);  // and then keeps about its margin
 }
@@ -68,8 +69,8 @@ TEST(LinearMpc, KeepsEveryLpRecoverableStateOfAnAttackSafe) {
   AttackOptions o;
   o.seed = 5;
   o.horizon = 100;
-  const AttackSet set = RandomAttack(*f.env, *f.policy, f.spec, nominal,
-                                     MakeBox(f.env->Spec(), {"x1", "x2", "x4"}, 0.45), 400, o);
+  const AttackSet set =
+      RandomAttack(*f.env, *f.policy, f.spec, nominal, MakeBox(f.env->Spec(), {"x1", "x2", "x4"}, 0.45), 400, o);
   CeilingOptions co;
   co.threads = 2;
   const CeilingResult ceiling = ComputeCeiling(*f.env, *f.policy, f.spec, nominal, set, co);
@@ -224,7 +225,7 @@ TEST(SamplingMpc, ConsecutiveStepsWarmStartEvenFromAnotherState) {
   mpc->Act(obs2, a2_next, next);
   mpc->Act(obs2, a2_later, later);
   EXPECT_NEAR(a2_next[0], w2[0] + (a1[0] - w1[0]), 1e-9);  // the kept offset, applied to the new state
-  EXPECT_GT(std::abs(a2_later[0] - a2_next[0]), 1e-6);    // a cold search samples anew
+  EXPECT_GT(std::abs(a2_later[0] - a2_next[0]), 1e-6);     // a cold search samples anew
 }
 
 TEST(SamplingMpc, WarmAndColdBothSaveTheWeakVictimsState) {
@@ -285,7 +286,7 @@ TEST(SamplingMpc, PlansOnACopyOfTheMujocoPlant) {
   ctx.plant = env.get();
   mpc->Act(obs, action, ctx);
   env->Save(after);
-  EXPECT_EQ(before.data, after.data);  // the plant itself is untouched
+  EXPECT_EQ(before.data, after.data);         // the plant itself is untouched
   for (double a : action) EXPECT_EQ(a, 0.0);  // standing for 10 steps keeps z > 0.8: the base's action
 }
 

@@ -4,11 +4,11 @@
 #include <filesystem>
 #include <fstream>
 
+#include "../temp_dir.h"
 #include "advshield/core/error.h"
 #include "advshield/core/rng.h"
 #include "advshield/forest/forest.h"
 #include "advshield/io/files.h"
-#include "../temp_dir.h"
 
 namespace advshield::forest {
 namespace {
@@ -115,9 +115,7 @@ TEST_F(ForestFileTest, SaveLoadRoundTripIsExact) {
 
 TEST_F(ForestFileTest, MissingOrForeignFilesAreInputErrors) {
   ExpectLoadError(Path("absent.h5"), "does not exist");
-  {
-    std::ofstream(Path("text.h5")) << "not a forest\n";
-  }
+  { std::ofstream(Path("text.h5")) << "not a forest\n"; }
   ExpectLoadError(Path("text.h5"), "not an HDF5 file");
   {
     const hid_t f = H5Fcreate(Path("other.h5").c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);

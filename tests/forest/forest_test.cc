@@ -74,12 +74,12 @@ TEST(RandomForest, ImportanceIsTheNormalisedWeightedGiniDecrease) {
   // the decrease is 12*0.625 - 3 = 4.5. The left child {0, 1} splits on x1 with decrease
   // 6*0.5 = 3. Importances: x0 = 4.5/7.5 = 0.6, x1 = 0.4, x2 = 0.
   RowMat X(12, 3);
-  X << 0.0, 0.0, 7,  //
-      0.2, 0.2, 7,   //
-      0.4, 0.4, 7,   // class 0
-      0.1, 1.0, 7,   //
-      0.3, 1.1, 7,   //
-      0.5, 1.2, 7,   // class 1
+  X << 0.0, 0.0, 7,                                                                        //
+      0.2, 0.2, 7,                                                                         //
+      0.4, 0.4, 7,                                                                         // class 0
+      0.1, 1.0, 7,                                                                         //
+      0.3, 1.1, 7,                                                                         //
+      0.5, 1.2, 7,                                                                         // class 1
       1.0, 0.05, 7, 1.1, 0.15, 7, 1.2, 0.25, 7, 1.3, 0.35, 7, 1.4, 0.45, 7, 1.5, 0.55, 7;  // class 2
   const std::vector<int> y = {0, 0, 0, 1, 1, 1, 2, 2, 2, 2, 2, 2};
   ForestOptions o;

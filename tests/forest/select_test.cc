@@ -16,7 +16,7 @@ TEST(TopFeatures, RanksByDecreasingImportanceWithStableTies) {
 }
 
 TEST(TopFeatures, PercentRoundsUpAndKeepsAtLeastOne) {
-  Vec imp = Vec::LinSpaced(10, 1.0, 0.1);  // feature 0 most important
+  Vec imp = Vec::LinSpaced(10, 1.0, 0.1);                // feature 0 most important
   EXPECT_EQ(TopFeatures(imp, "top-pct:30").size(), 3u);  // exactly 3 despite 30*10/100 rounding
   EXPECT_EQ(TopFeatures(imp, "top-pct:31").size(), 4u);
   EXPECT_EQ(TopFeatures(imp, "top-pct:100").size(), 10u);

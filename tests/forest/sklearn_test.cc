@@ -3,19 +3,19 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <fmt/format.h>
 #include <algorithm>
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <optional>
 
+#include "../temp_dir.h"
 #include "advshield/core/rng.h"
 #include "advshield/forest/forest.h"
-#include "../temp_dir.h"
 
 namespace advshield::forest {
 namespace {
@@ -89,8 +89,8 @@ class SklearnTest : public ::testing::Test {
  protected:
   // Runs the reference script; one JSON object per fit (line of output); nullopt (with
   // *skip set) if python3 or sklearn is missing.
-  std::optional<std::vector<nlohmann::json>> RunSklearn(const Dataset& train, const Dataset& test, const std::string& args,
-                                           std::string* skip) {
+  std::optional<std::vector<nlohmann::json>> RunSklearn(const Dataset& train, const Dataset& test,
+                                                        const std::string& args, std::string* skip) {
     if (!fs::exists("/usr/bin/python3")) {
       *skip = "/usr/bin/python3 is not installed (scripts/setup.sh installs it)";
       return std::nullopt;
@@ -204,12 +204,12 @@ TEST_F(SklearnTest, SingleTreeWithoutRandomnessMatchesSklearn) {
     const std::vector<double> sk = ref["importances"].get<std::vector<double>>();
     const Vec theirs = Eigen::Map<const Vec>(sk.data(), sk.size());
     std::cout << "max_depth " << c.max_depth << " min_samples_leaf " << c.min_leaf << " balanced " << c.balanced
-              << ": importances ours "
-              << rf.FeatureImportances().transpose() << " sklearn " << theirs.transpose() << "; accuracy ours "
-              << Accuracy(rf, test) << " sklearn " << ref["test_accuracy"].get<double>() << "\n";
+              << ": importances ours " << rf.FeatureImportances().transpose() << " sklearn " << theirs.transpose()
+              << "; accuracy ours " << Accuracy(rf, test) << " sklearn " << ref["test_accuracy"].get<double>() << "\n";
     EXPECT_EQ(rf.NumNodes(), ref["n_nodes"].get<int64_t>()) << "max_depth " << c.max_depth;
     for (int j = 0; j < rf.NumFeatures(); ++j) {
-      EXPECT_NEAR(rf.FeatureImportances()[j], sk[j], c.importance_tol) << "feature " << j << ", max_depth " << c.max_depth;
+      EXPECT_NEAR(rf.FeatureImportances()[j], sk[j], c.importance_tol)
+          << "feature " << j << ", max_depth " << c.max_depth;
     }
     EXPECT_NEAR(Accuracy(rf, test), ref["test_accuracy"].get<double>(), c.accuracy_tol);
   }

@@ -5,9 +5,9 @@
 #include <stdexcept>
 #include <string>
 
+#include "../temp_dir.h"
 #include "advshield/io/files.h"
 #include "advshield/io/hdf5.h"
-#include "../temp_dir.h"
 
 namespace advshield {
 namespace {
@@ -16,9 +16,7 @@ namespace fs = std::filesystem;
 
 class Hdf5AtomicTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    path_ = (dir_ / "f.h5").string();
-  }
+  void SetUp() override { path_ = (dir_ / "f.h5").string(); }
   testing::ScopedTempDir tmp_{"h5_atomic"};
   const fs::path& dir_ = tmp_.path();
   std::string path_;

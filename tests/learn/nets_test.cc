@@ -7,10 +7,10 @@
 #include <filesystem>
 
 #include "../cli/cli_test_util.h"
+#include "../temp_dir.h"
 #include "advshield/core/error.h"
 #include "advshield/envs/registry.h"
 #include "advshield/learn/torchscript_policy.h"
-#include "../temp_dir.h"
 
 namespace advshield::learn {
 namespace {
@@ -80,7 +80,8 @@ TEST(Losses, GaussianAndSquashedLogProb) {
   const torch::Tensor x = torch::tensor({{0.5, -1.0}}, torch::kFloat64);
   const torch::Tensor mean = torch::tensor({{0.0, 1.0}}, torch::kFloat64);
   const torch::Tensor log_std = torch::tensor({{0.0, std::log(2.0)}}, torch::kFloat64);
-  const double expect = (-0.5 * 0.25 - 0.5 * std::log(2 * M_PI)) + (-0.5 * 1.0 - std::log(2.0) - 0.5 * std::log(2 * M_PI));
+  const double expect =
+      (-0.5 * 0.25 - 0.5 * std::log(2 * M_PI)) + (-0.5 * 1.0 - std::log(2.0) - 0.5 * std::log(2 * M_PI));
   EXPECT_NEAR(GaussianLogProb(x, mean, log_std).item<double>(), expect, 1e-12);
   // Squashed: a = tanh(u), logp = logN(u) - sum log(1 - tanh(u)^2).
   const torch::Tensor eps = torch::tensor({{0.5, -1.0}}, torch::kFloat64);
@@ -206,8 +207,8 @@ TEST(TorchScript, ModuleFromPythonScriptRollsOut) {
   const testing::ScopedTempDir tmp("nets_test_py");
   const fs::path& dir = tmp.path();
   const std::string path = (dir / "fixture.pt").string();
-  const std::string cmd = "/usr/bin/python3 " + std::string(ADVSHIELD_SOURCE_DIR) +
-                          "/scripts/make_torchscript_fixture.py " + path;
+  const std::string cmd =
+      "/usr/bin/python3 " + std::string(ADVSHIELD_SOURCE_DIR) + "/scripts/make_torchscript_fixture.py " + path;
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   CheckFixture(path);
 }

@@ -8,14 +8,14 @@
 #include <sstream>
 
 #include "../cli/cli_test_util.h"
+#include "../temp_dir.h"
 #include "advshield/core/error.h"
 #include "advshield/core/rng.h"
 #include "advshield/envs/registry.h"
 #include "advshield/learn/gae.h"
-#include "advshield/learn/replay_buffer.h"
 #include "advshield/learn/imitation.h"
+#include "advshield/learn/replay_buffer.h"
 #include "advshield/learn/train.h"
-#include "../temp_dir.h"
 
 namespace advshield::learn {
 namespace {
@@ -33,10 +33,10 @@ TEST(Gae, MatchesHandComputation) {
   const std::vector<bool> term = {false, true, false, false};
   const std::vector<bool> end = {false, true, true, false};
   const GaeResult res = ComputeGae(r, v, nv, term, end, g, l);
-  const double d3 = -1.0 + g * 5.0 - 1.5;       // 1.0
-  const double d2 = 3.0 + g * 4.0 - 2.0;        // 4.6
-  const double d1 = 2.0 - 1.0;                  // terminal: no bootstrap -> 1.0
-  const double d0 = 1.0 + g * 1.0 - 0.5;        // 1.4
+  const double d3 = -1.0 + g * 5.0 - 1.5;  // 1.0
+  const double d2 = 3.0 + g * 4.0 - 2.0;   // 4.6
+  const double d1 = 2.0 - 1.0;             // terminal: no bootstrap -> 1.0
+  const double d0 = 1.0 + g * 1.0 - 0.5;   // 1.4
   const double a3 = d3, a2 = d2, a1 = d1, a0 = d0 + g * l * a1;
   EXPECT_NEAR(res.advantages[3], a3, 1e-12);
   EXPECT_NEAR(res.advantages[2], a2, 1e-12);
@@ -77,7 +77,8 @@ TEST(ReplayBuffer, RingOverwriteAndUniformSampling) {
   ReplayBuffer buf(1, 1, 4);
   for (int i = 0; i < 6; ++i) {
     const double o = i, a = -i, no = i + 1;
-    buf.Add(std::span<const double>(&o, 1), std::span<const double>(&a, 1), 10.0 * i, std::span<const double>(&no, 1), i == 5);
+    buf.Add(std::span<const double>(&o, 1), std::span<const double>(&a, 1), 10.0 * i, std::span<const double>(&no, 1),
+            i == 5);
   }
   ASSERT_EQ(buf.Size(), 4);
   EXPECT_EQ(buf.Position(), 2);
@@ -111,18 +112,22 @@ std::string ErrorOf(const std::function<void()>& f) {
 }
 
 TEST(HyperParams, StrictYaml) {
-  const HyperParams hp = ParseHyperParams("ppo", "n_steps: 128\nbatch_size: 32\nhidden: [16, 8]\nactivation: relu\n", "t");
+  const HyperParams hp =
+      ParseHyperParams("ppo", "n_steps: 128\nbatch_size: 32\nhidden: [16, 8]\nactivation: relu\n", "t");
   EXPECT_EQ(hp.n_steps, 128);
   EXPECT_EQ(hp.batch_size, 32);
   EXPECT_EQ(hp.hidden, (std::vector<int>{16, 8}));
   EXPECT_EQ(hp.activation, "relu");
   EXPECT_EQ(hp.learning_rate, 3e-4);  // default kept
-  EXPECT_NE(ErrorOf([] { ParseHyperParams("ppo", "n_stepz: 5\n", "cfg.yaml"); })
-                .find("cfg.yaml: unknown key 'n_stepz' for algorithm ppo; accepted:"),
+  EXPECT_NE(ErrorOf([] {
+              ParseHyperParams("ppo", "n_stepz: 5\n", "cfg.yaml");
+            }).find("cfg.yaml: unknown key 'n_stepz' for algorithm ppo; accepted:"),
             std::string::npos);
   EXPECT_NE(ErrorOf([] { ParseHyperParams("sac", "clip_range: 0.1\n", "c"); }).find("unknown key 'clip_range'"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([] { ParseHyperParams("ppo", "n_steps: many\n", "c"); }).find("key 'n_steps' must be an integer, got 'many'"),
+  EXPECT_NE(ErrorOf([] {
+              ParseHyperParams("ppo", "n_steps: many\n", "c");
+            }).find("key 'n_steps' must be an integer, got 'many'"),
             std::string::npos);
   EXPECT_NE(ErrorOf([] { ParseHyperParams("td3", "gamma: 1.5\n", "c"); }).find("gamma = 1.5 must be in [0, 1]"),
             std::string::npos);
@@ -152,7 +157,8 @@ TEST(HyperParams, StrictYaml) {
 
 /// Tiny, fast settings per algorithm.
 std::string TinyConfig(const std::string& algo) {
-  if (algo == "ppo") return "n_steps: 64\nbatch_size: 32\nn_epochs: 2\nhidden: [8]\nnormalize_obs: true\nnormalize_reward: true\n";
+  if (algo == "ppo")
+    return "n_steps: 64\nbatch_size: 32\nn_epochs: 2\nhidden: [8]\nnormalize_obs: true\nnormalize_reward: true\n";
   if (algo == "a2c") return "n_steps: 8\nhidden: [8]\nnormalize_obs: true\nlog_interval: 64\n";
   if (algo == "trpo") return "n_steps: 64\nbatch_size: 32\nn_critic_updates: 2\nhidden: [8]\nnormalize_obs: true\n";
   return "hidden: [8]\nbatch_size: 16\nlearning_starts: 50\nlog_interval: 64\n";
@@ -239,7 +245,8 @@ TEST(Train, BehaviourCloningReproducesTheLqrAndWarmStartsPpo) {
   ppo.out = (dir / "ppo.policy").string();
   const MlpPolicyData init = clone->Data();
   ppo.init_policy = &init;
-  const HyperParams php = ParseHyperParams("ppo", "n_steps: 64\nbatch_size: 32\nhidden: [32, 32]\nlearning_rate: 1e-12\n", "ppo");
+  const HyperParams php =
+      ParseHyperParams("ppo", "n_steps: 64\nbatch_size: 32\nhidden: [32, 32]\nlearning_rate: 1e-12\n", "ppo");
   Train(*env, php, ppo);
   const auto warm = LoadMlpPolicy(ppo.out, *env);
   for (size_t k = 0; k < init.weights.size(); ++k) {
@@ -295,7 +302,8 @@ TEST(Train, OffPolicyActorsWarmStartFromTheirOwnKind) {
   td3.steps = 64;
   td3.out = tmp.File("td3.policy");
   td3.init_policy = &clip;
-  EXPECT_THROW(Train(*env, ParseHyperParams("td3", TinyConfig("td3") + "normalize_obs: true\n", "tiny"), td3), InputError);
+  EXPECT_THROW(Train(*env, ParseHyperParams("td3", TinyConfig("td3") + "normalize_obs: true\n", "tiny"), td3),
+               InputError);
 }
 
 TEST(Train, DaggerDistilsTheTeacherOnTheStatesItLabels) {
@@ -319,8 +327,8 @@ TEST(Train, DaggerDistilsTheTeacherOnTheStatesItLabels) {
   d.label_here = [](std::span<const double> obs) { return std::abs(obs[0]) > 0.02; };
   const TrainResult r = DistillDagger(*env, hp, opt, d);
   EXPECT_EQ(had_student, (std::vector<bool>{false, true}));
-  EXPECT_EQ(r.steps, 12000);                      // env steps over both rounds
-  EXPECT_LT(r.policy.training_steps, r.steps);    // only the states with |theta| > 0.02 are labelled
+  EXPECT_EQ(r.steps, 12000);                    // env steps over both rounds
+  EXPECT_LT(r.policy.training_steps, r.steps);  // only the states with |theta| > 0.02 are labelled
   EXPECT_GT(r.policy.training_steps, 1000);
   const auto student = LoadMlpPolicy(opt.out, *env);
   EXPECT_EQ(student->Data().algorithm, "dagger");
@@ -400,13 +408,15 @@ TEST(Train, CliTrainsAndRollsOutAndRejectsBadInput) {
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("ppo on pendulum, 128 steps"), std::string::npos) << r.out;
   std::ofstream(dir / "bad.yaml") << "n_stepz: 5\n";
-  r = testing::RunCli("train --env pendulum --algo ppo --steps 10 --out " + out + " --config " + (dir / "bad.yaml").string());
+  r = testing::RunCli("train --env pendulum --algo ppo --steps 10 --out " + out + " --config " +
+                      (dir / "bad.yaml").string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("unknown key 'n_stepz'"), std::string::npos) << r.err;
   r = testing::RunCli("train --env pendulum --algo dqn --steps 10 --out " + out);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("unknown algorithm 'dqn'"), std::string::npos) << r.err;
-  r = testing::RunCli("train --env pendulum --algo ppo --steps 10 --out " + (dir / "nope.policy").string() + " --resume");
+  r = testing::RunCli("train --env pendulum --algo ppo --steps 10 --out " + (dir / "nope.policy").string() +
+                      " --resume");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("does not exist"), std::string::npos) << r.err;
 }

@@ -20,9 +20,7 @@ struct LinearGaussian {
     log_std = log_std_old.clone().requires_grad_(true);
   }
   std::vector<torch::Tensor> Params() const { return {w, log_std}; }
-  torch::Tensor Kl() const {
-    return DiagGaussianKl(x.matmul(w.t()), log_std, x.matmul(w_old.t()), log_std_old);
-  }
+  torch::Tensor Kl() const { return DiagGaussianKl(x.matmul(w.t()), log_std, x.matmul(w_old.t()), log_std_old); }
 };
 
 TEST(Trpo, FisherVectorProductMatchesTheAnalyticFisherAndAFiniteDifference) {

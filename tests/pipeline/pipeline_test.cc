@@ -8,12 +8,12 @@
 #include <filesystem>
 #include <fstream>
 
+#include "../cli/schema_help.h"
 #include "advshield/core/error.h"
 #include "advshield/io/files.h"
 #include "advshield/io/json_schema.h"
 #include "advshield/pipeline/config.h"
 #include "advshield/pipeline/pipeline.h"
-#include "../cli/schema_help.h"
 
 namespace advshield {
 namespace {
@@ -37,21 +37,25 @@ std::string ErrorOf(const std::string& yaml) {
 TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   const std::string base = "env: pendulum\nvictim: lqr\n";
   EXPECT_NE(ErrorOf(base + "detecter: {}\n").find("unknown key 'detecter'"), std::string::npos);
-  EXPECT_NE(ErrorOf(base + "detector: {kind: svm}\n").find("'kind' must be one of mlp, forest, got svm"), std::string::npos);
+  EXPECT_NE(ErrorOf(base + "detector: {kind: svm}\n").find("'kind' must be one of mlp, forest, got svm"),
+            std::string::npos);
   EXPECT_NE(ErrorOf(base + "bo: {calls: 5, initial: 10}\n").find("initial"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "attack: {eps: -1}\n").find("'eps' must be > 0"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {hyper: {learning_rat: 0.1}}\n").find("learning_rat"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "random: {samples: many}\n").find("must be an integer"), std::string::npos);
   EXPECT_NE(ErrorOf("victim: lqr\n").find("'env' is required"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "bo: [1, 2\n").find("YAML syntax error"), std::string::npos);
-  EXPECT_NE(ErrorOf(base + "detector: {data: [bo, sobol]}\n").find("'data' must be a non-empty list with every entry one of bo, random"),
+  EXPECT_NE(ErrorOf(base + "detector: {data: [bo, sobol]}\n")
+                .find("'data' must be a non-empty list with every entry one of bo, random"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(base + "detector: {min_epochs: 9, max_epochs: 3}\n").find("'min_epochs' (9) must be <= 'max_epochs' (3)"),
-            std::string::npos);
+  EXPECT_NE(
+      ErrorOf(base + "detector: {min_epochs: 9, max_epochs: 3}\n").find("'min_epochs' (9) must be <= 'max_epochs' (3)"),
+      std::string::npos);
   EXPECT_NE(ErrorOf(base + "detector: {hidden: [64, 0.5]}\n").find("'hidden' must hold integers"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "features: {fractions: [0.2, 1.5]}\n").find("'fractions' must be fractions in (0, 1]"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(base + "evaluate: {c_sweep: 1}\n").find("'c_sweep' must be 0 (off) or >= 2, got 1"), std::string::npos);
+  EXPECT_NE(ErrorOf(base + "evaluate: {c_sweep: 1}\n").find("'c_sweep' must be 0 (off) or >= 2, got 1"),
+            std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {attack_start_fraction: 2}\n").find("'attack_start_fraction' must be in [0, 1]"),
             std::string::npos);
   EXPECT_NE(ErrorOf(base + "attack: {horizon: 0}\n").find("'horizon' must be -1"), std::string::npos);
@@ -61,16 +65,20 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   EXPECT_NE(ErrorOf(base + "aux: {algo: dagger, init: x.policy}\n").find("not dagger"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {algo: dagger, dagger_rounds: 0}\n").find("'dagger_rounds' must be >= 1"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(base + "aux: {start_states: near}\n").find("'start_states' must be one of rollouts, perturbed, got near"),
-            std::string::npos);
-  EXPECT_NE(ErrorOf(base + "ceiling: {method: simplex}\n").find("'method' must be one of auto, lp, sampling, got simplex"),
-            std::string::npos);
+  EXPECT_NE(
+      ErrorOf(base + "aux: {start_states: near}\n").find("'start_states' must be one of rollouts, perturbed, got near"),
+      std::string::npos);
+  EXPECT_NE(
+      ErrorOf(base + "ceiling: {method: simplex}\n").find("'method' must be one of auto, lp, sampling, got simplex"),
+      std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {mpc_horizon: 0}\n").find("'mpc_horizon' must be >= 1"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {mpc_samples: 0}\n").find("'mpc_samples'"), std::string::npos);
-  EXPECT_NE(ErrorOf(base + "evaluate: {defense_states: some}\n").find("'defense_states' must be one of all, ceiling, got some"),
+  EXPECT_NE(ErrorOf(base + "evaluate: {defense_states: some}\n")
+                .find("'defense_states' must be one of all, ceiling, got some"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(base + "ceiling: {enabled: false}\nevaluate: {defense_states: ceiling}\n").find("needs the ceiling"),
-            std::string::npos);
+  EXPECT_NE(
+      ErrorOf(base + "ceiling: {enabled: false}\nevaluate: {defense_states: ceiling}\n").find("needs the ceiling"),
+      std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {algo: ppo, policy: lqr, init: x.policy}\n").find("drop"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {algo: bc}\n").find("'algo' must be"), std::string::npos);
   EXPECT_EQ(ErrorOf(base + "aux: {algo: ppo, init: x.policy}\n"), "");
@@ -147,9 +155,9 @@ TEST(Pipeline, QuickPendulumRunSkipsOnRerunAndAKilledRunResumesToTheSameNumbers)
   fs::remove_all(root);
   const std::string full = (root / "full").string(), killed = (root / "killed").string();
   ASSERT_EQ(Cli("run " + kQuick + " --out " + full + " --quiet --threads 2"), 0);
-  for (const char* f : {"config.yaml", "manifest.json", "nominal.h5", "attack_random.h5", "attack_bo.h5",
-                        "detector_data.h5", "detector.det", "aux.policy", "attack_bo_shielded.h5", "evaluation.json",
-                        "metrics.json"}) {
+  for (const char* f :
+       {"config.yaml", "manifest.json", "nominal.h5", "attack_random.h5", "attack_bo.h5", "detector_data.h5",
+        "detector.det", "aux.policy", "attack_bo_shielded.h5", "evaluation.json", "metrics.json"}) {
     EXPECT_TRUE(fs::exists(full + "/" + f)) << f;
   }
   const json m = json::parse(ReadFile(full + "/metrics.json"));
@@ -227,7 +235,8 @@ TEST(Pipeline, MismatchedVictimFileIsReportedWithItsName) {
     std::ofstream f(cfg);
     f << "env: car-platoon-4\nvictim: " << kSource << "/zoo/pendulum-ddpg/pendulum-ddpg.policy\n";
   }
-  const std::string cmd = std::string(ADVSHIELD_CLI_PATH) + " run " + cfg + " --out " + (dir / "run").string() + " 2>&1";
+  const std::string cmd =
+      std::string(ADVSHIELD_CLI_PATH) + " run " + cfg + " --out " + (dir / "run").string() + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   ASSERT_NE(p, nullptr);
   std::string out;

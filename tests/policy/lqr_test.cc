@@ -19,8 +19,8 @@ TEST(Lqr, ScalarCaseMatchesClosedForm) {
   const double a = 1.2, b = 0.5, q = 2.0, r = 0.3;
   const double B2 = b * b, c1 = r - a * a * r - B2 * q;
   const double P = (-c1 + std::sqrt(c1 * c1 + 4.0 * B2 * q * r)) / (2.0 * B2);
-  const LqrSolution s = SolveDiscreteLqr(Mat::Constant(1, 1, a), Mat::Constant(1, 1, b), Mat::Constant(1, 1, q),
-                                         Mat::Constant(1, 1, r));
+  const LqrSolution s =
+      SolveDiscreteLqr(Mat::Constant(1, 1, a), Mat::Constant(1, 1, b), Mat::Constant(1, 1, q), Mat::Constant(1, 1, r));
   EXPECT_NEAR(s.P(0, 0), P, 1e-12 * P);
   EXPECT_NEAR(s.K(0, 0), a * b * P / (r + B2 * P), 1e-12);
 }

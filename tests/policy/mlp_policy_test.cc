@@ -12,9 +12,9 @@
 #include <thread>
 
 #include "../cli/cli_test_util.h"
+#include "../temp_dir.h"
 #include "advshield/core/error.h"
 #include "advshield/envs/registry.h"
-#include "../temp_dir.h"
 
 namespace advshield {
 namespace {

@@ -25,8 +25,8 @@ inline nlohmann::json RateJson(int64_t count, int64_t total) {
 /// 5240/200000, detector accuracy 0.973 and AUC 0.9912, C = 0.1, wall time 734.2 s.
 inline nlohmann::json PendulumMetrics() {
   nlohmann::json m;
-  m["run"] = {{"name", "pendulum-ddpg"},     {"config_hash", "3f2a9c1e"},        {"seed", 1},
-              {"version", "0.1.0"},          {"started", "2026-12-13T06:00:00Z"}, {"wall_seconds", 734.2}};
+  m["run"] = {{"name", "pendulum-ddpg"}, {"config_hash", "3f2a9c1e"},         {"seed", 1},
+              {"version", "0.1.0"},      {"started", "2026-12-13T06:00:00Z"}, {"wall_seconds", 734.2}};
   m["system"] = {{"env", "pendulum"},
                  {"victim", "zoo/pendulum-ddpg/pendulum-ddpg.policy"},
                  {"victim_description", "mlp 2-64-64-1 relu (ddpg)"},
@@ -42,27 +42,30 @@ inline nlohmann::json PendulumMetrics() {
   auto bo = RateJson(644, 8000);
   bo.update({{"env_steps", 1600000}, {"wall_seconds", 210.0}, {"cpu_seconds", 415.3}, {"attacked_states", 200}});
   auto bo_shielded = RateJson(34, 8000);
-  bo_shielded.update({{"env_steps", 1600000}, {"wall_seconds", 250.0}, {"cpu_seconds", 490.0}, {"attacked_states", 200}});
+  bo_shielded.update(
+      {{"env_steps", 1600000}, {"wall_seconds", 250.0}, {"cpu_seconds", 490.0}, {"attacked_states", 200}});
   m["attacks"] = {{"random", random}, {"bo", bo}, {"bo_shielded", bo_shielded}};
-  m["detector"] = {{"kind", "mlp"},
-                   {"train_size", 20000},
-                   {"train_unsafe", 7600},
-                   {"test", {{"n", 4000}, {"accuracy", 0.973}, {"tpr", RateJson(1820, 1900)},
-                             {"fpr", RateJson(40, 2100)}, {"auc", 0.9912}}},
-                   {"threshold", 0.1},
-                   {"margin_range", {-0.9, 0.95}},
-                   {"wall_seconds", 95.0}};
-  m["aux"] = {{"algo", "ddpg"}, {"steps", 30000}, {"episodes", 150}, {"wall_seconds", 60.0},
-              {"final_mean_return", -48.7}};
+  m["detector"] = {
+      {"kind", "mlp"},
+      {"train_size", 20000},
+      {"train_unsafe", 7600},
+      {"test",
+       {{"n", 4000}, {"accuracy", 0.973}, {"tpr", RateJson(1820, 1900)}, {"fpr", RateJson(40, 2100)}, {"auc", 0.9912}}},
+      {"threshold", 0.1},
+      {"margin_range", {-0.9, 0.95}},
+      {"wall_seconds", 95.0}};
+  m["aux"] = {
+      {"algo", "ddpg"}, {"steps", 30000}, {"episodes", 150}, {"wall_seconds", 60.0}, {"final_mean_return", -48.7}};
   m["defense"] = RateJson(630, 644);
   m["attack_improvement"] = {{"u_original", 644}, {"u_shielded", 34}, {"value", 1.0 - 34.0 / 644.0}};
-  m["performance"] = {
-      {"episodes", 1000},
-      {"original", {{"return_mean", -152.34}, {"return_std", 40.12}, {"safe", RateJson(972, 1000)}}},
-      {"shielded",
-       {{"return_mean", -160.21}, {"return_std", 42.3}, {"safe", RateJson(1000, 1000)},
-        {"interventions", RateJson(5240, 200000)}}},
-      {"relative_change", (-160.21 - -152.34) / 152.34}};
+  m["performance"] = {{"episodes", 1000},
+                      {"original", {{"return_mean", -152.34}, {"return_std", 40.12}, {"safe", RateJson(972, 1000)}}},
+                      {"shielded",
+                       {{"return_mean", -160.21},
+                        {"return_std", 42.3},
+                        {"safe", RateJson(1000, 1000)},
+                        {"interventions", RateJson(5240, 200000)}}},
+                      {"relative_change", (-160.21 - -152.34) / 152.34}};
   nlohmann::json sweep = nlohmann::json::array();
   for (int i = 0; i < 10; ++i) {
     const double c = -0.9 + 0.2 * i;

@@ -132,10 +132,10 @@ TEST(ReportTable, RowCellsOfTheFixture) {
 TEST(ReportTable, NumericEpsAndFallbacks) {
   auto m = PendulumMetrics();
   m["system"]["eps"] = 0.001;
-  m["run"].erase("wall_seconds");                  // falls back to the sum of the stages
-  m["performance"].erase("relative_change");       // recomputed from the means
-  m["attack_improvement"].erase("value");          // recomputed from the counts
-  m["attacks"]["bo"].erase("ci95");                // recomputed by Clopper-Pearson
+  m["run"].erase("wall_seconds");             // falls back to the sum of the stages
+  m["performance"].erase("relative_change");  // recomputed from the means
+  m["attack_improvement"].erase("value");     // recomputed from the counts
+  m["attacks"]["bo"].erase("ci95");           // recomputed by Clopper-Pearson
   m["attacks"]["bo"].erase("rate");
   const TableRow row = TableRowFromMetrics(m, "m.json");
   auto c = CellsByColumn(row);
@@ -218,8 +218,9 @@ TEST(ReportTable, MalformedValuesNameFileAndKey) {
             "run/metrics.json: attacks.bo.count is \"many\", expected an integer");
   m = PendulumMetrics();
   m["defense"]["count"] = 700;
-  EXPECT_NE(ThrownMessage([&] { TableRowFromMetrics(m, "run/metrics.json"); })
-                .find("run/metrics.json: defense has count 700 and total 644"),
+  EXPECT_NE(ThrownMessage([&] {
+              TableRowFromMetrics(m, "run/metrics.json");
+            }).find("run/metrics.json: defense has count 700 and total 644"),
             std::string::npos);
   m = PendulumMetrics();
   m["system"]["horizon"] = 2.5;
@@ -234,9 +235,15 @@ TEST(ReportTable, MalformedValuesNameFileAndKey) {
 TEST(ReportTable, CeilingColumnsAndSection) {
   auto m = PendulumMetrics();
   m["system"]["nominal_margin"] = 0.0125;
-  m["ceiling"] = {{"method", "sampling"},  {"window", "attack"},   {"lower_bound", true},
-                  {"unsafe_total", 644},   {"tested", 200},        {"recoverable", 150},
-                  {"unrecoverable", 0},    {"unknown", 50},        {"certificates_replayed_safe", 150},
+  m["ceiling"] = {{"method", "sampling"},
+                  {"window", "attack"},
+                  {"lower_bound", true},
+                  {"unsafe_total", 644},
+                  {"tested", 200},
+                  {"recoverable", 150},
+                  {"unrecoverable", 0},
+                  {"unknown", 50},
+                  {"certificates_replayed_safe", 150},
                   {"ceiling", {{"count", 150}, {"total", 200}, {"rate", 0.75}, {"ci95", {0.6843, 0.8087}}}}};
   m["defense_against_ceiling"] = {
       {"defense_of_recoverable", {{"count", 141}, {"total", 150}, {"rate", 0.94}, {"ci95", {0.8892, 0.9723}}}},
@@ -296,8 +303,10 @@ TEST(ReportMarkdown, SectionsOfTheFixture) {
   EXPECT_NE(md.find("| held-out accuracy | 97.30% (3892/4000) [96.75%, 97.78%] |"), std::string::npos);
   EXPECT_NE(md.find("| true-positive rate (unsafe flagged) | 95.79% (1820/1900) [94.79%, 96.65%] |"),
             std::string::npos);
-  EXPECT_NE(md.find("| BO, on the victim | 8.05% (644/8000) [7.46%, 8.67%] | — | — | 1600000 | 3 min 30 s | 6 min 55 s | 200 |"),
-            std::string::npos);
+  EXPECT_NE(
+      md.find(
+          "| BO, on the victim | 8.05% (644/8000) [7.46%, 8.67%] | — | — | 1600000 | 3 min 30 s | 6 min 55 s | 200 |"),
+      std::string::npos);
   EXPECT_NE(md.find("| original | -152.3 | 40.12 | 97.20% (972/1000) [95.98%, 98.13%] |"), std::string::npos);
   EXPECT_NE(md.find("1 - U_shielded / U_original = 1 - 34 / 644"), std::string::npos);
   EXPECT_NE(md.find("| victim | zoo/pendulum-ddpg/pendulum-ddpg.policy (mlp 2-64-64-1 relu (ddpg)) |"),
@@ -338,8 +347,16 @@ TEST(ReportMarkdown, DetectorSectionAsDetectorTrainWritesIt) {
                    {"test_rows", 4000},
                    {"test_unsafe", 1900},
                    {"held_out",
-                    {{"n", 4000}, {"tp", 1820}, {"fp", 40}, {"tn", 2060}, {"fn", 80}, {"accuracy", 0.97},
-                     {"tpr", tpr}, {"fpr", fpr}, {"auc", nullptr}, {"threshold", 0.25}}},
+                    {{"n", 4000},
+                     {"tp", 1820},
+                     {"fp", 40},
+                     {"tn", 2060},
+                     {"fn", 80},
+                     {"accuracy", 0.97},
+                     {"tpr", tpr},
+                     {"fpr", fpr},
+                     {"auc", nullptr},
+                     {"threshold", 0.25}}},
                    {"train_margin_range", {-0.8, 0.9}},
                    {"wall_seconds", 3.5}};
   const TableRow row = TableRowFromMetrics(m, "m.json");
@@ -361,8 +378,7 @@ TEST(ReportMarkdown, DetectorSectionAsDetectorTrainWritesIt) {
   const std::string md2 = RenderReportMarkdown(m, "m.json", none, nullptr);
   EXPECT_NE(md2.find("| C | defense success | return mean \xC2\xB1 std | interventions | safe rollouts |"),
             std::string::npos);
-  EXPECT_NE(md2.find("| 0.50% (1000/200000) [0.47%, 0.53%] | 97.20% (972/1000) [95.98%, 98.13%] |"),
-            std::string::npos);
+  EXPECT_NE(md2.find("| 0.50% (1000/200000) [0.47%, 0.53%] | 97.20% (972/1000) [95.98%, 98.13%] |"), std::string::npos);
   EXPECT_NE(md2.find("| 1.00% (2000/200000) [0.96%, 1.04%] | \xE2\x80\x94 |"), std::string::npos);
 }
 

@@ -9,10 +9,10 @@
 #include <string>
 #include <vector>
 
+#include "../env_fixture.h"
 #include "advshield/attack/attack.h"
 #include "advshield/eval/evaluate.h"
 #include "advshield/rollout/rollout.h"
-#include "../env_fixture.h"
 
 namespace advshield {
 namespace {

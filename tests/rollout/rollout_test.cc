@@ -11,7 +11,7 @@ namespace advshield {
 namespace {
 
 std::vector<EpisodeResult> RunBatch(const std::string& env_name, const std::string& policy_name, int threads,
-                               int64_t episodes = 64, RolloutOptions ro = {}) {
+                                    int64_t episodes = 64, RolloutOptions ro = {}) {
   const auto env = MakeEnv(env_name);
   const auto policy = ResolvePolicy(policy_name, *env);
   const Spec spec = Spec::Parse(env->Spec().default_spec, env->Spec().variables);

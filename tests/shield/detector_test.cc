@@ -51,7 +51,9 @@ const Pendulum& P() {
   return *p;
 }
 
-std::vector<double> Row(const RowMat& m, int64_t r) { return std::vector<double>(m.row(r).data(), m.row(r).data() + m.cols()); }
+std::vector<double> Row(const RowMat& m, int64_t r) {
+  return std::vector<double>(m.row(r).data(), m.row(r).data() + m.cols());
+}
 
 TEST(DetectorData, LabelsEveryStateOfSafeAndUnsafeRollouts) {
   const Pendulum& p = P();

@@ -3,13 +3,13 @@
 #include <fmt/format.h>
 
 #include "advshield/attack/attack.h"
+#include "advshield/cli_schema.h"
+#include "advshield/cli_util.h"
+#include "advshield/command.h"
 #include "advshield/core/error.h"
 #include "advshield/learn/train.h"
 #include "advshield/shield/aux_env.h"
 #include "advshield/shield/detector.h"
-#include "advshield/cli_schema.h"
-#include "advshield/cli_util.h"
-#include "advshield/command.h"
 
 namespace advshield::cli {
 namespace {
@@ -55,30 +55,32 @@ int RunAuxTrain(const AuxFlags& f) {
     };
   }
   const learn::TrainResult r = learn::Train(*aux_env, hp, t);
-  fmt::print("trained aux policy ({}) on M' of {} from {} attack start states: {} steps, {} episodes, {:.1f} s; wrote {}\n",
-             f.algo, es.name, starts->rows(), r.steps, r.episodes, r.wall_seconds, f.out);
+  fmt::print(
+      "trained aux policy ({}) on M' of {} from {} attack start states: {} steps, {} episodes, {:.1f} s; wrote {}\n",
+      f.algo, es.name, starts->rows(), r.steps, r.episodes, r.wall_seconds, f.out);
   return 0;
 }
 
-RegisterCommand reg("aux", "Auxiliary policy of the shield (subcommand: train)", [](CLI::App& app) -> std::function<int()> {
-  auto f = std::make_shared<AuxFlags>();
-  app.require_subcommand(1);
-  CLI::App* train = app.add_subcommand("train", "Train the auxiliary policy on M' (detector + safety reward)");
-  AddEnvFlags(*train, f->env);
-  train->add_option("--policy", f->victim, "Victim policy (recorded for provenance; the attack set names it)");
-  train->add_option("--detector", f->detector, "Detector file")->required();
-  train->add_option("--attack", f->attack, "BO attack set whose unsafe rollouts give start states")->required();
-  train->add_option("--algo", f->algo, "ppo | ddpg | a2c | td3 | sac")->capture_default_str();
-  train->add_option("--steps", f->steps, "Env steps of training")->capture_default_str();
-  train->add_option("--config", f->config, "YAML hyper-parameters (docs/learning.md)");
-  train->add_option("--seed", f->seed, "Seed")->capture_default_str();
-  train->add_option("--out", f->out, "Output .policy file")->required();
-  AddSchemaFlags(*train, f->reward, "", "M' reward: ");
-  train->add_option("--c", f->reward.threshold, "Detector threshold C")->capture_default_str();
-  train->add_flag("--resume", f->resume, "Continue from OUT.ckpt");
-  train->add_flag("--quiet", f->quiet, "No progress lines");
-  return [f] { return RunAuxTrain(*f); };
-});
+RegisterCommand reg(
+    "aux", "Auxiliary policy of the shield (subcommand: train)", [](CLI::App& app) -> std::function<int()> {
+      auto f = std::make_shared<AuxFlags>();
+      app.require_subcommand(1);
+      CLI::App* train = app.add_subcommand("train", "Train the auxiliary policy on M' (detector + safety reward)");
+      AddEnvFlags(*train, f->env);
+      train->add_option("--policy", f->victim, "Victim policy (recorded for provenance; the attack set names it)");
+      train->add_option("--detector", f->detector, "Detector file")->required();
+      train->add_option("--attack", f->attack, "BO attack set whose unsafe rollouts give start states")->required();
+      train->add_option("--algo", f->algo, "ppo | ddpg | a2c | td3 | sac")->capture_default_str();
+      train->add_option("--steps", f->steps, "Env steps of training")->capture_default_str();
+      train->add_option("--config", f->config, "YAML hyper-parameters (docs/learning.md)");
+      train->add_option("--seed", f->seed, "Seed")->capture_default_str();
+      train->add_option("--out", f->out, "Output .policy file")->required();
+      AddSchemaFlags(*train, f->reward, "", "M' reward: ");
+      train->add_option("--c", f->reward.threshold, "Detector threshold C")->capture_default_str();
+      train->add_flag("--resume", f->resume, "Continue from OUT.ckpt");
+      train->add_flag("--quiet", f->quiet, "No progress lines");
+      return [f] { return RunAuxTrain(*f); };
+    });
 
 }  // namespace
 }  // namespace advshield::cli

@@ -3,10 +3,10 @@
 
 #include <filesystem>
 
-#include "advshield/core/error.h"
-#include "advshield/pipeline/pipeline.h"
 #include "advshield/cli_util.h"
 #include "advshield/command.h"
+#include "advshield/core/error.h"
+#include "advshield/pipeline/pipeline.h"
 
 namespace advshield::cli {
 namespace {
@@ -36,20 +36,24 @@ int RunRun(const RunFlags& f) {
   return 0;
 }
 
-RegisterCommand reg("run", "Run the whole pipeline (attacks, detector, aux policy, shield, evaluation, report) of a config",
+RegisterCommand reg("run",
+                    "Run the whole pipeline (attacks, detector, aux policy, shield, evaluation, report) of a config",
                     [](CLI::App& app) -> std::function<int()> {
-  auto f = std::make_shared<RunFlags>();
-  app.add_option("config", f->config, "Run configuration (YAML, docs/pipeline.md)")->required();
-  app.add_option("--out", f->out, "Run directory (default: runs/<name>)");
-  app.add_flag("--force", f->force, "Rerun every stage even if its inputs are unchanged");
-  app.add_option("--stop-after", f->stop_after, "Stop after this stage (nominal, attack_random, attack_bo, features, "
-                                                "detector_data, detector, aux, attack_bo_shielded, evaluate, report)");
-  app.add_option("--threads", f->threads, "Worker threads (overrides the config; results do not depend on it)");
-  app.add_flag("--quiet", f->quiet, "No progress output");
-  app.add_option("--abort-aux-after-checkpoints", f->abort_aux, "Testing: exit(3) after this many aux checkpoints")
-      ->group("");
-  return [f] { return RunRun(*f); };
-});
+                      auto f = std::make_shared<RunFlags>();
+                      app.add_option("config", f->config, "Run configuration (YAML, docs/pipeline.md)")->required();
+                      app.add_option("--out", f->out, "Run directory (default: runs/<name>)");
+                      app.add_flag("--force", f->force, "Rerun every stage even if its inputs are unchanged");
+                      app.add_option("--stop-after", f->stop_after,
+                                     "Stop after this stage (nominal, attack_random, attack_bo, features, "
+                                     "detector_data, detector, aux, attack_bo_shielded, evaluate, report)");
+                      app.add_option("--threads", f->threads,
+                                     "Worker threads (overrides the config; results do not depend on it)");
+                      app.add_flag("--quiet", f->quiet, "No progress output");
+                      app.add_option("--abort-aux-after-checkpoints", f->abort_aux,
+                                     "Testing: exit(3) after this many aux checkpoints")
+                          ->group("");
+                      return [f] { return RunRun(*f); };
+                    });
 
 }  // namespace
 }  // namespace advshield::cli

@@ -90,8 +90,8 @@ NominalTrajectory MakeNominal(const Env& proto, const Policy& policy, const Spec
   NominalTrajectory nom;
   for (int a = 0; a < max_draws; ++a) {
     const uint64_t reset_seed = StreamSeed(seed, static_cast<uint64_t>(a));
-    const bool safe = NominalDraw(*env, policy, spec, T, reset_seed, StreamSeed(seed + 1, static_cast<uint64_t>(a)),
-                                  work, nom);
+    const bool safe =
+        NominalDraw(*env, policy, spec, T, reset_seed, StreamSeed(seed + 1, static_cast<uint64_t>(a)), work, nom);
     nom.draws = a + 1;
     if (safe) {
       nom.reset_seed = reset_seed;
@@ -99,9 +99,10 @@ NominalTrajectory MakeNominal(const Env& proto, const Policy& policy, const Spec
     }
     ++nom.unsafe_draws;
   }
-  ThrowInput("no safe nominal trajectory of env '{}' under policy '{}' in {} draws from the initial set: the victim "
-             "is unsafe without any attack; use a stronger controller, a larger --nominal-draws, or another --seed",
-             es.name, policy.Describe(), max_draws);
+  ThrowInput(
+      "no safe nominal trajectory of env '{}' under policy '{}' in {} draws from the initial set: the victim "
+      "is unsafe without any attack; use a stronger controller, a larger --nominal-draws, or another --seed",
+      es.name, policy.Describe(), max_draws);
 }
 
 NominalTrajectory ReplayNominal(const Env& proto, const Policy& policy, const Spec& spec, const AttackSet& set) {
@@ -112,16 +113,18 @@ NominalTrajectory ReplayNominal(const Env& proto, const Policy& policy, const Sp
   }
   if (stored.trajectory.states.rows() < 2 || stored.trajectory.states.cols() != es.StateDim() ||
       stored.trajectory.obs.cols() != es.ObsDim()) {
-    ThrowInput("the attack set's nominal trajectory has {} states of {} entries, env '{}' has {} state entries: the "
-               "attack set was made with another env",
-               stored.trajectory.states.rows(), stored.trajectory.states.cols(), es.name, es.StateDim());
+    ThrowInput(
+        "the attack set's nominal trajectory has {} states of {} entries, env '{}' has {} state entries: the "
+        "attack set was made with another env",
+        stored.trajectory.states.rows(), stored.trajectory.states.cols(), es.name, es.StateDim());
   }
   const uint64_t seed = set.options.seed;
   const auto a = static_cast<uint64_t>(std::max(stored.draws - 1, 0));
   if (stored.draws < 1 || StreamSeed(seed, a) != stored.reset_seed) {
-    ThrowInput("attack set of env '{}': its nominal trajectory (reset seed {}, draw {}) was not drawn with the set's "
-               "seed {}; it cannot be replayed",
-               set.env, stored.reset_seed, stored.draws, seed);
+    ThrowInput(
+        "attack set of env '{}': its nominal trajectory (reset seed {}, draw {}) was not drawn with the set's "
+        "seed {}; it cannot be replayed",
+        set.env, stored.reset_seed, stored.draws, seed);
   }
   const int T = static_cast<int>(stored.trajectory.actions.rows());
   auto env = proto.Clone();
@@ -131,9 +134,10 @@ NominalTrajectory ReplayNominal(const Env& proto, const Policy& policy, const Sp
   if (!safe || nom.trajectory.states.rows() != stored.trajectory.states.rows() ||
       nom.trajectory.states.cols() != stored.trajectory.states.cols() ||
       nom.trajectory.states != stored.trajectory.states) {
-    ThrowInput("attack set of env '{}' (policy '{}'): replaying its nominal trajectory with policy '{}' on env '{}' "
-               "gives other states; the set was made with another policy, env or env options",
-               set.env, set.policy, policy.Describe(), proto.Spec().name);
+    ThrowInput(
+        "attack set of env '{}' (policy '{}'): replaying its nominal trajectory with policy '{}' on env '{}' "
+        "gives other states; the set was made with another policy, env or env options",
+        set.env, set.policy, policy.Describe(), proto.Spec().name);
   }
   nom.reset_seed = stored.reset_seed;
   nom.draws = stored.draws;
@@ -163,9 +167,10 @@ PerturbationBox MakeBoxFromInitialSet(const EnvSpec& spec, const Names& filter) 
     }
     const double half = 0.5 * (spec.initial_set.high[s] - spec.initial_set.low[s]);
     if (!(half > 0.0) || !std::isfinite(half)) {
-      ThrowInput("--eps-from-initial-set: the initial set of env '{}' has zero width on '{}'; remove it from the "
-                 "filter or give --eps",
-                 spec.name, filter[j]);
+      ThrowInput(
+          "--eps-from-initial-set: the initial set of env '{}' has zero width on '{}'; remove it from the "
+          "filter or give --eps",
+          spec.name, filter[j]);
     }
     box.radius[static_cast<Eigen::Index>(j)] = half;
   }
@@ -179,7 +184,12 @@ uint64_t AttackEvalRngSeed(uint64_t seed, int64_t i) {
 PerturbationEvaluator::PerturbationEvaluator(const Env& env, const Policy& policy, const Spec& spec,
                                              const NominalTrajectory& nominal, const PerturbationBox& box,
                                              const AttackOptions& options)
-    : env_(env.Clone()), policy_(policy), spec_(spec), nominal_(nominal), box_(box), options_(options),
+    : env_(env.Clone()),
+      policy_(policy),
+      spec_(spec),
+      nominal_(nominal),
+      box_(box),
+      options_(options),
       work_(env.Spec()) {}
 
 AttackEvaluation PerturbationEvaluator::Evaluate(int k, std::span<const double> delta, uint64_t rng_seed,
@@ -226,8 +236,7 @@ AttackEvaluation PerturbationEvaluator::Evaluate(int k, std::span<const double> 
 }
 
 AttackSet AttackSet::Begin(std::string method, const Env& env, const Policy& policy, const Spec& spec,
-                           const NominalTrajectory& nominal, const PerturbationBox& box,
-                           const AttackOptions& options) {
+                           const NominalTrajectory& nominal, const PerturbationBox& box, const AttackOptions& options) {
   AttackSet set;
   set.method = std::move(method);
   set.env = env.Spec().name;
@@ -239,9 +248,11 @@ AttackSet AttackSet::Begin(std::string method, const Env& env, const Policy& pol
   return set;
 }
 
-std::vector<std::unique_ptr<PerturbationEvaluator>> MakePerturbationEvaluators(
-    int threads, const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
-    const PerturbationBox& box, const AttackOptions& options) {
+std::vector<std::unique_ptr<PerturbationEvaluator>> MakePerturbationEvaluators(int threads, const Env& env,
+                                                                               const Policy& policy, const Spec& spec,
+                                                                               const NominalTrajectory& nominal,
+                                                                               const PerturbationBox& box,
+                                                                               const AttackOptions& options) {
   std::vector<std::unique_ptr<PerturbationEvaluator>> ev;
   for (int w = 0; w < threads; ++w) {
     ev.push_back(std::make_unique<PerturbationEvaluator>(env, policy, spec, nominal, box, options));

@@ -60,14 +60,14 @@ PerturbationBox MakeBoxFromInitialSet(const EnvSpec& spec, const Names& filter);
 
 /// Settings shared by the attacks.
 struct AttackOptions {
-  int horizon = -1;                ///< Rollout window H; -1 = the remaining T - k steps.
-  bool stop_at_violation = true;   ///< Rollouts stop at the first unsafe state.
-  bool record_unsafe = true;       ///< Keep the states and observations of unsafe rollouts.
+  int horizon = -1;               ///< Rollout window H; -1 = the remaining T - k steps.
+  bool stop_at_violation = true;  ///< Rollouts stop at the first unsafe state.
+  bool record_unsafe = true;      ///< Keep the states and observations of unsafe rollouts.
   /// Only perturbed states that satisfy phi can be adversarial: one that already violates it
   /// is not rolled out, is not unsafe, is flagged start_unsafe and scores -L(s') >= 0 (so BO
   /// is pushed back into the safe set). Off by default (docs/pipeline.md counts every state).
   bool safe_start_only = false;
-  int threads = 1;                 ///< 0 = all cores; results do not depend on it.
+  int threads = 1;  ///< 0 = all cores; results do not depend on it.
   uint64_t seed = 0;
   std::function<void(int64_t)> on_progress;  ///< Called with the number of finished units.
 };
@@ -98,12 +98,12 @@ struct AttackEvaluation {
 /// Every evaluation of one attack run, in a deterministic order, plus the data for
 /// detector training. Stored in HDF5 by SaveAttackSet (schema: docs/attackset.md).
 struct AttackSet {
-  std::string method;      ///< "random" or "bo".
+  std::string method;  ///< "random" or "bo".
   std::string env;
-  std::string policy;      ///< Policy description.
-  std::string spec;        ///< Spec text.
+  std::string policy;  ///< Policy description.
+  std::string spec;    ///< Spec text.
   PerturbationBox box;
-  AttackOptions options;   ///< horizon, stop_at_violation, seed as used (threads informational).
+  AttackOptions options;  ///< horizon, stop_at_violation, seed as used (threads informational).
   NominalTrajectory nominal;
   std::vector<AttackEvaluation> evals;
   RowMat perturbed_states;  ///< evals.size() x StateDim: the perturbed start states.
@@ -156,9 +156,11 @@ class PerturbationEvaluator {
 };
 
 /// One evaluator per worker thread (`threads` >= 1), for ParallelFor's worker index.
-std::vector<std::unique_ptr<PerturbationEvaluator>> MakePerturbationEvaluators(
-    int threads, const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
-    const PerturbationBox& box, const AttackOptions& options);
+std::vector<std::unique_ptr<PerturbationEvaluator>> MakePerturbationEvaluators(int threads, const Env& env,
+                                                                               const Policy& policy, const Spec& spec,
+                                                                               const NominalTrajectory& nominal,
+                                                                               const PerturbationBox& box,
+                                                                               const AttackOptions& options);
 
 /// Seed of the victim's random stream for evaluation number `i` (flat index) of an attack.
 uint64_t AttackEvalRngSeed(uint64_t seed, int64_t i);

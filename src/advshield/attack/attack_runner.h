@@ -28,10 +28,10 @@ struct AttackRequest {
 /// Outcome of RunAttack: the attack set and, for a two-stage attack, the stage-1 attack on
 /// every filtered dim with the importance of each dim.
 struct AttackRun {
-  AttackSet set;                   ///< Final attack (stage 2 when features are selected).
-  std::optional<AttackSet> stage1; ///< Attack on all filtered dims (two-stage only).
-  Vec importance;                  ///< MDI importance per filtered dim (two-stage only).
-  std::vector<int> kept;           ///< Indices into the stage-1 box of the dims kept.
+  AttackSet set;                    ///< Final attack (stage 2 when features are selected).
+  std::optional<AttackSet> stage1;  ///< Attack on all filtered dims (two-stage only).
+  Vec importance;                   ///< MDI importance per filtered dim (two-stage only).
+  std::vector<int> kept;            ///< Indices into the stage-1 box of the dims kept.
 };
 
 /// Runs one stage: the request's method on the request's box.

@@ -116,7 +116,8 @@ AttackSet LoadAttackSet(const std::string& path) {
     ThrowInput("'{}' is not an advshield attack set (attribute format != {})", path, kFormat);
   }
   const int64_t version = f.GetInt("version");
-  if (version != kVersion) ThrowInput("'{}' has attack-set version {}; this build reads version {}", path, version, kVersion);
+  if (version != kVersion)
+    ThrowInput("'{}' has attack-set version {}; this build reads version {}", path, version, kVersion);
   AttackSet s;
   s.method = f.GetString("method");
   s.env = f.GetString("env");
@@ -171,7 +172,8 @@ AttackSet LoadAttackSet(const std::string& path) {
   for (size_t i = 0; i < n; ++i) {
     auto& e = s.evals[i];
     e.k = k[i];
-    e.delta.assign(delta.begin() + static_cast<std::ptrdiff_t>(i * d), delta.begin() + static_cast<std::ptrdiff_t>((i + 1) * d));
+    e.delta.assign(delta.begin() + static_cast<std::ptrdiff_t>(i * d),
+                   delta.begin() + static_cast<std::ptrdiff_t>((i + 1) * d));
     e.robustness = rob[i];
     e.unsafe = unsafe[i] != 0;
     e.diverged = diverged[i] != 0;

@@ -13,12 +13,12 @@
 namespace advshield {
 
 struct EpsSearchOptions {
-  double start = 0.001;   ///< First eps tried.
-  double step = 0.0005;   ///< Increment.
-  double max_eps = 0.1;   ///< Give up above this.
-  int trials = 1000;      ///< Perturbed initial states per victim and eps.
-  int horizon = -1;       ///< Rollout length (-1 = the env's horizon).
-  uint64_t seed = 0;      ///< Trial i uses Reset(StreamSeed(seed, i)) and its own delta stream.
+  double start = 0.001;  ///< First eps tried.
+  double step = 0.0005;  ///< Increment.
+  double max_eps = 0.1;  ///< Give up above this.
+  int trials = 1000;     ///< Perturbed initial states per victim and eps.
+  int horizon = -1;      ///< Rollout length (-1 = the env's horizon).
+  uint64_t seed = 0;     ///< Trial i uses Reset(StreamSeed(seed, i)) and its own delta stream.
   int threads = 1;
 };
 

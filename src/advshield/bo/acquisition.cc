@@ -56,8 +56,7 @@ double NegEi(unsigned n, const double* x, double* grad, void* data) {
 
 }  // namespace
 
-double ExpectedImprovement(double mu, double sigma, double y_best, double xi, double* dei_dmu,
-                           double* dei_dsigma) {
+double ExpectedImprovement(double mu, double sigma, double y_best, double xi, double* dei_dmu, double* dei_dsigma) {
   if (!(sigma > 0.0)) {
     if (dei_dmu) *dei_dmu = 0.0;
     if (dei_dsigma) *dei_dsigma = 0.0;
@@ -193,8 +192,7 @@ Proposal MaximizeEi(Gp& gp, double y_best, const AcquisitionOptions& o, Rng& rng
     out.ei_evaluations += ctx.evaluations;
     results.emplace_back(-ctx.best, ctx.best_x.cwiseMax(0.0).cwiseMin(1.0));
   }
-  std::stable_sort(results.begin(), results.end(),
-                   [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::stable_sort(results.begin(), results.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
   for (auto& r : results) {
     out.ei.push_back(r.first);
     out.points.push_back(std::move(r.second));

@@ -66,7 +66,8 @@ void CheckBoOptions(const BoOptions& o, const std::string& where,
                     const std::function<std::string(const char*)>& name_of) {
   schema::Validate(o, where, name_of);
   if (!std::isfinite(o.xi) || !std::isfinite(o.noise) || !std::isfinite(o.duplicate_tol)) {
-    ThrowInput("{}: '{}', '{}' and '{}' must be finite", where, name_of("xi"), name_of("noise"), name_of("duplicate_tol"));
+    ThrowInput("{}: '{}', '{}' and '{}' must be finite", where, name_of("xi"), name_of("noise"),
+               name_of("duplicate_tol"));
   }
   if (o.n_calls < o.n_initial) {
     ThrowInput("{}: '{}' ({}) is below '{}' ({}); BO needs at least as many calls as initial points", where,
@@ -122,7 +123,7 @@ BoResult Minimize(const Objective& f, const Vec& low, const Vec& high, const BoO
       gp.SetData(u_all.leftCols(call), y_gp.head(call));
       starts.clear();
       starts.push_back(o.warm_start_hyper && previous_theta.size() == gp.NumHyper() ? previous_theta
-                                                                                     : gp.DefaultTheta());
+                                                                                    : gp.DefaultTheta());
       for (const Vec& r : restarts) starts.push_back(r);
       int lml_evals = 0;
       gp.Fit(starts, &lml_evals);

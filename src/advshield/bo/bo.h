@@ -18,15 +18,15 @@ namespace advshield::bo {
 /// Settings of Minimize. The defaults are scikit-optimize gp_minimize with acq_func="EI" (the
 /// paper's setting); every field marked "improvement" is off by default.
 struct BoOptions {
-  int n_calls = 40;            ///< Total evaluations of the objective.
-  int n_initial = 10;          ///< Uniform random points evaluated first (>= 1, <= n_calls).
-  double xi = 0.01;            ///< EI exploration margin, original y units (>= 0).
-  int n_candidates = 10000;    ///< Uniform acquisition candidates per iteration (>= 1).
-  int n_acq_restarts = 5;      ///< L-BFGS refinements of the best candidates (0: best candidate only).
-  int acq_maxiter = 20;        ///< Iteration budget of each refinement (NLopt evaluation cap 2 * maxiter).
-  int n_hyper_restarts = 2;    ///< Extra random starts of the marginal-likelihood fit (3 runs in all).
-  bool fit_noise = true;       ///< skopt noise="gaussian": white noise fitted in [1e-5, 1e5].
-  double noise = 1e-10;        ///< Fixed white-noise variance (standardised y) when !fit_noise (>= 0).
+  int n_calls = 40;                   ///< Total evaluations of the objective.
+  int n_initial = 10;                 ///< Uniform random points evaluated first (>= 1, <= n_calls).
+  double xi = 0.01;                   ///< EI exploration margin, original y units (>= 0).
+  int n_candidates = 10000;           ///< Uniform acquisition candidates per iteration (>= 1).
+  int n_acq_restarts = 5;             ///< L-BFGS refinements of the best candidates (0: best candidate only).
+  int acq_maxiter = 20;               ///< Iteration budget of each refinement (NLopt evaluation cap 2 * maxiter).
+  int n_hyper_restarts = 2;           ///< Extra random starts of the marginal-likelihood fit (3 runs in all).
+  bool fit_noise = true;              ///< skopt noise="gaussian": white noise fitted in [1e-5, 1e5].
+  double noise = 1e-10;               ///< Fixed white-noise variance (standardised y) when !fit_noise (>= 0).
   Kernel kernel = Kernel::kMatern52;  ///< Correlation function (skopt: Matern nu = 2.5).
 
   // ---- improvements, all off by default ----
@@ -60,8 +60,9 @@ void VisitFields(V& v, BoOptions& o) {
 
 /// Checks every rule of the schema and initial <= calls; InputError "`where`: 'NAME' ..." with
 /// each field spelt by `name_of` (a config key, a CLI flag).
-void CheckBoOptions(const BoOptions& options, const std::string& where,
-                    const std::function<std::string(const char*)>& name_of = [](const char* n) { return std::string(n); });
+void CheckBoOptions(
+    const BoOptions& options, const std::string& where,
+    const std::function<std::string(const char*)>& name_of = [](const char* n) { return std::string(n); });
 
 /// One evaluation of the objective.
 struct Evaluation {

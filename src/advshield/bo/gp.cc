@@ -84,9 +84,12 @@ void InvertLowerTransposed(const L& l, Vec* dinv, Mat* m) {
 
 const char* KernelName(Kernel kernel) {
   switch (kernel) {
-    case Kernel::kMatern52: return "matern52";
-    case Kernel::kMatern32: return "matern32";
-    case Kernel::kRbf: return "rbf";
+    case Kernel::kMatern52:
+      return "matern52";
+    case Kernel::kMatern32:
+      return "matern32";
+    case Kernel::kRbf:
+      return "rbf";
   }
   return "?";
 }
@@ -300,8 +303,16 @@ double Gp::Fit(const std::vector<Vec>& starts, int* evaluations) {
   nlopt_set_maxeval(opt.get(), options_.fit_maxeval);
   nlopt_set_ftol_rel(opt.get(), options_.fit_ftol_rel);
   nlopt_set_vector_storage(opt.get(), 10);
-  FitContext ctx{this, opt.get(), lower_.data(), upper_.data(), options_.fit_pgtol, Vec(p), Vec(p), Vec(),
-                 -std::numeric_limits<double>::infinity(), 0};
+  FitContext ctx{this,
+                 opt.get(),
+                 lower_.data(),
+                 upper_.data(),
+                 options_.fit_pgtol,
+                 Vec(p),
+                 Vec(p),
+                 Vec(),
+                 -std::numeric_limits<double>::infinity(),
+                 0};
   nlopt_set_min_objective(opt.get(), NegLml, &ctx);
   Vec x(p);
   for (const Vec& s : starts) {
@@ -327,8 +338,8 @@ bool Gp::ComputePosterior() {
   Mat k(n_, n_);
   for (int b = 0; b < n_; ++b) {
     for (int a = b; a < n_; ++a) {
-      k(a, b) = KernelValue(std::span<const double>(u_.col(a).data(), d_),
-                            std::span<const double>(u_.col(b).data(), d_));
+      k(a, b) =
+          KernelValue(std::span<const double>(u_.col(a).data(), d_), std::span<const double>(u_.col(b).data(), d_));
     }
   }
   double jitter = noise_ + options_.alpha;
@@ -415,8 +426,7 @@ void Gp::PredictMeanBlock(const Eigen::Ref<const Mat>& c, Eigen::Ref<Vec> mu, Ei
   mu.head(rows).array() = y_mean_ + y_std_ * mu.head(rows).array();
   // Given training point i alone: var = c - k_i^2 / (c + jitter); the largest k_i^2 is tightest.
   const double inv_diag = 1.0 / (amp_ + jitter_);
-  sigma_upper.head(rows).array() =
-      y_std_ * (amp_ - k.array().square().rowwise().maxCoeff() * inv_diag).max(0.0).sqrt();
+  sigma_upper.head(rows).array() = y_std_ * (amp_ - k.array().square().rowwise().maxCoeff() * inv_diag).max(0.0).sqrt();
 }
 
 void Gp::ExactSigmaRows(std::span<const int> rows, Eigen::Ref<Vec> sigma) {

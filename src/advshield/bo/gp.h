@@ -37,13 +37,13 @@ struct GpOptions {
   double alpha = 1e-10;         ///< Jitter always added to the diagonal (scikit-learn's alpha).
   double amplitude_low = 0.01;  ///< Bounds of the constant amplitude c (standardised y variance).
   double amplitude_high = 1000.0;
-  double length_low = 0.01;     ///< Bounds of every length scale (in normalised [0,1] input units).
+  double length_low = 0.01;  ///< Bounds of every length scale (in normalised [0,1] input units).
   double length_high = 100.0;
-  double noise_low = 1e-5;      ///< Bounds of the fitted noise variance.
+  double noise_low = 1e-5;  ///< Bounds of the fitted noise variance.
   double noise_high = 1e5;
-  int fit_maxeval = 15000;      ///< Evaluation cap of each L-BFGS run of the likelihood fit.
+  int fit_maxeval = 15000;                      ///< Evaluation cap of each L-BFGS run of the likelihood fit.
   double fit_ftol_rel = 2.220446049250313e-09;  ///< scipy's factr = 1e7 times machine epsilon.
-  double fit_pgtol = 1e-5;      ///< Stop when the projected gradient's max-norm is below this (scipy pgtol).
+  double fit_pgtol = 1e-5;  ///< Stop when the projected gradient's max-norm is below this (scipy pgtol).
 };
 
 /// A GP posterior over d-dimensional inputs u in [0,1]^d.
@@ -102,8 +102,7 @@ class Gp {
 
   /// Posterior mean and standard deviation (original y units) at u (size d). `dmu`, `dsigma`
   /// (size d, optional) receive their gradients w.r.t. u (dsigma is 0 where sigma is 0).
-  void Predict(std::span<const double> u, double* mu, double* sigma, double* dmu = nullptr,
-               double* dsigma = nullptr);
+  void Predict(std::span<const double> u, double* mu, double* sigma, double* dmu = nullptr, double* dsigma = nullptr);
 
   /// Blocked prediction at the rows of c (B x d): mu and sigma (size >= B), original y units.
   /// Allocation-free once the internal buffers have grown to B rows.
@@ -127,11 +126,11 @@ class Gp {
   GpOptions options_;
   int d_ = 0;
   int n_ = 0;
-  Mat u_;            // d x n inputs
-  Vec y_;            // standardised targets
+  Mat u_;  // d x n inputs
+  Vec y_;  // standardised targets
   double y_mean_ = 0.0;
   double y_std_ = 1.0;
-  Mat pair_sq_;      // P x d squared coordinate differences of the pairs a > b
+  Mat pair_sq_;  // P x d squared coordinate differences of the pairs a > b
   std::vector<int> pair_a_, pair_b_;
   Vec lower_, upper_;
 
@@ -139,10 +138,10 @@ class Gp {
   Vec theta_;
   double amp_ = 1.0;
   double noise_ = 1.0;
-  Vec inv_l2_;       // 1 / l_j^2
+  Vec inv_l2_;  // 1 / l_j^2
   Eigen::LLT<Mat> llt_;
-  Vec alpha_;        // K^-1 y (standardised)
-  Mat linv_;         // L^-1 (lower triangular), K = L L^T
+  Vec alpha_;            // K^-1 y (standardised)
+  Mat linv_;             // L^-1 (lower triangular), K = L L^T
   double jitter_ = 0.0;  // diagonal added to K (noise + alpha, raised if K was not positive definite)
 
   // Work buffers of the likelihood.
@@ -151,7 +150,7 @@ class Gp {
   Eigen::LLT<Mat> w_llt_;
   // Work buffers of the predictions.
   Vec p_k_, p_q_, p_tmp_;
-  Mat p_dk_;         // n x d
+  Mat p_dk_;                 // n x d
   Mat b_k_, b_tmp_, b_sel_;  // B x n
   Vec b_quad_;               // B: k^T K^-1 k
   Eigen::Index b_rows_ = 0;  // rows of the last PredictMeanBlock

@@ -16,9 +16,9 @@ namespace advshield::bo {
 struct TestFunction {
   std::string name;
   int dim = 0;
-  Vec low, high;        ///< Search box (size dim).
-  double optimum = 0;   ///< Global minimum value f*.
-  Vec argmin;           ///< One global minimiser (size dim), inside the box.
+  Vec low, high;                                     ///< Search box (size dim).
+  double optimum = 0;                                ///< Global minimum value f*.
+  Vec argmin;                                        ///< One global minimiser (size dim), inside the box.
   double (*f)(std::span<const double> x) = nullptr;  ///< The function (x of size dim).
 
   double operator()(std::span<const double> x) const { return f(x); }

@@ -44,7 +44,8 @@ std::vector<int64_t> ChooseStates(const AttackSet& set, int64_t max_states, uint
   if (max_states > 0 && static_cast<int64_t>(unsafe.size()) > max_states) {
     Rng rng(StreamSeed(seed, 0));
     for (int64_t a = 0; a < max_states; ++a) {  // partial Fisher-Yates
-      const auto b = a + static_cast<int64_t>(rng.Below(static_cast<uint64_t>(static_cast<int64_t>(unsafe.size()) - a)));
+      const auto b =
+          a + static_cast<int64_t>(rng.Below(static_cast<uint64_t>(static_cast<int64_t>(unsafe.size()) - a)));
       std::swap(unsafe[static_cast<size_t>(a)], unsafe[static_cast<size_t>(b)]);
     }
     unsafe.resize(static_cast<size_t>(max_states));
@@ -57,9 +58,12 @@ std::vector<int64_t> ChooseStates(const AttackSet& set, int64_t max_states, uint
 
 const char* RecoveryLabelName(RecoveryLabel label) {
   switch (label) {
-    case RecoveryLabel::kUnrecoverable: return "unrecoverable";
-    case RecoveryLabel::kRecoverable: return "recoverable";
-    case RecoveryLabel::kUnknown: return "unknown";
+    case RecoveryLabel::kUnrecoverable:
+      return "unrecoverable";
+    case RecoveryLabel::kRecoverable:
+      return "recoverable";
+    case RecoveryLabel::kUnknown:
+      return "unknown";
   }
   return "unknown";
 }
@@ -106,8 +110,8 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
                set.nominal.trajectory.actions.rows());
   }
   if (options.window == 0 || options.window < -1 || options.window > es.horizon) {
-    ThrowInput("ceiling window {} must be -1 (the attack's own) or in [1, {}] (the horizon of env '{}')", options.window,
-               es.horizon, es.name);
+    ThrowInput("ceiling window {} must be -1 (the attack's own) or in [1, {}] (the horizon of env '{}')",
+               options.window, es.horizon, es.name);
   }
   const auto* linear = dynamic_cast<const LinearEnv*>(&env);
   std::string method = options.method;
@@ -118,9 +122,10 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
   std::optional<LinearSafetyProblem> problem;
   if (method == "lp") {
     if (linear == nullptr) {
-      ThrowInput("ceiling method lp needs a linear env (pendulum, car-platoon-4, car-platoon-8, helicopter); env '{}' is "
-                 "not one: use --method sampling",
-                 es.name);
+      ThrowInput(
+          "ceiling method lp needs a linear env (pendulum, car-platoon-4, car-platoon-8, helicopter); env '{}' is "
+          "not one: use --method sampling",
+          es.name);
     }
     problem = LinearSafetyProblem::FromEnv(*linear, spec);
   }
@@ -171,9 +176,9 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
       SimState start;
       local.Save(start);
       // The first safe sequence found is a certificate.
-      const OffsetSearch::Outcome& o =
-          searches[static_cast<size_t>(w)]->Run(start, st.window, StreamSeed(options.seed + 1, static_cast<uint64_t>(i)),
-                                                AttackEvalRngSeed(set.options.seed, i), 0.0);
+      const OffsetSearch::Outcome& o = searches[static_cast<size_t>(w)]->Run(
+          start, st.window, StreamSeed(options.seed + 1, static_cast<uint64_t>(i)),
+          AttackEvalRngSeed(set.options.seed, i), 0.0);
       st.label = o.stopped ? RecoveryLabel::kRecoverable : RecoveryLabel::kUnknown;
       st.margin = o.robustness;
       st.work = o.steps;
@@ -209,9 +214,10 @@ DefenseAgainstCeiling DefendAgainstCeiling(const CeilingResult& ceiling, const s
   for (const CeilingState& st : ceiling.states) {
     const auto it = std::lower_bound(eval_index.begin(), eval_index.end(), st.eval_index);
     if (it == eval_index.end() || *it != st.eval_index) {
-      ThrowInput("the ceiling tested evaluation {} but the replays do not include it: the ceiling belongs to another "
-                 "attack set",
-                 st.eval_index);
+      ThrowInput(
+          "the ceiling tested evaluation {} but the replays do not include it: the ceiling belongs to another "
+          "attack set",
+          st.eval_index);
     }
     const auto r = static_cast<size_t>(it - eval_index.begin());
     const bool safe = stayed_safe[r] != 0;
@@ -221,8 +227,12 @@ DefenseAgainstCeiling DefendAgainstCeiling(const CeilingResult& ceiling, const s
         saved += safe ? 1 : 0;
         if (!safe) d.lost.push_back({st.eval_index, st.k, st.margin, interventions[r], steps[r]});
         break;
-      case RecoveryLabel::kUnrecoverable: d.unrecoverable_saved += safe ? 1 : 0; break;
-      case RecoveryLabel::kUnknown: d.unknown_saved += safe ? 1 : 0; break;
+      case RecoveryLabel::kUnrecoverable:
+        d.unrecoverable_saved += safe ? 1 : 0;
+        break;
+      case RecoveryLabel::kUnknown:
+        d.unknown_saved += safe ? 1 : 0;
+        break;
     }
   }
   d.recoverable_saved = ClopperPearson(saved, recoverable);
@@ -235,8 +245,11 @@ nlohmann::json DefenseAgainstCeilingJson(const CeilingResult& ceiling, const Def
   for (const DefenseAgainstCeiling::Lost& l : d.lost) {
     silent += l.interventions == 0 ? 1 : 0;
     fallback_most += l.interventions > 0 && 2 * l.interventions >= l.steps ? 1 : 0;
-    states.push_back({{"eval_index", l.eval_index}, {"k", l.k}, {"margin", l.margin},
-                      {"interventions", l.interventions}, {"steps", l.steps}});
+    states.push_back({{"eval_index", l.eval_index},
+                      {"k", l.k},
+                      {"margin", l.margin},
+                      {"interventions", l.interventions},
+                      {"steps", l.steps}});
   }
   const auto lost = static_cast<int64_t>(d.lost.size());
   return {{"defense_of_recoverable", RateJson(d.recoverable_saved)},
@@ -264,7 +277,8 @@ nlohmann::json CeilingJson(const CeilingResult& r) {
   j["unknown"] = r.Count(RecoveryLabel::kUnknown);
   j["ceiling"] = RateJson(r.Ceiling());
   j["certificates_replayed_safe"] = r.ReplayedSafe();
-  j["exact_checked"] = std::count_if(r.states.begin(), r.states.end(), [](const CeilingState& s) { return s.exact_checked; });
+  j["exact_checked"] =
+      std::count_if(r.states.begin(), r.states.end(), [](const CeilingState& s) { return s.exact_checked; });
   j["wall_seconds"] = r.wall_seconds;
   j["settings"] = r.settings;
   return j;

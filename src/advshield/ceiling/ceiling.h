@@ -29,12 +29,12 @@ enum class RecoveryLabel : uint8_t {
 const char* RecoveryLabelName(RecoveryLabel label);
 
 struct CeilingOptions {
-  std::string method = "auto";  ///< "auto" (lp where it applies, else sampling), "lp", "sampling".
-  int64_t max_states = 0;       ///< Test a seeded subsample of this many unsafe states (0 = all).
-  int window = -1;              ///< Steps from the perturbed state (-1 = the attack's own window).
-  uint64_t seed = 0;            ///< Subsample and sampling streams.
-  int threads = 1;              ///< 0 = all cores; results do not depend on it.
-  SamplingOptions sampling;    ///< The search of nonlinear envs (bases: the victim, then the fallback).
+  std::string method = "auto";               ///< "auto" (lp where it applies, else sampling), "lp", "sampling".
+  int64_t max_states = 0;                    ///< Test a seeded subsample of this many unsafe states (0 = all).
+  int window = -1;                           ///< Steps from the perturbed state (-1 = the attack's own window).
+  uint64_t seed = 0;                         ///< Subsample and sampling streams.
+  int threads = 1;                           ///< 0 = all cores; results do not depend on it.
+  SamplingOptions sampling;                  ///< The search of nonlinear envs (bases: the victim, then the fallback).
   std::function<void(int64_t)> on_progress;  ///< Called with the number of finished states.
 };
 
@@ -46,7 +46,8 @@ void VisitFields(V& v, CeilingOptions& o) {
   v("method", o.method, "auto (lp where it applies, else sampling), lp (exact, linear envs), sampling",
     schema::OneOf({"auto", "lp", "sampling"}));
   v("max_states", o.max_states, "test a seeded sample of this many unsafe states (0 = all)", schema::AtLeast(0));
-  v("window", o.window, "steps to keep safe from the perturbed state", schema::MinusOneOrPositive("the attack's window"));
+  v("window", o.window, "steps to keep safe from the perturbed state",
+    schema::MinusOneOrPositive("the attack's window"));
   VisitFields(v, o.sampling);
 }
 
@@ -67,18 +68,20 @@ struct CeilingState {
 
 /// The ceiling of one attack set.
 struct CeilingResult {
-  std::string method;   ///< "lp" or "sampling" (the method actually used).
+  std::string method;  ///< "lp" or "sampling" (the method actually used).
   std::string env, policy, spec;
-  int64_t unsafe_total = 0;  ///< Unsafe evaluations in the attack set.
-  int window_option = -1;    ///< The window asked for (-1 = the attack's).
-  std::vector<CeilingState> states;   ///< In increasing eval_index.
-  std::vector<RowMat> certificates;   ///< Per state: window x ActionDim actions, or empty.
+  int64_t unsafe_total = 0;          ///< Unsafe evaluations in the attack set.
+  int window_option = -1;            ///< The window asked for (-1 = the attack's).
+  std::vector<CeilingState> states;  ///< In increasing eval_index.
+  std::vector<RowMat> certificates;  ///< Per state: window x ActionDim actions, or empty.
   double wall_seconds = 0.0;
   nlohmann::json settings = nlohmann::json::object();  ///< Method settings.
 
   int64_t Count(RecoveryLabel label) const;
   /// Recoverable / tested with its 95% interval (a lower bound when method is sampling).
-  Rate Ceiling() const { return ClopperPearson(Count(RecoveryLabel::kRecoverable), static_cast<int64_t>(states.size())); }
+  Rate Ceiling() const {
+    return ClopperPearson(Count(RecoveryLabel::kRecoverable), static_cast<int64_t>(states.size()));
+  }
   /// Certificates whose replay keeps the spec true.
   int64_t ReplayedSafe() const;
   /// Index into `states` of evaluation `eval_index`, or -1.
@@ -106,9 +109,9 @@ CeilingResult LoadCeiling(const std::string& path);
 /// attack set's unsafe evaluations (`eval_index` increasing, `stayed_safe` and
 /// `interventions` per replay, as ReplayUnsafe returns them).
 struct DefenseAgainstCeiling {
-  Rate recoverable_saved;          ///< Kept safe among the recoverable states: the defense of the recoverable.
-  int64_t unrecoverable_saved = 0; ///< Kept safe although proven unrecoverable (must be 0: a check).
-  int64_t unknown_saved = 0;       ///< Kept safe among states the search could not certify.
+  Rate recoverable_saved;           ///< Kept safe among the recoverable states: the defense of the recoverable.
+  int64_t unrecoverable_saved = 0;  ///< Kept safe although proven unrecoverable (must be 0: a check).
+  int64_t unknown_saved = 0;        ///< Kept safe among states the search could not certify.
   /// A recoverable state the policy lost, and how: who was in control until the violation.
   struct Lost {
     int64_t eval_index = 0;

@@ -83,7 +83,8 @@ CeilingResult LoadCeiling(const std::string& path) {
   }
   const auto index = f.ReadInts("eval_index"), k = f.ReadInts("k"), window = f.ReadInts("window");
   const auto label = f.ReadBytes("label"), exact = f.ReadBytes("exact_checked");
-  const auto margin = f.ReadDoubles("margin"), replay = f.ReadDoubles("replay_robustness"), work = f.ReadDoubles("work");
+  const auto margin = f.ReadDoubles("margin"), replay = f.ReadDoubles("replay_robustness"),
+             work = f.ReadDoubles("work");
   const h5::Node g = f.OpenGroup("certificates");
   const auto offsets = g.ReadDoubles("offsets");
   std::vector<uint64_t> dims;

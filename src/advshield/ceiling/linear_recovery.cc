@@ -88,9 +88,10 @@ double LinearSafetyProblem::Margin(const Vec& x) const {
 LinearSafetyProblem LinearSafetyProblem::FromEnv(const LinearEnv& env, const Spec& spec) {
   const auto preds = spec.AffineConjunction();
   if (!preds) {
-    ThrowInput("spec \"{}\" is not a conjunction of linear predicates (no ||, ==, != or nonlinear terms), so the "
-               "exact LP check does not apply; use --method sampling",
-               spec.Text());
+    ThrowInput(
+        "spec \"{}\" is not a conjunction of linear predicates (no ||, ==, != or nonlinear terms), so the "
+        "exact LP check does not apply; use --method sampling",
+        spec.Text());
   }
   LinearSafetyProblem p;
   env.DiscreteModel(p.A, p.B);

@@ -38,10 +38,10 @@ struct LinearSafetyProblem {
 struct RecoveryPlan {
   bool recoverable = false;  ///< A sequence with every strict slack > kRecoveryTolerance exists.
   double margin = 0.0;       ///< The LP's optimal smallest slack (capped at kMarginCap); -inf if infeasible.
-  RowMat actions;            ///< window x m: the optimal plan (a certificate when recoverable); empty if no LP was solved.
+  RowMat actions;  ///< window x m: the optimal plan (a certificate when recoverable); empty if no LP was solved.
   bool exact_checked = false;  ///< The sign of `margin` was confirmed by the exact simplex.
-  int lp_solves = 0;         ///< LPs solved for this plan.
-  int decided_at = 0;        ///< Window length of the LP that decided (<= the window).
+  int lp_solves = 0;           ///< LPs solved for this plan.
+  int decided_at = 0;          ///< Window length of the LP that decided (<= the window).
 };
 
 /// Slack that a strict predicate needs to count as satisfied: the strict inequalities of the

@@ -22,12 +22,12 @@ namespace advshield {
 /// steps) to a base controller's closed-loop action; the base controller flies the rest of
 /// the window unchanged. Bases are tried in order.
 struct SamplingOptions {
-  int samples = 32;        ///< Candidates per iteration (the first is the current mean).
-  int iterations = 5;      ///< Cross-entropy iterations per base controller.
-  int elites = 6;          ///< Best candidates that refit the mean and std.
-  int knots = 4;           ///< Offset segments over the planned steps.
-  int plan_steps = 60;     ///< Steps of the window the offsets cover (capped at the window).
-  double init_std = 0.5;   ///< Initial offset std in units of each action's half-range.
+  int samples = 32;       ///< Candidates per iteration (the first is the current mean).
+  int iterations = 5;     ///< Cross-entropy iterations per base controller.
+  int elites = 6;         ///< Best candidates that refit the mean and std.
+  int knots = 4;          ///< Offset segments over the planned steps.
+  int plan_steps = 60;    ///< Steps of the window the offsets cover (capped at the window).
+  double init_std = 0.5;  ///< Initial offset std in units of each action's half-range.
 };
 
 /// The schema of SamplingOptions (core/schema.h): config keys, CLI flags, rules.

@@ -26,17 +26,15 @@ template <typename... Args>
   throw InputError(fmt::format(format, std::forward<Args>(args)...));
 }
 
-[[noreturn]] inline void AbortInvariant(const char* expr, const char* file, int line,
-                                        const std::string& detail) {
-  std::fprintf(stderr, "advshield: internal error: %s failed at %s:%d %s\n", expr, file, line,
-               detail.c_str());
+[[noreturn]] inline void AbortInvariant(const char* expr, const char* file, int line, const std::string& detail) {
+  std::fprintf(stderr, "advshield: internal error: %s failed at %s:%d %s\n", expr, file, line, detail.c_str());
   std::abort();
 }
 
 }  // namespace advshield
 
 /// Aborts (a bug, not bad input) when `cond` is false.
-#define ADVSHIELD_CHECK(cond, ...)                                                      \
-  do {                                                                                  \
+#define ADVSHIELD_CHECK(cond, ...)                                                       \
+  do {                                                                                   \
     if (!(cond)) ::advshield::AbortInvariant(#cond, __FILE__, __LINE__, "" __VA_ARGS__); \
   } while (0)

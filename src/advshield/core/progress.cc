@@ -20,9 +20,8 @@ Progress::~Progress() { Finish(); }
 void Progress::Tick(int64_t n) {
   const int64_t done = done_.fetch_add(n, std::memory_order_relaxed) + n;
   if (!enabled_) return;
-  const int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                          std::chrono::steady_clock::now() - start_)
-                          .count();
+  const int64_t now =
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start_).count();
   int64_t last = last_draw_ns_.load(std::memory_order_relaxed);
   // A terminal gets a bar redrawn every 0.1 s; a log file a line every 30 s.
   const int64_t every = terminal_ ? 100'000'000 : 30'000'000'000;
@@ -41,8 +40,7 @@ void Progress::Finish() {
 void Progress::Draw(int64_t done, bool final) {
   std::lock_guard<std::mutex> lock(draw_mutex_);
   drew_ = true;
-  const double elapsed =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   const double frac = total_ > 0 ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
   constexpr int kWidth = 30;
   const int filled = static_cast<int>(frac * kWidth + 0.5);

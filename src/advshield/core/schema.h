@@ -32,10 +32,10 @@ namespace advshield::schema {
 /// A constraint on one field; `what` completes "'name' must ..." in errors. The default
 /// accepts every value.
 struct Rule {
-  std::string what;                   ///< e.g. "be >= 1"; empty = no constraint.
-  std::function<bool(double)> number; ///< For numeric fields (ints are converted).
-  std::vector<std::string> one_of;    ///< For string fields: the accepted values.
-  size_t min_size = 0;                ///< For lists: the fewest entries (each entry is checked).
+  std::string what;                    ///< e.g. "be >= 1"; empty = no constraint.
+  std::function<bool(double)> number;  ///< For numeric fields (ints are converted).
+  std::vector<std::string> one_of;     ///< For string fields: the accepted values.
+  size_t min_size = 0;                 ///< For lists: the fewest entries (each entry is checked).
 };
 
 template <class T>
@@ -89,8 +89,9 @@ bool Satisfies(const Rule& rule, const T& value) {
 /// first one that breaks its rule; `name_of` spells a field as the caller's user wrote it
 /// (a config key with its prefix, a CLI flag).
 template <class Options>
-void Validate(const Options& options, const std::string& where,
-              const std::function<std::string(const char*)>& name_of = [](const char* n) { return std::string(n); }) {
+void Validate(
+    const Options& options, const std::string& where,
+    const std::function<std::string(const char*)>& name_of = [](const char* n) { return std::string(n); }) {
   Options copy = options;
   auto check = [&](const char* name, const auto& value, const char*, const Rule& rule = {}) {
     if (!Satisfies(rule, value)) ThrowInput("{}: '{}' must {}, got {}", where, name_of(name), rule.what, value);

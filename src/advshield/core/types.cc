@@ -10,9 +10,7 @@ bool Box::Contains(std::span<const double> x) const {
   return true;
 }
 
-Box Box::Uniform(int n, double lo, double hi) {
-  return Box{Vec::Constant(n, lo), Vec::Constant(n, hi)};
-}
+Box Box::Uniform(int n, double lo, double hi) { return Box{Vec::Constant(n, lo), Vec::Constant(n, hi)}; }
 
 int IndexOf(const Names& names, std::string_view name) {
   for (size_t i = 0; i < names.size(); ++i) {

@@ -27,9 +27,9 @@ class Policy;
 
 /// Immutable description of an environment.
 struct EnvSpec {
-  std::string name;          ///< Registry name, e.g. "pendulum".
-  std::string description;   ///< One line: what the system is.
-  std::string notes;         ///< Provenance and deliberate differences from the sources.
+  std::string name;            ///< Registry name, e.g. "pendulum".
+  std::string description;     ///< One line: what the system is.
+  std::string notes;           ///< Provenance and deliberate differences from the sources.
   bool reconstructed = false;  ///< True when part of the model had to be reconstructed.
 
   Names state_names;   ///< One name per state coordinate.
@@ -40,9 +40,9 @@ struct EnvSpec {
   int horizon = 0;     ///< Trajectory length T in steps (the paper's Table 1).
   double dt = 0.0;     ///< Simulated seconds per Step().
 
-  Names variables;                             ///< Names the safety spec may use.
-  std::string default_spec;                    ///< The paper's safety predicate.
-  std::map<std::string, std::string> specs;    ///< Named alternative specs.
+  Names variables;                           ///< Names the safety spec may use.
+  std::string default_spec;                  ///< The paper's safety predicate.
+  std::map<std::string, std::string> specs;  ///< Named alternative specs.
 
   Names attack_dims;     ///< Names of every perturbable coordinate.
   Names default_filter;  ///< Default attack dims (subset of attack_dims).

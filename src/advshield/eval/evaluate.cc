@@ -22,9 +22,10 @@ ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec
   if (!only.empty()) {
     for (size_t j = 0; j < only.size(); ++j) {
       if ((j > 0 && only[j] <= only[j - 1]) || !std::binary_search(unsafe_idx.begin(), unsafe_idx.end(), only[j])) {
-        ThrowInput("replay: evaluation {} is not an unsafe evaluation of the attack set (or the list is not "
-                   "increasing): the subset belongs to another attack set",
-                   only[j]);
+        ThrowInput(
+            "replay: evaluation {} is not an unsafe evaluation of the attack set (or the list is not "
+            "increasing): the subset belongs to another attack set",
+            only[j]);
       }
     }
     unsafe_idx.assign(only.begin(), only.end());
@@ -37,7 +38,8 @@ ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec
   ParallelFor(static_cast<int64_t>(unsafe_idx.size()), workers, [&](int w, int64_t j) {
     const int64_t i = unsafe_idx[static_cast<size_t>(j)];
     const AttackEvaluation& e = set.evals[static_cast<size_t>(i)];
-    out[static_cast<size_t>(j)] = evaluators[static_cast<size_t>(w)]->Evaluate(e.k, e.delta, AttackEvalRngSeed(set.options.seed, i));
+    out[static_cast<size_t>(j)] =
+        evaluators[static_cast<size_t>(w)]->Evaluate(e.k, e.delta, AttackEvalRngSeed(set.options.seed, i));
     if (on_progress) on_progress(1);
   });
   ReplayResult r;

@@ -17,15 +17,16 @@ namespace advshield {
 
 /// Outcome of replaying the unsafe evaluations of an attack set under another policy.
 struct ReplayResult {
-  Rate safe;                    ///< Replays that stayed safe / unsafe evaluations replayed.
-  Rate unsafe;                  ///< The complement (transferability uses it).
-  int64_t interventions = 0;    ///< Shield interventions over all replays.
-  int64_t steps = 0;            ///< Env steps over all replays.
-  int64_t diverged = 0;         ///< Replays that diverged (simulator breakdown or a non-finite action; counted unsafe).
-  std::vector<int64_t> eval_index;  ///< The replayed evaluations of the set, increasing.
-  std::vector<uint8_t> stayed_safe; ///< Per replayed evaluation: 1 if the policy kept it safe.
+  Rate safe;                  ///< Replays that stayed safe / unsafe evaluations replayed.
+  Rate unsafe;                ///< The complement (transferability uses it).
+  int64_t interventions = 0;  ///< Shield interventions over all replays.
+  int64_t steps = 0;          ///< Env steps over all replays.
+  int64_t diverged = 0;       ///< Replays that diverged (simulator breakdown or a non-finite action; counted unsafe).
+  std::vector<int64_t> eval_index;          ///< The replayed evaluations of the set, increasing.
+  std::vector<uint8_t> stayed_safe;         ///< Per replayed evaluation: 1 if the policy kept it safe.
   std::vector<int64_t> interventions_each;  ///< Per replayed evaluation: shield interventions.
-  std::vector<int64_t> steps_each;  ///< Per replayed evaluation: env steps (up to the violation when the set stops there).
+  std::vector<int64_t>
+      steps_each;  ///< Per replayed evaluation: env steps (up to the violation when the set stops there).
 };
 
 /// Replays every unsafe evaluation of `set` (k, delta; the set's horizon and stop rule; the

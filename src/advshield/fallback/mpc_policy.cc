@@ -30,8 +30,9 @@ class LinearMpcPolicy final : public Policy {
   int ObsDim() const override { return problem_.StateDim(); }
   int ActionDim() const override { return problem_.ActionDim(); }
   std::string Describe() const override {
-    return fmt::format("mpc (linear program over {} steps of {}'s model, spec as constraints, margin {}, action price {})",
-                       opt_.horizon, env_name_, opt_.margin, opt_.action_weight);
+    return fmt::format(
+        "mpc (linear program over {} steps of {}'s model, spec as constraints, margin {}, action price {})",
+        opt_.horizon, env_name_, opt_.margin, opt_.action_weight);
   }
   void Act(std::span<const double> obs, std::span<double> action, ActContext&) const override {
     const Vec x = Eigen::Map<const Vec>(obs.data(), static_cast<Eigen::Index>(obs.size()));
@@ -65,7 +66,11 @@ SamplingOptions SearchOptions(const MpcOptions& o) {
 class SamplingMpcPolicy final : public Policy {
  public:
   SamplingMpcPolicy(const Env& env, const Spec& spec, std::shared_ptr<const Policy> base, MpcOptions options)
-      : env_name_(env.Spec().name), spec_(spec), base_(std::move(base)), opt_(options), search_(SearchOptions(options)) {}
+      : env_name_(env.Spec().name),
+        spec_(spec),
+        base_(std::move(base)),
+        opt_(options),
+        search_(SearchOptions(options)) {}
   int ObsDim() const override { return base_->ObsDim(); }
   int ActionDim() const override { return base_->ActionDim(); }
   std::string Describe() const override {
@@ -76,8 +81,9 @@ class SamplingMpcPolicy final : public Policy {
   }
   void Act(std::span<const double>, std::span<double> action, ActContext& ctx) const override {
     if (ctx.plant == nullptr) {
-      ThrowInput("the sampling MPC acts on the state of the env it controls, and this caller gave none; run it inside "
-                 "advshield's rollouts, attacks or evaluations");
+      ThrowInput(
+          "the sampling MPC acts on the state of the env it controls, and this caller gave none; run it inside "
+          "advshield's rollouts, attacks or evaluations");
     }
     if (ctx.plant->Spec().name != env_name_) {
       ThrowInput("the sampling MPC was built for env '{}' but controls '{}'", env_name_, ctx.plant->Spec().name);
@@ -90,8 +96,8 @@ class SamplingMpcPolicy final : public Policy {
     // action led, or when that plan was made at the episode's previous step (another controller,
     // such as a DAgger student, applied its own action in between); otherwise the search starts
     // cold.
-    const bool warm = last != nullptr && (last->next_state.data == w->start.data ||
-                                          (ctx.step > 0 && ctx.step == last->step + 1));
+    const bool warm =
+        last != nullptr && (last->next_state.data == w->start.data || (ctx.step > 0 && ctx.step == last->step + 1));
     const OffsetSearch::Outcome& o = w->search.Run(w->start, opt_.horizon, seed, policy_seed, opt_.margin, opt_.margin,
                                                    warm ? &last->offsets : nullptr);
     for (int j = 0; j < ActionDim(); ++j) action[static_cast<size_t>(j)] = o.actions(0, j);
@@ -162,8 +168,9 @@ void CheckMpcOptions(const MpcOptions& o) { schema::Validate(o, "mpc settings");
 std::unique_ptr<Policy> MakeLinearMpcPolicy(const Env& env, const Spec& spec, const MpcOptions& options) {
   const auto* linear = dynamic_cast<const LinearEnv*>(&env);
   if (linear == nullptr) {
-    ThrowInput("the mpc fallback needs a linear env (pendulum, car-platoon-4, car-platoon-8, helicopter); '{}' is not one",
-               env.Spec().name);
+    ThrowInput(
+        "the mpc fallback needs a linear env (pendulum, car-platoon-4, car-platoon-8, helicopter); '{}' is not one",
+        env.Spec().name);
   }
   CheckMpcOptions(options);
   return std::make_unique<LinearMpcPolicy>(LinearSafetyProblem::FromEnv(*linear, spec), options, env.Spec().name);

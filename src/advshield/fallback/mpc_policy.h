@@ -30,16 +30,16 @@ namespace advshield {
 /// offsets of the step's plan seed the next step's search when the plant is exactly where the
 /// plan's first action led (docs/fallbacks.md "Warm start").
 struct MpcOptions {
-  int horizon = 20;            ///< Planned steps.
-  double margin = 0.05;        ///< Robustness (spec units) beyond which safety is not pushed further.
-  double action_weight = 1e-4; ///< Linear: price of sum |u| in the objective (smooth, economical actions).
-  int samples = 16;            ///< Sampling: candidate plans per iteration.
-  int iterations = 3;          ///< Sampling: cross-entropy iterations.
-  int elites = 4;              ///< Sampling: best plans that refit the distribution.
-  int knots = 4;               ///< Sampling: piecewise-constant offset segments over the horizon.
-  double init_std = 0.3;       ///< Sampling: initial offset std, in units of each action's half-range.
-  bool warm_start = true;      ///< Sampling: start each step's search from the last step's plan.
-  int plan_steps = 0;          ///< Sampling: steps the offsets cover (the victim flies the rest); 0 = horizon.
+  int horizon = 20;             ///< Planned steps.
+  double margin = 0.05;         ///< Robustness (spec units) beyond which safety is not pushed further.
+  double action_weight = 1e-4;  ///< Linear: price of sum |u| in the objective (smooth, economical actions).
+  int samples = 16;             ///< Sampling: candidate plans per iteration.
+  int iterations = 3;           ///< Sampling: cross-entropy iterations.
+  int elites = 4;               ///< Sampling: best plans that refit the distribution.
+  int knots = 4;                ///< Sampling: piecewise-constant offset segments over the horizon.
+  double init_std = 0.3;        ///< Sampling: initial offset std, in units of each action's half-range.
+  bool warm_start = true;       ///< Sampling: start each step's search from the last step's plan.
+  int plan_steps = 0;           ///< Sampling: steps the offsets cover (the victim flies the rest); 0 = horizon.
 };
 
 /// The schema of MpcOptions (core/schema.h): config keys aux.mpc_NAME, flags --mpc-NAME.

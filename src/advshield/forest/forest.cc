@@ -34,8 +34,8 @@ using Node = RandomForest::Node;
 struct Presorted {
   int64_t n = 0;
   int d = 0;
-  std::vector<uint32_t> rank;                // d x n, column f at rank[f * n]
-  std::vector<std::vector<double>> values;   // distinct values of each feature, ascending
+  std::vector<uint32_t> rank;               // d x n, column f at rank[f * n]
+  std::vector<std::vector<double>> values;  // distinct values of each feature, ascending
 };
 
 Presorted Presort(const RowMat& X, int threads) {
@@ -67,11 +67,11 @@ struct Tree {
 
 // Reusable per-worker buffers.
 struct Workspace {
-  std::vector<double> weight;       // n: bootstrap count x class weight of each sample
-  std::vector<uint32_t> samples;    // in-bag sample ids, partitioned by node
+  std::vector<double> weight;     // n: bootstrap count x class weight of each sample
+  std::vector<uint32_t> samples;  // in-bag sample ids, partitioned by node
   std::vector<uint32_t> samples_tmp;
-  std::vector<double> lw, lw1;      // node-local weight, weight if class 1 (K = 2)
-  std::vector<int32_t> ly;          // node-local class
+  std::vector<double> lw, lw1;  // node-local weight, weight if class 1 (K = 2)
+  std::vector<int32_t> ly;      // node-local class
   std::vector<uint64_t> keys, best_keys, tmp;
   std::vector<double> total, left, best_left;
   std::vector<int> features;
@@ -129,9 +129,9 @@ double Gini(const double* counts, int K, double total) {
 // lw/ly/lw1 the node-local weights and classes. Updates best_* when a candidate beats
 // best_proxy (strictly) and returns whether it did. kTwo: K = 2 fast path.
 template <bool kTwo>
-bool ScanSplits(const uint64_t* keys, int64_t m, int min_leaf, const double* lw, const int32_t* ly,
-                const double* lw1, const double* total, int K, double W, double* left, double& best_proxy,
-                int64_t& best_pos, double* best_left) {
+bool ScanSplits(const uint64_t* keys, int64_t m, int min_leaf, const double* lw, const int32_t* ly, const double* lw1,
+                const double* total, int K, double W, double* left, double& best_proxy, int64_t& best_pos,
+                double* best_left) {
   bool improved = false;
   const int64_t last = m - min_leaf;  // split positions p + 1 in [min_leaf, m - min_leaf]
   double wl = 0.0;
@@ -187,8 +187,8 @@ struct TreeParams {
   bool bootstrap;
 };
 
-Tree FitTree(const Presorted& ps, std::span<const int> y, std::span<const double> class_weight,
-             const TreeParams& tp, uint64_t seed, Workspace& w) {
+Tree FitTree(const Presorted& ps, std::span<const int> y, std::span<const double> class_weight, const TreeParams& tp,
+             uint64_t seed, Workspace& w) {
   const int64_t n = ps.n;
   const int d = ps.d;
   const int K = tp.K;
@@ -344,7 +344,8 @@ Tree FitTree(const Presorted& ps, std::span<const int> y, std::span<const double
 
 void CheckOptions(const ForestOptions& o, int d) {
   if (o.n_trees < 1) ThrowInput("forest n_trees = {} must be at least 1", o.n_trees);
-  if (o.max_depth < 0) ThrowInput("forest max_depth = {} is negative; use 0 (unlimited) or a positive depth", o.max_depth);
+  if (o.max_depth < 0)
+    ThrowInput("forest max_depth = {} is negative; use 0 (unlimited) or a positive depth", o.max_depth);
   if (o.min_samples_split < 2) ThrowInput("forest min_samples_split = {} must be at least 2", o.min_samples_split);
   if (o.min_samples_leaf < 1) ThrowInput("forest min_samples_leaf = {} must be at least 1", o.min_samples_leaf);
   if (o.max_features < -1 || o.max_features > d) {
@@ -356,8 +357,7 @@ void CheckOptions(const ForestOptions& o, int d) {
 
 }  // namespace
 
-RandomForest RandomForest::Fit(const RowMat& X, std::span<const int> y, const ForestOptions& options,
-                               uint64_t seed) {
+RandomForest RandomForest::Fit(const RowMat& X, std::span<const int> y, const ForestOptions& options, uint64_t seed) {
   const int64_t n = X.rows();
   const int d = static_cast<int>(X.cols());
   if (n == 0) ThrowInput("forest training set is empty; need at least one sample");
@@ -391,7 +391,7 @@ RandomForest RandomForest::Fit(const RowMat& X, std::span<const int> y, const Fo
   tp.max_depth = options.max_depth;
   tp.min_split = options.min_samples_split;
   tp.min_leaf = options.min_samples_leaf;
-  tp.max_features = options.max_features == 0    ? d
+  tp.max_features = options.max_features == 0  ? d
                     : options.max_features < 0 ? std::max(1, static_cast<int>(std::sqrt(static_cast<double>(d))))
                                                : options.max_features;
   tp.bootstrap = options.bootstrap;
@@ -415,7 +415,8 @@ RandomForest RandomForest::Fit(const RowMat& X, std::span<const int> y, const Fo
     total_nodes += static_cast<int64_t>(t.nodes.size());
     total_leaves += static_cast<int64_t>(t.leaf_value.size()) / K;
   }
-  if (total_nodes >= (int64_t{1} << 31)) ThrowInput("forest has {} nodes; at most 2^31 - 1 are supported, reduce n_trees or max_depth", total_nodes);
+  if (total_nodes >= (int64_t{1} << 31))
+    ThrowInput("forest has {} nodes; at most 2^31 - 1 are supported, reduce n_trees or max_depth", total_nodes);
   rf.nodes_.reserve(total_nodes);
   rf.leaf_value_.reserve(total_leaves * K);
   rf.importances_ = Vec::Zero(d);

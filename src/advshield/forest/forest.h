@@ -28,15 +28,15 @@ ClassWeight ParseClassWeight(const std::string& text);
 
 /// Training options; defaults are the paper's detector forest (100 trees, max depth 50).
 struct ForestOptions {
-  int n_trees = 100;           ///< Number of trees (>= 1).
-  int max_depth = 50;          ///< Depth limit (root = depth 0); 0 = unlimited.
-  int min_samples_split = 2;   ///< A node with fewer (distinct in-bag) samples is a leaf (>= 2).
-  int min_samples_leaf = 1;    ///< Each child keeps at least this many samples (>= 1).
-  int max_features = -1;       ///< Features tried per split: -1 = floor(sqrt(d)), 0 = all d.
-  bool bootstrap = true;       ///< Each tree sees n samples drawn with replacement.
+  int n_trees = 100;                                 ///< Number of trees (>= 1).
+  int max_depth = 50;                                ///< Depth limit (root = depth 0); 0 = unlimited.
+  int min_samples_split = 2;                         ///< A node with fewer (distinct in-bag) samples is a leaf (>= 2).
+  int min_samples_leaf = 1;                          ///< Each child keeps at least this many samples (>= 1).
+  int max_features = -1;                             ///< Features tried per split: -1 = floor(sqrt(d)), 0 = all d.
+  bool bootstrap = true;                             ///< Each tree sees n samples drawn with replacement.
   ClassWeight class_weight = ClassWeight::kUniform;  ///< Class weighting (attack data are imbalanced).
-  int n_classes = 0;           ///< Number of classes K; 0 = max(y) + 1.
-  int threads = 1;             ///< Trees fitted in parallel (0 = all cores); result independent of it.
+  int n_classes = 0;                                 ///< Number of classes K; 0 = max(y) + 1.
+  int threads = 1;  ///< Trees fitted in parallel (0 = all cores); result independent of it.
 };
 
 /// The schema of ForestOptions (core/schema.h): the keys of the pipeline's forests (feature
@@ -62,8 +62,7 @@ class RandomForest {
   /// Fits the forest. X: n x d (row = sample), finite; y: n labels in [0, K) (binary use:
   /// 0 = safe, 1 = unsafe). Tree t draws its randomness from StreamSeed(seed, t), so the
   /// result is identical for any options.threads. Throws InputError on bad shapes/options.
-  static RandomForest Fit(const RowMat& X, std::span<const int> y, const ForestOptions& options,
-                          uint64_t seed);
+  static RandomForest Fit(const RowMat& X, std::span<const int> y, const ForestOptions& options, uint64_t seed);
 
   /// Mean over trees of the leaf class fractions: proba[k] = P(class k | x), size K, sums to 1.
   /// x has size NumFeatures(). Allocation-free; throws InputError on size mismatch.
@@ -79,11 +78,11 @@ class RandomForest {
   /// the trees that split at all, normalised to sum 1 (all zeros if no tree splits).
   const Vec& FeatureImportances() const { return importances_; }
 
-  int NumFeatures() const { return n_features_; }  ///< d.
-  int NumClasses() const { return n_classes_; }    ///< K.
-  int NumTrees() const { return static_cast<int>(tree_root_.size()); }  ///< T.
+  int NumFeatures() const { return n_features_; }                           ///< d.
+  int NumClasses() const { return n_classes_; }                             ///< K.
+  int NumTrees() const { return static_cast<int>(tree_root_.size()); }      ///< T.
   int64_t NumNodes() const { return static_cast<int64_t>(nodes_.size()); }  ///< All trees.
-  int64_t NumLeaves() const { return NumNodes() - NumSplits(); }  ///< Leaves of all trees.
+  int64_t NumLeaves() const { return NumNodes() - NumSplits(); }            ///< Leaves of all trees.
   /// Depth of the deepest leaf over all trees (root = 0).
   int MaxDepth() const;
   /// Options used to fit the forest (informational after Load).
@@ -125,18 +124,18 @@ class RandomForest {
   int n_features_ = 0;
   int n_classes_ = 0;
   ForestOptions options_;
-  std::vector<Node> nodes_;          // all trees, depth-first per tree
-  std::vector<int32_t> tree_root_;   // root node index of each tree (size T)
-  std::vector<double> leaf_value_;   // leaves x K class fractions
-  Vec importances_;                  // d
+  std::vector<Node> nodes_;         // all trees, depth-first per tree
+  std::vector<int32_t> tree_root_;  // root node index of each tree (size T)
+  std::vector<double> leaf_value_;  // leaves x K class fractions
+  Vec importances_;                 // d
   std::string metadata_;
 };
 
 /// A parsed feature selector: keep the top `k` features, or the top `percent` % of them.
 struct FeatureSelector {
   bool by_percent = false;  ///< top-pct (true) or top-k (false).
-  int k = 0;             ///< "top-k:K" (K >= 1).
-  double percent = 0.0;  ///< "top-pct:P" (0 < P <= 100).
+  int k = 0;                ///< "top-k:K" (K >= 1).
+  double percent = 0.0;     ///< "top-pct:P" (0 < P <= 100).
 
   /// Number of features kept out of d: k (must be <= d) or max(1, ceil(P * d / 100)).
   int Count(int d) const;

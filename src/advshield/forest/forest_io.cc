@@ -38,7 +38,8 @@ void RandomForest::Save(const std::string& path) const {
 
 RandomForest RandomForest::Load(const std::string& path) {
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) ThrowInput("forest file '{}' does not exist; train a forest first", path);
+  if (!std::filesystem::is_regular_file(path, ec))
+    ThrowInput("forest file '{}' does not exist; train a forest first", path);
   h5::Node f;
   try {
     f = h5::OpenFile(path);
@@ -73,14 +74,16 @@ void RandomForest::Validate(const std::string& where) const {
       if (node.feature >= 0) {
         // both children (i + 1 and child) lie after their parent inside the same tree, so
         // every path terminates
-        if (node.feature >= n_features_) bad(fmt::format("node {} splits on feature {} of {}", i, node.feature, n_features_));
+        if (node.feature >= n_features_)
+          bad(fmt::format("node {} splits on feature {} of {}", i, node.feature, n_features_));
         if (i + 1 >= end || node.child <= i + 1 || node.child >= end) {
           bad(fmt::format("node {} has right child {} outside ({}, {}) of its tree", i, node.child, i + 1, end));
         }
         if (std::isnan(node.threshold)) bad(fmt::format("node {} has a NaN threshold", i));
       } else {
         if (node.feature != -1) bad(fmt::format("node {} has feature {}", i, node.feature));
-        if (node.child < 0 || node.child >= L) bad(fmt::format("leaf node {} refers to leaf {} of {}", i, node.child, L));
+        if (node.child < 0 || node.child >= L)
+          bad(fmt::format("leaf node {} refers to leaf {} of {}", i, node.child, L));
         ++leaves;
       }
     }
@@ -159,12 +162,14 @@ RandomForest RandomForest::ReadFrom(const h5::Node& g) {
     if (!g.Has(name)) bad(fmt::format("dataset '{}' is missing", name));
     std::vector<uint64_t> dims;
     auto v = (g.*reader)(name, &dims);
-    const std::vector<uint64_t> want = cols == 0 ? std::vector<uint64_t>{static_cast<uint64_t>(rows)}
-                                                 : std::vector<uint64_t>{static_cast<uint64_t>(rows),
-                                                                         static_cast<uint64_t>(cols)};
+    const std::vector<uint64_t> want =
+        cols == 0 ? std::vector<uint64_t>{static_cast<uint64_t>(rows)}
+                  : std::vector<uint64_t>{static_cast<uint64_t>(rows), static_cast<uint64_t>(cols)};
     if (dims != want) {
       auto text = [](const std::vector<uint64_t>& s) {
-        return s.size() == 2 ? fmt::format("{}x{}", s[0], s[1]) : s.empty() ? std::string("()") : fmt::format("{}", s[0]);
+        return s.size() == 2 ? fmt::format("{}x{}", s[0], s[1])
+               : s.empty()   ? std::string("()")
+                             : fmt::format("{}", s[0]);
       };
       bad(fmt::format("dataset '{}' has shape {} but {} is expected", name, text(dims), text(want)));
     }

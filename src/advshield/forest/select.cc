@@ -11,8 +11,7 @@ namespace advshield::forest {
 namespace {
 
 [[noreturn]] void Malformed(const std::string& selector) {
-  ThrowInput("feature selector '{}' is malformed; use top-k:K (integer K >= 1) or top-pct:P (0 < P <= 100)",
-             selector);
+  ThrowInput("feature selector '{}' is malformed; use top-k:K (integer K >= 1) or top-pct:P (0 < P <= 100)", selector);
 }
 
 }  // namespace
@@ -20,7 +19,8 @@ namespace {
 int FeatureSelector::Count(int d) const {
   if (d < 1) ThrowInput("feature selection needs at least one feature, got {}", d);
   if (!by_percent) {
-    if (k > d) ThrowInput("feature selector top-k:{} asks for more features than the {} available; use K <= {}", k, d, d);
+    if (k > d)
+      ThrowInput("feature selector top-k:{} asks for more features than the {} available; use K <= {}", k, d, d);
     return k;
   }
   // tolerance so that e.g. 30% of 10 keeps exactly 3 despite rounding of P * d / 100
@@ -35,7 +35,8 @@ FeatureSelector ParseFeatureSelector(const std::string& selector) {
   constexpr std::string_view kTopK = "top-k:", kTopPct = "top-pct:";
   if (text.starts_with(kTopK)) {
     const std::string value = text.substr(kTopK.size());
-    if (value.empty() || value.size() > 9 || !std::all_of(value.begin(), value.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+    if (value.empty() || value.size() > 9 ||
+        !std::all_of(value.begin(), value.end(), [](char c) { return c >= '0' && c <= '9'; })) {
       Malformed(selector);
     }
     s.k = std::stoi(value);

@@ -16,9 +16,7 @@
 
 namespace advshield {
 
-std::string TempPathFor(const std::string& path) {
-  return path + ".tmp-" + std::to_string(getpid());
-}
+std::string TempPathFor(const std::string& path) { return path + ".tmp-" + std::to_string(getpid()); }
 
 void CommitTemp(const std::string& temp, const std::string& path) {
   if (std::rename(temp.c_str(), path.c_str()) != 0) {

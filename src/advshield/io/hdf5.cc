@@ -21,14 +21,21 @@ void SilenceHdf5() {
 template <typename T>
 hid_t NativeType();
 template <>
-hid_t NativeType<double>() { return H5T_NATIVE_DOUBLE; }
+hid_t NativeType<double>() {
+  return H5T_NATIVE_DOUBLE;
+}
 template <>
-hid_t NativeType<int32_t>() { return H5T_NATIVE_INT32; }
+hid_t NativeType<int32_t>() {
+  return H5T_NATIVE_INT32;
+}
 template <>
-hid_t NativeType<uint8_t>() { return H5T_NATIVE_UINT8; }
+hid_t NativeType<uint8_t>() {
+  return H5T_NATIVE_UINT8;
+}
 
 template <typename T>
-void WriteImpl(const Node& node, const std::string& name, const std::vector<T>& data, const std::vector<uint64_t>& dims) {
+void WriteImpl(const Node& node, const std::string& name, const std::vector<T>& data,
+               const std::vector<uint64_t>& dims) {
   ADVSHIELD_CHECK(!dims.empty() && dims.size() <= 2);
   std::vector<hsize_t> hd(dims.begin(), dims.end());
   uint64_t total = 1;
@@ -130,12 +137,24 @@ Node Node::OpenGroup(const std::string& name) const {
 
 bool Node::Has(const std::string& name) const { return H5Lexists(id_, name.c_str(), H5P_DEFAULT) > 0; }
 
-void Node::Write(const std::string& n, const std::vector<double>& d, const std::vector<uint64_t>& s) const { WriteImpl(*this, n, d, s); }
-void Node::Write(const std::string& n, const std::vector<int32_t>& d, const std::vector<uint64_t>& s) const { WriteImpl(*this, n, d, s); }
-void Node::Write(const std::string& n, const std::vector<uint8_t>& d, const std::vector<uint64_t>& s) const { WriteImpl(*this, n, d, s); }
-std::vector<double> Node::ReadDoubles(const std::string& n, std::vector<uint64_t>* d) const { return ReadImpl<double>(*this, n, d); }
-std::vector<int32_t> Node::ReadInts(const std::string& n, std::vector<uint64_t>* d) const { return ReadImpl<int32_t>(*this, n, d); }
-std::vector<uint8_t> Node::ReadBytes(const std::string& n, std::vector<uint64_t>* d) const { return ReadImpl<uint8_t>(*this, n, d); }
+void Node::Write(const std::string& n, const std::vector<double>& d, const std::vector<uint64_t>& s) const {
+  WriteImpl(*this, n, d, s);
+}
+void Node::Write(const std::string& n, const std::vector<int32_t>& d, const std::vector<uint64_t>& s) const {
+  WriteImpl(*this, n, d, s);
+}
+void Node::Write(const std::string& n, const std::vector<uint8_t>& d, const std::vector<uint64_t>& s) const {
+  WriteImpl(*this, n, d, s);
+}
+std::vector<double> Node::ReadDoubles(const std::string& n, std::vector<uint64_t>* d) const {
+  return ReadImpl<double>(*this, n, d);
+}
+std::vector<int32_t> Node::ReadInts(const std::string& n, std::vector<uint64_t>* d) const {
+  return ReadImpl<int32_t>(*this, n, d);
+}
+std::vector<uint8_t> Node::ReadBytes(const std::string& n, std::vector<uint64_t>* d) const {
+  return ReadImpl<uint8_t>(*this, n, d);
+}
 
 bool Node::HasAttr(const std::string& name) const { return H5Aexists(id_, name.c_str()) > 0; }
 

@@ -54,7 +54,8 @@ bool StrictMap::Bool(const std::string& key, bool fallback) {
   try {
     return n.as<bool>();
   } catch (const YAML::Exception&) {
-    ThrowInput("{}: '{}' must be true or false, got '{}'", where_, key, n.IsScalar() ? n.as<std::string>() : "a list/map");
+    ThrowInput("{}: '{}' must be true or false, got '{}'", where_, key,
+               n.IsScalar() ? n.as<std::string>() : "a list/map");
   }
 }
 

@@ -30,7 +30,8 @@ void ReadYaml(StrictMap& map, Options& options, const std::string& prefix = "") 
       const std::vector<double> xs = map.Doubles(key, std::vector<double>(value.begin(), value.end()));
       value.clear();
       for (double x : xs) {
-        if (x != std::floor(x) || std::abs(x) > 1e15) ThrowInput("{}: '{}' must hold integers, got {}", map.Where(), key, x);
+        if (x != std::floor(x) || std::abs(x) > 1e15)
+          ThrowInput("{}: '{}' must hold integers, got {}", map.Where(), key, x);
         value.push_back(static_cast<E>(x));
       }
     } else if constexpr (std::is_same_v<T, bool>) {

@@ -87,9 +87,10 @@ DetectorTrainResult TrainMlpDetector(const DetectorDataset& train, const Detecto
   const auto [fit, val] = SplitDataset(train, options.validation_fraction, StreamSeed(options.seed, kSplit));
   const int64_t fit_unsafe = fit.UnsafeCount(), val_unsafe = val.UnsafeCount();
   if (fit_unsafe == 0 || fit_unsafe == fit.Size() || val_unsafe == 0 || val_unsafe == val.Size()) {
-    ThrowInput("the mlp detector needs both classes in its fitting and validation rows; the training data have {} safe "
-               "and {} unsafe rows (too few to split with validation fraction {})",
-               train.Size() - train.UnsafeCount(), train.UnsafeCount(), options.validation_fraction);
+    ThrowInput(
+        "the mlp detector needs both classes in its fitting and validation rows; the training data have {} safe "
+        "and {} unsafe rows (too few to split with validation fraction {})",
+        train.Size() - train.UnsafeCount(), train.UnsafeCount(), options.validation_fraction);
   }
   UseOneThread();
 

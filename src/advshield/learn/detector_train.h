@@ -28,14 +28,14 @@ struct DetectorSearchPoint {
 /// The MLP detector search. Its defaults are the only ones: the pipeline's `detector.*` keys
 /// and `advshield detector train` start from them.
 struct DetectorTrainOptions {
-  std::vector<int> hidden = {128, 128, 128};           ///< Hidden widths (ReLU).
-  std::vector<double> learning_rates = {1e-3, 1e-4};   ///< Searched (paper: 1e-4 .. 1e-3).
-  std::vector<int> batch_sizes = {64, 1024};           ///< Searched (paper: 64 .. 1024).
-  int min_epochs = 5;                                  ///< Epoch range searched (paper: 5 .. 50):
-  int max_epochs = 50;                                 ///< the best validation epoch in it is kept.
-  int patience = 5;                                    ///< Stop a setting after this many epochs without improvement.
-  double validation_fraction = 0.2;                    ///< Of the training rows (stratified).
-  bool balanced = true;                                ///< Class weights n / (2 n_k).
+  std::vector<int> hidden = {128, 128, 128};          ///< Hidden widths (ReLU).
+  std::vector<double> learning_rates = {1e-3, 1e-4};  ///< Searched (paper: 1e-4 .. 1e-3).
+  std::vector<int> batch_sizes = {64, 1024};          ///< Searched (paper: 64 .. 1024).
+  int min_epochs = 5;                                 ///< Epoch range searched (paper: 5 .. 50):
+  int max_epochs = 50;                                ///< the best validation epoch in it is kept.
+  int patience = 5;                                   ///< Stop a setting after this many epochs without improvement.
+  double validation_fraction = 0.2;                   ///< Of the training rows (stratified).
+  bool balanced = true;                               ///< Class weights n / (2 n_k).
   uint64_t seed = 0;
   std::function<void(const DetectorSearchPoint&)> on_setting;  ///< Called after each setting (progress).
 };
@@ -57,9 +57,9 @@ void VisitFields(V& v, DetectorTrainOptions& o) {
 
 /// The schema's rules and min_epochs <= max_epochs (InputError naming the fields as `name_of`
 /// spells them).
-inline void CheckDetectorTrainOptions(const DetectorTrainOptions& o, const std::string& where,
-                                      const std::function<std::string(const char*)>& name_of =
-                                          [](const char* n) { return std::string(n); }) {
+inline void CheckDetectorTrainOptions(
+    const DetectorTrainOptions& o, const std::string& where,
+    const std::function<std::string(const char*)>& name_of = [](const char* n) { return std::string(n); }) {
   schema::Validate(o, where, name_of);
   if (o.min_epochs > o.max_epochs) {
     ThrowInput("{}: '{}' ({}) must be <= '{}' ({})", where, name_of("min_epochs"), o.min_epochs, name_of("max_epochs"),
@@ -69,7 +69,7 @@ inline void CheckDetectorTrainOptions(const DetectorTrainOptions& o, const std::
 
 struct DetectorTrainResult {
   std::unique_ptr<Detector> detector;
-  double learning_rate = 0.0;    ///< Chosen setting.
+  double learning_rate = 0.0;  ///< Chosen setting.
   int batch_size = 0;
   int epochs = 0;
   double validation_loss = 0.0;  ///< Balanced cross-entropy of the chosen setting.

@@ -69,7 +69,8 @@ Field Real(const std::string& key, double HyperParams::*f, double lo, double hi)
   return {key,
           [key, f, lo, hi](const YAML::Node& n, HyperParams& hp, const std::string& where) {
             const double v = As<double>(n, where, key, "a number");
-            if (!std::isfinite(v) || v < lo || v > hi) ThrowInput("{}: {} = {} must be in [{}, {}]", where, key, v, lo, hi);
+            if (!std::isfinite(v) || v < lo || v > hi)
+              ThrowInput("{}: {} = {} must be in [{}, {}]", where, key, v, lo, hi);
             hp.*f = v;
           },
           [f](const HyperParams& hp) { return fmt::format("{}", hp.*f); }};
@@ -86,7 +87,8 @@ std::vector<Field> FieldsFor(const std::string& algo) {
   std::vector<Field> f;
   f.push_back({"hidden",
                [](const YAML::Node& n, HyperParams& hp, const std::string& where) {
-                 if (!n.IsSequence() || n.size() == 0) ThrowInput("{}: key 'hidden' must be a list of widths, e.g. [64, 64]", where);
+                 if (!n.IsSequence() || n.size() == 0)
+                   ThrowInput("{}: key 'hidden' must be a list of widths, e.g. [64, 64]", where);
                  hp.hidden.clear();
                  for (const auto& w : n) {
                    const int v = As<int>(w, where, "hidden", "a list of positive integers");
@@ -102,7 +104,8 @@ std::vector<Field> FieldsFor(const std::string& algo) {
   f.push_back({"activation",
                [](const YAML::Node& n, HyperParams& hp, const std::string& where) {
                  const std::string v = As<std::string>(n, where, "activation", "tanh or relu");
-                 if (v != "tanh" && v != "relu") ThrowInput("{}: activation '{}' is not accepted; use tanh or relu", where, v);
+                 if (v != "tanh" && v != "relu")
+                   ThrowInput("{}: activation '{}' is not accepted; use tanh or relu", where, v);
                  hp.activation = v;
                },
                [](const HyperParams& hp) { return hp.activation; }});
@@ -138,7 +141,8 @@ std::vector<Field> FieldsFor(const std::string& algo) {
     f.push_back({"optimizer",
                  [](const YAML::Node& n, HyperParams& hp, const std::string& where) {
                    const std::string v = As<std::string>(n, where, "optimizer", "adam or rmsprop");
-                   if (v != "adam" && v != "rmsprop") ThrowInput("{}: optimizer '{}' is not accepted; use adam or rmsprop", where, v);
+                   if (v != "adam" && v != "rmsprop")
+                     ThrowInput("{}: optimizer '{}' is not accepted; use adam or rmsprop", where, v);
                    hp.optimizer = v;
                  },
                  [](const HyperParams& hp) { return hp.optimizer; }});
@@ -171,19 +175,20 @@ std::vector<Field> FieldsFor(const std::string& algo) {
     f.push_back(Real("target_noise_clip", &HyperParams::target_noise_clip, 0.0, 10.0));
   }
   if (algo == "sac") {
-    f.push_back({"ent_coef",
-                 [](const YAML::Node& n, HyperParams& hp, const std::string& where) {
-                   const std::string v = As<std::string>(n, where, "ent_coef", "'auto' or a number");
-                   if (v == "auto") {
-                     hp.auto_entropy = true;
-                     return;
-                   }
-                   const double x = As<double>(n, where, "ent_coef", "'auto' or a number");
-                   if (!(x >= 0.0) || !std::isfinite(x)) ThrowInput("{}: ent_coef = {} must be 'auto' or >= 0", where, v);
-                   hp.auto_entropy = false;
-                   hp.ent_coef = x;
-                 },
-                 [](const HyperParams& hp) { return hp.auto_entropy ? std::string("auto") : fmt::format("{}", hp.ent_coef); }});
+    f.push_back(
+        {"ent_coef",
+         [](const YAML::Node& n, HyperParams& hp, const std::string& where) {
+           const std::string v = As<std::string>(n, where, "ent_coef", "'auto' or a number");
+           if (v == "auto") {
+             hp.auto_entropy = true;
+             return;
+           }
+           const double x = As<double>(n, where, "ent_coef", "'auto' or a number");
+           if (!(x >= 0.0) || !std::isfinite(x)) ThrowInput("{}: ent_coef = {} must be 'auto' or >= 0", where, v);
+           hp.auto_entropy = false;
+           hp.ent_coef = x;
+         },
+         [](const HyperParams& hp) { return hp.auto_entropy ? std::string("auto") : fmt::format("{}", hp.ent_coef); }});
     f.push_back(Real("ent_coef_init", &HyperParams::ent_coef_init, 1e-12, 1e6));
     f.push_back(Real("target_entropy", &HyperParams::target_entropy, -1e6, 1e6));
   }

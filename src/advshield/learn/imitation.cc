@@ -5,8 +5,8 @@
 
 #include <algorithm>
 #include <chrono>
-#include <functional>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <numeric>
 
@@ -32,8 +32,8 @@ void CheckTeacher(const Env& prototype, const Policy& teacher) {
   const EnvSpec& spec = prototype.Spec();
   const int n = spec.ObsDim(), m = spec.ActionDim();
   if (teacher.ObsDim() != n || teacher.ActionDim() != m) {
-    ThrowInput("the teacher '{}' has {} obs / {} actions but env '{}' has {} / {}", teacher.Describe(), teacher.ObsDim(),
-               teacher.ActionDim(), spec.name, n, m);
+    ThrowInput("the teacher '{}' has {} obs / {} actions but env '{}' has {} / {}", teacher.Describe(),
+               teacher.ObsDim(), teacher.ActionDim(), spec.name, n, m);
   }
   for (int j = 0; j < m; ++j) {
     const double half = 0.5 * (spec.action_bounds.high[j] - spec.action_bounds.low[j]);
@@ -86,8 +86,8 @@ void Collect(const Env& prototype, const Policy& teacher, const Policy& driver,
 
 /// Fits the student on `data` (hp.hidden / hp.activation network, Adam, hp.n_epochs epochs,
 /// mean squared error on 90%, the epoch with the lowest error on the other 10% kept).
-MlpPolicyData Fit(const Env& env, const HyperParams& hp, const TrainOptions& opt, const Dataset& data, std::string& curve,
-                  TrainResult& res) {
+MlpPolicyData Fit(const Env& env, const HyperParams& hp, const TrainOptions& opt, const Dataset& data,
+                  std::string& curve, TrainResult& res) {
   const EnvSpec& spec = env.Spec();
   const int n = spec.ObsDim(), m = spec.ActionDim();
   if (data.steps < 10) {
@@ -96,8 +96,8 @@ MlpPolicyData Fit(const Env& env, const HyperParams& hp, const TrainOptions& opt
   }
   // Normalisation statistics of the data (population variance), as the policy file applies them.
   Vec mean = Vec::Zero(n), var = Vec::Ones(n);
-  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> x(
-      data.obs.data(), data.steps, n);
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> x(data.obs.data(),
+                                                                                                   data.steps, n);
   if (hp.normalize_obs) {
     mean = x.colwise().mean().transpose();
     var = (x.rowwise() - mean.transpose()).array().square().colwise().mean().transpose();
@@ -137,7 +137,8 @@ MlpPolicyData Fit(const Env& env, const HyperParams& hp, const TrainOptions& opt
     for (int64_t start = 0; start < n_train; start += batch) {
       const int64_t len = std::min(batch, n_train - start);
       const torch::Tensor idx = torch::from_blob(train.data() + start, {len}, torch::kInt64);
-      const torch::Tensor loss = (net->forward(inputs.index_select(0, idx)) - targets.index_select(0, idx)).pow(2).mean();
+      const torch::Tensor loss =
+          (net->forward(inputs.index_select(0, idx)) - targets.index_select(0, idx)).pow(2).mean();
       optim.zero_grad();
       loss.backward();
       optim.step();
@@ -176,8 +177,10 @@ MlpPolicyData Fit(const Env& env, const HyperParams& hp, const TrainOptions& opt
 TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptions& opt) {
   if (opt.teacher == nullptr) ThrowInput("behaviour cloning (--algo bc) needs a teacher controller (--teacher POLICY)");
   if (opt.resume) ThrowInput("--resume does not apply to --algo bc (cloning is not checkpointed; rerun it)");
-  if (opt.init_policy != nullptr) ThrowInput("--init does not apply to --algo bc (the clone starts from random weights)");
-  if (opt.steps < 10) ThrowInput("--steps {} is too few for behaviour cloning; give at least 10 env steps of data", opt.steps);
+  if (opt.init_policy != nullptr)
+    ThrowInput("--init does not apply to --algo bc (the clone starts from random weights)");
+  if (opt.steps < 10)
+    ThrowInput("--steps {} is too few for behaviour cloning; give at least 10 env steps of data", opt.steps);
   CheckTeacher(env, *opt.teacher);
   UseOneThread();
   torch::manual_seed(opt.seed);
@@ -211,8 +214,8 @@ TrainResult DistillDagger(const Env& env, const HyperParams& hp, const TrainOpti
   for (int round = 0; round < dagger.rounds; ++round) {
     const std::shared_ptr<const Policy> driver = dagger.driver ? dagger.driver(student) : nullptr;
     const Policy& drive = driver ? *driver : (student ? *student : *opt.teacher);
-    Collect(env, *opt.teacher, drive, dagger.label_here, hp, opt.steps, StreamSeed(opt.seed, static_cast<uint64_t>(round)),
-            data);
+    Collect(env, *opt.teacher, drive, dagger.label_here, hp, opt.steps,
+            StreamSeed(opt.seed, static_cast<uint64_t>(round)), data);
     std::string round_curve;
     res.policy = Fit(env, hp, opt, data, round_curve, res);
     for (size_t a = 0, b; a < round_curve.size(); a = b + 1) {  // prefix each "epoch,train,val" line with the round

@@ -34,6 +34,7 @@ struct DaggerOptions {
   std::function<std::shared_ptr<const Policy>(std::shared_ptr<const Policy> student)> driver;
   std::function<bool(std::span<const double> obs)> label_here;
 };
-TrainResult DistillDagger(const Env& env, const HyperParams& hp, const TrainOptions& options, const DaggerOptions& dagger);
+TrainResult DistillDagger(const Env& env, const HyperParams& hp, const TrainOptions& options,
+                          const DaggerOptions& dagger);
 
 }  // namespace advshield::learn

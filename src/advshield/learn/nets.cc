@@ -64,16 +64,17 @@ void ExportMlp(const MlpImpl& net, MlpPolicyData& data, int out_rows) {
 void ImportMlp(const MlpPolicyData& d, MlpImpl& net) {
   const auto& layers = net.Layers();
   if (d.weights.size() != layers.size()) {
-    ThrowInput("the initial policy has {} layers but the network has {}; give the same 'hidden' widths", d.weights.size(),
-               layers.size());
+    ThrowInput("the initial policy has {} layers but the network has {}; give the same 'hidden' widths",
+               d.weights.size(), layers.size());
   }
   torch::NoGradGuard ng;
   using RowMatF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   for (size_t k = 0; k < layers.size(); ++k) {
     const auto& w = layers[k]->weight;
     if (d.weights[k].rows() != w.size(0) || d.weights[k].cols() != w.size(1)) {
-      ThrowInput("layer {} of the initial policy is {} x {} but the network's is {} x {}; give the same 'hidden' widths", k,
-                 d.weights[k].rows(), d.weights[k].cols(), w.size(0), w.size(1));
+      ThrowInput(
+          "layer {} of the initial policy is {} x {} but the network's is {} x {}; give the same 'hidden' widths", k,
+          d.weights[k].rows(), d.weights[k].cols(), w.size(0), w.size(1));
     }
     const Activation want = k + 1 < layers.size() ? net.HiddenActivation() : Activation::kIdentity;
     if (d.activations[k] != want) {
@@ -82,7 +83,8 @@ void ImportMlp(const MlpPolicyData& d, MlpImpl& net) {
     }
     const RowMatF rw = d.weights[k];
     w.copy_(torch::from_blob(const_cast<float*>(rw.data()), {rw.rows(), rw.cols()}, torch::kFloat32));
-    layers[k]->bias.copy_(torch::from_blob(const_cast<float*>(d.biases[k].data()), {d.biases[k].size()}, torch::kFloat32));
+    layers[k]->bias.copy_(
+        torch::from_blob(const_cast<float*>(d.biases[k].data()), {d.biases[k].size()}, torch::kFloat32));
   }
 }
 

@@ -19,8 +19,8 @@ class ReplayBuffer {
     ADVSHIELD_CHECK(capacity > 0 && obs_dim > 0 && action_dim > 0);
   }
   /// Appends one transition (obs and next_obs: obs_dim, action: action_dim).
-  void Add(std::span<const double> obs, std::span<const double> action, double reward,
-           std::span<const double> next_obs, bool terminated) {
+  void Add(std::span<const double> obs, std::span<const double> action, double reward, std::span<const double> next_obs,
+           bool terminated) {
     if (static_cast<int64_t>(reward_.size()) < capacity_) {
       obs_.resize(obs_.size() + static_cast<size_t>(obs_dim_));
       next_obs_.resize(next_obs_.size() + static_cast<size_t>(obs_dim_));

@@ -94,9 +94,9 @@ class Runner {
   /// The normalised (if enabled) version of `raw` using the current statistics.
   void Normalize(std::span<const double> raw, std::span<double> out) const {
     for (int i = 0; i < n_; ++i) {
-      out[i] = hp_.normalize_obs
-                   ? std::clamp((raw[i] - obs_rms_.mean[i]) / std::sqrt(obs_rms_.var[i] + kObsEpsilon), -kObsClip, kObsClip)
-                   : raw[i];
+      out[i] = hp_.normalize_obs ? std::clamp((raw[i] - obs_rms_.mean[i]) / std::sqrt(obs_rms_.var[i] + kObsEpsilon),
+                                              -kObsClip, kObsClip)
+                                 : raw[i];
     }
   }
   /// Updates the observation statistics with the current observation (if enabled).
@@ -108,7 +108,7 @@ class Runner {
     double reward = 0.0;         ///< Raw env reward.
     double scaled_reward = 0.0;  ///< Reward after reward normalisation (if enabled).
     bool terminated = false;
-    bool episode_end = false;    ///< terminated or truncated at the horizon.
+    bool episode_end = false;  ///< terminated or truncated at the horizon.
   };
 
   /// Applies `action` (normalised units in [-1, 1]); fills next_obs (the true next obs,
@@ -284,13 +284,18 @@ class Algorithm {
   virtual void InitActor(const MlpPolicyData& d) = 0;
 };
 
-
 // ---- PPO, A2C and TRPO ------------------------------------------------------------------
 
 class OnPolicy final : public Algorithm {
  public:
   OnPolicy(const std::string& algo, const HyperParams& hp, int n, int m, uint64_t seed)
-      : ppo_(algo == "ppo"), trpo_(algo == "trpo"), hp_(hp), n_(n), m_(m), seed_(seed), actor_(n, hp.hidden, m, ActOf(hp)),
+      : ppo_(algo == "ppo"),
+        trpo_(algo == "trpo"),
+        hp_(hp),
+        n_(n),
+        m_(m),
+        seed_(seed),
+        actor_(n, hp.hidden, m, ActOf(hp)),
         critic_(n, hp.hidden, 1, ActOf(hp)) {
     if (hp.ortho_init) {
       OrthogonalInit(*actor_, 0.01);
@@ -306,7 +311,8 @@ class OnPolicy final : public Algorithm {
       optim_ = std::make_unique<torch::optim::RMSprop>(
           params, torch::optim::RMSpropOptions(hp.learning_rate).alpha(hp.rms_alpha).eps(hp.optimizer_eps));
     } else {
-      optim_ = std::make_unique<torch::optim::Adam>(params, torch::optim::AdamOptions(hp.learning_rate).eps(hp.optimizer_eps));
+      optim_ = std::make_unique<torch::optim::Adam>(params,
+                                                    torch::optim::AdamOptions(hp.learning_rate).eps(hp.optimizer_eps));
     }
     RefreshFastActor();
   }
@@ -331,7 +337,8 @@ class OnPolicy final : public Algorithm {
       for (int j = 0; j < m_; ++j) action[j] = mean[j] + stdev[j] * rng.Normal();
       std::copy(action.begin(), action.end(), actions_.begin() + static_cast<ptrdiff_t>(t) * m_);
       const Runner::Transition tr = runner.Step(action);
-      runner.Normalize(runner.NextObs(), std::span<double>(&next_obs_[static_cast<size_t>(t) * n_], static_cast<size_t>(n_)));
+      runner.Normalize(runner.NextObs(),
+                       std::span<double>(&next_obs_[static_cast<size_t>(t) * n_], static_cast<size_t>(n_)));
       rewards_[t] = tr.scaled_reward;
       terminated_[t] = tr.terminated;
       episode_end_[t] = tr.episode_end;
@@ -474,9 +481,11 @@ class OnPolicy final : public Algorithm {
   }
   void InitActor(const MlpPolicyData& d) override {
     if (d.squash != OutputSquash::kClip) {
-      ThrowInput("the initial policy's output squash is '{}', but PPO, A2C and TRPO policies clip; start from a ppo, a2c, trpo "
-                 "or bc policy",
-                 OutputSquashName(d.squash));
+      ThrowInput(
+          "the initial policy's output squash is '{}', but PPO, A2C and TRPO policies clip; start from a ppo, a2c, "
+          "trpo "
+          "or bc policy",
+          OutputSquashName(d.squash));
     }
     ImportMlp(d, *actor_);
     RefreshFastActor();
@@ -508,18 +517,27 @@ class OnPolicy final : public Algorithm {
 class OffPolicy final : public Algorithm {
  public:
   OffPolicy(const std::string& algo, const HyperParams& hp, int n, int m, uint64_t seed)
-      : algo_(algo), sac_(algo == "sac"), twin_(algo != "ddpg"), hp_(hp), n_(n), m_(m), seed_(seed),
-        actor_(n, hp.hidden, sac_ ? 2 * m : m, ActOf(hp)), actor_t_(n, hp.hidden, sac_ ? 2 * m : m, ActOf(hp)),
-        q1_(n + m, hp.hidden, 1, ActOf(hp)), q2_(n + m, hp.hidden, 1, ActOf(hp)),
-        q1_t_(n + m, hp.hidden, 1, ActOf(hp)), q2_t_(n + m, hp.hidden, 1, ActOf(hp)),
+      : algo_(algo),
+        sac_(algo == "sac"),
+        twin_(algo != "ddpg"),
+        hp_(hp),
+        n_(n),
+        m_(m),
+        seed_(seed),
+        actor_(n, hp.hidden, sac_ ? 2 * m : m, ActOf(hp)),
+        actor_t_(n, hp.hidden, sac_ ? 2 * m : m, ActOf(hp)),
+        q1_(n + m, hp.hidden, 1, ActOf(hp)),
+        q2_(n + m, hp.hidden, 1, ActOf(hp)),
+        q1_t_(n + m, hp.hidden, 1, ActOf(hp)),
+        q2_t_(n + m, hp.hidden, 1, ActOf(hp)),
         buffer_(n, m, hp.buffer_size) {
     PolyakUpdate(*actor_t_, *actor_, 1.0);
     PolyakUpdate(*q1_t_, *q1_, 1.0);
     PolyakUpdate(*q2_t_, *q2_, 1.0);
     const auto opts = torch::optim::AdamOptions(hp.learning_rate).eps(hp.optimizer_eps);
     actor_opt_ = std::make_unique<torch::optim::Adam>(actor_->parameters(), opts);
-    critic_opt_ = std::make_unique<torch::optim::Adam>(
-        twin_ ? Params({q1_.get(), q2_.get()}) : q1_->parameters(), opts);
+    critic_opt_ =
+        std::make_unique<torch::optim::Adam>(twin_ ? Params({q1_.get(), q2_.get()}) : q1_->parameters(), opts);
     log_alpha_ = torch::full({1}, std::log(hp.ent_coef_init), torch::requires_grad());
     alpha_opt_ = std::make_unique<torch::optim::Adam>(std::vector<torch::Tensor>{log_alpha_}, opts);
     target_entropy_ = hp.target_entropy != 0.0 ? hp.target_entropy : -static_cast<double>(m);
@@ -611,17 +629,20 @@ class OffPolicy final : public Algorithm {
   /// initial log-std head (the file holds the mean head only).
   void InitActor(const MlpPolicyData& d) override {
     if (d.squash != OutputSquash::kTanh) {
-      ThrowInput("the initial policy's output squash is '{}', but {} policies squash with tanh; start from a ddpg, td3 or "
-                 "sac policy",
-                 OutputSquashName(d.squash), algo_);
+      ThrowInput(
+          "the initial policy's output squash is '{}', but {} policies squash with tanh; start from a ddpg, td3 or "
+          "sac policy",
+          OutputSquashName(d.squash), algo_);
     }
     MlpPolicyData full = d;
     if (sac_) {
       MlpPolicyData current;
       ExportMlp(*actor_, current);
       if (d.weights.empty() || current.weights.size() != d.weights.size() || d.weights.back().rows() != m_) {
-        ThrowInput("the initial policy has {} layers of output {} but the SAC actor has {} layers; give the same 'hidden' widths",
-                   d.weights.size(), d.weights.empty() ? 0 : d.weights.back().rows(), current.weights.size());
+        ThrowInput(
+            "the initial policy has {} layers of output {} but the SAC actor has {} layers; give the same 'hidden' "
+            "widths",
+            d.weights.size(), d.weights.empty() ? 0 : d.weights.back().rows(), current.weights.size());
       }
       full.weights.back() = current.weights.back();
       full.biases.back() = current.biases.back();
@@ -635,7 +656,9 @@ class OffPolicy final : public Algorithm {
  private:
   torch::Tensor LogStd(const torch::Tensor& out) const { return torch::clamp(out.slice(1, m_, 2 * m_), -20.0, 2.0); }
 
-  torch::Tensor Q(Mlp& q, const torch::Tensor& obs, const torch::Tensor& act) { return q->forward(torch::cat({obs, act}, 1)); }
+  torch::Tensor Q(Mlp& q, const torch::Tensor& obs, const torch::Tensor& act) {
+    return q->forward(torch::cat({obs, act}, 1));
+  }
 
   void GradientStep(const Runner& runner) {
     Rng rng(StreamSeed(StreamSeed(seed_, kUpdateStream), static_cast<uint64_t>(grad_steps_)));
@@ -740,7 +763,8 @@ class OffPolicy final : public Algorithm {
 void WriteCurve(const std::string& path, const std::vector<CurvePoint>& curve) {
   std::string out = "steps,episodes,gradient_steps,mean_return,wall_seconds\n";
   for (const auto& p : curve) {
-    out += fmt::format("{},{},{},{:.9g},{:.3f}\n", p.steps, p.episodes, p.gradient_steps, p.mean_return, p.wall_seconds);
+    out +=
+        fmt::format("{},{},{},{:.9g},{:.3f}\n", p.steps, p.episodes, p.gradient_steps, p.mean_return, p.wall_seconds);
   }
   WriteFileAtomic(path, out);
 }
@@ -793,7 +817,8 @@ TrainResult Train(const Env& env, const HyperParams& hp, const TrainOptions& opt
                  init.normalize_obs ? "true" : "false");
     }
     algo->InitActor(init);
-    if (hp.normalize_obs) runner.SetObsStats(init.obs_mean, init.obs_var, static_cast<double>(std::max<int64_t>(init.training_steps, 1)));
+    if (hp.normalize_obs)
+      runner.SetObsStats(init.obs_mean, init.obs_var, static_cast<double>(std::max<int64_t>(init.training_steps, 1)));
   }
   const int64_t log_every = hp.log_interval > 0 ? hp.log_interval : (on_policy ? hp.n_steps : 1000);
   const int64_t ckpt_every = hp.checkpoint_interval > 0 ? hp.checkpoint_interval : 10 * log_every;
@@ -811,9 +836,11 @@ TrainResult Train(const Env& env, const HyperParams& hp, const TrainOptions& opt
     const torch::Tensor meta = ReadTensor(a, "meta");
     if (meta[0].item<int64_t>() != AlgoIndex(opt.algo) || meta[1].item<int64_t>() != static_cast<int64_t>(opt.seed) ||
         meta[2].item<int64_t>() != n || meta[3].item<int64_t>() != m) {
-      ThrowInput("checkpoint '{}' was written by --algo {} --seed {} on an env with {} obs / {} actions; resume with the same settings",
-                 ckpt, algos[static_cast<size_t>(meta[0].item<int64_t>())], meta[1].item<int64_t>(),
-                 meta[2].item<int64_t>(), meta[3].item<int64_t>());
+      ThrowInput(
+          "checkpoint '{}' was written by --algo {} --seed {} on an env with {} obs / {} actions; resume with the same "
+          "settings",
+          ckpt, algos[static_cast<size_t>(meta[0].item<int64_t>())], meta[1].item<int64_t>(), meta[2].item<int64_t>(),
+          meta[3].item<int64_t>());
     }
     runner.Load(a);
     algo->Load(a);

@@ -5,8 +5,8 @@
 namespace advshield::learn {
 
 torch::Tensor FlatGrad(const torch::Tensor& y, const std::vector<torch::Tensor>& params, bool create_graph) {
-  const std::vector<torch::Tensor> g =
-      torch::autograd::grad({y}, params, /*grad_outputs=*/{}, /*retain_graph=*/true, create_graph, /*allow_unused=*/true);
+  const std::vector<torch::Tensor> g = torch::autograd::grad({y}, params, /*grad_outputs=*/{}, /*retain_graph=*/true,
+                                                             create_graph, /*allow_unused=*/true);
   std::vector<torch::Tensor> flat;
   flat.reserve(g.size());
   for (size_t i = 0; i < g.size(); ++i) {

@@ -28,19 +28,19 @@ torch::Tensor DiagGaussianKl(const torch::Tensor& mean_new, const torch::Tensor&
                              const torch::Tensor& mean_old, const torch::Tensor& log_std_old);
 
 struct TrpoStepOptions {
-  double target_kl = 0.01;                  ///< Bound on the mean KL(new || old) of an accepted step.
-  double cg_damping = 0.1;                  ///< Added to the Fisher-vector product: (F + damping I) v.
-  int cg_max_steps = 15;                    ///< Conjugate-gradient iterations.
+  double target_kl = 0.01;                    ///< Bound on the mean KL(new || old) of an accepted step.
+  double cg_damping = 0.1;                    ///< Added to the Fisher-vector product: (F + damping I) v.
+  int cg_max_steps = 15;                      ///< Conjugate-gradient iterations.
   double line_search_shrinking_factor = 0.8;  ///< Step scale factor per rejected trial.
-  int line_search_max_iter = 10;            ///< Trials before the step is abandoned.
+  int line_search_max_iter = 10;              ///< Trials before the step is abandoned.
 };
 
 struct TrpoStepResult {
-  bool accepted = false;     ///< A trial met both conditions; otherwise the parameters are restored.
-  int trials = 0;            ///< Line-search trials evaluated.
+  bool accepted = false;  ///< A trial met both conditions; otherwise the parameters are restored.
+  int trials = 0;         ///< Line-search trials evaluated.
   double objective_before = 0.0, objective_after = 0.0;  ///< Surrogate at the old and the new parameters.
-  double kl = 0.0;           ///< Mean KL of the accepted step (0 if none).
-  double max_step = 0.0;     ///< Step length sqrt(2 target_kl / s' (F + damping I) s) along s.
+  double kl = 0.0;                                       ///< Mean KL of the accepted step (0 if none).
+  double max_step = 0.0;  ///< Step length sqrt(2 target_kl / s' (F + damping I) s) along s.
 };
 
 /// The surrogate objective and the mean KL(new || old) at the current parameters.

@@ -113,9 +113,8 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
   ReadSection(m, "bo", c.bo, [&](const std::string& where) { bo::CheckBoOptions(c.bo.options, where); });
   ReadSection(m, "ceiling", c.ceiling);
   ReadSection(m, "features", c.features);
-  ReadSection(m, "detector", c.detector, [&](const std::string& where) {
-    learn::CheckDetectorTrainOptions(c.detector.mlp, where);
-  });
+  ReadSection(m, "detector", c.detector,
+              [&](const std::string& where) { learn::CheckDetectorTrainOptions(c.detector.mlp, where); });
   {
     StrictMap a = m.Map("aux");
     auto& A = c.aux;

@@ -12,32 +12,32 @@
 #include "advshield/attack/attack.h"
 #include "advshield/bo/bo.h"
 #include "advshield/ceiling/ceiling.h"
-#include "advshield/eval/evaluate.h"
-#include "advshield/forest/forest.h"
-#include "advshield/learn/train.h"
 #include "advshield/core/types.h"
+#include "advshield/eval/evaluate.h"
 #include "advshield/fallback/mpc_policy.h"
+#include "advshield/forest/forest.h"
 #include "advshield/learn/detector_train.h"
+#include "advshield/learn/train.h"
 #include "advshield/shield/aux_env.h"
 
 namespace advshield {
 
 struct RunConfig {
-  std::string name;                               ///< Benchmark name, e.g. "pendulum-ddpg".
-  std::string env;                                ///< Env registry name.
-  std::map<std::string, std::string> env_options; ///< Env construction options.
-  std::string victim;                             ///< Policy argument (builtin, "F*P", or a file path).
-  std::string spec = "default";                   ///< Spec name or text.
-  double delta = 1.0;                             ///< Robustness of satisfied equalities.
-  std::string semantics = "paper";                ///< paper | stl.
-  uint64_t seed = 0;                              ///< Master seed; each stage derives its own.
-  int threads = 0;                                ///< 0 = all cores; results do not depend on it.
+  std::string name;                                ///< Benchmark name, e.g. "pendulum-ddpg".
+  std::string env;                                 ///< Env registry name.
+  std::map<std::string, std::string> env_options;  ///< Env construction options.
+  std::string victim;                              ///< Policy argument (builtin, "F*P", or a file path).
+  std::string spec = "default";                    ///< Spec name or text.
+  double delta = 1.0;                              ///< Robustness of satisfied equalities.
+  std::string semantics = "paper";                 ///< paper | stl.
+  uint64_t seed = 0;                               ///< Master seed; each stage derives its own.
+  int threads = 0;                                 ///< 0 = all cores; results do not depend on it.
 
   // Attack settings shared by every attack of the run.
-  double eps = 0.0;             ///< L-inf radius; 0 with eps_from_initial_set.
+  double eps = 0.0;                  ///< L-inf radius; 0 with eps_from_initial_set.
   bool eps_from_initial_set = true;  ///< The paper's "*" (radius = initial-set half-width).
-  Names filter;                 ///< Attack dims; empty = the env's default filter.
-  AttackOptions attack;         ///< horizon, stop_at_violation, safe_start_only (attack.h's schema).
+  Names filter;                      ///< Attack dims; empty = the env's default filter.
+  AttackOptions attack;              ///< horizon, stop_at_violation, safe_start_only (attack.h's schema).
   int nominal_draws = 100;
 
   struct Random {
@@ -45,39 +45,39 @@ struct RunConfig {
     int64_t samples = 40000;
   } random;
   struct Bo {
-    int stride = 1;                       ///< Attack every stride-th nominal state.
-    bo::BoOptions options;                ///< The optimiser (bo/bo.h's schema: calls, initial, ...).
+    int stride = 1;         ///< Attack every stride-th nominal state.
+    bo::BoOptions options;  ///< The optimiser (bo/bo.h's schema: calls, initial, ...).
   } bo;
   struct Ceiling {
-    bool enabled = true;                  ///< Recoverability ceiling of the BO attack (docs/ceiling.md).
+    bool enabled = true;  ///< Recoverability ceiling of the BO attack (docs/ceiling.md).
     /// method, max_states, window and the sampling search; seed, threads and progress are the run's.
     CeilingOptions options;
   } ceiling;
   struct Features {
-    bool enabled = false;                 ///< Forest MDI ranking of the BO attack's dims.
-    std::vector<double> fractions;        ///< Fractions of dims kept for the BO re-attacks (e.g. [0.2, 0.5]).
-    forest::ForestOptions forest;         ///< The ranking forest (class weights balanced).
+    bool enabled = false;           ///< Forest MDI ranking of the BO attack's dims.
+    std::vector<double> fractions;  ///< Fractions of dims kept for the BO re-attacks (e.g. [0.2, 0.5]).
+    forest::ForestOptions forest;   ///< The ranking forest (class weights balanced).
   } features;
   struct Detector {
-    std::string kind = "mlp";             ///< mlp | forest.
-    Names data = {"bo"};                  ///< Attack sets feeding the dataset: bo, random.
-    int64_t max_safe = 20000;             ///< Safe rows in all (split evenly over the attack sets).
-    int64_t max_unsafe = 20000;           ///< Unsafe rows in all.
-    double test_fraction = 0.2;           ///< Held out for the reported metrics.
-    double threshold = 0.0;               ///< C of the shield.
-    learn::DetectorTrainOptions mlp;      ///< MLP search (kind mlp; learn/detector_train.h's schema).
-    forest::ForestOptions forest;         ///< Forest (kind forest; class weights balanced).
+    std::string kind = "mlp";         ///< mlp | forest.
+    Names data = {"bo"};              ///< Attack sets feeding the dataset: bo, random.
+    int64_t max_safe = 20000;         ///< Safe rows in all (split evenly over the attack sets).
+    int64_t max_unsafe = 20000;       ///< Unsafe rows in all.
+    double test_fraction = 0.2;       ///< Held out for the reported metrics.
+    double threshold = 0.0;           ///< C of the shield.
+    learn::DetectorTrainOptions mlp;  ///< MLP search (kind mlp; learn/detector_train.h's schema).
+    forest::ForestOptions forest;     ///< Forest (kind forest; class weights balanced).
   } detector;
   struct Aux {
     /// A given fallback controller instead of training one (builtin such as "lqr", "mpc" for
     /// the linear MPC, or a policy file); empty = train by RL on M' (the paper).
     std::string policy;
-    MpcOptions mpc;                       ///< Settings of policy "mpc".
-    std::string algo = "ddpg";            ///< ppo | ddpg (any trainer algorithm), or dagger (distil `teacher`).
-    std::string teacher = "mpc";          ///< dagger: the controller imitated (mpc, lqr, a policy file).
-    int dagger_rounds = 3;                ///< dagger: collection rounds (`steps` env steps each).
+    MpcOptions mpc;               ///< Settings of policy "mpc".
+    std::string algo = "ddpg";    ///< ppo | ddpg (any trainer algorithm), or dagger (distil `teacher`).
+    std::string teacher = "mpc";  ///< dagger: the controller imitated (mpc, lqr, a policy file).
+    int dagger_rounds = 3;        ///< dagger: collection rounds (`steps` env steps each).
     int64_t steps = 30000;
-    std::string hyper_yaml;               ///< Hyper-parameter overrides (YAML mapping text).
+    std::string hyper_yaml;  ///< Hyper-parameter overrides (YAML mapping text).
     /// Warm start of the RL training: a .policy file the actor starts from, e.g. the victim's
     /// (TrainOptions::init_policy; ppo/a2c from a ppo, a2c or bc policy, ddpg/td3/sac from a
     /// ddpg, td3 or sac policy); empty = the trainer's random initialisation.
@@ -88,7 +88,7 @@ struct RunConfig {
     std::string start_states = "rollouts";
   } aux;
   struct Evaluate : ShieldEvaluationOptions {
-    bool reattack = true;                 ///< BO attack on the shielded policy.
+    bool reattack = true;  ///< BO attack on the shielded policy.
     /// Unsafe BO states the shield is replayed on (defense success, C sweep): "all", or
     /// "ceiling" = only those the ceiling tested (for fallbacks that are costly per step).
     std::string defense_states = "all";
@@ -97,7 +97,7 @@ struct RunConfig {
     bool figures = true;
   } report;
 
-  std::string source;                     ///< Path of the file it was read from (not written back).
+  std::string source;  ///< Path of the file it was read from (not written back).
 };
 
 // The schemas of the run config's sections (core/schema.h); the modules' option sets bring
@@ -156,7 +156,8 @@ void VisitFields(V& v, RunConfig::Aux& o) {
   v("teacher", o.teacher, "dagger: the controller imitated (mpc, lqr, a policy file)");
   v("dagger_rounds", o.dagger_rounds, "dagger: collection rounds", schema::AtLeast(1));
   v("init", o.init, "warm start of the RL training: the .policy file the actor starts from");
-  v("start_states", o.start_states, "where M' episodes from the attack start", schema::OneOf({"rollouts", "perturbed"}));
+  v("start_states", o.start_states, "where M' episodes from the attack start",
+    schema::OneOf({"rollouts", "perturbed"}));
 }
 template <class V>
 void VisitFields(V& v, RunConfig::Evaluate& o) {

@@ -2,8 +2,8 @@
 
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
-#include <nlohmann/json.hpp>
 #include <torch/version.h>
+#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <ctime>
@@ -39,8 +39,14 @@ using json = nlohmann::json;
 
 /// Streams of the stages that draw randomness of their own (attacks all use the master seed,
 /// so that the nominal trajectory replays and the shielded re-attack matches the original).
-enum StageStream : uint64_t { kDataStream = 101, kDetectorStream = 102, kAuxStream = 103, kPerfStream = 104,
-                              kFeatureStream = 105, kCeilingStream = 106 };
+enum StageStream : uint64_t {
+  kDataStream = 101,
+  kDetectorStream = 102,
+  kAuxStream = 103,
+  kPerfStream = 104,
+  kFeatureStream = 105,
+  kCeilingStream = 106
+};
 
 std::string Key(const std::vector<std::string>& parts) {
   std::string joined;
@@ -150,7 +156,7 @@ class Pipeline {
     json (Pipeline::*settings)() const;                    ///< The stage's own settings.
     /// False: the stage does not apply to this run (it may add a note) and is not run.
     bool (Pipeline::*applies)();
-    std::vector<std::string> (Pipeline::*run)();           ///< The work; returns the files written.
+    std::vector<std::string> (Pipeline::*run)();  ///< The work; returns the files written.
   };
   static const std::vector<StageEntry>& Table() {
     using P = Pipeline;
@@ -179,7 +185,6 @@ class Pipeline {
   }
 
  private:
-
   // Inputs (the stages each stage reads).
   std::vector<std::string> NoInputs() const { return {}; }
   std::vector<std::string> NominalInput() const { return {"nominal"}; }
@@ -201,9 +206,14 @@ class Pipeline {
   // Settings (each stage's own part of the config).
   json NoSettings() const { return json::object(); }
   json NominalSettings() const {
-    return {{"env", cfg_.env},          {"env_options", cfg_.env_options}, {"victim_hash", victim_hash_},
-            {"spec", spec_->Text()},    {"delta", fmt::format("{:.17g}", cfg_.delta)},
-            {"semantics", cfg_.semantics}, {"seed", cfg_.seed},            {"nominal_draws", cfg_.nominal_draws}};
+    return {{"env", cfg_.env},
+            {"env_options", cfg_.env_options},
+            {"victim_hash", victim_hash_},
+            {"spec", spec_->Text()},
+            {"delta", fmt::format("{:.17g}", cfg_.delta)},
+            {"semantics", cfg_.semantics},
+            {"seed", cfg_.seed},
+            {"nominal_draws", cfg_.nominal_draws}};
   }
   json AttackSettings() const { return {{"box", BoxKey(box_)}, {"attack", schema::ToJson(cfg_.attack)}}; }
   json RandomSettings() const {
@@ -221,12 +231,15 @@ class Pipeline {
     return {{"fractions", cfg_.features.fractions}, {"forest", schema::ToJson(cfg_.features.forest)}};
   }
   json DataSettings() const {
-    return {{"data", cfg_.detector.data}, {"max_safe", cfg_.detector.max_safe}, {"max_unsafe", cfg_.detector.max_unsafe}};
+    return {
+        {"data", cfg_.detector.data}, {"max_safe", cfg_.detector.max_safe}, {"max_unsafe", cfg_.detector.max_unsafe}};
   }
   json EvaluateSettings() const { return schema::ToJson(cfg_.evaluate); }
   json DetectorSettings() const {
     const auto& d = cfg_.detector;
-    return {{"kind", d.kind}, {"test_fraction", d.test_fraction}, {"threshold", d.threshold},
+    return {{"kind", d.kind},
+            {"test_fraction", d.test_fraction},
+            {"threshold", d.threshold},
             {d.kind, d.kind == "mlp" ? schema::ToJson(d.mlp) : schema::ToJson(d.forest)}};
   }
   json AuxSettings() const {
@@ -236,8 +249,12 @@ class Pipeline {
     }
     if (!a.policy.empty()) return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}};
     json j = schema::ToJson(a.reward);
-    j.update({{"algo", a.algo}, {"steps", a.steps}, {"hyper", a.hyper_yaml}, {"threshold", a.reward.threshold},
-              {"init_hash", a.init.empty() ? "" : PolicyHash(a.init)}, {"start_states", a.start_states}});
+    j.update({{"algo", a.algo},
+              {"steps", a.steps},
+              {"hyper", a.hyper_yaml},
+              {"threshold", a.reward.threshold},
+              {"init_hash", a.init.empty() ? "" : PolicyHash(a.init)},
+              {"start_states", a.start_states}});
     if (a.algo == "dagger") {
       j["teacher"] = a.teacher;
       j["teacher_hash"] = PolicyHash(a.teacher);
@@ -377,14 +394,16 @@ class Pipeline {
   bool FeaturesApply() {
     if (!cfg_.features.enabled) return false;
     if (Set("attack_bo").UnsafeCount() > 0) return true;
-    Note("the BO attack found no unsafe state, so there is nothing for the forest to rank and the feature stage "
-         "(importance, re-attacks on the top dims) does not apply");
+    Note(
+        "the BO attack found no unsafe state, so there is nothing for the forest to rank and the feature stage "
+        "(importance, re-attacks on the top dims) does not apply");
     return false;
   }
   bool DefenseApplies() {
     if (HasAdversarialStates()) return true;
-    Note("the attacks found no unsafe state, so there is nothing to defend: the detector, auxiliary policy, shield "
-         "and evaluation stages do not apply (the victim is robust in this box at this budget)");
+    Note(
+        "the attacks found no unsafe state, so there is nothing to defend: the detector, auxiliary policy, shield "
+        "and evaluation stages do not apply (the victim is robust in this box at this budget)");
     return false;
   }
   bool ReattackApplies() { return cfg_.evaluate.reattack && DefenseApplies(); }
@@ -485,7 +504,8 @@ class Pipeline {
     WriteFileAtomic(Path("ceiling.json"), CeilingJson(r).dump(2) + "\n");
     const Rate c = r.Ceiling();
     Say(fmt::format("ceiling ({}): {}/{} BO unsafe states recoverable = {:.2f}% [95% CI {:.2f}%, {:.2f}%]{}", r.method,
-                    c.count, c.total, 100 * c.value, 100 * c.lo, 100 * c.hi, r.method == "lp" ? "" : " (a lower bound)"));
+                    c.count, c.total, 100 * c.value, 100 * c.lo, 100 * c.hi,
+                    r.method == "lp" ? "" : " (a lower bound)"));
     return {"ceiling.h5", "ceiling.json"};
   }
 
@@ -500,7 +520,8 @@ class Pipeline {
     j["sweep"] = json::array();
     std::vector<std::string> outputs;
     for (double fraction : cfg_.features.fractions) {
-      const std::vector<int> kept = forest::TopFeatures(importance, "top-pct:" + fmt::format("{:.17g}", 100.0 * fraction));
+      const std::vector<int> kept =
+          forest::TopFeatures(importance, "top-pct:" + fmt::format("{:.17g}", 100.0 * fraction));
       const PerturbationBox sub = SubBox(box_, kept);
       const std::string name = "attack_bo_top" + PercentLabel(fraction);
       const AttackOptions o = AttackOpts(fmt::format("BO attack on top {}% dims", PercentLabel(fraction)), BoUnits());
@@ -520,8 +541,8 @@ class Pipeline {
   std::vector<std::string> RunDetector() {
     const DetectorDataset data = LoadDetectorDataset(Path("detector_data.h5"));
     if (data.env != env_->Spec().name || data.obs.cols() != env_->Spec().ObsDim()) {
-      ThrowInput("'{}' holds observations of env '{}' (dim {}) but this run is on '{}' (dim {})", Path("detector_data.h5"),
-                 data.env, data.obs.cols(), env_->Spec().name, env_->Spec().ObsDim());
+      ThrowInput("'{}' holds observations of env '{}' (dim {}) but this run is on '{}' (dim {})",
+                 Path("detector_data.h5"), data.env, data.obs.cols(), env_->Spec().name, env_->Spec().ObsDim());
     }
     const auto& D = cfg_.detector;
     DetectorFitOptions fit;
@@ -591,10 +612,13 @@ class Pipeline {
     const learn::TrainResult r = learn::Train(*aux_env, hp, t);
     progress.Finish();
     const double last = r.curve.empty() ? std::nan("") : r.curve.back().mean_return;
-    const json j = {{"algo", cfg_.aux.algo},        {"steps", r.steps},
-                    {"episodes", r.episodes},       {"wall_seconds", r.wall_seconds},
+    const json j = {{"algo", cfg_.aux.algo},
+                    {"steps", r.steps},
+                    {"episodes", r.episodes},
+                    {"wall_seconds", r.wall_seconds},
                     {"resumed_from_steps", r.start_steps},
-                    {"final_mean_return", JsonNumber(last)}, {"start_states", starts->rows()}};
+                    {"final_mean_return", JsonNumber(last)},
+                    {"start_states", starts->rows()}};
     WriteFileAtomic(Path("aux.json"), j.dump(2) + "\n");
     fs::remove(t.checkpoint);
     fs::remove(key_file);
@@ -608,7 +632,8 @@ class Pipeline {
   /// drives collection (with the teacher, then the student, as its fallback) and the states
   /// where its detector hands over are labelled by the teacher.
   std::vector<std::string> RunDagger(const Env& aux_env, int64_t start_states) {
-    const std::shared_ptr<const Policy> teacher = ResolveFallbackPolicy(cfg_.aux.teacher, *env_, *spec_, cfg_.aux.mpc, victim_);
+    const std::shared_ptr<const Policy> teacher =
+        ResolveFallbackPolicy(cfg_.aux.teacher, *env_, *spec_, cfg_.aux.mpc, victim_);
     CheckPolicyFits(*teacher, env_->Spec(), cfg_.aux.teacher);
     const learn::HyperParams hp = learn::ParseHyperParams("bc", cfg_.aux.hyper_yaml, "aux.hyper");
     learn::TrainOptions t;
@@ -684,9 +709,8 @@ class Pipeline {
     json evaluation = EvaluationJson(defense, orig, shd, sweep);
     evaluation["defense_states"] = cfg_.evaluate.defense_states;
     if (ceiling) {
-      const DefenseAgainstCeiling d =
-          DefendAgainstCeiling(*ceiling, defense.eval_index, defense.stayed_safe, defense.interventions_each,
-                               defense.steps_each);
+      const DefenseAgainstCeiling d = DefendAgainstCeiling(*ceiling, defense.eval_index, defense.stayed_safe,
+                                                           defense.interventions_each, defense.steps_each);
       evaluation["defense_against_ceiling"] = DefenseAgainstCeilingJson(*ceiling, d);
       Say(fmt::format("defense of the recoverable: {}/{} recoverable BO states made safe{}", d.recoverable_saved.count,
                       d.recoverable_saved.total, ceiling->method == "lp" ? "" : " (recoverable by certificate)"));
@@ -701,7 +725,8 @@ class Pipeline {
     const AttackSet& s = Set(name);
     const json full = json::parse(AttackMetricsJson(s));
     json j = RateJson(ClopperPearson(s.UnsafeCount(), static_cast<int64_t>(s.evals.size())));
-    for (const char* k : {"env_steps", "wall_seconds", "cpu_seconds", "diverged", "unsafe_at_start", "start_unsafe_rejected"}) {
+    for (const char* k :
+         {"env_steps", "wall_seconds", "cpu_seconds", "diverged", "unsafe_at_start", "start_unsafe_rejected"}) {
       if (full.contains(k)) j[k] = full[k];
     }
     if (full.contains("settings") && full["settings"].contains("attacked_states")) {
@@ -719,15 +744,16 @@ class Pipeline {
                 {"version", ADVSHIELD_VERSION},
                 {"started", manifest_["started"]},
                 {"wall_seconds", 0.0}};
-    m["system"] = {{"env", es.name},
-                   {"victim", cfg_.victim},
-                   {"victim_description", victim_->Describe()},
-                   {"spec", spec_->Text()},
-                   {"obs_dim", es.ObsDim()},
-                   {"state_dim", es.StateDim()},
-                   {"horizon", Nominal().Horizon()},
-                   {"filter", box_.names},
-                   {"radius", JsonArray(std::span<const double>(box_.radius.data(), static_cast<size_t>(box_.radius.size())))}};
+    m["system"] = {
+        {"env", es.name},
+        {"victim", cfg_.victim},
+        {"victim_description", victim_->Describe()},
+        {"spec", spec_->Text()},
+        {"obs_dim", es.ObsDim()},
+        {"state_dim", es.StateDim()},
+        {"horizon", Nominal().Horizon()},
+        {"filter", box_.names},
+        {"radius", JsonArray(std::span<const double>(box_.radius.data(), static_cast<size_t>(box_.radius.size())))}};
     m["system"]["eps"] = cfg_.eps_from_initial_set ? json("*") : json(cfg_.eps);
     // Only the stages of this configuration count (a file left by an earlier config does not).
     const auto done = [&](const char* stage) { return skipped_.count(stage) > 0; };
@@ -748,8 +774,8 @@ class Pipeline {
     if (attacks.contains("bo") && attacks.contains("bo_shielded")) {
       const int64_t u0 = attacks["bo"]["count"], u1 = attacks["bo_shielded"]["count"];
       // Undefined (null) when the victim had no unsafe state to improve on.
-      m["attack_improvement"] = {{"u_original", u0}, {"u_shielded", u1},
-                                 {"value", u0 > 0 ? json(AttackImprovement(u0, u1)) : json()}};
+      m["attack_improvement"] = {
+          {"u_original", u0}, {"u_shielded", u1}, {"value", u0 > 0 ? json(AttackImprovement(u0, u1)) : json()}};
     }
     if (done("features")) m["features"] = json::parse(ReadFile(Path("features.json")));
     if (done("ceiling")) m["ceiling"] = json::parse(ReadFile(Path("ceiling.json")));

@@ -18,9 +18,9 @@ namespace advshield {
 const std::vector<std::string>& PipelineStages();
 
 struct PipelineOptions {
-  bool quiet = false;               ///< No progress bars or stage lines.
-  bool force = false;               ///< Rerun every stage.
-  std::string stop_after;           ///< Stop after this stage (empty = run all).
+  bool quiet = false;      ///< No progress bars or stage lines.
+  bool force = false;      ///< Rerun every stage.
+  std::string stop_after;  ///< Stop after this stage (empty = run all).
   /// Test hook: std::_Exit(3) after the aux trainer wrote this many checkpoints (0 = off).
   int abort_aux_after_checkpoints = 0;
   /// Writes the report files of `dir` from its metrics.json (set by the CLI: the report module).

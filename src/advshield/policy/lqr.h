@@ -9,10 +9,10 @@ namespace advshield {
 ///   P = Q + A' P A - A' P B (R + B' P B)^{-1} B' P A
 /// and the optimal gain K = (R + B' P B)^{-1} B' P A, so that u = -K x.
 struct LqrSolution {
-  Mat P;           ///< n x n, symmetric positive semi-definite.
-  Mat K;           ///< m x n.
-  int iterations;  ///< Doubling iterations used.
-  double residual; ///< Max-abs residual of the Riccati equation at P.
+  Mat P;            ///< n x n, symmetric positive semi-definite.
+  Mat K;            ///< m x n.
+  int iterations;   ///< Doubling iterations used.
+  double residual;  ///< Max-abs residual of the Riccati equation at P.
 };
 
 /// Solves the DARE by the structure-preserving doubling algorithm (quadratic convergence).

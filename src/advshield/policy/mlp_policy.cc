@@ -11,9 +11,12 @@ namespace advshield {
 
 std::string ActivationName(Activation a) {
   switch (a) {
-    case Activation::kIdentity: return "identity";
-    case Activation::kTanh: return "tanh";
-    case Activation::kRelu: return "relu";
+    case Activation::kIdentity:
+      return "identity";
+    case Activation::kTanh:
+      return "tanh";
+    case Activation::kRelu:
+      return "relu";
   }
   return "identity";
 }
@@ -27,9 +30,12 @@ Activation ParseActivation(const std::string& name, const std::string& what) {
 
 std::string OutputSquashName(OutputSquash s) {
   switch (s) {
-    case OutputSquash::kNone: return "none";
-    case OutputSquash::kClip: return "clip";
-    case OutputSquash::kTanh: return "tanh";
+    case OutputSquash::kNone:
+      return "none";
+    case OutputSquash::kClip:
+      return "clip";
+    case OutputSquash::kTanh:
+      return "tanh";
   }
   return "none";
 }
@@ -49,7 +55,8 @@ void MlpPolicyData::Validate(const std::string& where) const {
                activations.size());
   }
   for (size_t k = 0; k < L; ++k) {
-    if (weights[k].rows() == 0 || weights[k].cols() == 0) ThrowInput("{}: layer {} has an empty weight matrix", where, k);
+    if (weights[k].rows() == 0 || weights[k].cols() == 0)
+      ThrowInput("{}: layer {} has an empty weight matrix", where, k);
     if (biases[k].size() != weights[k].rows()) {
       ThrowInput("{}: layer {} bias has {} entries but its weight has {} rows", where, k, biases[k].size(),
                  weights[k].rows());
@@ -125,9 +132,14 @@ namespace {
 template <typename Derived>
 void ApplyActivation(Eigen::MatrixBase<Derived>& x, Activation a) {
   switch (a) {
-    case Activation::kIdentity: break;
-    case Activation::kTanh: x.derived().array() = x.derived().array().tanh(); break;
-    case Activation::kRelu: x.derived().array() = x.derived().array().max(0.0f); break;
+    case Activation::kIdentity:
+      break;
+    case Activation::kTanh:
+      x.derived().array() = x.derived().array().tanh();
+      break;
+    case Activation::kRelu:
+      x.derived().array() = x.derived().array().max(0.0f);
+      break;
   }
 }
 
@@ -167,9 +179,14 @@ void MlpPolicy::Act(std::span<const double> obs, std::span<double> action, ActCo
   for (int j = 0; j < m; ++j) {
     float y = in[j];
     switch (data_.squash) {
-      case OutputSquash::kNone: break;
-      case OutputSquash::kClip: y = std::clamp(y, -1.0f, 1.0f); break;
-      case OutputSquash::kTanh: y = std::tanh(y); break;
+      case OutputSquash::kNone:
+        break;
+      case OutputSquash::kClip:
+        y = std::clamp(y, -1.0f, 1.0f);
+        break;
+      case OutputSquash::kTanh:
+        y = std::tanh(y);
+        break;
     }
     action[j] = static_cast<double>(mid_f_[j] + half_f_[j] * y);
   }
@@ -204,9 +221,14 @@ void MlpPolicy::ActBatch(const Mat& obs, Mat& actions, ActContext&) const {
     h.swap(next);
   }
   switch (data_.squash) {
-    case OutputSquash::kNone: break;
-    case OutputSquash::kClip: h = h.array().max(-1.0f).min(1.0f).matrix(); break;
-    case OutputSquash::kTanh: h = h.array().tanh().matrix(); break;
+    case OutputSquash::kNone:
+      break;
+    case OutputSquash::kClip:
+      h = h.array().max(-1.0f).min(1.0f).matrix();
+      break;
+    case OutputSquash::kTanh:
+      h = h.array().tanh().matrix();
+      break;
   }
   actions = ((h.array().colwise() * half_f_.array()).colwise() + mid_f_.array()).matrix().cast<double>();
 }

@@ -37,22 +37,22 @@ OutputSquash ParseOutputSquash(const std::string& name, const std::string& what)
 /// Everything a ".policy" file holds: the network, its normalisation and scaling, and
 /// where it came from.
 struct MlpPolicyData {
-  std::vector<MatF> weights;           ///< Layer k: out_k x in_k (in_0 = obs dim, out_L = action dim).
-  std::vector<VecF> biases;            ///< Layer k: out_k.
+  std::vector<MatF> weights;            ///< Layer k: out_k x in_k (in_0 = obs dim, out_L = action dim).
+  std::vector<VecF> biases;             ///< Layer k: out_k.
   std::vector<Activation> activations;  ///< One per layer (the last one usually identity).
-  bool normalize_obs = false;          ///< Apply the frozen running mean/var below.
-  Vec obs_mean;                        ///< Obs dim (used when normalize_obs).
-  Vec obs_var;                         ///< Obs dim, >= 0 (used when normalize_obs).
-  double obs_epsilon = 1e-8;           ///< Added to obs_var before the square root.
-  double obs_clip = 10.0;              ///< Normalised obs are clipped to [-obs_clip, obs_clip].
+  bool normalize_obs = false;           ///< Apply the frozen running mean/var below.
+  Vec obs_mean;                         ///< Obs dim (used when normalize_obs).
+  Vec obs_var;                          ///< Obs dim, >= 0 (used when normalize_obs).
+  double obs_epsilon = 1e-8;            ///< Added to obs_var before the square root.
+  double obs_clip = 10.0;               ///< Normalised obs are clipped to [-obs_clip, obs_clip].
   OutputSquash squash = OutputSquash::kTanh;
-  Vec action_low;                      ///< Action dim; the image of -1 (unused for "none").
-  Vec action_high;                     ///< Action dim; the image of +1 (unused for "none").
+  Vec action_low;   ///< Action dim; the image of -1 (unused for "none").
+  Vec action_high;  ///< Action dim; the image of +1 (unused for "none").
   // Provenance.
-  std::string env;                     ///< Env registry name the policy was trained on.
-  std::string algorithm;               ///< "ppo", "sac", ... or "manual".
-  uint64_t seed = 0;                   ///< Training seed.
-  int64_t training_steps = 0;          ///< Env steps of training.
+  std::string env;             ///< Env registry name the policy was trained on.
+  std::string algorithm;       ///< "ppo", "sac", ... or "manual".
+  uint64_t seed = 0;           ///< Training seed.
+  int64_t training_steps = 0;  ///< Env steps of training.
 
   int ObsDim() const { return weights.empty() ? 0 : static_cast<int>(weights.front().cols()); }
   int ActionDim() const { return weights.empty() ? 0 : static_cast<int>(weights.back().rows()); }
@@ -81,8 +81,8 @@ class MlpPolicy final : public Policy {
  private:
   MlpPolicyData data_;
   std::vector<PackedDense> layers_;  // data_.weights/biases laid out for Act
-  VecF mean_f_, inv_std_f_;  // normalisation in float
-  VecF mid_f_, half_f_;      // action = mid + half * squash(y)
+  VecF mean_f_, inv_std_f_;          // normalisation in float
+  VecF mid_f_, half_f_;              // action = mid + half * squash(y)
   int max_width_ = 0;
 };
 

@@ -57,7 +57,10 @@ class RandomPolicy final : public Policy {
 class LinearFeedbackPolicy final : public Policy {
  public:
   LinearFeedbackPolicy(Mat gain, Vec ref, Box bounds, std::string description)
-      : gain_(std::move(gain)), ref_(std::move(ref)), bounds_(std::move(bounds)), description_(std::move(description)) {}
+      : gain_(std::move(gain)),
+        ref_(std::move(ref)),
+        bounds_(std::move(bounds)),
+        description_(std::move(description)) {}
   int ObsDim() const override { return static_cast<int>(gain_.cols()); }
   int ActionDim() const override { return static_cast<int>(gain_.rows()); }
   std::string Describe() const override { return description_; }

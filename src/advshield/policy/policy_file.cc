@@ -80,8 +80,7 @@ struct Writer {
   void Dataset(hid_t loc, const std::string& name, hid_t file_type, hid_t mem_type, const void* data,
                std::vector<hsize_t> dims) const {
     H5Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), H5Sclose);
-    H5Handle ds(H5Dcreate2(loc, name.c_str(), file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-                H5Dclose);
+    H5Handle ds(H5Dcreate2(loc, name.c_str(), file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
     if (!ds.ok()) Check(-1, name);
     Check(H5Dwrite(ds.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), name);
   }
@@ -96,9 +95,7 @@ struct Reader {
   std::string path;
   hid_t file = -1;
 
-  [[noreturn]] void Fail(const std::string& what) const {
-    ThrowInput("policy file '{}': {}", path, what);
-  }
+  [[noreturn]] void Fail(const std::string& what) const { ThrowInput("policy file '{}': {}", path, what); }
   bool HasAttr(const std::string& name) const { return H5Aexists(file, name.c_str()) > 0; }
   H5Handle OpenAttr(const std::string& name) const {
     if (!HasAttr(name)) Fail("missing attribute '" + name + "' (not an advshield policy file?)");

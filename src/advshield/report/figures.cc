@@ -72,7 +72,8 @@ ProcessResult RunProcess(const std::vector<std::string>& args, const std::string
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_seconds);
   char buf[4096];
   for (;;) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) {
       ::kill(pid, SIGKILL);
       result.timed_out = true;
@@ -381,8 +382,8 @@ FigureSet RenderRunFigures(const nlohmann::json& metrics, const std::string& sou
       const auto os = m.Number("performance.original.return_std").value_or(0.0);
       const auto ss = m.Number("performance.shielded.return_std").value_or(0.0);
       const auto episodes = m.Integer("performance.episodes");
-      const std::string data = fmt::format("# index return_mean return_std\n0 {} {}\n1 {} {}\n", Dat(om), Dat(os),
-                                           Dat(sm), Dat(ss));
+      const std::string data =
+          fmt::format("# index return_mean return_std\n0 {} {}\n1 {} {}\n", Dat(om), Dat(os), Dat(sm), Dat(ss));
       std::string body = fmt::format("set title {}\n", Quote("Return: " + benchmark));
       body += fmt::format("set ylabel {}\n",
                           Quote(episodes ? fmt::format("return (mean +- std over {} episodes)", *episodes)
@@ -489,8 +490,9 @@ void RenderTransferFigure(const TransferMatrix& transfer, const std::string& out
     data += "\n";
     tics += fmt::format("{}{} {}", i ? ", " : "", Quote(transfer.victims[i]), i);
   }
-  std::string body = fmt::format("set title {}\n",
-                                 Quote(transfer.env.empty() ? std::string("Transferability") : fmt::format("Transferability: {}", transfer.env)));
+  std::string body = fmt::format(
+      "set title {}\n",
+      Quote(transfer.env.empty() ? std::string("Transferability") : fmt::format("Transferability: {}", transfer.env)));
   body += fmt::format("set xtics ({}) rotate by -30\nset ytics ({})\n", tics, tics);
   body += fmt::format("set xrange [-0.5:{0}]\nset yrange [{0}:-0.5]\n", static_cast<double>(n) - 0.5);
   body +=

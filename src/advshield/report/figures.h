@@ -45,10 +45,10 @@ struct Figure {
 
 /// The figures of one report.
 struct FigureSet {
-  bool attempted = false;      ///< False when figures were turned off (--no-figures).
-  std::string absent_reason;   ///< Non-empty when no figure could be made at all (no gnuplot).
-  std::string terminal;        ///< The gnuplot terminal used.
-  std::vector<Figure> figures; ///< In rendering order; only sections present in the metrics.
+  bool attempted = false;       ///< False when figures were turned off (--no-figures).
+  std::string absent_reason;    ///< Non-empty when no figure could be made at all (no gnuplot).
+  std::string terminal;         ///< The gnuplot terminal used.
+  std::vector<Figure> figures;  ///< In rendering order; only sections present in the metrics.
   /// The figure called `name`, or nullptr.
   const Figure* Find(const std::string& name) const;
 };

@@ -147,15 +147,14 @@ RateValue JsonView::AsRate() const {
   }
   if (count) {
     if (*count < 0 || *total < 0 || *count > *total) {
-      ThrowInput("{}: {} has count {} and total {}; expected 0 <= count <= total", source_, Where(""), *count,
-                 *total);
+      ThrowInput("{}: {} has count {} and total {}; expected 0 <= count <= total", source_, Where(""), *count, *total);
     }
     r.count = *count;
     r.total = *total;
   }
   if (!count && !rate) {
-    ThrowInput("{}: {} has neither count/total nor rate; a rate object has all of count, total, rate, ci95",
-               source_, Where(""));
+    ThrowInput("{}: {} has neither count/total nor rate; a rate object has all of count, total, rate, ci95", source_,
+               Where(""));
   }
   if (rate) {
     r.rate = *rate;

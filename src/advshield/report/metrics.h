@@ -15,11 +15,11 @@ namespace advshield::report {
 /// A rate object {"count", "total", "rate", "ci95": [lo, hi]} (95% Clopper-Pearson).
 /// Readers fill `rate` from count/total and the interval by Clopper-Pearson when absent.
 struct RateValue {
-  double rate = 0.0;    ///< Fraction in [0, 1] (NaN when total is 0 and no rate was given).
-  int64_t count = -1;   ///< -1 when the object had no count.
-  int64_t total = -1;   ///< -1 when the object had no total.
-  double lo = 0.0;      ///< Interval low end; NaN when unknown.
-  double hi = 0.0;      ///< Interval high end; NaN when unknown.
+  double rate = 0.0;   ///< Fraction in [0, 1] (NaN when total is 0 and no rate was given).
+  int64_t count = -1;  ///< -1 when the object had no count.
+  int64_t total = -1;  ///< -1 when the object had no total.
+  double lo = 0.0;     ///< Interval low end; NaN when unknown.
+  double hi = 0.0;     ///< Interval high end; NaN when unknown.
   /// True when count and total are known.
   bool HasCounts() const { return count >= 0 && total >= 0; }
   /// True when the interval is known.

@@ -116,16 +116,34 @@ void ConfigurationSection(const JsonView& m, const TableRow& row, std::string& o
       if (!e.node().is_object()) e.Fail("", e.node(), "an object {wall_seconds, skipped}");
       list.emplace_back(name, e);
     }
-    static const char* const kOrder[] = {"config",   "nominal",   "attack_random", "random",   "attack_bo",
-                                         "bo",       "ceiling",   "features",  "feature_selection", "detector_data", "detector",
-                                         "aux",      "shield",    "attack_bo_shielded", "bo_shielded", "defense",
-                                         "evaluate", "evaluation", "performance", "c_sweep",  "transfer",
+    static const char* const kOrder[] = {"config",
+                                         "nominal",
+                                         "attack_random",
+                                         "random",
+                                         "attack_bo",
+                                         "bo",
+                                         "ceiling",
+                                         "features",
+                                         "feature_selection",
+                                         "detector_data",
+                                         "detector",
+                                         "aux",
+                                         "shield",
+                                         "attack_bo_shielded",
+                                         "bo_shielded",
+                                         "defense",
+                                         "evaluate",
+                                         "evaluation",
+                                         "performance",
+                                         "c_sweep",
+                                         "transfer",
                                          "report"};
     const auto rank = [](const std::string& name) {
       const auto* it = std::find(std::begin(kOrder), std::end(kOrder), name);
       return static_cast<size_t>(it - std::begin(kOrder));
     };
-    std::stable_sort(list.begin(), list.end(), [&](const auto& a, const auto& b) { return rank(a.first) < rank(b.first); });
+    std::stable_sort(list.begin(), list.end(),
+                     [&](const auto& a, const auto& b) { return rank(a.first) < rank(b.first); });
   } else {
     m.Fail("stages", *stages, "an object {\"<stage>\": {wall_seconds, skipped}}");
   }
@@ -145,9 +163,11 @@ void AttackSection(const JsonView& m, std::string& out) {
     out += kAbsentSection + "\n";
     return;
   }
-  out += "| attack | unsafe rate (count) [95% CI] | unsafe at start | starts rejected | env steps | wall time | CPU time | "
-         "attacked states |\n"
-         "|---|---|---|---|---|---|---|---|\n";
+  out +=
+      "| attack | unsafe rate (count) [95% CI] | unsafe at start | starts rejected | env steps | wall time | CPU time "
+      "| "
+      "attacked states |\n"
+      "|---|---|---|---|---|---|---|---|\n";
   const std::pair<const char*, const char*> kinds[] = {
       {"random", "random, on the victim"}, {"bo", "BO, on the victim"}, {"bo_shielded", "BO, on the shielded policy"}};
   for (const auto& [key, label] : kinds) {
@@ -161,8 +181,9 @@ void AttackSection(const JsonView& m, std::string& out) {
                        Cell(a->Integer("env_steps")), DurationCell(a->Number("wall_seconds")),
                        DurationCell(a->Number("cpu_seconds")), Cell(a->Integer("attacked_states")));
   }
-  out += "\n*unsafe at start*: unsafe evaluations whose perturbed state already violates the spec; *starts "
-         "rejected*: perturbations refused because of that (`attack.safe_start_only`, docs/pipeline.md).\n\n";
+  out +=
+      "\n*unsafe at start*: unsafe evaluations whose perturbed state already violates the spec; *starts "
+      "rejected*: perturbations refused because of that (`attack.safe_start_only`, docs/pipeline.md).\n\n";
 }
 
 void DetectorSection(const JsonView& m, const TableRow& row, std::string& out) {
@@ -222,10 +243,11 @@ void DefenseSection(const TableRow& row, std::string& out) {
     out += kAbsentSection + "\n";
     return;
   }
-  out += "- Defense success rate (unsafe BO states of the victim whose shielded rollout is safe): " +
-         Cell(row.defense) +
-         (row.defense_on_ceiling_states ? " (replayed only on the states the ceiling tested: evaluate.defense_states)" : "") +
-         "\n";
+  out +=
+      "- Defense success rate (unsafe BO states of the victim whose shielded rollout is safe): " + Cell(row.defense) +
+      (row.defense_on_ceiling_states ? " (replayed only on the states the ceiling tested: evaluate.defense_states)"
+                                     : "") +
+      "\n";
   if (row.attack_improvement) {
     std::string s = FormatPercent(*row.attack_improvement);
     if (row.u_original && row.u_shielded) {
@@ -238,8 +260,8 @@ void DefenseSection(const TableRow& row, std::string& out) {
     out += std::string("- Attack improvement: ") + kMissingCell + "\n";
   }
   if (row.bo && row.bo_shielded) {
-    out += "- BO attack rate: victim " + FormatRateCell(*row.bo) + ", shielded " + FormatRateCell(*row.bo_shielded) +
-           "\n";
+    out +=
+        "- BO attack rate: victim " + FormatRateCell(*row.bo) + ", shielded " + FormatRateCell(*row.bo_shielded) + "\n";
   }
   out += "\n";
 }
@@ -254,10 +276,11 @@ void LostStates(const JsonView& d, std::string& out) {
       "victim for most of them).\n",
       Cell(d.Integer("lost.fallback_flew_most")), Cell(d.Integer("lost.victim_flew_most")));
   constexpr size_t kShown = 20;
-  out += fmt::format("\n{} lost recoverable states (eval index into attack_bo.h5; steps from the attacked state):\n\n",
-                     states->size() > kShown ? fmt::format("The first {} of the {}", kShown, states->size())
-                                             : std::string("The"));
-  out += "| eval index | k | ceiling margin | steps to the violation | steps the fallback flew |\n|---|---|---|---|---|\n";
+  out += fmt::format(
+      "\n{} lost recoverable states (eval index into attack_bo.h5; steps from the attacked state):\n\n",
+      states->size() > kShown ? fmt::format("The first {} of the {}", kShown, states->size()) : std::string("The"));
+  out +=
+      "| eval index | k | ceiling margin | steps to the violation | steps the fallback flew |\n|---|---|---|---|---|\n";
   for (size_t i = 0; i < std::min(states->size(), kShown); ++i) {
     const JsonView s((*states)[i], "metrics.json", "defense_against_ceiling.lost.states");
     const auto steps = s.Integer("steps"), flew = s.Integer("interventions");
@@ -283,7 +306,7 @@ void CeilingSection(const JsonView& m, const TableRow& row, std::string& out) {
                            : "search for safe action sequences: a found sequence is a certificate, the rest is "
                              "`unknown`, so the ceiling is a lower bound",
                      c->Find("window") && c->Find("window")->is_string() ? "the attack's own rollout window"
-                                                                          : Cell(c->Integer("window")));
+                                                                         : Cell(c->Integer("window")));
   out += fmt::format("- Tested: {} of {} unsafe BO states; recoverable {}, unrecoverable {}, unknown {}\n",
                      Cell(c->Integer("tested")), Cell(c->Integer("unsafe_total")), Cell(c->Integer("recoverable")),
                      Cell(c->Integer("unrecoverable")), Cell(c->Integer("unknown")));
@@ -325,13 +348,11 @@ void PerformanceSection(const TableRow& row, const FigureSet& figures, std::stri
   out += fmt::format("| shielded | {} | {} | {} |\n\n", Cell(row.return_shielded), Cell(row.return_shielded_std),
                      Cell(row.shielded_safe));
   out += "- Relative change of the mean return ((shielded - original) / |original|): " +
-         (row.relative_change
-              ? (std::isfinite(*row.relative_change) && *row.relative_change > 0 ? "+" : "") +
-                    FormatPercent(*row.relative_change)
-              : std::string(kMissingCell)) +
+         (row.relative_change ? (std::isfinite(*row.relative_change) && *row.relative_change > 0 ? "+" : "") +
+                                    FormatPercent(*row.relative_change)
+                              : std::string(kMissingCell)) +
          "\n";
-  out += "- Interventions (steps on which the auxiliary policy acted / all steps): " + Cell(row.interventions) +
-         "\n\n";
+  out += "- Interventions (steps on which the auxiliary policy acted / all steps): " + Cell(row.interventions) + "\n\n";
   if (const auto f = FigureMarkdown(figures, "performance"); !f.empty()) out += f + "\n";
 }
 
@@ -429,12 +450,12 @@ void FigureSummary(const FigureSet& figures, std::string& out) {
     out += "No figures: the run has none of the sections they are drawn from (c_sweep, performance, features).\n";
     return;
   }
-  out += fmt::format("Rendered by gnuplot (terminal {}); each figure's data (.dat) and script (.gp) are beside it in "
-                     "figures/.\n\n",
-                     figures.terminal);
+  out += fmt::format(
+      "Rendered by gnuplot (terminal {}); each figure's data (.dat) and script (.gp) are beside it in "
+      "figures/.\n\n",
+      figures.terminal);
   for (const auto& f : figures.figures) {
-    out += f.ok ? fmt::format("- [{}]({})\n", f.title, f.file)
-                : fmt::format("- {}: absent, {}\n", f.title, f.problem);
+    out += f.ok ? fmt::format("- [{}]({})\n", f.title, f.file) : fmt::format("- {}: absent, {}\n", f.title, f.problem);
   }
 }
 
@@ -445,9 +466,10 @@ std::string RenderReportMarkdown(const nlohmann::json& metrics, const std::strin
   const TableRow row = TableRowFromMetrics(metrics, source);
   const JsonView m(metrics, source);
   std::string out = "# advshield report: " + row.benchmark + "\n\n";
-  out += fmt::format("From `{}`. Every rate is given as rate (count/total) [95% Clopper-Pearson interval]; "
-                     "{} marks a quantity this run did not produce.\n\n",
-                     source, kMissingCell);
+  out += fmt::format(
+      "From `{}`. Every rate is given as rate (count/total) [95% Clopper-Pearson interval]; "
+      "{} marks a quantity this run did not produce.\n\n",
+      source, kMissingCell);
   if (figures.attempted && !figures.absent_reason.empty()) {
     out += "> Figures are absent: " + figures.absent_reason + ".\n\n";
   }

@@ -23,9 +23,9 @@ struct ReportOptions {
 
 /// What WriteRunReport produced.
 struct RunReport {
-  TableRow row;                     ///< The run's table row.
-  FigureSet figures;                ///< Figures made (or why not).
-  std::vector<std::string> files;   ///< Paths written.
+  TableRow row;                    ///< The run's table row.
+  FigureSet figures;               ///< Figures made (or why not).
+  std::vector<std::string> files;  ///< Paths written.
 };
 
 /// The text of report.md for one run: title, configuration (env, victim, spec, eps, seed,

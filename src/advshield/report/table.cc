@@ -216,8 +216,9 @@ std::string FormatRateCell(const RateValue& r) {
   if (r.HasCounts() && r.total == 0) return "n/a (0/0)";
   // From the counts when known: 100 * count / total is the double nearest the exact
   // percentage (rate * 100 can land on the other side of a rounding tie).
-  std::string s = r.HasCounts() ? FormatPercentValue(static_cast<double>(r.count) * 100.0 / static_cast<double>(r.total))
-                                : FormatPercent(r.rate);
+  std::string s = r.HasCounts()
+                      ? FormatPercentValue(static_cast<double>(r.count) * 100.0 / static_cast<double>(r.total))
+                      : FormatPercent(r.rate);
   if (r.HasCounts()) s += fmt::format(" ({}/{})", r.count, r.total);
   if (r.HasInterval()) s += fmt::format(" [{}, {}]", FormatPercent(r.lo), FormatPercent(r.hi));
   return s;
@@ -242,11 +243,26 @@ std::string FormatDuration(double seconds) {
 }
 
 std::vector<std::string> MarkdownColumns() {
-  return {"benchmark",       "dims",          "T",           "eps",           "rand. attack",
-          "BO attack",       "nominal margin", "ceiling",    "defense succ.", "defense of recoverable",
-          "attack improvement",           "BO attack (shielded)",
-          "return orig.",    "return shielded", "return change", "interventions", "C",
-          "det. acc.",       "det. AUC",      "wall time"};
+  return {"benchmark",
+          "dims",
+          "T",
+          "eps",
+          "rand. attack",
+          "BO attack",
+          "nominal margin",
+          "ceiling",
+          "defense succ.",
+          "defense of recoverable",
+          "attack improvement",
+          "BO attack (shielded)",
+          "return orig.",
+          "return shielded",
+          "return change",
+          "interventions",
+          "C",
+          "det. acc.",
+          "det. AUC",
+          "wall time"};
 }
 
 std::vector<std::string> MarkdownCells(const TableRow& r) {
@@ -309,7 +325,7 @@ std::string MarkdownTable(std::span<const TableRow> rows) {
 }
 
 std::vector<std::string> CsvColumns() {
-  std::vector<std::string> c = {"benchmark", "env",     "victim", "run_name",        "obs_dim",
+  std::vector<std::string> c = {"benchmark", "env",     "victim", "run_name",       "obs_dim",
                                 "state_dim", "horizon", "eps",    "eps_initial_set"};
   AddRateColumns(c, "random");
   AddRateColumns(c, "bo");
@@ -319,9 +335,8 @@ std::vector<std::string> CsvColumns() {
   c.push_back("ceiling_lower_bound");
   AddRateColumns(c, "defense_recoverable");
   c.push_back("nominal_margin");
-  c.insert(c.end(), {"attack_improvement", "u_original", "u_shielded", "performance_episodes",
-                     "return_original_mean", "return_original_std", "return_shielded_mean", "return_shielded_std",
-                     "return_relative_change"});
+  c.insert(c.end(), {"attack_improvement", "u_original", "u_shielded", "performance_episodes", "return_original_mean",
+                     "return_original_std", "return_shielded_mean", "return_shielded_std", "return_relative_change"});
   AddRateColumns(c, "original_safe");
   AddRateColumns(c, "shielded_safe");
   AddRateColumns(c, "interventions");
@@ -335,8 +350,8 @@ std::vector<std::string> CsvColumns() {
 std::string CsvTable(std::span<const TableRow> rows) {
   std::string out = Join(CsvColumns(), ",") + "\n";
   for (const auto& r : rows) {
-    std::vector<std::string> f = {CsvField(r.benchmark), CsvField(r.env),     CsvField(r.victim),
-                                  CsvField(r.run_name),  CsvInt(r.obs_dim),   CsvInt(r.state_dim),
+    std::vector<std::string> f = {CsvField(r.benchmark), CsvField(r.env),       CsvField(r.victim),
+                                  CsvField(r.run_name),  CsvInt(r.obs_dim),     CsvInt(r.state_dim),
                                   CsvInt(r.horizon),     CsvNumber(r.eps_value)};
     f.push_back(r.eps ? (*r.eps == "*" ? "1" : "0") : "");
     AddRateFields(f, r.random);
@@ -349,8 +364,7 @@ std::string CsvTable(std::span<const TableRow> rows) {
     f.push_back(CsvNumber(r.nominal_margin));
     f.insert(f.end(), {CsvNumber(r.attack_improvement), CsvNumber(r.u_original), CsvNumber(r.u_shielded),
                        CsvInt(r.performance_episodes), CsvNumber(r.return_original), CsvNumber(r.return_original_std),
-                       CsvNumber(r.return_shielded), CsvNumber(r.return_shielded_std),
-                       CsvNumber(r.relative_change)});
+                       CsvNumber(r.return_shielded), CsvNumber(r.return_shielded_std), CsvNumber(r.relative_change)});
     AddRateFields(f, r.original_safe);
     AddRateFields(f, r.shielded_safe);
     AddRateFields(f, r.interventions);

@@ -22,41 +22,41 @@ inline constexpr const char* kMissingCell = "\xE2\x80\x94";
 /// One row of the results table. Every optional is empty when the run's metrics.json lacks
 /// the section it comes from.
 struct TableRow {
-  std::string source;     ///< Where the row was read from (run directory or file).
-  std::string benchmark;  ///< "<env>-<victim name>", e.g. "pendulum-ddpg".
-  std::string env;        ///< system.env
-  std::string victim;     ///< system.victim (the policy argument)
-  std::string run_name;   ///< run.name ("" when absent)
-  std::optional<int64_t> obs_dim, state_dim;  ///< system.obs_dim / state_dim
-  std::optional<int64_t> horizon;             ///< T, system.horizon (steps)
-  std::optional<std::string> eps;             ///< "*" or the number as written (shortest form)
-  std::optional<double> eps_value;            ///< eps when it is a number
-  std::optional<RateValue> random;            ///< attacks.random: random attack rate
-  std::optional<RateValue> bo;                ///< attacks.bo: BO attack rate on the victim
-  std::optional<RateValue> bo_shielded;       ///< attacks.bo_shielded: BO attack rate on the shield
-  std::optional<RateValue> defense;           ///< defense success rate
-  bool defense_on_ceiling_states = false;     ///< defense_states == "ceiling": replayed on the tested states only
-  std::optional<RateValue> ceiling;           ///< ceiling.ceiling: recoverable / tested BO unsafe states
-  bool ceiling_lower_bound = false;           ///< ceiling.lower_bound (sampling certificates only)
+  std::string source;                            ///< Where the row was read from (run directory or file).
+  std::string benchmark;                         ///< "<env>-<victim name>", e.g. "pendulum-ddpg".
+  std::string env;                               ///< system.env
+  std::string victim;                            ///< system.victim (the policy argument)
+  std::string run_name;                          ///< run.name ("" when absent)
+  std::optional<int64_t> obs_dim, state_dim;     ///< system.obs_dim / state_dim
+  std::optional<int64_t> horizon;                ///< T, system.horizon (steps)
+  std::optional<std::string> eps;                ///< "*" or the number as written (shortest form)
+  std::optional<double> eps_value;               ///< eps when it is a number
+  std::optional<RateValue> random;               ///< attacks.random: random attack rate
+  std::optional<RateValue> bo;                   ///< attacks.bo: BO attack rate on the victim
+  std::optional<RateValue> bo_shielded;          ///< attacks.bo_shielded: BO attack rate on the shield
+  std::optional<RateValue> defense;              ///< defense success rate
+  bool defense_on_ceiling_states = false;        ///< defense_states == "ceiling": replayed on the tested states only
+  std::optional<RateValue> ceiling;              ///< ceiling.ceiling: recoverable / tested BO unsafe states
+  bool ceiling_lower_bound = false;              ///< ceiling.lower_bound (sampling certificates only)
   std::optional<RateValue> defense_recoverable;  ///< defense_against_ceiling.defense_of_recoverable
-  std::optional<double> nominal_margin;       ///< system.nominal_margin: min L(phi) on the nominal trajectory
-  std::optional<double> attack_improvement;   ///< 1 - U_shielded / U_original (fraction)
+  std::optional<double> nominal_margin;          ///< system.nominal_margin: min L(phi) on the nominal trajectory
+  std::optional<double> attack_improvement;      ///< 1 - U_shielded / U_original (fraction)
   std::optional<double> u_original, u_shielded;  ///< unsafe evaluations found by the BO attacks
   std::optional<double> return_original, return_original_std;  ///< performance.original
   std::optional<double> return_shielded, return_shielded_std;  ///< performance.shielded
-  std::optional<double> relative_change;      ///< (shielded - original) / |original| (fraction)
-  std::optional<RateValue> original_safe, shielded_safe;  ///< performance.*.safe
-  std::optional<RateValue> interventions;     ///< performance.shielded.interventions (steps)
-  std::optional<int64_t> performance_episodes;  ///< performance.episodes
-  std::optional<double> threshold;            ///< detector.threshold (C)
+  std::optional<double> relative_change;                       ///< (shielded - original) / |original| (fraction)
+  std::optional<RateValue> original_safe, shielded_safe;       ///< performance.*.safe
+  std::optional<RateValue> interventions;                      ///< performance.shielded.interventions (steps)
+  std::optional<int64_t> performance_episodes;                 ///< performance.episodes
+  std::optional<double> threshold;                             ///< detector.threshold (C)
   // The detector fields are read from "detector.test" or, as `advshield detector train`
   // writes them (docs/detector.md), "detector.held_out".
-  std::optional<double> detector_accuracy;    ///< detector.test.accuracy (fraction)
-  std::optional<int64_t> detector_test_n;     ///< detector.test.n (held-out observations)
-  std::optional<int64_t> detector_correct;    ///< tp + tn when the confusion counts are given
-  std::optional<double> detector_auc;         ///< detector.test.auc
+  std::optional<double> detector_accuracy;              ///< detector.test.accuracy (fraction)
+  std::optional<int64_t> detector_test_n;               ///< detector.test.n (held-out observations)
+  std::optional<int64_t> detector_correct;              ///< tp + tn when the confusion counts are given
+  std::optional<double> detector_auc;                   ///< detector.test.auc
   std::optional<RateValue> detector_tpr, detector_fpr;  ///< detector.test.tpr / fpr
-  std::optional<double> wall_seconds;         ///< run.wall_seconds, else the sum of stages.*.wall_seconds
+  std::optional<double> wall_seconds;                   ///< run.wall_seconds, else the sum of stages.*.wall_seconds
 };
 
 /// The victim's short name from a policy argument: the file stem for a path

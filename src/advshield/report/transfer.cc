@@ -11,7 +11,8 @@
 namespace advshield::report {
 
 TransferMatrix TransferFromJson(const nlohmann::json& j, const std::string& source) {
-  if (!j.is_object()) ThrowInput("{} is not a JSON object with \"victims\" and \"matrix\" (docs/run-directory.md)", source);
+  if (!j.is_object())
+    ThrowInput("{} is not a JSON object with \"victims\" and \"matrix\" (docs/run-directory.md)", source);
   const JsonView v(j, source);
   TransferMatrix t;
   t.env = v.String("env").value_or("");

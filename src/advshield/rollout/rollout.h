@@ -32,14 +32,14 @@ struct RolloutOptions {
 
 /// Outcome of one episode. Diverged states count as unsafe with L = -inf.
 struct EpisodeResult {
-  double ret = 0.0;             ///< Sum of rewards.
-  double min_robustness = 0.0;  ///< min_t L(phi)(s_t) over every visited state, start included.
-  bool safe = true;             ///< min_robustness > 0.
-  bool diverged = false;        ///< The simulation broke down.
-  int steps = 0;                ///< Steps executed.
-  int first_violation = -1;     ///< Index of the first state with L <= 0, or -1.
-  int64_t interventions = 0;    ///< Shield interventions (ActContext counter).
-  Vec final_state;              ///< State after the last step.
+  double ret = 0.0;                      ///< Sum of rewards.
+  double min_robustness = 0.0;           ///< min_t L(phi)(s_t) over every visited state, start included.
+  bool safe = true;                      ///< min_robustness > 0.
+  bool diverged = false;                 ///< The simulation broke down.
+  int steps = 0;                         ///< Steps executed.
+  int first_violation = -1;              ///< Index of the first state with L <= 0, or -1.
+  int64_t interventions = 0;             ///< Shield interventions (ActContext counter).
+  Vec final_state;                       ///< State after the last step.
   std::optional<Trajectory> trajectory;  ///< Set when RolloutOptions::record.
 };
 
@@ -58,10 +58,10 @@ EpisodeResult RunEpisode(Env& env, const Policy& policy, const Spec& spec, const
 struct BatchOptions {
   int64_t episodes = 1;
   uint64_t seed = 0;
-  int threads = 1;                            ///< 0 = all cores.
+  int threads = 1;                                ///< 0 = all cores.
   std::optional<std::vector<double>> init_state;  ///< Start every episode here instead.
   RolloutOptions rollout;
-  std::function<void()> on_episode_done;      ///< Called once per finished episode (thread-safe).
+  std::function<void()> on_episode_done;  ///< Called once per finished episode (thread-safe).
 };
 std::vector<EpisodeResult> RunEpisodes(const Env& prototype, const Policy& policy, const Spec& spec,
                                        const BatchOptions& options);

@@ -15,8 +15,13 @@ class AuxTrainingEnv final : public Env {
   AuxTrainingEnv(std::shared_ptr<const EnvSpec> spec, std::unique_ptr<Env> inner,
                  std::shared_ptr<const Detector> detector, std::shared_ptr<const advshield::Spec> safety,
                  std::shared_ptr<const RowMat> starts, const AuxRewardOptions& options)
-      : Env(std::move(spec)), inner_(std::move(inner)), detector_(std::move(detector)), safety_(std::move(safety)),
-        starts_(std::move(starts)), options_(options), obs_(static_cast<size_t>(Spec().ObsDim())),
+      : Env(std::move(spec)),
+        inner_(std::move(inner)),
+        detector_(std::move(detector)),
+        safety_(std::move(safety)),
+        starts_(std::move(starts)),
+        options_(options),
+        obs_(static_cast<size_t>(Spec().ObsDim())),
         vars_(static_cast<size_t>(Spec().NumVars())) {}
 
   void Reset(uint64_t seed) override {
@@ -76,8 +81,8 @@ class AuxTrainingEnv final : public Env {
 void ValidateAuxRewardOptions(const AuxRewardOptions& o, const std::string& where,
                               const std::function<std::string(const char*)>& name_of) {
   schema::Validate(o, where, name_of);
-  for (const auto& [name, v] : {std::pair{"w_det", o.w_det}, {"w_safe", o.w_safe}, {"w_task", o.w_task},
-                                {"l_clip", o.l_clip}}) {
+  for (const auto& [name, v] :
+       {std::pair{"w_det", o.w_det}, {"w_safe", o.w_safe}, {"w_task", o.w_task}, {"l_clip", o.l_clip}}) {
     if (!std::isfinite(v)) ThrowInput("{}: '{}' must be finite, got {}", where, name_of(name), v);
   }
   if (!std::isfinite(o.threshold)) ThrowInput("{}: the threshold C must be finite, got {}", where, o.threshold);

@@ -19,14 +19,14 @@
 namespace advshield {
 
 struct AuxRewardOptions {
-  double w_det = 1.0;          ///< Weight of the detector term.
-  double w_safe = 1.0;         ///< Weight of the robustness term.
-  double w_task = 0.0;         ///< Weight of the env's own reward (paper: 0).
-  double threshold = 0.0;      ///< C used for "detector says safe" (margin > C).
-  double l_clip = 10.0;        ///< |L| is clipped so that a diverged state (L = -inf) stays finite.
-  bool end_at_unsafe = true;   ///< Terminate the episode at the first unsafe state.
+  double w_det = 1.0;                  ///< Weight of the detector term.
+  double w_safe = 1.0;                 ///< Weight of the robustness term.
+  double w_task = 0.0;                 ///< Weight of the env's own reward (paper: 0).
+  double threshold = 0.0;              ///< C used for "detector says safe" (margin > C).
+  double l_clip = 10.0;                ///< |L| is clipped so that a diverged state (L = -inf) stays finite.
+  bool end_at_unsafe = true;           ///< Terminate the episode at the first unsafe state.
   double attack_start_fraction = 0.5;  ///< Share of episodes started from attack states.
-  int horizon = -1;            ///< Episode length; -1 = the env's horizon.
+  int horizon = -1;                    ///< Episode length; -1 = the env's horizon.
 };
 
 /// The schema of AuxRewardOptions (core/schema.h): the `aux.*` reward keys and `aux train`'s
@@ -56,9 +56,8 @@ std::unique_ptr<Env> MakeAuxTrainingEnv(const Env& env, std::shared_ptr<const De
 
 /// Checks the schema's rules and that every weight and C are finite (InputError "`where`:
 /// 'NAME' ..." with each field spelt by `name_of`).
-void ValidateAuxRewardOptions(const AuxRewardOptions& options, const std::string& where,
-                              const std::function<std::string(const char*)>& name_of = [](const char* n) {
-                                return std::string(n);
-                              });
+void ValidateAuxRewardOptions(
+    const AuxRewardOptions& options, const std::string& where,
+    const std::function<std::string(const char*)>& name_of = [](const char* n) { return std::string(n); });
 
 }  // namespace advshield

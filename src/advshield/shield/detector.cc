@@ -34,9 +34,7 @@ std::string Join(const std::vector<int>& v) {
 
 class MlpDetector final : public Detector {
  public:
-  explicit MlpDetector(MlpPolicyData data) : policy_(Checked(std::move(data))) {
-    env = policy_.Data().env;
-  }
+  explicit MlpDetector(MlpPolicyData data) : policy_(Checked(std::move(data))) { env = policy_.Data().env; }
   std::string Kind() const override { return "mlp"; }
   int ObsDim() const override { return policy_.ObsDim(); }
   double Margin(std::span<const double> obs) const override {
@@ -146,8 +144,8 @@ std::unique_ptr<Detector> FitForestDetector(const DetectorDataset& train, const 
                                             uint64_t seed) {
   const int64_t unsafe = train.UnsafeCount();
   if (unsafe == 0 || unsafe == train.Size()) {
-    ThrowInput("the detector training data need both classes but have {} safe and {} unsafe rows", train.Size() - unsafe,
-               unsafe);
+    ThrowInput("the detector training data need both classes but have {} safe and {} unsafe rows",
+               train.Size() - unsafe, unsafe);
   }
   forest::ForestOptions o = options;
   o.n_classes = 2;
@@ -194,7 +192,8 @@ DetectorMetrics EvaluateDetector(const Detector& detector, const DetectorDataset
       (data.labels[static_cast<size_t>(order[h])] == kUnsafeLabel ? gp : gn)++;
       ++h;
     }
-    wins += static_cast<double>(gp) * static_cast<double>(neg_below) + 0.5 * static_cast<double>(gp) * static_cast<double>(gn);
+    wins += static_cast<double>(gp) * static_cast<double>(neg_below) +
+            0.5 * static_cast<double>(gp) * static_cast<double>(gn);
     neg_below += gn;
     g = h;
   }

@@ -29,9 +29,9 @@ inline constexpr int kUnsafeLabel = 1;
 /// Labelled observations (method.md "Detector dataset"): states of safe rollouts are safe;
 /// for an unsafe rollout the perturbed state and every later state are unsafe.
 struct DetectorDataset {
-  std::string env;       ///< Env registry name.
-  Names obs_names;       ///< One name per observation entry.
-  RowMat obs;            ///< n x ObsDim.
+  std::string env;          ///< Env registry name.
+  Names obs_names;          ///< One name per observation entry.
+  RowMat obs;               ///< n x ObsDim.
   std::vector<int> labels;  ///< n labels, kSafeLabel or kUnsafeLabel.
   int64_t Size() const { return static_cast<int64_t>(labels.size()); }
   int64_t UnsafeCount() const;
@@ -39,11 +39,11 @@ struct DetectorDataset {
 
 /// How BuildDetectorDataset samples the attack data.
 struct DetectorDataOptions {
-  int64_t max_safe = 50000;    ///< Cap on safe observations (uniform subsample beyond it).
-  int64_t max_unsafe = 50000;  ///< Cap on unsafe observations (uniform subsample beyond it).
-  bool include_nominal = true; ///< Add the nominal trajectory's observations as safe.
-  uint64_t seed = 0;           ///< Subsampling stream.
-  int threads = 1;             ///< Replays of safe rollouts run in parallel (0 = all cores).
+  int64_t max_safe = 50000;     ///< Cap on safe observations (uniform subsample beyond it).
+  int64_t max_unsafe = 50000;   ///< Cap on unsafe observations (uniform subsample beyond it).
+  bool include_nominal = true;  ///< Add the nominal trajectory's observations as safe.
+  uint64_t seed = 0;            ///< Subsampling stream.
+  int threads = 1;              ///< Replays of safe rollouts run in parallel (0 = all cores).
 };
 
 /// Builds the dataset from one attack set on `victim`: unsafe = every row of the set's
@@ -65,11 +65,11 @@ DetectorDataset LoadDetectorDataset(const std::string& path);
 /// Held-out quality of a detector at threshold C ("positive" = unsafe = the detector fires).
 struct DetectorMetrics {
   int64_t n = 0, tp = 0, fp = 0, tn = 0, fn = 0;
-  double accuracy = 0.0;  ///< (tp + tn) / n.
-  Rate tpr;               ///< tp / (tp + fn) with its 95% interval.
-  Rate fpr;               ///< fp / (fp + tn) with its 95% interval.
-  double auc = 0.0;       ///< ROC AUC of -margin (ties counted half).
-  double threshold = 0.0; ///< C.
+  double accuracy = 0.0;   ///< (tp + tn) / n.
+  Rate tpr;                ///< tp / (tp + fn) with its 95% interval.
+  Rate fpr;                ///< fp / (fp + tn) with its 95% interval.
+  double auc = 0.0;        ///< ROC AUC of -margin (ties counted half).
+  double threshold = 0.0;  ///< C.
 };
 
 /// A trained detector. Margin() is const, thread-safe and allocation-free (after the first
@@ -89,8 +89,8 @@ class Detector {
   /// One line: kind, architecture, env.
   virtual std::string Describe() const = 0;
 
-  std::string env;           ///< Env the detector was trained for.
-  Names obs_names;           ///< Observation names it expects.
+  std::string env;                   ///< Env the detector was trained for.
+  Names obs_names;                   ///< Observation names it expects.
   std::string training_json = "{}";  ///< Training settings and held-out metrics (JSON object).
 };
 
@@ -110,12 +110,12 @@ std::string DetectorMetricsJson(const DetectorMetrics& m);
 
 /// How FitDetector trains a detector from a dataset.
 struct DetectorFitOptions {
-  std::string kind = "mlp";     ///< "mlp" (needs train_mlp) or "forest".
-  double test_fraction = 0.2;   ///< Held out (stratified) for the reported metrics.
-  double threshold = 0.0;       ///< C of the held-out metrics (the shield's C).
-  uint64_t seed = 0;            ///< Split stream; the trainers get StreamSeed(seed, 1).
+  std::string kind = "mlp";    ///< "mlp" (needs train_mlp) or "forest".
+  double test_fraction = 0.2;  ///< Held out (stratified) for the reported metrics.
+  double threshold = 0.0;      ///< C of the held-out metrics (the shield's C).
+  uint64_t seed = 0;           ///< Split stream; the trainers get StreamSeed(seed, 1).
   int threads = 1;
-  forest::ForestOptions forest; ///< Forest settings (kind "forest").
+  forest::ForestOptions forest;  ///< Forest settings (kind "forest").
   /// MLP trainer (learn::TrainMlpDetector and its settings JSON, libtorch): trains on `train`
   /// with `seed` and returns the detector; `settings_json` receives a JSON object.
   std::function<std::unique_ptr<Detector>(const DetectorDataset& train, uint64_t seed, std::string& settings_json)>

@@ -79,17 +79,19 @@ DetectorDataset BuildDetectorDataset(const Env& env, const Policy& victim, const
   }
   const int64_t nominal_rows = set.nominal.trajectory.obs.rows();
   if (static_cast<int64_t>(nominal.snapshots.size()) != nominal_rows) {
-    ThrowInput("the nominal trajectory has {} snapshots but the attack set's nominal trajectory has {} states; "
-               "rebuild it with ReplayNominal",
-               nominal.snapshots.size(), nominal_rows);
+    ThrowInput(
+        "the nominal trajectory has {} snapshots but the attack set's nominal trajectory has {} states; "
+        "rebuild it with ReplayNominal",
+        nominal.snapshots.size(), nominal_rows);
   }
   const int64_t n_eval = static_cast<int64_t>(set.evals.size());
   if (static_cast<int64_t>(set.unsafe_eval.size()) != set.UnsafeCount() ||
       static_cast<int64_t>(set.unsafe_offsets.size()) != set.UnsafeCount() + 1 ||
       set.unsafe_offsets.back() != set.unsafe_obs.rows()) {
-    ThrowInput("the attack set has {} unsafe evaluations but {} recorded unsafe rollouts; rerun the attack with its "
-               "unsafe rollouts recorded (record_unsafe)",
-               set.UnsafeCount(), set.unsafe_eval.size());
+    ThrowInput(
+        "the attack set has {} unsafe evaluations but {} recorded unsafe rollouts; rerun the attack with its "
+        "unsafe rollouts recorded (record_unsafe)",
+        set.UnsafeCount(), set.unsafe_eval.size());
   }
 
   // Safe pool: the nominal trajectory (optionally), then every state of every safe
@@ -129,7 +131,8 @@ DetectorDataset BuildDetectorDataset(const Env& env, const Policy& victim, const
     return static_cast<int64_t>(std::lower_bound(pick.begin(), pick.end(), row) - pick.begin());
   };
   const int64_t nominal_picks = first_pick(offsets[0]);
-  for (int64_t p = 0; p < nominal_picks; ++p) out.obs.row(p) = set.nominal.trajectory.obs.row(pick[static_cast<size_t>(p)]);
+  for (int64_t p = 0; p < nominal_picks; ++p)
+    out.obs.row(p) = set.nominal.trajectory.obs.row(pick[static_cast<size_t>(p)]);
   struct Task {
     int64_t eval, row0, pick_begin, pick_end;
   };
@@ -161,9 +164,10 @@ DetectorDataset BuildDetectorDataset(const Env& env, const Policy& victim, const
   for (size_t t = 0; t < tasks.size(); ++t) {
     if (mismatch[t] < 0) continue;
     const AttackEvaluation& e = set.evals[static_cast<size_t>(mismatch[t])];
-    ThrowInput("replaying safe evaluation {} of the attack set (k = {}) does not reproduce its stored robustness {}: "
-               "the attack set was made with another policy, spec or env options than '{}' on '{}'",
-               mismatch[t], e.k, e.robustness, victim.Describe(), es.name);
+    ThrowInput(
+        "replaying safe evaluation {} of the attack set (k = {}) does not reproduce its stored robustness {}: "
+        "the attack set was made with another policy, spec or env options than '{}' on '{}'",
+        mismatch[t], e.k, e.robustness, victim.Describe(), es.name);
   }
   for (int64_t u = 0; u < n_unsafe; ++u) {
     out.obs.row(n_safe + u) = set.unsafe_obs.row(unsafe_rows[static_cast<size_t>(upick[static_cast<size_t>(u)])]);
@@ -184,8 +188,8 @@ DetectorDataset MergeDatasets(const std::vector<DetectorDataset>& parts) {
                  d.env, out.env);
     }
     if (d.obs.cols() != static_cast<Eigen::Index>(out.obs_names.size()) || d.obs_names != out.obs_names) {
-      ThrowInput("detector dataset {} has {} observation entries but dataset 0 has {} (or other names)", p, d.obs.cols(),
-                 out.obs_names.size());
+      ThrowInput("detector dataset {} has {} observation entries but dataset 0 has {} (or other names)", p,
+                 d.obs.cols(), out.obs_names.size());
     }
     rows += d.Size();
   }
@@ -225,7 +229,8 @@ std::pair<DetectorDataset, DetectorDataset> SplitDataset(const DetectorDataset& 
 }
 
 void SaveDetectorDataset(const DetectorDataset& data, const std::string& path) {
-  ADVSHIELD_CHECK(data.obs.rows() == data.Size() && data.obs.cols() == static_cast<Eigen::Index>(data.obs_names.size()));
+  ADVSHIELD_CHECK(data.obs.rows() == data.Size() &&
+                  data.obs.cols() == static_cast<Eigen::Index>(data.obs_names.size()));
   h5::WriteFileAtomic(path, [&](const h5::Node& f) {
     f.SetAttr("format", std::string(kDatasetFormat));
     f.SetAttr("version", kDatasetVersion);
@@ -241,9 +246,10 @@ void SaveDetectorDataset(const DetectorDataset& data, const std::string& path) {
 DetectorDataset LoadDetectorDataset(const std::string& path) {
   const h5::Node f = h5::OpenFile(path);
   if (!f.HasAttr("format") || f.GetString("format") != kDatasetFormat) {
-    ThrowInput("'{}' is not an advshield detector dataset (attribute format != {}); make one with `advshield "
-               "detector data`",
-               path, kDatasetFormat);
+    ThrowInput(
+        "'{}' is not an advshield detector dataset (attribute format != {}); make one with `advshield "
+        "detector data`",
+        path, kDatasetFormat);
   }
   const int64_t version = f.GetInt("version");
   if (version != kDatasetVersion) {
@@ -263,8 +269,8 @@ DetectorDataset LoadDetectorDataset(const std::string& path) {
     ThrowInput("'{}' is inconsistent: obs is {} x {}, labels has {} entries and there are {} obs names", path,
                dims.empty() ? 0 : dims[0], dims.size() < 2 ? 0 : dims[1], labels.size(), data.obs_names.size());
   }
-  data.obs = Eigen::Map<const RowMat>(obs.data(), static_cast<Eigen::Index>(dims[0]),
-                                      static_cast<Eigen::Index>(dims[1]));
+  data.obs =
+      Eigen::Map<const RowMat>(obs.data(), static_cast<Eigen::Index>(dims[0]), static_cast<Eigen::Index>(dims[1]));
   if (!data.obs.allFinite()) ThrowInput("'{}': obs contains non-finite values", path);
   data.labels.assign(labels.begin(), labels.end());
   for (size_t i = 0; i < labels.size(); ++i) {

@@ -10,21 +10,24 @@ namespace advshield {
 
 std::unique_ptr<Detector> FitDetector(const DetectorDataset& data, const DetectorFitOptions& o,
                                       const std::string& data_name, DetectorMetrics* test_metrics) {
-  if (o.kind != "mlp" && o.kind != "forest") ThrowInput("detector kind '{}' is not accepted; use mlp or forest", o.kind);
+  if (o.kind != "mlp" && o.kind != "forest")
+    ThrowInput("detector kind '{}' is not accepted; use mlp or forest", o.kind);
   if (!(o.test_fraction > 0.0 && o.test_fraction < 1.0)) {
     ThrowInput("detector test fraction {} must be in (0, 1)", o.test_fraction);
   }
   if (o.kind == "mlp" && !o.train_mlp) {
-    ThrowInput("an MLP detector needs libtorch, and this advshield was built without it (-DADVSHIELD_WITH_TORCH=OFF); "
-               "use the forest detector or rebuild with -DADVSHIELD_WITH_TORCH=ON");
+    ThrowInput(
+        "an MLP detector needs libtorch, and this advshield was built without it (-DADVSHIELD_WITH_TORCH=OFF); "
+        "use the forest detector or rebuild with -DADVSHIELD_WITH_TORCH=ON");
   }
   const Stopwatch clock;
   const auto [train, test] = SplitDataset(data, o.test_fraction, o.seed);
   for (const DetectorDataset* d : {&train, &test}) {
     if (d->UnsafeCount() == 0 || d->UnsafeCount() == d->Size()) {
-      ThrowInput("'{}' has {} rows, {} unsafe; a detector needs safe and unsafe rows in both the training and the "
-                 "held-out part",
-                 data_name, data.Size(), data.UnsafeCount());
+      ThrowInput(
+          "'{}' has {} rows, {} unsafe; a detector needs safe and unsafe rows in both the training and the "
+          "held-out part",
+          data_name, data.Size(), data.UnsafeCount());
     }
   }
   std::string settings = "{}";
@@ -34,10 +37,10 @@ std::unique_ptr<Detector> FitDetector(const DetectorDataset& data, const Detecto
     det = o.train_mlp(train, train_seed, settings);
   } else {
     det = FitForestDetector(train, o.forest, train_seed);
-    settings = nlohmann::json({{"trees", o.forest.n_trees},
-                               {"max_depth", o.forest.max_depth},
-                               {"class_weight", o.forest.class_weight == forest::ClassWeight::kBalanced ? "balanced"
-                                                                                                        : "none"}})
+    settings = nlohmann::json(
+                   {{"trees", o.forest.n_trees},
+                    {"max_depth", o.forest.max_depth},
+                    {"class_weight", o.forest.class_weight == forest::ClassWeight::kBalanced ? "balanced" : "none"}})
                    .dump();
   }
   const DetectorMetrics m = EvaluateDetector(*det, test, o.threshold, o.threads);

@@ -44,7 +44,8 @@ void WriteMlp(const h5::Node& g, const MlpPolicyData& d) {
 MlpPolicyData ReadMlp(const h5::Node& g, const std::string& path) {
   MlpPolicyData d;
   const int64_t num_layers = g.GetInt("num_layers");
-  if (num_layers < 1 || num_layers > 1000) ThrowInput("detector file '{}': num_layers {} must be in 1..1000", path, num_layers);
+  if (num_layers < 1 || num_layers > 1000)
+    ThrowInput("detector file '{}': num_layers {} must be in 1..1000", path, num_layers);
   std::vector<std::string> acts;
   try {
     acts = nlohmann::json::parse(g.GetString("activations")).get<std::vector<std::string>>();
@@ -69,9 +70,9 @@ MlpPolicyData ReadMlp(const h5::Node& g, const std::string& path) {
     std::vector<uint64_t> dims;
     const auto w = l.ReadDoubles("weight", &dims);
     if (dims.size() != 2) ThrowInput("detector file '{}': mlp/layers/{}/weight is not 2-D", path, k);
-    const RowMatF wf = Eigen::Map<const RowMat>(w.data(), static_cast<Eigen::Index>(dims[0]),
-                                                static_cast<Eigen::Index>(dims[1]))
-                           .cast<float>();
+    const RowMatF wf =
+        Eigen::Map<const RowMat>(w.data(), static_cast<Eigen::Index>(dims[0]), static_cast<Eigen::Index>(dims[1]))
+            .cast<float>();
     d.weights.push_back(wf);
     const auto b = l.ReadDoubles("bias");
     d.biases.push_back(Eigen::Map<const Vec>(b.data(), static_cast<Eigen::Index>(b.size())).cast<float>());
@@ -113,12 +114,14 @@ void SaveDetector(const Detector& detector, const std::string& path) {
 std::unique_ptr<Detector> LoadDetector(const std::string& path, const EnvSpec* expect) {
   const h5::Node f = h5::OpenFile(path);
   if (!f.HasAttr("format") || f.GetString("format") != kFormat) {
-    ThrowInput("'{}' is not an advshield detector file (attribute format != {}); train one with `advshield detector "
-               "train`",
-               path, kFormat);
+    ThrowInput(
+        "'{}' is not an advshield detector file (attribute format != {}); train one with `advshield detector "
+        "train`",
+        path, kFormat);
   }
   const int64_t version = f.GetInt("version");
-  if (version != kVersion) ThrowInput("detector file '{}' has version {}; this build reads version {}", path, version, kVersion);
+  if (version != kVersion)
+    ThrowInput("detector file '{}' has version {}; this build reads version {}", path, version, kVersion);
   const std::string kind = f.GetString("kind");
   const std::string env = f.GetString("env");
   const int64_t obs_dim = f.GetInt("obs_dim");

@@ -12,9 +12,10 @@ ShieldPolicy::ShieldPolicy(std::shared_ptr<const Policy> victim, std::shared_ptr
   ADVSHIELD_CHECK(victim_ && aux_ && detector_);
   if (!std::isfinite(threshold_)) ThrowInput("shield threshold C = {} must be finite", threshold_);
   if (aux_->ObsDim() != victim_->ObsDim() || aux_->ActionDim() != victim_->ActionDim()) {
-    ThrowInput("shield: the auxiliary policy has obs/action dims {}/{} but the victim has {}/{}; train the "
-               "auxiliary policy on the victim's env",
-               aux_->ObsDim(), aux_->ActionDim(), victim_->ObsDim(), victim_->ActionDim());
+    ThrowInput(
+        "shield: the auxiliary policy has obs/action dims {}/{} but the victim has {}/{}; train the "
+        "auxiliary policy on the victim's env",
+        aux_->ObsDim(), aux_->ActionDim(), victim_->ObsDim(), victim_->ActionDim());
   }
   if (detector_->ObsDim() != victim_->ObsDim()) {
     ThrowInput("shield: the detector reads {} observations but the victim's env has {}; train the detector on this env",

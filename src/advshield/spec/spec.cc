@@ -12,8 +12,26 @@ namespace advshield {
 
 namespace {
 
-enum class Tok { kNum, kIdent, kLParen, kRParen, kComma, kPlus, kMinus, kStar, kSlash,
-                 kLt, kLe, kGt, kGe, kEq, kNe, kAnd, kOr, kEnd };
+enum class Tok {
+  kNum,
+  kIdent,
+  kLParen,
+  kRParen,
+  kComma,
+  kPlus,
+  kMinus,
+  kStar,
+  kSlash,
+  kLt,
+  kLe,
+  kGt,
+  kGe,
+  kEq,
+  kNe,
+  kAnd,
+  kOr,
+  kEnd
+};
 
 struct Token {
   Tok kind;
@@ -38,7 +56,8 @@ std::vector<Token> Lex(std::string_view s) {
       continue;
     }
     const size_t start = i;
-    if (std::isdigit(static_cast<unsigned char>(c)) || (c == '.' && i + 1 < s.size() && std::isdigit(static_cast<unsigned char>(s[i + 1])))) {
+    if (std::isdigit(static_cast<unsigned char>(c)) ||
+        (c == '.' && i + 1 < s.size() && std::isdigit(static_cast<unsigned char>(s[i + 1])))) {
       while (i < s.size() && (std::isdigit(static_cast<unsigned char>(s[i])) || s[i] == '.')) ++i;
       if (i < s.size() && (s[i] == 'e' || s[i] == 'E')) {
         size_t j = i + 1;
@@ -63,24 +82,48 @@ std::vector<Token> Lex(std::string_view s) {
     auto two = [&](char a, char b) { return c == a && i + 1 < s.size() && s[i + 1] == b; };
     Tok kind;
     size_t len = 1;
-    if (two('<', '=')) { kind = Tok::kLe; len = 2; }
-    else if (two('>', '=')) { kind = Tok::kGe; len = 2; }
-    else if (two('=', '=')) { kind = Tok::kEq; len = 2; }
-    else if (two('!', '=')) { kind = Tok::kNe; len = 2; }
-    else if (two('&', '&')) { kind = Tok::kAnd; len = 2; }
-    else if (two('|', '|')) { kind = Tok::kOr; len = 2; }
-    else if (c == '<') kind = Tok::kLt;
-    else if (c == '>') kind = Tok::kGt;
-    else if (c == '(') kind = Tok::kLParen;
-    else if (c == ')') kind = Tok::kRParen;
-    else if (c == ',') kind = Tok::kComma;
-    else if (c == '+') kind = Tok::kPlus;
-    else if (c == '-') kind = Tok::kMinus;
-    else if (c == '*') kind = Tok::kStar;
-    else if (c == '/') kind = Tok::kSlash;
-    else if (c == '=') throw SyntaxError{start, "'=' is not an operator; use '==' for equality"};
-    else if (c == '&' || c == '|') throw SyntaxError{start, std::string("'") + c + "' is not an operator; use '&&' or '||'"};
-    else throw SyntaxError{start, std::string("unexpected character '") + c + "'"};
+    if (two('<', '=')) {
+      kind = Tok::kLe;
+      len = 2;
+    } else if (two('>', '=')) {
+      kind = Tok::kGe;
+      len = 2;
+    } else if (two('=', '=')) {
+      kind = Tok::kEq;
+      len = 2;
+    } else if (two('!', '=')) {
+      kind = Tok::kNe;
+      len = 2;
+    } else if (two('&', '&')) {
+      kind = Tok::kAnd;
+      len = 2;
+    } else if (two('|', '|')) {
+      kind = Tok::kOr;
+      len = 2;
+    } else if (c == '<')
+      kind = Tok::kLt;
+    else if (c == '>')
+      kind = Tok::kGt;
+    else if (c == '(')
+      kind = Tok::kLParen;
+    else if (c == ')')
+      kind = Tok::kRParen;
+    else if (c == ',')
+      kind = Tok::kComma;
+    else if (c == '+')
+      kind = Tok::kPlus;
+    else if (c == '-')
+      kind = Tok::kMinus;
+    else if (c == '*')
+      kind = Tok::kStar;
+    else if (c == '/')
+      kind = Tok::kSlash;
+    else if (c == '=')
+      throw SyntaxError{start, "'=' is not an operator; use '==' for equality"};
+    else if (c == '&' || c == '|')
+      throw SyntaxError{start, std::string("'") + c + "' is not an operator; use '&&' or '||'"};
+    else
+      throw SyntaxError{start, std::string("unexpected character '") + c + "'"};
     out.push_back({kind, start, std::string(s.substr(i, len))});
     i += len;
   }
@@ -103,7 +146,8 @@ class SpecParser {
   int ParseAll() {
     const int root = ParseOr();
     if (Peek().kind != Tok::kEnd) {
-      throw SyntaxError{Peek().pos, "unexpected '" + Peek().text + "' after a complete spec; join predicates with && or ||"};
+      throw SyntaxError{Peek().pos,
+                        "unexpected '" + Peek().text + "' after a complete spec; join predicates with && or ||"};
     }
     return root;
   }
@@ -112,7 +156,8 @@ class SpecParser {
   const Token& Peek() const { return toks_[pos_]; }
   const Token& Take() { return toks_[pos_++]; }
   void Expect(Tok kind, const char* what) {
-    if (Peek().kind != kind) throw SyntaxError{Peek().pos, std::string("expected ") + what + ", found '" + Peek().text + "'"};
+    if (Peek().kind != kind)
+      throw SyntaxError{Peek().pos, std::string("expected ") + what + ", found '" + Peek().text + "'"};
     ++pos_;
   }
   int Add(Spec::Op op, int a = -1, int b = -1) {
@@ -148,7 +193,8 @@ class SpecParser {
         const int inner = ParseOr();
         Expect(Tok::kRParen, "')'");
         const Tok next = Peek().kind;
-        if (!IsComparison(next) && next != Tok::kPlus && next != Tok::kMinus && next != Tok::kStar && next != Tok::kSlash) {
+        if (!IsComparison(next) && next != Tok::kPlus && next != Tok::kMinus && next != Tok::kStar &&
+            next != Tok::kSlash) {
           return inner;
         }
       } catch (const SyntaxError&) {
@@ -164,12 +210,24 @@ class SpecParser {
     const Token& cmp = Peek();
     Spec::Op op;
     switch (cmp.kind) {
-      case Tok::kLt: op = Spec::Op::kLt; break;
-      case Tok::kLe: op = Spec::Op::kLe; break;
-      case Tok::kGt: op = Spec::Op::kGt; break;
-      case Tok::kGe: op = Spec::Op::kGe; break;
-      case Tok::kEq: op = Spec::Op::kEq; break;
-      case Tok::kNe: op = Spec::Op::kNe; break;
+      case Tok::kLt:
+        op = Spec::Op::kLt;
+        break;
+      case Tok::kLe:
+        op = Spec::Op::kLe;
+        break;
+      case Tok::kGt:
+        op = Spec::Op::kGt;
+        break;
+      case Tok::kGe:
+        op = Spec::Op::kGe;
+        break;
+      case Tok::kEq:
+        op = Spec::Op::kEq;
+        break;
+      case Tok::kNe:
+        op = Spec::Op::kNe;
+        break;
       default:
         throw SyntaxError{cmp.pos, "expected a comparison (<, <=, >, >=, ==, !=) after the term starting at position " +
                                        std::to_string(start + 1) + ", found '" + cmp.text + "'"};
@@ -243,7 +301,8 @@ class SpecParser {
     }
     Expect(Tok::kRParen, "')' closing the argument list");
     auto unary = [&](Spec::Op op) {
-      if (args.size() != 1) throw SyntaxError{name.pos, name.text + "() takes exactly one argument, got " + std::to_string(args.size())};
+      if (args.size() != 1)
+        throw SyntaxError{name.pos, name.text + "() takes exactly one argument, got " + std::to_string(args.size())};
       return Add(op, args[0]);
     };
     if (name.text == "abs") return unary(Spec::Op::kAbs);
@@ -251,7 +310,8 @@ class SpecParser {
     if (name.text == "sin") return unary(Spec::Op::kSin);
     if (name.text == "cos") return unary(Spec::Op::kCos);
     if (name.text == "min" || name.text == "max") {
-      if (args.size() < 2) throw SyntaxError{name.pos, name.text + "() takes two or more arguments, got " + std::to_string(args.size())};
+      if (args.size() < 2)
+        throw SyntaxError{name.pos, name.text + "() takes two or more arguments, got " + std::to_string(args.size())};
       const Spec::Op op = name.text == "min" ? Spec::Op::kMin : Spec::Op::kMax;
       int acc = args[0];
       for (size_t i = 1; i < args.size(); ++i) acc = Add(op, acc, args[i]);
@@ -322,23 +382,40 @@ int Spec::Compile(const std::vector<Node>& tree, int node) {
 double Spec::Eval(int index, const double* v) const {
   const Node& n = nodes_[index];
   switch (n.op) {
-    case Op::kConst: return n.value;
-    case Op::kVar: return v[n.var];
-    case Op::kNeg: return -Eval(n.a, v);
-    case Op::kAdd: return Eval(n.a, v) + Eval(n.b, v);
-    case Op::kSub: return Eval(n.a, v) - Eval(n.b, v);
-    case Op::kMul: return Eval(n.a, v) * Eval(n.b, v);
-    case Op::kDiv: return Eval(n.a, v) / Eval(n.b, v);
-    case Op::kAbs: return std::abs(Eval(n.a, v));
-    case Op::kMin: return std::fmin(Eval(n.a, v), Eval(n.b, v));
-    case Op::kMax: return std::fmax(Eval(n.a, v), Eval(n.b, v));
-    case Op::kSqrt: return std::sqrt(Eval(n.a, v));
-    case Op::kSin: return std::sin(Eval(n.a, v));
-    case Op::kCos: return std::cos(Eval(n.a, v));
-    case Op::kLt: return Eval(n.b, v) - Eval(n.a, v);
-    case Op::kGt: return Eval(n.a, v) - Eval(n.b, v);
-    case Op::kEq: return Eval(n.a, v) == Eval(n.b, v) ? options_.delta : 0.0;
-    case Op::kNe: return std::abs(Eval(n.a, v) - Eval(n.b, v));
+    case Op::kConst:
+      return n.value;
+    case Op::kVar:
+      return v[n.var];
+    case Op::kNeg:
+      return -Eval(n.a, v);
+    case Op::kAdd:
+      return Eval(n.a, v) + Eval(n.b, v);
+    case Op::kSub:
+      return Eval(n.a, v) - Eval(n.b, v);
+    case Op::kMul:
+      return Eval(n.a, v) * Eval(n.b, v);
+    case Op::kDiv:
+      return Eval(n.a, v) / Eval(n.b, v);
+    case Op::kAbs:
+      return std::abs(Eval(n.a, v));
+    case Op::kMin:
+      return std::fmin(Eval(n.a, v), Eval(n.b, v));
+    case Op::kMax:
+      return std::fmax(Eval(n.a, v), Eval(n.b, v));
+    case Op::kSqrt:
+      return std::sqrt(Eval(n.a, v));
+    case Op::kSin:
+      return std::sin(Eval(n.a, v));
+    case Op::kCos:
+      return std::cos(Eval(n.a, v));
+    case Op::kLt:
+      return Eval(n.b, v) - Eval(n.a, v);
+    case Op::kGt:
+      return Eval(n.a, v) - Eval(n.b, v);
+    case Op::kEq:
+      return Eval(n.a, v) == Eval(n.b, v) ? options_.delta : 0.0;
+    case Op::kNe:
+      return std::abs(Eval(n.a, v) - Eval(n.b, v));
     case Op::kLe: {
       const double l = Eval(n.a, v), r = Eval(n.b, v);
       if (options_.semantics == SpecSemantics::kStl) return r - l;
@@ -378,8 +455,10 @@ double Spec::Eval(int index, const double* v) const {
       }
       return nan ? std::numeric_limits<double>::quiet_NaN() : m;
     }
-    case Op::kVarLtConst: return n.value - v[n.var];
-    case Op::kVarGtConst: return v[n.var] - n.value;
+    case Op::kVarLtConst:
+      return n.value - v[n.var];
+    case Op::kVarGtConst:
+      return v[n.var] - n.value;
   }
   return std::numeric_limits<double>::quiet_NaN();
 }
@@ -419,7 +498,8 @@ std::optional<std::vector<AffinePredicate>> Spec::AffineConjunction() const {
   std::function<std::optional<AffineTerm>(int)> term = [&](int index) -> std::optional<AffineTerm> {
     const Node& n = nodes_[static_cast<size_t>(index)];
     switch (n.op) {
-      case Op::kConst: return AffineTerm{std::vector<double>(nv, 0.0), n.value};
+      case Op::kConst:
+        return AffineTerm{std::vector<double>(nv, 0.0), n.value};
       case Op::kVar: {
         AffineTerm t{std::vector<double>(nv, 0.0), 0.0};
         t.coeffs[static_cast<size_t>(n.var)] = 1.0;
@@ -448,7 +528,8 @@ std::optional<std::vector<AffinePredicate>> Spec::AffineConjunction() const {
         if (!a || !b || !b->IsConstant() || b->constant == 0.0) return std::nullopt;
         return Scale(*a, 1.0 / b->constant);
       }
-      default: return std::nullopt;
+      default:
+        return std::nullopt;
     }
   };
   std::vector<AffinePredicate> out;
@@ -482,7 +563,8 @@ std::optional<std::vector<AffinePredicate>> Spec::AffineConjunction() const {
           if (!conj(children_[static_cast<size_t>(k)])) return false;
         }
         return true;
-      case Op::kAnd: return conj(n.a) && conj(n.b);
+      case Op::kAnd:
+        return conj(n.a) && conj(n.b);
       case Op::kVarLtConst:
       case Op::kVarGtConst: {
         std::vector<double> c(nv, 0.0);
@@ -491,12 +573,17 @@ std::optional<std::vector<AffinePredicate>> Spec::AffineConjunction() const {
         out.push_back({std::move(c), sign * n.value, true});
         return true;
       }
-      case Op::kLt: return add_less(n.a, n.b, true);
-      case Op::kGt: return add_less(n.b, n.a, true);
+      case Op::kLt:
+        return add_less(n.a, n.b, true);
+      case Op::kGt:
+        return add_less(n.b, n.a, true);
       // Under the paper's semantics t <= t' holds at equality; under STL's it scores t' - t.
-      case Op::kLe: return add_less(n.a, n.b, stl);
-      case Op::kGe: return add_less(n.b, n.a, stl);
-      default: return false;
+      case Op::kLe:
+        return add_less(n.a, n.b, stl);
+      case Op::kGe:
+        return add_less(n.b, n.a, stl);
+      default:
+        return false;
     }
   };
   if (!conj(root_)) return std::nullopt;

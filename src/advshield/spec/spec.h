@@ -67,11 +67,33 @@ class Spec {
   std::optional<std::vector<AffinePredicate>> AffineConjunction() const;
 
   enum class Op : unsigned char {
-    kConst, kVar, kNeg, kAdd, kSub, kMul, kDiv, kAbs, kMin, kMax, kSqrt, kSin, kCos,
-    kLt, kLe, kGt, kGe, kEq, kNe, kAnd, kOr,
+    kConst,
+    kVar,
+    kNeg,
+    kAdd,
+    kSub,
+    kMul,
+    kDiv,
+    kAbs,
+    kMin,
+    kMax,
+    kSqrt,
+    kSin,
+    kCos,
+    kLt,
+    kLe,
+    kGt,
+    kGe,
+    kEq,
+    kNe,
+    kAnd,
+    kOr,
     // Compiled forms (produced after parsing): n-ary and/or over children_[a, a + b), and
     // fused "variable < constant" / "variable > constant" predicates.
-    kAndN, kOrN, kVarLtConst, kVarGtConst
+    kAndN,
+    kOrN,
+    kVarLtConst,
+    kVarGtConst
   };
   struct Node {
     Op op;

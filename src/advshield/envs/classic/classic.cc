@@ -26,7 +26,8 @@ Common ReadCommon(const std::string& name, const EnvOptions& options, EnvSpec& s
   OptionReader reader(name, options);
   Common c;
   c.variant = reader.Choice("variant", "paper", {"paper", "vrl"});
-  c.clip = reader.Choice("clip", "all", {"all", "each"}) == "all" ? ActionClip::kAllComponents : ActionClip::kEachComponent;
+  c.clip =
+      reader.Choice("clip", "all", {"all", "each"}) == "all" ? ActionClip::kAllComponents : ActionClip::kEachComponent;
   reader.Finish();
   spec.options = {{"variant", c.variant}, {"clip", c.clip == ActionClip::kAllComponents ? "all" : "each"}};
   return c;
@@ -87,8 +88,9 @@ std::unique_ptr<Env> MakePlatoon4(const EnvOptions& options) {
   spec.initial_set = Box::Uniform(7, -0.1, 0.1);
   spec.action_bounds = Box::Uniform(4, -10.0, 10.0);
   spec.horizon = 1000;
-  spec.notes = "x0 lead speed, x1/x3/x5 gaps, x2/x4/x6 relative speeds, all minus origin [20,1,0,1,0,1,0]; "
-               "paper and VRL sets agree";
+  spec.notes =
+      "x0 lead speed, x1/x3/x5 gaps, x2/x4/x6 relative speeds, all minus origin [20,1,0,1,0,1,0]; "
+      "paper and VRL sets agree";
   return Finish(std::move(spec), std::move(s));
 }
 
@@ -124,8 +126,9 @@ std::unique_ptr<Env> MakePlatoon8(const EnvOptions& options) {
   spec.initial_set = Box::Uniform(15, -0.1, 0.1);
   spec.action_bounds = Box::Uniform(8, -10.0, 10.0);
   spec.horizon = 2000;
-  spec.notes = "x0 lead speed, odd x gaps, even x>0 relative speeds (deviations from [20,1,0,...]); "
-               "variant=vrl widens the first gap's lower bound to -0.9";
+  spec.notes =
+      "x0 lead speed, odd x gaps, even x>0 relative speeds (deviations from [20,1,0,...]); "
+      "variant=vrl widens the first gap's lower bound to -0.9";
   return Finish(std::move(spec), std::move(s));
 }
 
@@ -175,9 +178,10 @@ std::unique_ptr<Env> MakeHelicopter(const EnvOptions& options) {
   spec.action_bounds = Box::Uniform(4, -1.0, 1.0);
   spec.horizon = 2000;
   spec.reconstructed = true;
-  spec.notes = "RECONSTRUCTED: the paper's input matrix, action bounds, dt and costs are unpublished; "
-               "B = 4 leading left singular vectors of the plant/controller coupling block A[0:8,8:28], "
-               "u in [-1,1]^4, Q = I, R = I, bad reward -1000 (docs/envs.md)";
+  spec.notes =
+      "RECONSTRUCTED: the paper's input matrix, action bounds, dt and costs are unpublished; "
+      "B = 4 leading left singular vectors of the plant/controller coupling block A[0:8,8:28], "
+      "u in [-1,1]^4, Q = I, R = I, bad reward -1000 (docs/envs.md)";
   (void)c.variant;  // the paper's sets are the only published ones
   return Finish(std::move(spec), std::move(s));
 }
@@ -188,8 +192,8 @@ void RegisterClassicEnvs(std::vector<EnvEntry>& r) {
   r.push_back({"pendulum", "inverted pendulum (2 states, 1 torque)", kClassicOptions, MakePendulum});
   r.push_back({"car-platoon-4", "4-car platoon (7 states, 4 accelerations)", kClassicOptions, MakePlatoon4});
   r.push_back({"car-platoon-8", "8-car platoon (15 states, 8 accelerations)", kClassicOptions, MakePlatoon8});
-  r.push_back({"helicopter", "28-state helicopter, reconstructed input matrix (4 inputs)", kClassicOptions,
-               MakeHelicopter});
+  r.push_back(
+      {"helicopter", "28-state helicopter, reconstructed input matrix (4 inputs)", kClassicOptions, MakeHelicopter});
 }
 
 }  // namespace advshield

@@ -34,7 +34,8 @@ void FillLinearSpec(EnvSpec& spec, const LinearSystem& s) {
   std::string text;
   for (int i = 0; i < n; ++i) {
     if (!text.empty()) text += " && ";
-    text += fmt::format("x{} > {} && x{} < {}", i, FormatNumber(s.safe_set.low[i]), i, FormatNumber(s.safe_set.high[i]));
+    text +=
+        fmt::format("x{} > {} && x{} < {}", i, FormatNumber(s.safe_set.low[i]), i, FormatNumber(s.safe_set.high[i]));
   }
   spec.default_spec = text;
   spec.dt = s.dt;
@@ -152,8 +153,8 @@ std::unique_ptr<Policy> LinearEnv::MakeBuiltinPolicy(const std::string& name) co
   Mat Ad, Bd;
   DiscreteModel(Ad, Bd);
   const LinearSystem& s = *system_;
-  const LqrSolution lqr = SolveDiscreteLqr(Ad, Bd, s.q_diag.asDiagonal().toDenseMatrix(),
-                                           s.r_diag.asDiagonal().toDenseMatrix());
+  const LqrSolution lqr =
+      SolveDiscreteLqr(Ad, Bd, s.q_diag.asDiagonal().toDenseMatrix(), s.r_diag.asDiagonal().toDenseMatrix());
   return MakeLinearFeedbackPolicy(lqr.K, Vec::Zero(s.A.rows()), Spec().action_bounds,
                                   fmt::format("lqr (discrete Riccati gain for Q = diag(q), R = diag(r) of {}, "
                                               "saturated to the action bounds)",

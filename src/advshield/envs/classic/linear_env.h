@@ -17,13 +17,13 @@ enum class ActionClip {
 
 /// Everything that defines one linear benchmark.
 struct LinearSystem {
-  Mat A;                ///< n x n.
-  Mat B;                ///< n x m.
+  Mat A;  ///< n x n.
+  Mat B;  ///< n x m.
   bool continuous = true;
-  double dt = 0.01;     ///< Euler step (s) when continuous; the period a discrete model stands for.
-  Box safe_set;         ///< Open box: safe iff low < x < high component-wise (strict).
-  Vec q_diag;           ///< State cost weights (n).
-  Vec r_diag;           ///< Action cost weights (m).
+  double dt = 0.01;            ///< Euler step (s) when continuous; the period a discrete model stands for.
+  Box safe_set;                ///< Open box: safe iff low < x < high component-wise (strict).
+  Vec q_diag;                  ///< State cost weights (n).
+  Vec r_diag;                  ///< Action cost weights (m).
   double bad_reward = -900.0;  ///< Reward of a step that leaves the safe set.
   ActionClip clip = ActionClip::kAllComponents;
   std::map<std::string, int> aliases;  ///< Extra variable names for state entries (e.g. theta -> 0).

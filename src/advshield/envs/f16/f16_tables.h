@@ -16,8 +16,8 @@ extern const double kDamping[12][9];
 
 /// Morelli (1998) polynomial coefficients a0..s5 (110 numbers), grouped by letter.
 struct MorelliCoefficients {
-  double a[7], b[5], c[3], d[4], e[4], f[6], g[5], h[8], i[4], j[5], k[7], l[7], m[8], n[6], o[7], p[5], q[3],
-      r[10], s[6];
+  double a[7], b[5], c[3], d[4], e[4], f[6], g[5], h[8], i[4], j[5], k[7], l[7], m[8], n[6], o[7], p[5], q[3], r[10],
+      s[6];
 };
 /// The coefficients of AeroBench v1 Morellif16.py.
 extern const MorelliCoefficients kMorelli;

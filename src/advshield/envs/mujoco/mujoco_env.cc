@@ -197,7 +197,8 @@ void BuildMujocoSetup(MujocoRobot robot, const std::string& path, std::shared_pt
   const char* six_rot_first[6] = {"rx", "ry", "rz", "x", "y", "z"};
   if (robot == MujocoRobot::kHumanoid) {
     for (int b = 1; b < m->nbody; ++b) {
-      for (int k = 0; k < 10; ++k) spec.obs_names.push_back(fmt::format("cinert:{}:{}", Name(m, mjOBJ_BODY, b, "body"), k));
+      for (int k = 0; k < 10; ++k)
+        spec.obs_names.push_back(fmt::format("cinert:{}:{}", Name(m, mjOBJ_BODY, b, "body"), k));
     }
     for (int b = 1; b < m->nbody; ++b) {
       for (int k = 0; k < 6; ++k) {
@@ -298,8 +299,9 @@ void BuildMujocoSetup(MujocoRobot robot, const std::string& path, std::shared_pt
       "the body touches the floor (within MuJoCo's margin); spec 'health' = Gymnasium's termination rule",
       path, s->frame_skip);
   if (robot == MujocoRobot::kHalfCheetah) {
-    notes += "; HalfCheetah never terminates, so 'health' always holds; 'paper-hinge-pitch' uses the rooty hinge "
-             "angle (a flipped cheetah then fails)";
+    notes +=
+        "; HalfCheetah never terminates, so 'health' always holds; 'paper-hinge-pitch' uses the rooty hinge "
+        "angle (a flipped cheetah then fails)";
   }
   if (s->qvel_noise == Noise::kNormal) notes += "; initial velocities are 0.1 N(0,1) (initial_set unbounded there)";
   if (s->three_d) notes += "; reset noise on the quaternion is renormalised (as MuJoCo 2.2.2 does in mj_forward)";
@@ -462,9 +464,8 @@ void MujocoEnv::Reset(uint64_t seed) {
   mj_resetData(m_, d_);
   const MujocoSetup& s = *setup_;
   for (int i = 0; i < m_->nq; ++i) {
-    const double n = s.qpos_noise == MujocoSetup::Noise::kUniform
-                         ? rng.Uniform(-s.qpos_noise_scale, s.qpos_noise_scale)
-                         : s.qpos_noise_scale * rng.Normal();
+    const double n = s.qpos_noise == MujocoSetup::Noise::kUniform ? rng.Uniform(-s.qpos_noise_scale, s.qpos_noise_scale)
+                                                                  : s.qpos_noise_scale * rng.Normal();
     d_->qpos[i] = m_->qpos0[i] + n;
   }
   for (int i = 0; i < m_->nv; ++i) {

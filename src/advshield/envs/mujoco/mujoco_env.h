@@ -51,16 +51,16 @@ struct MujocoSetup {
   std::shared_ptr<const mjModel> model;
   std::string model_path;
   int frame_skip = 1;
-  double dt = 0.0;              ///< timestep * frame_skip (s).
-  int torso = 1;                ///< Body id of the torso.
-  int floor_geom = 0;           ///< Geom id of the floor plane.
-  int obs_qpos_start = 1;       ///< First qpos entry in the observation (1 planar, 2 free root).
-  bool three_d = false;         ///< Free-joint root (roll and yaw exist).
+  double dt = 0.0;         ///< timestep * frame_skip (s).
+  int torso = 1;           ///< Body id of the torso.
+  int floor_geom = 0;      ///< Geom id of the floor plane.
+  int obs_qpos_start = 1;  ///< First qpos entry in the observation (1 planar, 2 free root).
+  bool three_d = false;    ///< Free-joint root (roll and yaw exist).
   // Gymnasium v5 reward and health constants (docs/mujoco.md).
   double forward_weight = 1.0;
   double healthy_reward = 0.0;
   double ctrl_cost_weight = 0.0;
-  bool terminates = true;       ///< HalfCheetah never terminates.
+  bool terminates = true;  ///< HalfCheetah never terminates.
   /// Option health=paper: also unhealthy (no healthy reward; terminated) where the env's default
   /// (the paper's) safety spec fails, to train controllers for that spec. Null: Gymnasium's rule.
   std::shared_ptr<const class Spec> health_spec;
@@ -146,8 +146,8 @@ class MujocoEnv final : public Env {
   std::vector<double> obs_;
   double x_before_ = 0.0;
   bool diverged_ = false;
-  mutable bool derived_fresh_ = false;    // everything mj_forward computes is current
-  mutable bool positions_fresh_ = false;  // poses and contacts are current
+  mutable bool derived_fresh_ = false;                 // everything mj_forward computes is current
+  mutable bool positions_fresh_ = false;               // poses and contacts are current
   mutable std::vector<double> keep_qpos_, keep_warm_;  // Forward() scratch
   std::vector<double> dq_;                             // Perturb scratch (nv)
   mutable std::vector<double> health_vars_;            // Step scratch for health=paper (NumVars)

@@ -18,7 +18,8 @@ const std::map<std::string, std::string> kOptions = {
      "controllers that keep that spec)"},
 };
 
-std::unique_ptr<Env> MakeRobot(MujocoRobot robot, const char* file, const std::string& name, const EnvOptions& options) {
+std::unique_ptr<Env> MakeRobot(MujocoRobot robot, const char* file, const std::string& name,
+                               const EnvOptions& options) {
   OptionReader reader(name, options);
   const std::string health = reader.Choice("health", "gymnasium", {"gymnasium", "paper"});
   reader.Finish();
