@@ -140,6 +140,12 @@ if(TARGET advshield_learn)
       ADVSHIELD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
     add_dependencies(advshield_learn_tests advshield_cli)
     gtest_discover_tests(advshield_learn_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900 LABELS torch)
+    # The kill harness (docs/reliability.md), short: 8 SIGKILLs of a quick pipeline and of a
+    # training run; scripts/kill_test.py --kills 50 is the long version.
+    add_test(NAME KillHarness.QuickPipelineAndTrainingSurviveRandomKills
+             COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/kill_test.py --bin $<TARGET_FILE:advshield_cli>
+                     --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/pendulum-weak-lqr-quick.yaml --kills 8 --train)
+    set_tests_properties(KillHarness.QuickPipelineAndTrainingSurviveRandomKills PROPERTIES LABELS torch TIMEOUT 600)
   endif()
 endif()
 

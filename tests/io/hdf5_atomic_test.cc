@@ -1,9 +1,13 @@
-// h5::WriteFileAtomic: the file appears whole or not at all.
+// h5::WriteFileAtomic: the file appears whole or not at all, and the same content gives the
+// same bytes (no modification times in the file).
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
 #include <stdexcept>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "../temp_dir.h"
 #include "advshield/io/files.h"
@@ -45,6 +49,20 @@ TEST_F(Hdf5AtomicTest, AFailedWriteKeepsTheOldFileAndRemovesTheTemporary) {
                std::runtime_error);
   EXPECT_FALSE(fs::exists(TempPathFor(path_)));
   EXPECT_EQ(h5::OpenFile(path_).GetInt("version"), 1);
+}
+
+TEST_F(Hdf5AtomicTest, TheSameContentWrittenTwiceGivesTheSameBytes) {
+  const auto write = [](const h5::Node& f) {
+    f.SetAttr("version", int64_t{3});
+    const h5::Node g = f.CreateGroup("group");
+    g.Write("small", std::vector<double>{1.0, 2.0}, {2});
+    g.Write("large", std::vector<double>(5000, 0.25), {1000, 5});  // chunked and compressed
+  };
+  const std::string second = (dir_ / "g.h5").string();
+  h5::WriteFileAtomic(path_, write);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));  // HDF5 times have 1-s resolution
+  h5::WriteFileAtomic(second, write);
+  EXPECT_EQ(ReadFile(path_), ReadFile(second));
 }
 
 }  // namespace

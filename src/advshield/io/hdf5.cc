@@ -42,10 +42,11 @@ void WriteImpl(const Node& node, const std::string& name, const std::vector<T>& 
   for (auto d : dims) total *= d;
   ADVSHIELD_CHECK(total == data.size(), "dataset size does not match its shape");
   const hid_t space = H5Screate_simple(static_cast<int>(hd.size()), hd.data(), nullptr);
-  hid_t plist = H5P_DEFAULT;
+  // No modification times in the object headers: the same content gives the same bytes.
+  const hid_t plist = H5Pcreate(H5P_DATASET_CREATE);
+  H5Pset_obj_track_times(plist, false);
   if (total >= 4096) {
     // Chunked + deflate for large arrays; chunk = up to 1 MiB of rows.
-    plist = H5Pcreate(H5P_DATASET_CREATE);
     std::vector<hsize_t> chunk = hd;
     const hsize_t row = hd.size() == 2 ? std::max<hsize_t>(hd[1], 1) : 1;
     chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(hd[0], (1u << 20) / (sizeof(T) * row)));
@@ -53,7 +54,7 @@ void WriteImpl(const Node& node, const std::string& name, const std::vector<T>& 
     H5Pset_deflate(plist, 4);
   }
   const hid_t ds = H5Dcreate2(node.Id(), name.c_str(), NativeType<T>(), space, H5P_DEFAULT, plist, H5P_DEFAULT);
-  if (plist != H5P_DEFAULT) H5Pclose(plist);
+  H5Pclose(plist);
   H5Sclose(space);
   if (ds < 0) ThrowInput("cannot create dataset '{}' in '{}'", name, node.File());
   const herr_t st = data.empty() ? 0 : H5Dwrite(ds, NativeType<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data());
@@ -123,7 +124,10 @@ void Node::Close() {
 }
 
 Node Node::CreateGroup(const std::string& name) const {
-  const hid_t g = H5Gcreate2(id_, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  const hid_t gcpl = H5Pcreate(H5P_GROUP_CREATE);
+  H5Pset_obj_track_times(gcpl, false);  // reproducible bytes, as for datasets
+  const hid_t g = H5Gcreate2(id_, name.c_str(), H5P_DEFAULT, gcpl, H5P_DEFAULT);
+  H5Pclose(gcpl);
   if (g < 0) ThrowInput("cannot create group '{}' in '{}'", name, file_);
   return Node(g, file_, path_ + "/" + name, false);
 }
@@ -235,7 +239,10 @@ int64_t Node::GetInt(const std::string& name) const {
 
 Node CreateFile(const std::string& path) {
   SilenceHdf5();
-  const hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  const hid_t fcpl = H5Pcreate(H5P_FILE_CREATE);
+  H5Pset_obj_track_times(fcpl, false);  // the root group too: reproducible bytes
+  const hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, fcpl, H5P_DEFAULT);
+  H5Pclose(fcpl);
   if (f < 0) ThrowInput("cannot create HDF5 file '{}'; check that the directory exists and is writable", path);
   return Node(f, path, "", true);
 }

@@ -80,7 +80,10 @@ struct Writer {
   void Dataset(hid_t loc, const std::string& name, hid_t file_type, hid_t mem_type, const void* data,
                std::vector<hsize_t> dims) const {
     H5Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), H5Sclose);
-    H5Handle ds(H5Dcreate2(loc, name.c_str(), file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
+    // No modification times in the object headers: the same policy gives the same bytes.
+    H5Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+    H5Pset_obj_track_times(dcpl.get(), false);
+    H5Handle ds(H5Dcreate2(loc, name.c_str(), file_type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), H5Dclose);
     if (!ds.ok()) Check(-1, name);
     Check(H5Dwrite(ds.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), name);
   }
@@ -204,10 +207,12 @@ void SaveMlpPolicy(const std::string& path, const MlpPolicyData& data) {
     const bool scaled = data.squash != OutputSquash::kNone;
     w.VecDouble(f, "action_low", scaled ? data.action_low : Vec::Constant(m, -1.0));
     w.VecDouble(f, "action_high", scaled ? data.action_high : Vec::Constant(m, 1.0));
-    H5Handle layers(H5Gcreate2(f, "layers", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+    H5Handle gcpl(H5Pcreate(H5P_GROUP_CREATE), H5Pclose);
+    H5Pset_obj_track_times(gcpl.get(), false);
+    H5Handle layers(H5Gcreate2(f, "layers", H5P_DEFAULT, gcpl.get(), H5P_DEFAULT), H5Gclose);
     if (!layers.ok()) w.Check(-1, "group layers");
     for (size_t k = 0; k < data.weights.size(); ++k) {
-      H5Handle g(H5Gcreate2(layers.get(), std::to_string(k).c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+      H5Handle g(H5Gcreate2(layers.get(), std::to_string(k).c_str(), H5P_DEFAULT, gcpl.get(), H5P_DEFAULT), H5Gclose);
       if (!g.ok()) w.Check(-1, "group layers/" + std::to_string(k));
       const RowMatF W = data.weights[k];
       w.Dataset(g.get(), "weight", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, W.data(),
