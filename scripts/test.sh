@@ -2,7 +2,7 @@
 # Installs dependencies, checks the C++ style (.clang-format), builds (Release, warnings as
 # errors) and runs the whole test suite through CTest; then the sanitizer builds of the
 # non-libtorch targets: address + undefined (the whole suite) and thread (the tests that run
-# work on several threads: the tsan preset's list).
+# work on several threads: the tsan preset's list); then a short run of every fuzz target.
 # Usage: scripts/test.sh [--no-sanitize]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,4 +21,7 @@ if [ "${1:-}" != "--no-sanitize" ]; then
   cmake --preset tsan
   cmake --build --preset tsan -j "$jobs"
   TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" ctest --preset tsan -j "$jobs"
+  # Fuzz smoke: every libFuzzer target for 15 s from its seed corpus (scripts/fuzz.sh SECONDS
+  # for longer runs).
+  bash scripts/fuzz.sh 15
 fi
