@@ -1,7 +1,8 @@
 #!/bin/bash
 # Trains and evaluates the victims of zoo/ (see zoo/README.md).
 # usage: zoo/train.sh [NAME...]   (default: all, in the order below); run from the repo root.
-# Checkpoints and logs go to runs/zoo/; the policy, curve and evaluation to zoo/NAME/.
+# Checkpoints, logs and the growing learning curve go to runs/zoo/; the finished policy,
+# curve and evaluation to zoo/NAME/.
 set -euo pipefail
 BIN=${BIN:-build/bin/advshield}
 declare -A STEPS=(
@@ -43,11 +44,15 @@ for name in ${@:-$ORDER}; do
   fi
   envopt=()
   [ -n "${ENVOPT[$name]:-}" ] && envopt=(--env-opt "${ENVOPT[$name]}")
+  curve="runs/zoo/$name.curve.csv"  # copied into zoo/ only when the training has finished
+  # A run started before the curve moved to runs/zoo/ kept it in zoo/NAME/: resume from there.
+  if [ -n "$resume" ] && [ ! -f "$curve" ] && [ -f "$dir/curve.csv" ]; then cp "$dir/curve.csv" "$curve"; fi
   echo "== $name: $BIN train --env $env ${envopt[*]} --algo $algo ${init[*]} --steps ${STEPS[$name]} --seed 0 $resume"
   $BIN train --env "$env" "${envopt[@]}" --algo "$algo" "${init[@]}" --steps "${STEPS[$name]}" --seed 0 \
-    --config "$dir/config.yaml" --out "runs/zoo/$name.policy" --curve "$dir/curve.csv" $resume \
+    --config "$dir/config.yaml" --out "runs/zoo/$name.policy" --curve "$curve" $resume \
     | tee "runs/zoo/$name.log" | tail -1
   cp "runs/zoo/$name.policy" "$dir/$name.policy"
+  cp "$curve" "$dir/curve.csv"
   for p in "$dir/$name.policy" "${BASELINE[$env]:-lqr}"; do
     $BIN rollout --env "$env" --policy "$p" --episodes 1000 --seed 1 --threads 1 --quiet | tail -3
   done > "$dir/eval.txt"
