@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <functional>
 #include <string>
 
 #include "advshield/core/schema.h"
@@ -16,6 +17,12 @@ inline std::string FlagName(const std::string& prefix, const char* name) {
   std::string flag = "--" + prefix + name;
   for (char& c : flag) c = c == '_' ? '-' : c;
   return flag;
+}
+
+/// Spells each field of a schema as its flag under `prefix`, for the modules' check functions
+/// that take a `name_of` (rules between fields).
+inline schema::NameOf FlagSpelling(const std::string& prefix) {
+  return [prefix](const char* name) { return FlagName(prefix, name); };
 }
 
 /// Adds a flag for every field of `options` (which must outlive parsing), each line of help
@@ -41,7 +48,7 @@ void AddSchemaFlags(CLI::App& app, Options& options, const std::string& prefix, 
 /// Checks the parsed values against the schema's rules; InputError naming the flag.
 template <class Options>
 void ValidateFlags(const Options& options, const std::string& prefix) {
-  schema::Validate(options, "flags", [&](const char* name) { return FlagName(prefix, name); });
+  schema::Validate(options, "flags", FlagSpelling(prefix));
 }
 
 }  // namespace advshield::cli

@@ -41,8 +41,7 @@ int RunAttackCommand(AttackFlags& f) {
   }
   f.request.box = f.eps_from_initial_set ? MakeBoxFromInitialSet(es, filter) : MakeBox(es, filter, f.eps);
   cli::ValidateFlags(f.request.options, "");
-  if (f.request.method == "bo")
-    bo::CheckBoOptions(f.request.bo, "flags", [](const char* n) { return FlagName("", n); });
+  if (f.request.method == "bo") bo::CheckBoOptions(f.request.bo, "flags", FlagSpelling(""));
   ValidateAttackRequest(f.request, es);
   EnsureWritableDirectory(f.out);
 

@@ -72,11 +72,10 @@ int RunBenchBo(const BenchBoFlags& f) {
   bo::BoOptions o = f.bo;
   o.kernel = bo::ParseKernel(f.kernel);
   if (f.method == "bo") {
-    bo::CheckBoOptions(o, "flags", [](const char* n) { return FlagName("", n); });
+    bo::CheckBoOptions(o, "flags", FlagSpelling(""));
   } else if (o.n_calls < 1) {
     ThrowInput("--calls {} must be at least 1", o.n_calls);
   }
-  const int calls = o.n_calls;
   const bo::TestFunction t = bo::MakeTestFunction(f.function);
   if (f.method == "bo") bo::ValidateOptions(t.low, t.high, o);
 
@@ -86,14 +85,14 @@ int RunBenchBo(const BenchBoFlags& f) {
   int hits = 0;
   if (!f.json) {
     fmt::print("bench bo: {} (d={}, f* = {:.6g}), method {}, {} calls{}, seeds {}..{}\n", t.name, t.dim, t.optimum,
-               f.method, calls, f.method == "bo" ? fmt::format(" ({} initial)", o.n_initial) : "", f.seed_base,
+               f.method, o.n_calls, f.method == "bo" ? fmt::format(" ({} initial)", o.n_initial) : "", f.seed_base,
                f.seed_base + f.seeds - 1);
     fmt::print("{:>6} {:>14} {:>12} {:>10}\n", "seed", "best", "gap", "cpu_s");
   }
   for (int s = 0; s < f.seeds; ++s) {
     const uint64_t seed = f.seed_base + static_cast<uint64_t>(s);
     const bo::BoResult r = f.method == "bo" ? bo::Minimize(objective, t.low, t.high, o, seed)
-                                            : bo::MinimizeRandom(objective, t.low, t.high, calls, seed);
+                                            : bo::MinimizeRandom(objective, t.low, t.high, o.n_calls, seed);
     const double b = r.evaluations[r.best].y;
     best.push_back(b);
     gap.push_back(b - t.optimum);
@@ -122,7 +121,7 @@ int RunBenchBo(const BenchBoFlags& f) {
     j["dim"] = t.dim;
     j["optimum"] = t.optimum;
     j["method"] = f.method;
-    j["calls"] = calls;
+    j["calls"] = o.n_calls;
     j["initial"] = o.n_initial;
     j["options"] = schema::ToJson(o);
     j["options"]["kernel"] = f.kernel;

@@ -101,7 +101,7 @@ int RunTrain(const DetectorTrainFlags& f) {
         "--kind mlp needs libtorch, and this advshield was built without it (-DADVSHIELD_WITH_TORCH=OFF); "
         "use --kind forest or rebuild with -DADVSHIELD_WITH_TORCH=ON");
   }
-  const auto flag = [](const char* n) { return FlagName("", n); };
+  const auto flag = FlagSpelling("");
   if (f.kind == "forest") schema::Validate(f.forest, "flags", flag);
   if (f.kind == "mlp") learn::CheckDetectorTrainOptions(f.mlp, "flags", flag);
   const DetectorDataset data = LoadDetectorDataset(f.data);

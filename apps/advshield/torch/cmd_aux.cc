@@ -38,7 +38,7 @@ int RunAuxTrain(const AuxFlags& f) {
   if (f.out.size() < 8 || !f.out.ends_with(".policy")) ThrowInput("--out '{}' must end in .policy", f.out);
   const auto starts = std::make_shared<const RowMat>(AuxStartStates(set));
   AuxRewardOptions reward = f.reward;
-  ValidateAuxRewardOptions(reward, "flags", [](const char* n) { return FlagName("", n); });
+  ValidateAuxRewardOptions(reward, "flags", FlagSpelling(""));
   const auto aux_env = MakeAuxTrainingEnv(*env, detector, spec, starts, reward);
   const learn::HyperParams hp = learn::LoadHyperParams(f.algo, f.config);
   learn::TrainOptions t;

@@ -62,8 +62,7 @@ bool Record(BoResult* r, const Vec& x, double y, const Callback& callback) {
 
 }  // namespace
 
-void CheckBoOptions(const BoOptions& o, const std::string& where,
-                    const std::function<std::string(const char*)>& name_of) {
+void CheckBoOptions(const BoOptions& o, const std::string& where, const schema::NameOf& name_of) {
   schema::Validate(o, where, name_of);
   if (!std::isfinite(o.xi) || !std::isfinite(o.noise) || !std::isfinite(o.duplicate_tol)) {
     ThrowInput("{}: '{}', '{}' and '{}' must be finite", where, name_of("xi"), name_of("noise"),

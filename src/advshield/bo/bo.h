@@ -60,9 +60,8 @@ void VisitFields(V& v, BoOptions& o) {
 
 /// Checks every rule of the schema and initial <= calls; InputError "`where`: 'NAME' ..." with
 /// each field spelt by `name_of` (a config key, a CLI flag).
-void CheckBoOptions(
-    const BoOptions& options, const std::string& where,
-    const std::function<std::string(const char*)>& name_of = [](const char* n) { return std::string(n); });
+void CheckBoOptions(const BoOptions& options, const std::string& where,
+                    const schema::NameOf& name_of = schema::AsNamed);
 
 /// One evaluation of the objective.
 struct Evaluation {

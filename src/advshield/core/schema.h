@@ -85,13 +85,16 @@ bool Satisfies(const Rule& rule, const T& value) {
   }
 }
 
+/// How a caller spells a field in its errors (a config key with its prefix, a CLI flag).
+using NameOf = std::function<std::string(const char*)>;
+/// The field's own name.
+inline std::string AsNamed(const char* name) { return name; }
+
 /// Visits every field and throws InputError "`where`: 'NAME' must RULE, got VALUE" for the
 /// first one that breaks its rule; `name_of` spells a field as the caller's user wrote it
 /// (a config key with its prefix, a CLI flag).
 template <class Options>
-void Validate(
-    const Options& options, const std::string& where,
-    const std::function<std::string(const char*)>& name_of = [](const char* n) { return std::string(n); }) {
+void Validate(const Options& options, const std::string& where, const NameOf& name_of = AsNamed) {
   Options copy = options;
   auto check = [&](const char* name, const auto& value, const char*, const Rule& rule = {}) {
     if (!Satisfies(rule, value)) ThrowInput("{}: '{}' must {}, got {}", where, name_of(name), rule.what, value);

@@ -57,9 +57,8 @@ void VisitFields(V& v, DetectorTrainOptions& o) {
 
 /// The schema's rules and min_epochs <= max_epochs (InputError naming the fields as `name_of`
 /// spells them).
-inline void CheckDetectorTrainOptions(
-    const DetectorTrainOptions& o, const std::string& where,
-    const std::function<std::string(const char*)>& name_of = [](const char* n) { return std::string(n); }) {
+inline void CheckDetectorTrainOptions(const DetectorTrainOptions& o, const std::string& where,
+                                      const schema::NameOf& name_of = schema::AsNamed) {
   schema::Validate(o, where, name_of);
   if (o.min_epochs > o.max_epochs) {
     ThrowInput("{}: '{}' ({}) must be <= '{}' ({})", where, name_of("min_epochs"), o.min_epochs, name_of("max_epochs"),

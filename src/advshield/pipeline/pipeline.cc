@@ -135,6 +135,7 @@ class Pipeline {
     if (!manifest_.contains("stages")) manifest_["stages"] = json::object();
 
     for (const StageEntry& e : Table()) {
+      if (!e.cached) continue;
       std::vector<std::string> parts = {e.name, fmt::format("v{}", e.code_version), (this->*e.settings)().dump()};
       for (const std::string& input : (this->*e.inputs)()) parts.push_back(keys_.at(input));
       keys_[e.name] = Key(parts);
@@ -157,6 +158,9 @@ class Pipeline {
     /// False: the stage does not apply to this run (it may add a note) and is not run.
     bool (Pipeline::*applies)();
     std::vector<std::string> (Pipeline::*run)();  ///< The work; returns the files written.
+    /// False: the stage has no key and no record and runs every time (the report, made from
+    /// the other stages' files).
+    bool cached = true;
   };
   static const std::vector<StageEntry>& Table() {
     using P = Pipeline;
@@ -172,16 +176,9 @@ class Pipeline {
         {"aux", 1, &P::AuxInputs, &P::AuxSettings, &P::DefenseApplies, &P::RunAux},
         {"attack_bo_shielded", 1, &P::ShieldInputs, &P::NoSettings, &P::ReattackApplies, &P::RunShieldedAttack},
         {"evaluate", 1, &P::EvaluateInputs, &P::EvaluateSettings, &P::DefenseApplies, &P::RunEvaluate},
-        {"report", 1, &P::NoInputs, &P::NoSettings, &P::Always, &P::RunReport},
+        {"report", 1, &P::NoInputs, &P::NoSettings, &P::Always, &P::RunReport, false},
     };
     return table;
-  }
-  static const StageEntry& Entry(const std::string& stage) {
-    for (const StageEntry& e : Table()) {
-      if (e.name == stage) return e;
-    }
-    ADVSHIELD_CHECK(false, "no stage " + stage);
-    return Table().front();
   }
 
  private:
@@ -277,14 +274,15 @@ class Pipeline {
   void SaveManifest() { WriteFileAtomic(Path("manifest.json"), manifest_.dump(2) + "\n"); }
 
   static constexpr const char* kFirstRun = "first run";  // a reason not worth printing
-  /// Empty iff the manifest says `stage` ran with its key and code version and every output
+  /// Empty iff the manifest says the stage ran with its key and code version and every output
   /// still has its hash; otherwise why the stage runs.
-  std::string WhyStale(const std::string& stage) const {
+  std::string WhyStale(const StageEntry& e) const {
+    const std::string& stage = e.name;
     if (opt_.force) return "--force";
     if (!manifest_["stages"].contains(stage)) return kFirstRun;
     const json& s = manifest_["stages"][stage];
     // Records made before versions were recorded hold none: their key decides.
-    const int now = Entry(stage).code_version, ran = s.value("code_version", now);
+    const int now = e.code_version, ran = s.value("code_version", now);
     if (ran != now) return fmt::format("its files were made by code version {}, this build's is {}", ran, now);
     if (s.value("key_format", 1) != kKeyFormat) {
       return "its key has an older format (runs made before the option schemas): it runs once more";
@@ -298,16 +296,16 @@ class Pipeline {
     return "";
   }
 
-  void Record(const std::string& stage, const std::vector<std::string>& outputs, double wall) {
+  void Record(const StageEntry& e, const std::vector<std::string>& outputs, double wall) {
     json s;
-    s["key"] = keys_.count(stage) ? keys_.at(stage) : "";
-    s["code_version"] = Entry(stage).code_version;
+    s["key"] = keys_.at(e.name);
+    s["code_version"] = e.code_version;
     s["key_format"] = kKeyFormat;
     s["outputs"] = json::object();
     for (const auto& f : outputs) s["outputs"][f] = HashFileHex(Path(f));
     s["wall_seconds"] = wall;
     s["finished"] = IsoNow();
-    manifest_["stages"][stage] = s;
+    manifest_["stages"][e.name] = s;
     SaveManifest();
   }
 
@@ -319,11 +317,11 @@ class Pipeline {
   /// Runs the stage unless it is fresh.
   void Stage(const StageEntry& e) {
     const std::string& stage = e.name;
-    if (stage == "report") {  // always runs, from the other stages' files
+    if (!e.cached) {
       (this->*e.run)();
       return;
     }
-    const std::string why = WhyStale(stage);
+    const std::string why = WhyStale(e);
     if (why.empty()) {
       Say(fmt::format("{}: up to date (skipped)", stage));
       skipped_[stage] = true;
@@ -332,7 +330,7 @@ class Pipeline {
     Say(why == kFirstRun ? fmt::format("{}: running", stage) : fmt::format("{}: running ({})", stage, why));
     const Stopwatch w;
     const std::vector<std::string> outputs = (this->*e.run)();
-    Record(stage, outputs, w.WallSeconds());
+    Record(e, outputs, w.WallSeconds());
     skipped_[stage] = false;
     Say(fmt::format("{}: done in {:.1f} s", stage, w.WallSeconds()));
   }

@@ -78,8 +78,7 @@ class AuxTrainingEnv final : public Env {
 
 }  // namespace
 
-void ValidateAuxRewardOptions(const AuxRewardOptions& o, const std::string& where,
-                              const std::function<std::string(const char*)>& name_of) {
+void ValidateAuxRewardOptions(const AuxRewardOptions& o, const std::string& where, const schema::NameOf& name_of) {
   schema::Validate(o, where, name_of);
   for (const auto& [name, v] :
        {std::pair{"w_det", o.w_det}, {"w_safe", o.w_safe}, {"w_task", o.w_task}, {"l_clip", o.l_clip}}) {

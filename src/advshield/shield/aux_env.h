@@ -56,8 +56,7 @@ std::unique_ptr<Env> MakeAuxTrainingEnv(const Env& env, std::shared_ptr<const De
 
 /// Checks the schema's rules and that every weight and C are finite (InputError "`where`:
 /// 'NAME' ..." with each field spelt by `name_of`).
-void ValidateAuxRewardOptions(
-    const AuxRewardOptions& options, const std::string& where,
-    const std::function<std::string(const char*)>& name_of = [](const char* n) { return std::string(n); });
+void ValidateAuxRewardOptions(const AuxRewardOptions& options, const std::string& where,
+                              const schema::NameOf& name_of = schema::AsNamed);
 
 }  // namespace advshield
