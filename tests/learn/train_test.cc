@@ -12,6 +12,7 @@
 #include "advshield/core/error.h"
 #include "advshield/core/rng.h"
 #include "advshield/envs/registry.h"
+#include "advshield/io/files.h"
 #include "advshield/learn/gae.h"
 #include "advshield/learn/imitation.h"
 #include "advshield/learn/replay_buffer.h"
@@ -351,6 +352,80 @@ TEST(Train, DaggerDistilsTheTeacherOnTheStatesItLabels) {
   // A filter that labels nothing leaves nothing to fit: an input error, not a crash.
   d.label_here = [](std::span<const double>) { return false; };
   EXPECT_THROW(DistillDagger(*env, hp, opt, d), InputError);
+}
+
+TEST(Train, DaggerGivesTheSameStudentAtAnyThreadCount) {
+  const testing::ScopedTempDir tmp("train_test_dagger_threads");
+  const auto env = MakeEnv("pendulum");
+  const auto lqr = env->MakeBuiltinPolicy("lqr");
+  const std::shared_ptr<const Policy> weak = ResolvePolicy("0.35*lqr", *env);
+  const HyperParams hp = ParseHyperParams("bc", "hidden: [16]\nn_epochs: 5\naction_noise: 0.2\n", "dagger test");
+  std::vector<MlpPolicyData> students;
+  std::vector<std::string> curves;
+  for (const int threads : {1, 2}) {
+    TrainOptions opt;
+    opt.steps = 1500;  // not a multiple of the 200-step horizon: the last episode of a round is cut
+    opt.seed = 8;
+    opt.out = tmp.File("dagger" + std::to_string(threads) + ".policy");
+    opt.teacher = lqr.get();
+    DaggerOptions d;
+    d.rounds = 2;
+    d.threads = threads;
+    d.driver = [&](std::shared_ptr<const Policy> student) { return student ? student : weak; };
+    d.label_here = [](std::span<const double> obs) { return std::abs(obs[0]) > 0.02; };
+    const TrainResult r = DistillDagger(*env, hp, opt, d);
+    EXPECT_EQ(r.steps, 3000);
+    students.push_back(LoadMlpPolicy(opt.out, *env)->Data());
+    curves.push_back(ReadFile(opt.out + ".curve.csv"));
+  }
+  for (size_t i = 1; i < students.size(); ++i) {
+    EXPECT_EQ(curves[i], curves[0]) << i;
+    EXPECT_EQ(students[i].training_steps, students[0].training_steps);
+    for (size_t k = 0; k < students[0].weights.size(); ++k) EXPECT_EQ(students[i].weights[k], students[0].weights[k]);
+  }
+}
+
+TEST(Train, DaggerStudentStartsFromTheInitialPolicy) {
+  const testing::ScopedTempDir tmp("train_test_dagger_init");
+  const auto env = MakeEnv("pendulum");
+  TrainOptions first;
+  first.algo = "sac";
+  first.steps = 128;
+  first.seed = 4;
+  first.out = tmp.File("sac.policy");
+  Train(*env, ParseHyperParams("sac", TinyConfig("sac"), "tiny"), first);
+  const auto teacher = LoadMlpPolicy(first.out, *env);
+  const MlpPolicyData init = teacher->Data();
+  // Imitating itself, the initial student is already exact (epoch 0, float rounding only):
+  // every later epoch moves away from it, so the result is the initial policy, squash and all.
+  TrainOptions opt;
+  opt.steps = 1000;
+  opt.seed = 2;
+  opt.out = tmp.File("student.policy");
+  opt.teacher = teacher.get();
+  opt.init_policy = &init;
+  DaggerOptions d;
+  d.rounds = 1;
+  const HyperParams hp =
+      ParseHyperParams("bc", "hidden: [8]\nactivation: relu\nn_epochs: 3\nnormalize_obs: false\n", "dagger test");
+  const TrainResult r = DistillDagger(*env, hp, opt, d);
+  EXPECT_LT(r.validation_mse, 1e-10);
+  const MlpPolicyData student = LoadMlpPolicy(opt.out, *env)->Data();
+  EXPECT_EQ(student.squash, OutputSquash::kTanh);
+  ASSERT_EQ(student.weights.size(), init.weights.size());
+  for (size_t k = 0; k < init.weights.size(); ++k) EXPECT_EQ(student.weights[k], init.weights[k]) << k;
+  EXPECT_NE(ReadFile(opt.out + ".curve.csv").find("\n0,0,"), std::string::npos);  // round 0, epoch 0
+  // An initial student that does not fit is an input error naming the fix.
+  try {
+    DistillDagger(*env, ParseHyperParams("bc", "hidden: [8]\nactivation: relu\nnormalize_obs: true\n", "dagger test"),
+                  opt, d);
+    ADD_FAILURE() << "a normalisation mismatch must be rejected";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("normalize_obs: false"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(DistillDagger(
+                   *env, ParseHyperParams("bc", "hidden: [16]\nactivation: relu\nnormalize_obs: false\n", "t"), opt, d),
+               InputError);
 }
 
 std::string CurveWithoutWall(const std::string& path) {

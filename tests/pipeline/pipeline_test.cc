@@ -61,8 +61,8 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   EXPECT_NE(ErrorOf(base + "attack: {horizon: 0}\n").find("'horizon' must be -1"), std::string::npos);
   EXPECT_EQ(ErrorOf(base), "");
   EXPECT_EQ(ErrorOf(base + "aux: {policy: lqr}\n"), "");
-  EXPECT_EQ(ErrorOf(base + "aux: {algo: ddpg, init: x.policy}\n"), "");  // off-policy actors warm-start too
-  EXPECT_NE(ErrorOf(base + "aux: {algo: dagger, init: x.policy}\n").find("not dagger"), std::string::npos);
+  EXPECT_EQ(ErrorOf(base + "aux: {algo: ddpg, init: x.policy}\n"), "");    // off-policy actors warm-start too
+  EXPECT_EQ(ErrorOf(base + "aux: {algo: dagger, init: x.policy}\n"), "");  // the student starts from it
   EXPECT_NE(ErrorOf(base + "aux: {algo: dagger, dagger_rounds: 0}\n").find("'dagger_rounds' must be >= 1"),
             std::string::npos);
   EXPECT_NE(

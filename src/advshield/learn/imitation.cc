@@ -11,6 +11,7 @@
 #include <numeric>
 
 #include "advshield/core/error.h"
+#include "advshield/core/parallel.h"
 #include "advshield/core/rng.h"
 #include "advshield/envs/env.h"
 #include "advshield/io/files.h"
@@ -19,7 +20,7 @@
 namespace advshield::learn {
 namespace {
 
-enum Stream : uint64_t { kResetStream = 1, kNoiseStream = 2, kShuffleStream = 3 };
+enum Stream : uint64_t { kResetStream = 1, kNoiseStream = 2, kShuffleStream = 3, kPolicyStream = 4 };
 
 struct Dataset {
   std::vector<double> obs;     // steps x n, row-major
@@ -44,48 +45,127 @@ void CheckTeacher(const Env& prototype, const Policy& teacher) {
   }
 }
 
-/// Appends `steps` env steps of data to `d`: episodes from seeded resets (stream numbers
-/// continue from d.episodes), driven by `driver` (its action plus Gaussian noise of std
-/// hp.action_noise in normalised units), every state for which `label_here` is true (all
-/// when empty) labelled with the teacher's action in normalised units, clipped to [-1, 1].
-void Collect(const Env& prototype, const Policy& teacher, const Policy& driver,
-             const std::function<bool(std::span<const double>)>& label_here, const HyperParams& hp, int64_t steps,
-             uint64_t seed, Dataset& d) {
-  const EnvSpec& spec = prototype.Spec();
+/// Rounds collect episodes in batches of this many, run in parallel; a fixed number so that
+/// the data do not depend on the thread count.
+constexpr int kEpisodesPerBatch = 16;
+
+/// The labelled states of one collected episode.
+struct EpisodeData {
+  std::vector<double> obs, target;  // labels x n and labels x m, row-major
+  std::vector<int> label_step;      // the env step of each label
+  int steps = 0;                    // env steps taken
+};
+
+/// Where and how a round collects: see Collect.
+struct Collection {
+  const Policy& teacher;
+  const Policy& driver;
+  const std::function<bool(std::span<const double>)>& label_here;
+  bool teacher_acts_when_labelled;
+  const HyperParams& hp;
+  uint64_t seed;
+};
+
+/// Episode `episode` of a round, at most `max_steps` env steps: reset from its own seed,
+/// driven by c.driver (or the teacher's label where c.teacher_acts_when_labelled) plus
+/// Gaussian noise of std hp.action_noise in normalised units, every state for which
+/// c.label_here is true (all when empty) labelled with the teacher's action in normalised
+/// units, clipped to [-1, 1]. Its policies draw from the episode's own ActContext stream.
+EpisodeData CollectEpisode(const Collection& c, Env& env, uint64_t episode, int max_steps) {
+  const EnvSpec& spec = env.Spec();
   const int n = spec.ObsDim(), m = spec.ActionDim();
   const Vec mid = 0.5 * (spec.action_bounds.high + spec.action_bounds.low);
   const Vec half = 0.5 * (spec.action_bounds.high - spec.action_bounds.low);
-  const int horizon = spec.horizon > 0 ? spec.horizon : std::numeric_limits<int>::max();
-  std::unique_ptr<Env> env = prototype.Clone();
   std::vector<double> obs(static_cast<size_t>(n)), clean(static_cast<size_t>(m)), act(static_cast<size_t>(m));
+  env.Reset(StreamSeed(StreamSeed(c.seed, kResetStream), episode));
+  Rng noise(StreamSeed(StreamSeed(c.seed, kNoiseStream), episode));
   ActContext ctx;
-  ctx.plant = env.get();
+  ctx.rng = Rng(StreamSeed(StreamSeed(c.seed, kPolicyStream), episode));
+  ctx.plant = &env;
+  EpisodeData e;
+  for (int t = 0; t < max_steps; ++t) {
+    env.Observe(obs);
+    ctx.step = t;
+    const bool labelled = !c.label_here || c.label_here(obs);
+    if (labelled) {
+      c.teacher.Act(obs, clean, ctx);
+      e.obs.insert(e.obs.end(), obs.begin(), obs.end());
+      for (int j = 0; j < m; ++j) e.target.push_back(std::clamp((clean[j] - mid[j]) / half[j], -1.0, 1.0));
+      e.label_step.push_back(t);
+    }
+    const bool label_is_action = labelled && (&c.driver == &c.teacher || c.teacher_acts_when_labelled);
+    if (!label_is_action) c.driver.Act(obs, clean, ctx);
+    for (int j = 0; j < m; ++j) {
+      const double u = std::clamp((clean[j] - mid[j]) / half[j], -1.0, 1.0);
+      act[j] = mid[j] + half[j] * std::clamp(u + c.hp.action_noise * noise.Normal(), -1.0, 1.0);
+    }
+    ++e.steps;
+    const StepResult r = env.Step(act);
+    if (r.terminated || r.diverged || !env.Healthy()) break;
+  }
+  return e;
+}
+
+/// Appends `steps` env steps of data to `d`: episodes numbered on from d.episodes, each
+/// collected by CollectEpisode, in parallel batches on `threads` workers; the data are those
+/// of running the episodes one after another until `steps` env steps (the last one cut
+/// there), at any thread count.
+void Collect(const Env& prototype, const Collection& c, int64_t steps, int threads, Dataset& d) {
+  const EnvSpec& spec = prototype.Spec();
+  const int n = spec.ObsDim(), m = spec.ActionDim();
+  const int64_t horizon = spec.horizon > 0 ? spec.horizon : std::numeric_limits<int>::max();
+  std::vector<std::unique_ptr<Env>> envs(static_cast<size_t>(ResolveThreads(threads)));
+  for (auto& e : envs) e = prototype.Clone();
+  std::vector<EpisodeData> batch(kEpisodesPerBatch);
   for (int64_t done = 0; done < steps;) {
-    env->Reset(StreamSeed(StreamSeed(seed, kResetStream), static_cast<uint64_t>(d.episodes)));
-    Rng noise(StreamSeed(StreamSeed(seed, kNoiseStream), static_cast<uint64_t>(d.episodes)));
-    ++d.episodes;
-    for (int t = 0; t < horizon && done < steps; ++t, ++done) {
-      env->Observe(obs);
-      ctx.step = t;
-      if (!label_here || label_here(obs)) {
-        teacher.Act(obs, clean, ctx);
-        d.obs.insert(d.obs.end(), obs.begin(), obs.end());
-        for (int j = 0; j < m; ++j) d.target.push_back(std::clamp((clean[j] - mid[j]) / half[j], -1.0, 1.0));
+    const int cap = static_cast<int>(std::min(horizon, steps - done));
+    const uint64_t first = static_cast<uint64_t>(d.episodes);
+    ParallelFor(kEpisodesPerBatch, threads, [&](int worker, int64_t i) {
+      batch[static_cast<size_t>(i)] = CollectEpisode(c, *envs[static_cast<size_t>(worker)], first + i, cap);
+    });
+    for (const EpisodeData& e : batch) {
+      if (done >= steps) break;
+      ++d.episodes;
+      const int64_t keep = std::min<int64_t>(e.steps, steps - done);
+      for (size_t k = 0; k < e.label_step.size() && e.label_step[k] < keep; ++k) {
+        d.obs.insert(d.obs.end(), e.obs.begin() + static_cast<int64_t>(k) * n,
+                     e.obs.begin() + static_cast<int64_t>(k + 1) * n);
+        d.target.insert(d.target.end(), e.target.begin() + static_cast<int64_t>(k) * m,
+                        e.target.begin() + static_cast<int64_t>(k + 1) * m);
         ++d.steps;
       }
-      if (&driver != &teacher || (label_here && !label_here(obs))) driver.Act(obs, clean, ctx);
-      for (int j = 0; j < m; ++j) {
-        const double u = std::clamp((clean[j] - mid[j]) / half[j], -1.0, 1.0);
-        act[j] = mid[j] + half[j] * std::clamp(u + hp.action_noise * noise.Normal(), -1.0, 1.0);
-      }
-      const StepResult r = env->Step(act);
-      if (r.terminated || r.diverged || !env->Healthy()) break;
+      done += keep;
     }
   }
 }
 
+/// InputError unless `init` can start the student: the env's dims, hp's normalize_obs, and a
+/// tanh or clip squash (layer shapes are checked when it is loaded into the network).
+void CheckInitialStudent(const Env& env, const HyperParams& hp, const MlpPolicyData& init) {
+  const EnvSpec& spec = env.Spec();
+  if (init.ObsDim() != spec.ObsDim() || init.ActionDim() != spec.ActionDim()) {
+    ThrowInput("the initial student has {} obs / {} actions but env '{}' has {} / {}", init.ObsDim(), init.ActionDim(),
+               spec.name, spec.ObsDim(), spec.ActionDim());
+  }
+  if (init.normalize_obs != hp.normalize_obs) {
+    ThrowInput("the initial student {} its observations but normalize_obs is {}; set normalize_obs: {}",
+               init.normalize_obs ? "normalises" : "does not normalise", hp.normalize_obs ? "true" : "false",
+               init.normalize_obs ? "true" : "false");
+  }
+  if (init.squash != OutputSquash::kClip && init.squash != OutputSquash::kTanh) {
+    ThrowInput(
+        "the initial student's output squash is '{}'; a student starts from a policy that squashes with "
+        "clip or tanh",
+        OutputSquashName(init.squash));
+  }
+}
+
 /// Fits the student on `data` (hp.hidden / hp.activation network, Adam, hp.n_epochs epochs,
-/// mean squared error on 90%, the epoch with the lowest error on the other 10% kept).
+/// mean squared error on 90%, the epoch with the lowest error on the other 10% kept). With
+/// opt.init_policy the network starts as that policy (epoch 0, kept when no epoch beats it),
+/// with its observation statistics and output squash; otherwise from random weights with the
+/// data's statistics and the "clip" squash. The error is taken after a tanh squash, before a
+/// clip (so that a clipped output still has a gradient).
 MlpPolicyData Fit(const Env& env, const HyperParams& hp, const TrainOptions& opt, const Dataset& data,
                   std::string& curve, TrainResult& res) {
   const EnvSpec& spec = env.Spec();
@@ -94,11 +174,18 @@ MlpPolicyData Fit(const Env& env, const HyperParams& hp, const TrainOptions& opt
     ThrowInput("only {} labelled states were collected; behaviour cloning needs at least 10 (give more --steps)",
                data.steps);
   }
+  const MlpPolicyData* init = opt.init_policy;
   // Normalisation statistics of the data (population variance), as the policy file applies them.
   Vec mean = Vec::Zero(n), var = Vec::Ones(n);
+  double obs_epsilon = kObsEpsilon, obs_clip = kObsClip;
   const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> x(data.obs.data(),
                                                                                                    data.steps, n);
-  if (hp.normalize_obs) {
+  if (init != nullptr) {
+    mean = init->obs_mean;
+    var = init->obs_var;
+    obs_epsilon = init->obs_epsilon;
+    obs_clip = init->obs_clip;
+  } else if (hp.normalize_obs) {
     mean = x.colwise().mean().transpose();
     var = (x.rowwise() - mean.transpose()).array().square().colwise().mean().transpose();
   }
@@ -107,7 +194,7 @@ MlpPolicyData Fit(const Env& env, const HyperParams& hp, const TrainOptions& opt
     for (int j = 0; j < n; ++j) {
       const double v = x(i, j);
       z[static_cast<size_t>(i * n + j)] = static_cast<float>(
-          hp.normalize_obs ? std::clamp((v - mean[j]) / std::sqrt(var[j] + kObsEpsilon), -kObsClip, kObsClip) : v);
+          hp.normalize_obs ? std::clamp((v - mean[j]) / std::sqrt(var[j] + obs_epsilon), -obs_clip, obs_clip) : v);
     }
   }
   std::vector<float> y(data.target.begin(), data.target.end());
@@ -126,9 +213,34 @@ MlpPolicyData Fit(const Env& env, const HyperParams& hp, const TrainOptions& opt
   std::vector<int64_t> train(order.begin(), order.begin() + n_train);
 
   Mlp net(n, hp.hidden, m, ParseActivation(hp.activation, "activation"));
-  torch::optim::Adam optim(net->parameters(), torch::optim::AdamOptions(hp.learning_rate).eps(hp.optimizer_eps));
+  const OutputSquash squash = init != nullptr ? init->squash : OutputSquash::kClip;
+  const auto predict = [&](const torch::Tensor& in) {
+    const torch::Tensor out = net->forward(in);
+    return squash == OutputSquash::kTanh ? torch::tanh(out) : out;
+  };
   double best = std::numeric_limits<double>::infinity();
   MlpPolicyData best_data;
+  const auto keep_if_best = [&](int epoch, double train_mse) {
+    double val = 0.0;
+    {
+      torch::NoGradGuard ng;
+      val = (predict(val_x) - val_y).pow(2).mean().item<double>();
+    }
+    curve += fmt::format("{},{:.9g},{:.9g}\n", epoch, train_mse, val);
+    if (val < best) {
+      best = val;
+      ExportMlp(*net, best_data);
+    }
+  };
+  if (init != nullptr) {
+    ImportMlp(*init, *net);
+    const torch::Tensor train_idx = torch::from_blob(train.data(), {n_train}, torch::kInt64);
+    torch::NoGradGuard ng;
+    keep_if_best(
+        0,
+        (predict(inputs.index_select(0, train_idx)) - targets.index_select(0, train_idx)).pow(2).mean().item<double>());
+  }
+  torch::optim::Adam optim(net->parameters(), torch::optim::AdamOptions(hp.learning_rate).eps(hp.optimizer_eps));
   const int64_t batch = std::min<int64_t>(hp.batch_size, n_train);
   for (int epoch = 1; epoch <= hp.n_epochs; ++epoch) {
     Rng shuffle(StreamSeed(StreamSeed(opt.seed, kShuffleStream), static_cast<uint64_t>(epoch)));
@@ -137,32 +249,22 @@ MlpPolicyData Fit(const Env& env, const HyperParams& hp, const TrainOptions& opt
     for (int64_t start = 0; start < n_train; start += batch) {
       const int64_t len = std::min(batch, n_train - start);
       const torch::Tensor idx = torch::from_blob(train.data() + start, {len}, torch::kInt64);
-      const torch::Tensor loss =
-          (net->forward(inputs.index_select(0, idx)) - targets.index_select(0, idx)).pow(2).mean();
+      const torch::Tensor loss = (predict(inputs.index_select(0, idx)) - targets.index_select(0, idx)).pow(2).mean();
       optim.zero_grad();
       loss.backward();
       optim.step();
       sum += loss.item<double>() * static_cast<double>(len);
       ++res.gradient_steps;
     }
-    double val = 0.0;
-    {
-      torch::NoGradGuard ng;
-      val = (net->forward(val_x) - val_y).pow(2).mean().item<double>();
-    }
-    curve += fmt::format("{},{:.9g},{:.9g}\n", epoch, sum / static_cast<double>(n_train), val);
-    if (val < best) {
-      best = val;
-      ExportMlp(*net, best_data);
-    }
+    keep_if_best(epoch, sum / static_cast<double>(n_train));
   }
   MlpPolicyData& d = best_data;
-  d.squash = OutputSquash::kClip;
+  d.squash = squash;
   d.normalize_obs = hp.normalize_obs;
   d.obs_mean = mean;
   d.obs_var = var;
-  d.obs_epsilon = kObsEpsilon;
-  d.obs_clip = kObsClip;
+  d.obs_epsilon = obs_epsilon;
+  d.obs_clip = obs_clip;
   d.action_low = spec.action_bounds.low;
   d.action_high = spec.action_bounds.high;
   d.env = spec.name;
@@ -186,7 +288,8 @@ TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptio
   torch::manual_seed(opt.seed);
   const auto t0 = std::chrono::steady_clock::now();
   Dataset data;
-  Collect(env, *opt.teacher, *opt.teacher, {}, hp, opt.steps, opt.seed, data);
+  const std::function<bool(std::span<const double>)> label_all;
+  Collect(env, {*opt.teacher, *opt.teacher, label_all, false, hp, opt.seed}, opt.steps, 1, data);
   TrainResult res;
   std::string curve = "epoch,train_mse,validation_mse\n";
   res.policy = Fit(env, hp, opt, data, curve, res);
@@ -204,6 +307,7 @@ TrainResult DistillDagger(const Env& env, const HyperParams& hp, const TrainOpti
   if (dagger.rounds < 1) ThrowInput("DAgger rounds {} must be >= 1", dagger.rounds);
   if (opt.steps < 10) ThrowInput("DAgger steps {} per round are too few; give at least 10", opt.steps);
   CheckTeacher(env, *opt.teacher);
+  if (opt.init_policy != nullptr) CheckInitialStudent(env, hp, *opt.init_policy);
   UseOneThread();
   torch::manual_seed(opt.seed);
   const auto t0 = std::chrono::steady_clock::now();
@@ -214,8 +318,11 @@ TrainResult DistillDagger(const Env& env, const HyperParams& hp, const TrainOpti
   for (int round = 0; round < dagger.rounds; ++round) {
     const std::shared_ptr<const Policy> driver = dagger.driver ? dagger.driver(student) : nullptr;
     const Policy& drive = driver ? *driver : (student ? *student : *opt.teacher);
-    Collect(env, *opt.teacher, drive, dagger.label_here, hp, opt.steps,
-            StreamSeed(opt.seed, static_cast<uint64_t>(round)), data);
+    const bool teacher_acts = round == 0 && dagger.teacher_acts_when_labelled_in_round0;
+    Collect(
+        env,
+        {*opt.teacher, drive, dagger.label_here, teacher_acts, hp, StreamSeed(opt.seed, static_cast<uint64_t>(round))},
+        opt.steps, dagger.threads, data);
     std::string round_curve;
     res.policy = Fit(env, hp, opt, data, round_curve, res);
     for (size_t a = 0, b; a < round_curve.size(); a = b + 1) {  // prefix each "epoch,train,val" line with the round

@@ -26,13 +26,21 @@ TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptio
 /// env steps driven by `driver(student of round r - 1)` (nullptr in round 0; without a driver
 /// the teacher drives round 0 and the student later rounds), plus hp.action_noise, labels the
 /// visited observations for which `label_here` is true (all when empty) with the teacher's
-/// action, and refits the student from scratch on the data of every round so far, as
-/// CloneTeacher fits. The policy file records algorithm "dagger"; the curve has a row per
-/// round and epoch with the number of labelled states.
+/// action, and refits the student on the data of every round so far, as CloneTeacher fits:
+/// from random weights, or from options.init_policy (its layers, observation statistics and
+/// squash; epoch 0 of the curve). Episodes are collected in parallel batches of a fixed size;
+/// every policy draws from its episode's own stream, so the result does not depend on
+/// `threads`. The policy file records algorithm "dagger"; the curve has a row per round and
+/// epoch with the number of labelled states.
 struct DaggerOptions {
   int rounds = 3;
   std::function<std::shared_ptr<const Policy>(std::shared_ptr<const Policy> student)> driver;
   std::function<bool(std::span<const double> obs)> label_here;
+  /// The caller's promise that round 0's driver acts as the teacher wherever label_here is
+  /// true (a shield whose detector is label_here and whose fallback is the teacher): the label
+  /// is then applied as the action, which saves a second teacher call per labelled state.
+  bool teacher_acts_when_labelled_in_round0 = false;
+  int threads = 1;  ///< Collection workers (0 = all cores); results do not depend on it.
 };
 TrainResult DistillDagger(const Env& env, const HyperParams& hp, const TrainOptions& options,
                           const DaggerOptions& dagger);

@@ -98,9 +98,10 @@ struct TrainOptions {
   std::string curve;                ///< Learning-curve CSV; empty = out + ".curve.csv".
   bool resume = false;              ///< Continue from the checkpoint.
   int abort_after_checkpoints = 0;  ///< Test hook: std::_Exit(3) after writing this many checkpoints.
-  /// Warm start (ppo, a2c, trpo): the actor starts as this policy instead of random weights. Its
-  /// layer sizes and activations must be those of hp, its squash "clip" (as PPO's) and its
-  /// normalize_obs that of hp; with normalization its statistics are the starting ones.
+  /// Warm start (the RL algorithms, and DAgger's student): the actor starts as this policy
+  /// instead of random weights. Its layer sizes and activations must be those of hp, its squash
+  /// the algorithm's ("clip" for ppo, a2c, trpo; "tanh" for ddpg, td3, sac; either for dagger)
+  /// and its normalize_obs that of hp; with normalization its statistics are the starting ones.
   const MlpPolicyData* init_policy = nullptr;
   /// Algorithm "bc" only: the controller to clone (see imitation.h).
   const Policy* teacher = nullptr;

@@ -122,8 +122,7 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     schema::ReadYaml(a, A.mpc, "mpc_");
     if (!A.init.empty()) {
       A.init = Resolve(A.init, dir);
-      Check(A.algo != "dagger", a.Where(), "'init' (warm start) is for the RL algorithms, not dagger");
-      Check(A.policy.empty(), a.Where(), "'init' trains an RL aux policy; drop it or drop 'policy'");
+      Check(A.policy.empty(), a.Where(), "'init' starts a trained aux policy; drop it or drop 'policy'");
     }
     const YAML::Node hyper = a.Raw("hyper");
     if (hyper && !hyper.IsNull()) {

@@ -78,9 +78,10 @@ struct RunConfig {
     int dagger_rounds = 3;        ///< dagger: collection rounds (`steps` env steps each).
     int64_t steps = 30000;
     std::string hyper_yaml;  ///< Hyper-parameter overrides (YAML mapping text).
-    /// Warm start of the RL training: a .policy file the actor starts from, e.g. the victim's
+    /// Warm start: a .policy file the actor (RL) or the student (dagger) starts from, e.g. the victim's
     /// (TrainOptions::init_policy; ppo/a2c from a ppo, a2c or bc policy, ddpg/td3/sac from a
-    /// ddpg, td3 or sac policy); empty = the trainer's random initialisation.
+    /// ddpg, td3 or sac policy, dagger's student from any of them, e.g. the victim); empty =
+    /// random initialisation.
     std::string init;
     AuxRewardOptions reward;
     /// Where M' episodes from the attack start: "rollouts" (the unsafe BO states and the states
@@ -155,7 +156,7 @@ void VisitFields(V& v, RunConfig::Aux& o) {
   v("steps", o.steps, "env steps of training (dagger: per round)", schema::AtLeast(1));
   v("teacher", o.teacher, "dagger: the controller imitated (mpc, lqr, a policy file)");
   v("dagger_rounds", o.dagger_rounds, "dagger: collection rounds", schema::AtLeast(1));
-  v("init", o.init, "warm start of the RL training: the .policy file the actor starts from");
+  v("init", o.init, "warm start: the .policy file the RL actor or the DAgger student starts from");
   v("start_states", o.start_states, "where M' episodes from the attack start",
     schema::OneOf({"rollouts", "perturbed"}));
 }

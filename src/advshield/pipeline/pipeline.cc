@@ -256,6 +256,7 @@ class Pipeline {
       j["teacher"] = a.teacher;
       j["teacher_hash"] = PolicyHash(a.teacher);
       j["dagger_rounds"] = a.dagger_rounds;
+      j["dagger_version"] = 2;  // per-episode policy streams, parallel collection, optional init
       if (a.teacher == "mpc") j["mpc"] = MpcSettingsJson(a.mpc, UsesLinearMpc(*env_, *spec_));
     }
     return j;
@@ -649,6 +650,13 @@ class Pipeline {
       return std::make_shared<ShieldPolicy>(victim_, student ? student : teacher, detector, c);
     };
     d.label_here = [&](std::span<const double> obs) { return detector->Fires(obs, c); };
+    d.teacher_acts_when_labelled_in_round0 = true;  // round 0's shield hands exactly those states to the teacher
+    d.threads = cfg_.threads;
+    MlpPolicyData init;
+    if (!cfg_.aux.init.empty()) {
+      init = LoadMlpPolicy(cfg_.aux.init, *env_)->Data();
+      t.init_policy = &init;
+    }
     Say(fmt::format("aux: DAgger from {} ({} rounds of {} steps)", teacher->Describe(), d.rounds, t.steps));
     const learn::TrainResult r = learn::DistillDagger(aux_env, hp, t, d);
     const json j = {{"algo", "dagger"},
