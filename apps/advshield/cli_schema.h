@@ -5,8 +5,10 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "advshield/core/schema.h"
 
@@ -28,11 +30,14 @@ inline schema::NameOf FlagSpelling(const std::string& prefix) {
 /// Adds a flag for every field of `options` (which must outlive parsing), each line of help
 /// starting with `help_prefix` (e.g. "sampling mpc: "). A bool that defaults to false is a
 /// plain switch (`--avoid-duplicates`); one that defaults to true takes a value
-/// (`--mpc-warm-start false`). Lists take comma-separated values (`--hidden 64,64`).
+/// (`--mpc-warm-start false`). Lists take comma-separated values (`--hidden 64,64`). The
+/// fields named in `skip` get no flag (the command spells them its own way).
 template <class Options>
-void AddSchemaFlags(CLI::App& app, Options& options, const std::string& prefix, const std::string& help_prefix) {
+void AddSchemaFlags(CLI::App& app, Options& options, const std::string& prefix, const std::string& help_prefix,
+                    const std::vector<std::string>& skip = {}) {
   auto add = [&](const char* name, auto& value, const char* help, const schema::Rule& = {}) {
     using T = std::remove_cvref_t<decltype(value)>;
+    if (std::find(skip.begin(), skip.end(), name) != skip.end()) return;
     if constexpr (std::is_same_v<T, bool>) {
       if (!value) {
         app.add_flag(FlagName(prefix, name), value, help_prefix + help);

@@ -22,6 +22,7 @@ struct AttackFlags {
   EnvFlags env;
   std::string policy;
   AttackRequest request;
+  std::string method = "random";  ///< random, bo (GP-EI) or turbo (a BO attack with TuRBO).
   std::string filter;
   double eps = 0.0;
   bool eps_from_initial_set = false;
@@ -41,6 +42,11 @@ int RunAttackCommand(AttackFlags& f) {
   }
   f.request.box = f.eps_from_initial_set ? MakeBoxFromInitialSet(es, filter) : MakeBox(es, filter, f.eps);
   cli::ValidateFlags(f.request.options, "");
+  if (f.method != "random" && f.method != "bo" && f.method != "turbo") {
+    ThrowInput("--method '{}' is not known; use random, bo or turbo", f.method);
+  }
+  f.request.method = f.method == "turbo" ? "bo" : f.method;
+  if (f.method == "turbo") f.request.bo.method = "turbo";
   if (f.request.method == "bo") bo::CheckBoOptions(f.request.bo, "flags", FlagSpelling(""));
   ValidateAttackRequest(f.request, es);
   EnsureWritableDirectory(f.out);
@@ -95,7 +101,8 @@ RegisterCommand reg(
       auto f = std::make_shared<AttackFlags>();
       AddEnvFlags(app, f->env);
       app.add_option("--policy", f->policy, "Victim: a builtin, zero, random or a policy file")->required();
-      app.add_option("--method", f->request.method, "random or bo")->capture_default_str();
+      app.add_option("--method", f->method, "random, bo (GP-EI, the paper's) or turbo (trust-region BO)")
+          ->capture_default_str();
       app.add_option("--eps", f->eps, "L-inf radius of the perturbation box (> 0)");
       app.add_flag("--eps-from-initial-set", f->eps_from_initial_set,
                    "Radius per dim = half-width of the env's initial set (the paper's '*')");
@@ -105,7 +112,7 @@ RegisterCommand reg(
           ->capture_default_str();
       app.add_option("--features", f->request.features,
                      "Two-stage attack keeping top-k:K or top-pct:P dims ranked by a random forest");
-      AddSchemaFlags(app, f->request.bo, "", "BO: ");
+      AddSchemaFlags(app, f->request.bo, "", "BO: ", {"method"});
       AddSchemaFlags(app, f->request.options, "", "");
       app.add_option("--nominal-draws", f->request.nominal_draws, "Initial states to try for a safe nominal trajectory")
           ->capture_default_str();

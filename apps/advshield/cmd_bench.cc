@@ -67,17 +67,21 @@ int RunBenchBo(const BenchBoFlags& f) {
     for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
     ThrowInput("--function '{}' is not known; use one of {}", f.function, list);
   }
-  if (f.method != "bo" && f.method != "random") ThrowInput("--method '{}' is not known; use bo or random", f.method);
+  if (f.method != "bo" && f.method != "turbo" && f.method != "random") {
+    ThrowInput("--method '{}' is not known; use bo (GP-EI), turbo or random", f.method);
+  }
   if (f.seeds < 1) ThrowInput("--seeds {} must be at least 1", f.seeds);
   bo::BoOptions o = f.bo;
   o.kernel = bo::ParseKernel(f.kernel);
-  if (f.method == "bo") {
+  const bool random = f.method == "random";
+  if (f.method == "turbo") o.method = "turbo";
+  if (!random) {
     bo::CheckBoOptions(o, "flags", FlagSpelling(""));
   } else if (o.n_calls < 1) {
     ThrowInput("--calls {} must be at least 1", o.n_calls);
   }
   const bo::TestFunction t = bo::MakeTestFunction(f.function);
-  if (f.method == "bo") bo::ValidateOptions(t.low, t.high, o);
+  if (!random) bo::ValidateOptions(t.low, t.high, o);
 
   const bo::Objective objective = [&t](std::span<const double> x) { return t(x); };
   std::vector<double> best, gap, cpu;
@@ -85,14 +89,14 @@ int RunBenchBo(const BenchBoFlags& f) {
   int hits = 0;
   if (!f.json) {
     fmt::print("bench bo: {} (d={}, f* = {:.6g}), method {}, {} calls{}, seeds {}..{}\n", t.name, t.dim, t.optimum,
-               f.method, o.n_calls, f.method == "bo" ? fmt::format(" ({} initial)", o.n_initial) : "", f.seed_base,
+               f.method, o.n_calls, !random ? fmt::format(" ({} initial)", o.n_initial) : "", f.seed_base,
                f.seed_base + f.seeds - 1);
     fmt::print("{:>6} {:>14} {:>12} {:>10}\n", "seed", "best", "gap", "cpu_s");
   }
   for (int s = 0; s < f.seeds; ++s) {
     const uint64_t seed = f.seed_base + static_cast<uint64_t>(s);
-    const bo::BoResult r = f.method == "bo" ? bo::Minimize(objective, t.low, t.high, o, seed)
-                                            : bo::MinimizeRandom(objective, t.low, t.high, o.n_calls, seed);
+    const bo::BoResult r = !random ? bo::Minimize(objective, t.low, t.high, o, seed)
+                                   : bo::MinimizeRandom(objective, t.low, t.high, o.n_calls, seed);
     const double b = r.evaluations[r.best].y;
     best.push_back(b);
     gap.push_back(b - t.optimum);
@@ -153,8 +157,10 @@ RegisterBenchCommand reg_bo("bo", "Bayesian optimisation (or random search) on a
                               app.add_option("--seed-base", f->seed_base,
                                              "First seed; runs use seed-base .. seed-base + seeds - 1")
                                   ->capture_default_str();
-                              app.add_option("--method", f->method, "bo or random")->capture_default_str();
-                              AddSchemaFlags(app, f->bo, "", "");
+                              app.add_option("--method", f->method,
+                                             "bo (GP-EI, the paper's), turbo (trust-region BO) or random")
+                                  ->capture_default_str();
+                              AddSchemaFlags(app, f->bo, "", "", {"method"});
                               app.add_option("--kernel", f->kernel, "matern52, matern32 or rbf")->capture_default_str();
                               app.add_flag("--json", f->json, "Write JSON to stdout");
                               return [f] { return RunBenchBo(*f); };

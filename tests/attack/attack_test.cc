@@ -229,37 +229,41 @@ TEST(BoAttack, EvaluatesEveryStrideStateDeterministicallyAndBeatsItsRandomStart)
   const Spec spec = Spec::Parse(env->Spec().default_spec, env->Spec().variables);
   const NominalTrajectory nom = MakeNominal(*env, *policy, spec, 2);
   const PerturbationBox box = MakeBox(env->Spec(), env->Spec().default_filter, 0.1);
-  bo::BoOptions bo;
-  bo.n_calls = 14;
-  bo.n_initial = 5;
-  bo.n_candidates = 500;
-  AttackOptions o;
-  o.seed = 9;
-  o.threads = 1;
-  const AttackSet a = BoAttack(*env, *policy, spec, nom, box, 40, bo, o);
-  o.threads = 2;
-  const AttackSet b = BoAttack(*env, *policy, spec, nom, box, 40, bo, o);
-  ASSERT_EQ(a.evals.size(), 5u * 14u);  // k = 0, 40, 80, 120, 160
-  for (size_t i = 0; i < a.evals.size(); ++i) {
-    EXPECT_EQ(a.evals[i].k, static_cast<int>(i / 14) * 40);
-    EXPECT_EQ(a.evals[i].delta, b.evals[i].delta);
-    EXPECT_EQ(a.evals[i].robustness, b.evals[i].robustness);
-    for (double d : a.evals[i].delta) EXPECT_LE(std::abs(d), 0.1);
-  }
-  EXPECT_EQ(a.perturbed_states, b.perturbed_states);
-  // The guided calls reach at least as low a robustness as the random initial points, and
-  // strictly lower on most attacked states.
-  int better = 0;
-  for (int g = 0; g < 5; ++g) {
-    double init = INFINITY, guided = INFINITY;
-    for (int c = 0; c < 14; ++c) {
-      const double r = a.evals[static_cast<size_t>(g * 14 + c)].robustness;
-      (c < 5 ? init : guided) = std::min(c < 5 ? init : guided, r);
+  for (const std::string method : {"gp-ei", "turbo"}) {
+    bo::BoOptions bo;
+    bo.method = method;
+    bo.n_calls = 14;
+    bo.n_initial = 5;
+    bo.n_candidates = 500;
+    AttackOptions o;
+    o.seed = 9;
+    o.threads = 1;
+    const AttackSet a = BoAttack(*env, *policy, spec, nom, box, 40, bo, o);
+    o.threads = 2;
+    const AttackSet b = BoAttack(*env, *policy, spec, nom, box, 40, bo, o);
+    ASSERT_EQ(a.evals.size(), 5u * 14u);  // k = 0, 40, 80, 120, 160
+    for (size_t i = 0; i < a.evals.size(); ++i) {
+      EXPECT_EQ(a.evals[i].k, static_cast<int>(i / 14) * 40);
+      EXPECT_EQ(a.evals[i].delta, b.evals[i].delta) << method;
+      EXPECT_EQ(a.evals[i].robustness, b.evals[i].robustness) << method;
+      for (double d : a.evals[i].delta) EXPECT_LE(std::abs(d), 0.1);
     }
-    better += guided < init ? 1 : 0;
+    EXPECT_EQ(a.perturbed_states, b.perturbed_states);
+    // The guided calls reach at least as low a robustness as the random initial points, and
+    // strictly lower on most attacked states.
+    int better = 0;
+    for (int g = 0; g < 5; ++g) {
+      double init = INFINITY, guided = INFINITY;
+      for (int c = 0; c < 14; ++c) {
+        const double r = a.evals[static_cast<size_t>(g * 14 + c)].robustness;
+        (c < 5 ? init : guided) = std::min(c < 5 ? init : guided, r);
+      }
+      better += guided < init ? 1 : 0;
+    }
+    EXPECT_GE(better, 4) << method;
+    EXPECT_NE(a.extra_json.find("\"n_calls\":14"), std::string::npos);
+    EXPECT_EQ(a.extra_json.find("\"method\":\"turbo\"") != std::string::npos, method == "turbo") << a.extra_json;
   }
-  EXPECT_GE(better, 4);
-  EXPECT_NE(a.extra_json.find("\"n_calls\":14"), std::string::npos);
 }
 
 }  // namespace

@@ -185,6 +185,112 @@ TEST(Minimize, RejectsBadOptionsNamingTheValue) {
   ExpectInputError(run({}, Vec(0), Vec(0)), "dimension 0");
   ExpectInputError(run({}, Vec::Zero(2), Vec::Ones(3)), "2 lower and 3 upper");
   ExpectInputError([&] { MinimizeRandom(f, low, high, 0, 0); }, "n_calls 0");
+  o = {};
+  o.method = "tpe";
+  ExpectInputError(run(o, low, high), "'method' must be one of gp-ei, turbo, got tpe");
+  o = {};
+  o.turbo_length_min = 1.0;
+  ExpectInputError(run(o, low, high), "must satisfy min < init <= max");
+}
+
+TEST(TrustRegion, GrowsAfterSuccessesShrinksAfterFailuresAndAsksForARestart) {
+  BoOptions o;  // side 0.8, min 2^-7, max 1.6, 3 successes, failures max(4, d)
+  TrustRegion r(o, 2);
+  EXPECT_EQ(r.failure_tolerance(), 4);
+  EXPECT_EQ(TrustRegion(o, 30).failure_tolerance(), 30);
+  r.Seed(10.0);
+  r.Seed(12.0);  // the initial design sets the best and counts for nothing
+  EXPECT_EQ(r.best(), 10.0);
+  EXPECT_EQ(r.length(), 0.8);
+  // A success must beat the best by more than 1e-3 |best|: 9.995 does not, 9.98 does.
+  EXPECT_FALSE(r.Observe(9.995));
+  EXPECT_TRUE(r.Observe(9.98));
+  EXPECT_TRUE(r.Observe(9.0));
+  EXPECT_EQ(r.length(), 0.8);
+  EXPECT_TRUE(r.Observe(8.0));  // third consecutive success: doubled
+  EXPECT_EQ(r.length(), 1.6);
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE(r.Observe(7.0 - i));
+  EXPECT_EQ(r.length(), 1.6);  // capped at the maximum
+  for (int i = 0; i < 3; ++i) EXPECT_FALSE(r.Observe(100.0));
+  EXPECT_TRUE(r.Observe(1.0));  // a success resets the failure count
+  for (int i = 0; i < 3; ++i) EXPECT_FALSE(r.Observe(std::nan("")));
+  EXPECT_EQ(r.length(), 1.6);
+  EXPECT_FALSE(r.Observe(1.0));  // fourth consecutive failure: halved
+  EXPECT_EQ(r.length(), 0.8);
+  EXPECT_EQ(r.best(), 1.0);
+  // Halving 7 more times takes the side from 0.8 to 0.00625 < 2^-7: restart.
+  for (int halvings = 0; halvings < 7; ++halvings) {
+    EXPECT_FALSE(r.NeedsRestart()) << halvings;
+    for (int i = 0; i < 4; ++i) r.Observe(5.0);
+  }
+  EXPECT_DOUBLE_EQ(r.length(), 0.8 / 128);
+  EXPECT_TRUE(r.NeedsRestart());
+  r.Restart();
+  EXPECT_EQ(r.length(), 0.8);
+  EXPECT_TRUE(std::isinf(r.best()));
+  EXPECT_TRUE(r.Observe(1e9));  // anything finite beats no best
+}
+
+TEST(Turbo, IsDeterministicSharesInitialPointsAndStaysInTheBox) {
+  const TestFunction ackley = MakeTestFunction("ackley20");
+  BoOptions o;
+  o.method = "turbo";
+  o.n_candidates = 2000;
+  const BoResult a = Minimize(Wrap(ackley), ackley.low, ackley.high, o, 5);
+  const BoResult b = Minimize(Wrap(ackley), ackley.low, ackley.high, o, 5);
+  const BoResult ei = Minimize(Wrap(ackley), ackley.low, ackley.high, BoOptions{}, 5);
+  ASSERT_EQ(a.evaluations.size(), 40u);
+  for (size_t i = 0; i < a.evaluations.size(); ++i) {
+    EXPECT_EQ(a.evaluations[i].x, b.evaluations[i].x) << i;
+    EXPECT_TRUE((a.evaluations[i].x.array() >= ackley.low.array()).all() &&
+                (a.evaluations[i].x.array() <= ackley.high.array()).all());
+    if (i < 10) {
+      EXPECT_EQ(a.evaluations[i].x, ei.evaluations[i].x) << i;
+    }
+  }
+  // Proposals stay in the first trust region: within 0.8 / 2 times the largest side weight of
+  // the incumbent, so well inside the box's width; GP-EI's roam the whole box.
+  EXPECT_NE(a.evaluations[20].x, ei.evaluations[20].x);
+}
+
+TEST(Turbo, ShrinksOntoTheMinimumOfABowlAndRestartsWhenItCollapses) {
+  // A 10-d bowl centred off the middle of the box: TuRBO closes in on it.
+  const auto bowl = [](std::span<const double> x) {
+    double s = 0.0;
+    for (double v : x) s += (v - 0.3) * (v - 0.3);
+    return s;
+  };
+  const Vec low = Vec::Constant(10, -1.0), high = Vec::Constant(10, 2.0);
+  BoOptions o;
+  o.method = "turbo";
+  o.n_calls = 80;
+  o.n_candidates = 2000;
+  const BoResult r = Minimize(bowl, low, high, o, 1);
+  const BoResult rnd = MinimizeRandom(bowl, low, high, 80, 1);
+  EXPECT_LT(r.evaluations[r.best].y, 0.05);
+  EXPECT_LT(r.evaluations[r.best].y, 0.1 * rnd.evaluations[rnd.best].y);
+  // A constant objective never succeeds: the side halves every max(4, d) = 4 calls of a 2-d
+  // search, reaches 0.8 / 128 after 7 halvings (28 calls) and restarts with new initial points.
+  int calls = 0;
+  BoOptions c;
+  c.method = "turbo";
+  c.n_initial = 3;
+  c.n_calls = 3 + 28 + 3;
+  c.n_candidates = 200;
+  const BoResult flat = Minimize(
+      [&](std::span<const double>) {
+        ++calls;
+        return 1.0;
+      },
+      Vec::Zero(2), Vec::Ones(2), c, 2);
+  ASSERT_EQ(flat.evaluations.size(), 34u);
+  // The restart's 3 points are uniform draws; before it, the proposals hug the incumbent.
+  const Vec centre = flat.evaluations[0].x;  // the first best point (ties keep the first)
+  EXPECT_LT((flat.evaluations[30].x - centre).cwiseAbs().maxCoeff(), 0.8 / 128);
+  double spread = 0.0;
+  for (int i = 31; i < 34; ++i) spread = std::max(spread, (flat.evaluations[i].x - centre).cwiseAbs().maxCoeff());
+  EXPECT_GT(spread, 0.1);
+  EXPECT_EQ(calls, 34);
 }
 
 }  // namespace

@@ -60,6 +60,23 @@ TEST(TestFunctions, ShiftedOptimaAreAwayFromTheCentre) {
   EXPECT_DOUBLE_EQ(At(MakeTestFunction("rosenbrock10"), Vec::Ones(10)), 0.0);
 }
 
+TEST(TestFunctions, Rosenbrock4In40ReadsOnlyItsFourDims) {
+  const TestFunction t = MakeTestFunction("rosenbrock4in40");
+  Vec x = Vec::Constant(40, 2.0);
+  const double f = At(t, x);
+  EXPECT_DOUBLE_EQ(f, 3 * (100.0 * 4.0 + 1.0));  // 3 terms of 100 (2 - 4)^2 + (1 - 2)^2
+  for (int j = 0; j < 40; ++j) {
+    Vec y = x;
+    y[j] = -3.0;
+    const bool active = j == 3 || j == 14 || j == 25 || j == 36;
+    if (active) {
+      EXPECT_NE(At(t, y), f) << j;
+    } else {
+      EXPECT_EQ(At(t, y), f) << j;
+    }
+  }
+}
+
 TEST(TestFunctions, UnknownNameIsAnInputErrorListingTheNames) {
   try {
     MakeTestFunction("sphere");

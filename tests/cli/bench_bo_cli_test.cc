@@ -13,7 +13,9 @@ TEST(CliBenchBo, UnknownFunctionIsExitCodeTwoListingTheNames) {
   const auto r = RunCli("bench bo --function sphere --seeds 1");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--function 'sphere' is not known"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("branin, hartmann6, rosenbrock10, ackley20, rosenbrock10s, ackley20s"), std::string::npos)
+  EXPECT_NE(r.err.find("branin, hartmann6, rosenbrock10, rosenbrock20, ackley20, ackley50, rosenbrock10s, ackley20s, "
+                       "rosenbrock4in40"),
+            std::string::npos)
       << r.err;
   EXPECT_TRUE(r.out.empty()) << r.out;
 }

@@ -113,9 +113,12 @@ TEST(Schema, ValidateNamesTheFieldAsTheCallerSpellsIt) {
 TEST(Schema, CliFlagsShowTheStructsDefaultsAndCheckTheRules) {
   testing::ExpectHelpShowsDefaults("evaluate", schema::ToJson(MpcOptions{}), "mpc-");
   testing::ExpectHelpShowsDefaults("evaluate", schema::ToJson(ShieldEvaluationOptions{}), "");
-  testing::ExpectHelpShowsDefaults("attack", schema::ToJson(bo::BoOptions{}), "");
+  // The BO optimiser is the commands' own --method (bo = gp-ei, turbo), beside random.
+  nlohmann::json bo_flags = schema::ToJson(bo::BoOptions{});
+  bo_flags.erase("method");
+  testing::ExpectHelpShowsDefaults("attack", bo_flags, "");
   testing::ExpectHelpShowsDefaults("attack", schema::ToJson(AttackOptions{}), "");
-  testing::ExpectHelpShowsDefaults("bench bo", schema::ToJson(bo::BoOptions{}), "");
+  testing::ExpectHelpShowsDefaults("bench bo", bo_flags, "");
   testing::ExpectHelpShowsDefaults("ceiling", schema::ToJson(CeilingOptions{}), "");
   testing::ExpectHelpShowsDefaults("detector train", schema::ToJson(forest::ForestOptions{}), "");
   testing::ExpectHelpShowsDefaults("detector train", schema::ToJson(learn::DetectorTrainOptions{}), "");

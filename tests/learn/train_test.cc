@@ -175,6 +175,18 @@ std::vector<CurvePoint> TrainTiny(const std::string& algo, uint64_t seed, const 
   return Train(*env, ParseHyperParams(algo, TinyConfig(algo), "tiny"), opt).curve;
 }
 
+/// The policy of a tiny pendulum training run of `algo` written to `out`.
+MlpPolicyData TinyPolicy(const std::string& algo, uint64_t seed, const std::string& out, int64_t steps) {
+  const auto env = MakeEnv("pendulum");
+  TrainOptions opt;
+  opt.algo = algo;
+  opt.steps = steps;
+  opt.seed = seed;
+  opt.out = out;
+  Train(*env, ParseHyperParams(algo, TinyConfig(algo), "tiny"), opt);
+  return LoadMlpPolicy(out, *env)->Data();
+}
+
 TEST(Train, SameSeedSameCurveForEveryAlgorithm) {
   const testing::ScopedTempDir tmp("train_test_determinism");
   const fs::path& dir = tmp.path();
@@ -291,13 +303,7 @@ TEST(Train, OffPolicyActorsWarmStartFromTheirOwnKind) {
     }
   }
   // A PPO policy (clipped output) does not fit a tanh-squashed actor.
-  TrainOptions ppo;
-  ppo.algo = "ppo";
-  ppo.steps = 64;
-  ppo.seed = 1;
-  ppo.out = tmp.File("ppo.policy");
-  Train(*env, ParseHyperParams("ppo", TinyConfig("ppo"), "tiny"), ppo);
-  const MlpPolicyData clip = LoadMlpPolicy(ppo.out, *env)->Data();
+  const MlpPolicyData clip = TinyPolicy("ppo", 1, tmp.File("ppo.policy"), 64);
   TrainOptions td3;
   td3.algo = "td3";
   td3.steps = 64;
@@ -388,21 +394,15 @@ TEST(Train, DaggerGivesTheSameStudentAtAnyThreadCount) {
 TEST(Train, DaggerStudentStartsFromTheInitialPolicy) {
   const testing::ScopedTempDir tmp("train_test_dagger_init");
   const auto env = MakeEnv("pendulum");
-  TrainOptions first;
-  first.algo = "sac";
-  first.steps = 128;
-  first.seed = 4;
-  first.out = tmp.File("sac.policy");
-  Train(*env, ParseHyperParams("sac", TinyConfig("sac"), "tiny"), first);
-  const auto teacher = LoadMlpPolicy(first.out, *env);
-  const MlpPolicyData init = teacher->Data();
+  const MlpPolicyData init = TinyPolicy("sac", 4, tmp.File("sac.policy"), 128);
   // Imitating itself, the initial student is already exact (epoch 0, float rounding only):
   // every later epoch moves away from it, so the result is the initial policy, squash and all.
   TrainOptions opt;
   opt.steps = 1000;
   opt.seed = 2;
   opt.out = tmp.File("student.policy");
-  opt.teacher = teacher.get();
+  const MlpPolicy teacher(init);
+  opt.teacher = &teacher;
   opt.init_policy = &init;
   DaggerOptions d;
   d.rounds = 1;
@@ -415,6 +415,20 @@ TEST(Train, DaggerStudentStartsFromTheInitialPolicy) {
   ASSERT_EQ(student.weights.size(), init.weights.size());
   for (size_t k = 0; k < init.weights.size(); ++k) EXPECT_EQ(student.weights[k], init.weights[k]) << k;
   EXPECT_NE(ReadFile(opt.out + ".curve.csv").find("\n0,0,"), std::string::npos);  // round 0, epoch 0
+  // The same for a clipped policy whose raw outputs lie far outside [-1, 1] (its last layer
+  // scaled by 50): the error is the clipped action's, so it is still exact.
+  MlpPolicyData loud = TinyPolicy("ppo", 1, tmp.File("ppo.policy"), 64);
+  loud.weights.back() *= 50.0F;
+  loud.biases.back().array() += 30.0F;
+  const MlpPolicy loud_teacher(loud);
+  TrainOptions clip = opt;
+  clip.out = tmp.File("clip_student.policy");
+  clip.teacher = &loud_teacher;
+  clip.init_policy = &loud;
+  const TrainResult rc =
+      DistillDagger(*env, ParseHyperParams("bc", "hidden: [8]\nn_epochs: 3\nnormalize_obs: true\n", "t"), clip, d);
+  EXPECT_LT(rc.validation_mse, 1e-10);
+  EXPECT_EQ(LoadMlpPolicy(clip.out, *env)->Data().weights.back(), loud.weights.back());
   // An initial student that does not fit is an input error naming the fix.
   try {
     DistillDagger(*env, ParseHyperParams("bc", "hidden: [8]\nactivation: relu\nnormalize_obs: true\n", "dagger test"),

@@ -61,6 +61,10 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   EXPECT_NE(ErrorOf(base + "attack: {horizon: 0}\n").find("'horizon' must be -1"), std::string::npos);
   EXPECT_EQ(ErrorOf(base), "");
   EXPECT_EQ(ErrorOf(base + "aux: {policy: lqr}\n"), "");
+  EXPECT_EQ(ErrorOf(base + "bo: {method: turbo}\n"), "");
+  EXPECT_NE(ErrorOf(base + "bo: {method: tpe}\n").find("'method' must be one of gp-ei, turbo, got tpe"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(base + "bo: {turbo_length_init: 2}\n").find("min < init <= max"), std::string::npos);
   EXPECT_EQ(ErrorOf(base + "aux: {algo: ddpg, init: x.policy}\n"), "");    // off-policy actors warm-start too
   EXPECT_EQ(ErrorOf(base + "aux: {algo: dagger, init: x.policy}\n"), "");  // the student starts from it
   EXPECT_NE(ErrorOf(base + "aux: {algo: dagger, dagger_rounds: 0}\n").find("'dagger_rounds' must be >= 1"),

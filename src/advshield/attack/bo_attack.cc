@@ -70,6 +70,15 @@ AttackSet BoAttack(const Env& env, const Policy& policy, const Spec& spec, const
   settings["fit_noise"] = bo_options.fit_noise;
   settings["warm_start_hyper"] = bo_options.warm_start_hyper;
   settings["avoid_duplicates"] = bo_options.avoid_duplicates;
+  if (bo_options.method != "gp-ei") {  // (GP-EI sets read as before TuRBO existed)
+    settings["method"] = bo_options.method;
+    settings["turbo_length_init"] = bo_options.turbo_length_init;
+    settings["turbo_length_min"] = bo_options.turbo_length_min;
+    settings["turbo_length_max"] = bo_options.turbo_length_max;
+    settings["turbo_success_tolerance"] = bo_options.turbo_success_tolerance;
+    settings["turbo_failure_tolerance"] = bo_options.turbo_failure_tolerance;
+    settings["turbo_perturb_dims"] = bo_options.turbo_perturb_dims;
+  }
   set.extra_json = settings.dump();
   RecordUnsafeRollouts(env, policy, spec, set);
   set.wall_seconds = clock.WallSeconds();

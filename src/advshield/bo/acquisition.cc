@@ -99,6 +99,9 @@ Proposal MaximizeEi(Gp& gp, double y_best, const AcquisitionOptions& o, Rng& rng
   const int d = gp.Dim();
   ADVSHIELD_CHECK(d >= 1 && o.n_candidates >= 1 && o.block >= 1 && o.n_restarts >= 0);
   const int keep = std::max(1, std::min(o.n_restarts, o.n_candidates));
+  const bool region = o.lower.size() > 0;
+  ADVSHIELD_CHECK(!region || (o.lower.size() == d && o.upper.size() == d && o.center.size() == d));
+  const Vec lower = region ? o.lower : Vec::Zero(d), upper = region ? o.upper : Vec::Ones(d);
 
   // Best `keep` candidates so far: EI values (descending) and points (columns).
   std::vector<double> top_ei;
@@ -115,7 +118,21 @@ Proposal MaximizeEi(Gp& gp, double y_best, const AcquisitionOptions& o, Rng& rng
   for (int start = 0; start < o.n_candidates; start += block) {
     const int rows = std::min(block, o.n_candidates - start);
     for (int b = 0; b < rows; ++b) {
-      for (int j = 0; j < d; ++j) c(b, j) = rng.Uniform();
+      if (!region) {
+        for (int j = 0; j < d; ++j) c(b, j) = rng.Uniform();
+        continue;
+      }
+      bool moved = false;
+      for (int j = 0; j < d; ++j) {
+        const bool perturb = rng.Uniform() < o.perturb_prob;
+        const double v = lower[j] + rng.Uniform() * (upper[j] - lower[j]);
+        c(b, j) = perturb ? v : o.center[j];
+        moved = moved || perturb;
+      }
+      if (!moved) {
+        const int j = static_cast<int>(rng.Below(static_cast<uint64_t>(d)));
+        c(b, j) = lower[j] + rng.Uniform() * (upper[j] - lower[j]);
+      }
     }
     // Screening: EI grows with sigma, so an upper bound of sigma gives one of EI, and with the
     // Mills-ratio bound Phi(-t) >= t phi(t) / (1 + t^2) (t >= 0),
@@ -174,8 +191,8 @@ Proposal MaximizeEi(Gp& gp, double y_best, const AcquisitionOptions& o, Rng& rng
   }
 
   NloptPtr opt(nlopt_create(NLOPT_LD_LBFGS, static_cast<unsigned>(d)));
-  nlopt_set_lower_bounds1(opt.get(), 0.0);
-  nlopt_set_upper_bounds1(opt.get(), 1.0);
+  nlopt_set_lower_bounds(opt.get(), lower.data());
+  nlopt_set_upper_bounds(opt.get(), upper.data());
   nlopt_set_maxeval(opt.get(), 2 * o.maxiter);
   // scipy's factr = 1e7: stop when the decrease is below 1e7 eps max(|f|, 1).
   nlopt_set_ftol_rel(opt.get(), 2.220446049250313e-09);
@@ -190,7 +207,7 @@ Proposal MaximizeEi(Gp& gp, double y_best, const AcquisitionOptions& o, Rng& rng
     double f = 0.0;
     nlopt_optimize(opt.get(), x.data(), &f);  // on failure the best point seen is kept
     out.ei_evaluations += ctx.evaluations;
-    results.emplace_back(-ctx.best, ctx.best_x.cwiseMax(0.0).cwiseMin(1.0));
+    results.emplace_back(-ctx.best, ctx.best_x.cwiseMax(lower).cwiseMin(upper));
   }
   std::stable_sort(results.begin(), results.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
   for (auto& r : results) {

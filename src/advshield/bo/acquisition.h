@@ -28,6 +28,13 @@ struct AcquisitionOptions {
   int n_restarts = 5;        ///< L-BFGS refinements started from the best candidates (0: argmax only).
   int maxiter = 20;          ///< Iteration budget of each refinement (NLopt evaluation cap = 2 * maxiter).
   int block = 256;           ///< Candidates evaluated per block (memory/speed only, no effect on results).
+  /// The search region: empty = [0,1]^d, otherwise the box [lower, upper] inside [0,1]^d (a
+  /// trust region) around `center`.
+  Vec lower, upper, center;
+  /// With a region: the chance that a candidate's coordinate is drawn uniformly in the region
+  /// rather than kept at the center's (TuRBO's perturbation mask; at least one coordinate of
+  /// every candidate is drawn). 1 = every coordinate.
+  double perturb_prob = 1.0;
 };
 
 /// One proposal: the refined points, best first, with their EI.
@@ -38,9 +45,10 @@ struct Proposal {
   int exact_candidates = 0;  ///< Candidates that needed their exact sigma (the rest were screened out).
 };
 
-/// Maximises EI: draws n_candidates uniform points in [0,1]^d from `rng` (d draws per point),
-/// evaluates EI on all of them in blocks, refines the n_restarts best with bounded L-BFGS
-/// (NLopt LD_LBFGS, vector storage 10) and returns the refined points, best first, clipped to [0,1].
+/// Maximises EI: draws n_candidates uniform points in [0,1]^d from `rng` (d draws per point;
+/// with a region, 2 d draws: the mask and the value of each coordinate), evaluates EI on all
+/// of them in blocks, refines the n_restarts best with bounded L-BFGS (NLopt LD_LBFGS, vector
+/// storage 10) and returns the refined points, best first, clipped to the region.
 Proposal MaximizeEi(Gp& gp, double y_best, const AcquisitionOptions& options, Rng& rng);
 
 }  // namespace advshield::bo

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <span>
 
 #include "advshield/bo/acquisition.h"
 #include "advshield/core/error.h"
@@ -30,8 +31,8 @@ void ValidateBox(const Vec& low, const Vec& high) {
   }
 }
 
-// y values as the GP sees them (see Minimize's contract).
-void SanitizeForGp(const std::vector<Evaluation>& evals, Vec* y) {
+// y values as the GP sees them (see Minimize's contract), into y[0 .. evals.size()).
+void SanitizeForGp(std::span<const Evaluation> evals, Vec* y) {
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
   for (const auto& e : evals) {
     if (std::isfinite(e.y)) {
@@ -62,11 +63,56 @@ bool Record(BoResult* r, const Vec& x, double y, const Callback& callback) {
 
 }  // namespace
 
+TrustRegion::TrustRegion(const BoOptions& o, int dim)
+    : length_init_(o.turbo_length_init),
+      length_min_(o.turbo_length_min),
+      length_max_(o.turbo_length_max),
+      success_tolerance_(o.turbo_success_tolerance),
+      failure_tolerance_(o.turbo_failure_tolerance > 0 ? o.turbo_failure_tolerance : std::max(4, dim)) {
+  Restart();
+}
+
+void TrustRegion::Restart() {
+  length_ = length_init_;
+  best_ = std::numeric_limits<double>::infinity();
+  successes_ = failures_ = 0;
+}
+
+void TrustRegion::Seed(double y) {
+  if (Better(y, best_)) best_ = y;
+}
+
+bool TrustRegion::Observe(double y) {
+  const bool success =
+      !std::isnan(y) && (std::isinf(best_) && best_ > 0 ? y < best_ : y < best_ - 1e-3 * std::fabs(best_));
+  if (Better(y, best_)) best_ = y;
+  if (success) {
+    ++successes_;
+    failures_ = 0;
+  } else {
+    successes_ = 0;
+    ++failures_;
+  }
+  if (successes_ == success_tolerance_) {
+    length_ = std::min(2.0 * length_, length_max_);
+    successes_ = 0;
+  } else if (failures_ == failure_tolerance_) {
+    length_ /= 2.0;
+    failures_ = 0;
+  }
+  return success;
+}
+
 void CheckBoOptions(const BoOptions& o, const std::string& where, const schema::NameOf& name_of) {
   schema::Validate(o, where, name_of);
   if (!std::isfinite(o.xi) || !std::isfinite(o.noise) || !std::isfinite(o.duplicate_tol)) {
     ThrowInput("{}: '{}', '{}' and '{}' must be finite", where, name_of("xi"), name_of("noise"),
                name_of("duplicate_tol"));
+  }
+  if (!(o.turbo_length_min < o.turbo_length_init && o.turbo_length_init <= o.turbo_length_max)) {
+    ThrowInput("{}: '{}' {}, '{}' {} and '{}' {} must satisfy min < init <= max", where, name_of("turbo_length_min"),
+               o.turbo_length_min, name_of("turbo_length_init"), o.turbo_length_init, name_of("turbo_length_max"),
+               o.turbo_length_max);
   }
   if (o.n_calls < o.n_initial) {
     ThrowInput("{}: '{}' ({}) is below '{}' ({}); BO needs at least as many calls as initial points", where,
@@ -92,6 +138,15 @@ BoResult Minimize(const Objective& f, const Vec& low, const Vec& high, const BoO
   gpo.kernel = o.kernel;
   gpo.fit_noise = o.fit_noise;
   gpo.noise = o.noise;
+  const bool turbo = o.method == "turbo";
+  if (turbo) {  // TuRBO's local GP: its bounds of the length scales, amplitude and noise
+    gpo.length_low = 0.005;
+    gpo.length_high = 2.0;
+    gpo.amplitude_low = 0.05;
+    gpo.amplitude_high = 20.0;
+    gpo.noise_low = 5e-4;
+    gpo.noise_high = 0.2;
+  }
   Gp gp(gpo);
   Vec lb, ub;
   Gp::LogBounds(gpo, d, &lb, &ub);
@@ -114,12 +169,22 @@ BoResult Minimize(const Objective& f, const Vec& low, const Vec& high, const BoO
   Vec u(d), x(d);
   Vec previous_theta;
   std::vector<Vec> starts;
+  // TuRBO: the region, the first call of the current restart and its initial points still due.
+  TrustRegion region(o, d);
+  int restart_first = 0;
+  int initial_left = o.n_initial;
   for (int call = 0; call < o.n_calls; ++call) {
-    if (call < o.n_initial) {
+    const bool initial = initial_left > 0;
+    if (initial) {
       for (int j = 0; j < d; ++j) u[j] = rng.Uniform();
+      --initial_left;
     } else {
-      SanitizeForGp(result.evaluations, &y_gp);
-      gp.SetData(u_all.leftCols(call), y_gp.head(call));
+      // The GP's data: every point (GP-EI) or the current restart's (TuRBO).
+      const int first = turbo ? restart_first : 0;
+      const int m = call - first;
+      const std::span<const Evaluation> evals(result.evaluations.data() + first, static_cast<size_t>(m));
+      SanitizeForGp(evals, &y_gp);
+      gp.SetData(u_all.middleCols(first, m), y_gp.head(m));
       starts.clear();
       starts.push_back(o.warm_start_hyper && previous_theta.size() == gp.NumHyper() ? previous_theta
                                                                                     : gp.DefaultTheta());
@@ -128,7 +193,24 @@ BoResult Minimize(const Objective& f, const Vec& low, const Vec& high, const BoO
       gp.Fit(starts, &lml_evals);
       result.likelihood_evaluations += lml_evals;
       previous_theta = gp.theta();
-      const Proposal p = MaximizeEi(gp, y_gp.head(call).minCoeff(), ao, rng);
+      Eigen::Index best_local = 0;
+      const double y_best = y_gp.head(m).minCoeff(&best_local);
+      if (turbo) {
+        // Sides proportional to the length scales, volume side^d, clipped to the box.
+        Vec w = gp.LengthScales();
+        double log_sum = 0.0;  // (a scalar loop: GCC 12 warns inside Eigen's vectorised log)
+        for (int j = 0; j < d; ++j) log_sum += std::log(w[j]);
+        w /= std::exp(log_sum / d);
+        ao.center = u_all.col(first + best_local);
+        ao.lower.resize(d);
+        ao.upper.resize(d);
+        for (int j = 0; j < d; ++j) {
+          ao.lower[j] = std::max(0.0, ao.center[j] - 0.5 * region.length() * w[j]);
+          ao.upper[j] = std::min(1.0, ao.center[j] + 0.5 * region.length() * w[j]);
+        }
+        ao.perturb_prob = std::min(1.0, o.turbo_perturb_dims / d);
+      }
+      const Proposal p = MaximizeEi(gp, y_best, ao, rng);
       result.acquisition_evaluations += p.ei_evaluations;
       u = p.points.front();
       if (o.avoid_duplicates) {
@@ -156,6 +238,18 @@ BoResult Minimize(const Objective& f, const Vec& low, const Vec& high, const BoO
     const bool go_on = Record(&result, x, y, callback);
     result.cpu_seconds = ThreadCpuSeconds() - cpu_start;
     if (!go_on) break;
+    if (turbo) {
+      if (initial) {
+        region.Seed(y);
+      } else {
+        region.Observe(y);
+      }
+      if (region.NeedsRestart()) {
+        region.Restart();
+        restart_first = call + 1;
+        initial_left = o.n_initial;
+      }
+    }
   }
   return result;
 }

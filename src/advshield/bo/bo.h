@@ -18,6 +18,10 @@ namespace advshield::bo {
 /// Settings of Minimize. The defaults are scikit-optimize gp_minimize with acq_func="EI" (the
 /// paper's setting); every field marked "improvement" is off by default.
 struct BoOptions {
+  /// The optimiser: "gp-ei" (the paper's: one GP over the whole box, EI over the whole box) or
+  /// "turbo" (TuRBO-1: the GP of the current restart's points and EI inside a trust region around
+  /// its best point that grows on success and shrinks on failure; docs/bo.md).
+  std::string method = "gp-ei";
   int n_calls = 40;                   ///< Total evaluations of the objective.
   int n_initial = 10;                 ///< Uniform random points evaluated first (>= 1, <= n_calls).
   double xi = 0.01;                   ///< EI exploration margin, original y units (>= 0).
@@ -37,12 +41,49 @@ struct BoOptions {
   /// an evaluated one; take the next refined point, else a uniform random point.
   bool avoid_duplicates = false;
   double duplicate_tol = 1e-6;  ///< Duplicate radius for avoid_duplicates (normalised units, > 0).
+
+  // ---- TuRBO-1 (method "turbo"); defaults of Eriksson et al. 2019 for one point per batch ----
+  double turbo_length_init = 0.8;       ///< First side of the trust region (normalised units).
+  double turbo_length_min = 0.0078125;  ///< 2^-7: a region whose side falls below this restarts.
+  double turbo_length_max = 1.6;        ///< Largest side.
+  int turbo_success_tolerance = 3;      ///< Consecutive successes that double the side.
+  int turbo_failure_tolerance = 0;      ///< Consecutive failures that halve it; 0 = max(4, d).
+  double turbo_perturb_dims = 20;       ///< Expected coordinates a candidate moves from the centre (of d).
+};
+
+/// TuRBO-1's trust region in [0,1]^d: its side, its success and failure counts, and the
+/// rule that changes them. A success is a value below the region's best by more than
+/// 1e-3 |best|. `success_tolerance` consecutive successes double the side (capped at
+/// length_max), `failure_tolerance` consecutive failures halve it; a side below length_min
+/// asks for a restart (a new initial design, the side back to length_init).
+class TrustRegion {
+ public:
+  TrustRegion(const BoOptions& options, int dim);
+  /// Records a value of the restart's initial design: it may set the best, it counts for nothing.
+  void Seed(double y);
+  /// Records the value of a point proposed inside the region; returns true when it was a success.
+  bool Observe(double y);
+  /// Starts afresh after a restart: no best value, the first side, zero counts.
+  void Restart();
+  double length() const { return length_; }
+  double best() const { return best_; }  ///< Best value since the last restart (+inf: none).
+  bool NeedsRestart() const { return length_ < length_min_; }
+  int failure_tolerance() const { return failure_tolerance_; }
+
+ private:
+  double length_init_, length_min_, length_max_;
+  int success_tolerance_, failure_tolerance_;
+  double length_;
+  double best_;
+  int successes_ = 0, failures_ = 0;
 };
 
 /// The schema of BoOptions (core/schema.h): the `bo.*` config keys and the attack's and
 /// `bench bo`'s flags. The kernel is chosen by `bench bo --kernel` only.
 template <class V>
 void VisitFields(V& v, BoOptions& o) {
+  v("method", o.method, "optimiser: gp-ei (the paper's) or turbo (trust-region BO, docs/bo.md)",
+    schema::OneOf({"gp-ei", "turbo"}));
   v("calls", o.n_calls, "evaluations of the objective per run (per attacked state)", schema::AtLeast(1));
   v("initial", o.n_initial, "uniform random points evaluated first (<= calls)", schema::AtLeast(1));
   v("xi", o.xi, "EI exploration margin, objective units", schema::AtLeast(0));
@@ -56,6 +97,16 @@ void VisitFields(V& v, BoOptions& o) {
   v("warm_start", o.warm_start_hyper, "improvement: start the likelihood fit from the previous theta");
   v("avoid_duplicates", o.avoid_duplicates, "improvement: never re-propose an evaluated point");
   v("duplicate_tol", o.duplicate_tol, "duplicate radius of avoid_duplicates, normalised units", schema::Above(0));
+  v("turbo_length_init", o.turbo_length_init, "turbo: first side of the trust region, normalised units",
+    schema::Above(0));
+  v("turbo_length_min", o.turbo_length_min, "turbo: a side below this restarts the search", schema::Above(0));
+  v("turbo_length_max", o.turbo_length_max, "turbo: largest side of the trust region", schema::Above(0));
+  v("turbo_success_tolerance", o.turbo_success_tolerance, "turbo: consecutive successes that double the side",
+    schema::AtLeast(1));
+  v("turbo_failure_tolerance", o.turbo_failure_tolerance,
+    "turbo: consecutive failures that halve the side (0 = max(4, dims))", schema::AtLeast(0));
+  v("turbo_perturb_dims", o.turbo_perturb_dims, "turbo: expected coordinates a candidate moves from the centre",
+    schema::Above(0));
 }
 
 /// Checks every rule of the schema and initial <= calls; InputError "`where`: 'NAME' ..." with
@@ -88,7 +139,12 @@ using Callback = std::function<bool(const Evaluation& e, int call_index)>;
 void ValidateOptions(const Vec& low, const Vec& high, const BoOptions& options);
 
 /// Minimises `f` over the box [low, high] (d = low.size() >= 1) with GP-EI Bayesian optimisation:
-/// n_initial uniform points, then one GP fit and one EI maximisation per call.
+/// n_initial uniform points, then one GP fit and one EI maximisation per call. With method
+/// "turbo", TuRBO-1: the same n_initial points, then per call a GP fit on the points since the
+/// last restart and EI inside the trust region (TrustRegion) centred at their best point, its
+/// sides scaled by the GP's length scales (weights l_j / geometric mean, so the volume is
+/// side^d) and clipped to the box; a collapsed region restarts with n_initial new uniform points
+/// (the calls spent count), and the result keeps every evaluation.
 /// Deterministic for a seed (independent streams for the points/candidates and for the fixed
 /// likelihood restarts). Non-finite values are kept as returned in the result; the GP sees NaN and
 /// +inf as the largest finite value observed so far, -inf as the smallest (0 if none is finite),

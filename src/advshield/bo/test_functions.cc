@@ -75,8 +75,15 @@ double Ackley20Shifted(std::span<const double> x) {
   return Ackley(std::span<const double>(z, 20));
 }
 
+double Rosenbrock4In40(std::span<const double> x) {
+  const double z[4] = {x[kRosenbrock4In40Active[0]], x[kRosenbrock4In40Active[1]], x[kRosenbrock4In40Active[2]],
+                       x[kRosenbrock4In40Active[3]]};
+  return Rosenbrock(std::span<const double>(z, 4));
+}
+
 std::vector<std::string> TestFunctionNames() {
-  return {"branin", "hartmann6", "rosenbrock10", "ackley20", "rosenbrock10s", "ackley20s"};
+  return {"branin",   "hartmann6",     "rosenbrock10", "rosenbrock20",   "ackley20",
+          "ackley50", "rosenbrock10s", "ackley20s",    "rosenbrock4in40"};
 }
 
 TestFunction MakeTestFunction(std::string_view name) {
@@ -96,6 +103,20 @@ TestFunction MakeTestFunction(std::string_view name) {
     t.optimum = -3.3223680114155147;
     t.argmin = Vec{{0.20168951, 0.15001069, 0.47687398, 0.27533243, 0.31165162, 0.65730053}};
     t.f = Hartmann6;
+  } else if (name == "rosenbrock20" || name == "rosenbrock4in40") {
+    t.dim = name == "rosenbrock20" ? 20 : 40;
+    t.low = Vec::Constant(t.dim, -5.0);
+    t.high = Vec::Constant(t.dim, 10.0);
+    t.optimum = 0.0;
+    t.argmin = Vec::Ones(t.dim);
+    t.f = name == "rosenbrock20" ? Rosenbrock : Rosenbrock4In40;
+  } else if (name == "ackley50") {
+    t.dim = 50;
+    t.low = Vec::Constant(50, -32.768);
+    t.high = Vec::Constant(50, 32.768);
+    t.optimum = 0.0;
+    t.argmin = Vec::Zero(50);
+    t.f = Ackley;
   } else if (name == "rosenbrock10" || name == "rosenbrock10s") {
     t.dim = 10;
     t.low = Vec::Constant(10, -5.0);

@@ -37,10 +37,17 @@ double Rosenbrock10Shifted(std::span<const double> x);
 /// Ackley in 20-d with its minimiser moved to kAckley20Shift: Ackley(x - shift).
 double Ackley20Shifted(std::span<const double> x);
 
+/// The 4 dims of 40 that Rosenbrock4In40 reads.
+inline constexpr int kRosenbrock4In40Active[4] = {3, 14, 25, 36};
+/// Rosenbrock in 4-d of x[3], x[14], x[25], x[36] of a 40-d x (the other 36 dims do nothing);
+/// f* = 0 where those four are 1.
+double Rosenbrock4In40(std::span<const double> x);
+
 /// Names accepted by MakeTestFunction.
 std::vector<std::string> TestFunctionNames();
-/// branin, hartmann6, rosenbrock10 ([-5, 10]^10), ackley20 ([-32.768, 32.768]^20), rosenbrock10s
-/// (same box, minimiser kRosenbrock10Shift), ackley20s (same box, minimiser kAckley20Shift).
+/// branin, hartmann6, rosenbrock10 and rosenbrock20 ([-5, 10]^d), ackley20 and ackley50
+/// ([-32.768, 32.768]^d), rosenbrock10s (the 10-d box, minimiser kRosenbrock10Shift), ackley20s
+/// (the 20-d box, minimiser kAckley20Shift), rosenbrock4in40 ([-5, 10]^40, 4 active dims).
 /// Throws InputError naming `name` and the accepted names.
 TestFunction MakeTestFunction(std::string_view name);
 

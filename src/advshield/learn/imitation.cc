@@ -110,7 +110,8 @@ EpisodeData CollectEpisode(const Collection& c, Env& env, uint64_t episode, int 
 /// collected by CollectEpisode, in parallel batches on `threads` workers; the data are those
 /// of running the episodes one after another until `steps` env steps (the last one cut
 /// there), at any thread count.
-void Collect(const Env& prototype, const Collection& c, int64_t steps, int threads, Dataset& d) {
+void Collect(const Env& prototype, const Collection& c, int64_t steps, int threads, Dataset& d,
+             const std::function<void(int64_t)>& on_steps = {}) {
   const EnvSpec& spec = prototype.Spec();
   const int n = spec.ObsDim(), m = spec.ActionDim();
   const int64_t horizon = spec.horizon > 0 ? spec.horizon : std::numeric_limits<int>::max();
@@ -123,6 +124,7 @@ void Collect(const Env& prototype, const Collection& c, int64_t steps, int threa
     ParallelFor(kEpisodesPerBatch, threads, [&](int worker, int64_t i) {
       batch[static_cast<size_t>(i)] = CollectEpisode(c, *envs[static_cast<size_t>(worker)], first + i, cap);
     });
+    const int64_t before = done;
     for (const EpisodeData& e : batch) {
       if (done >= steps) break;
       ++d.episodes;
@@ -136,6 +138,7 @@ void Collect(const Env& prototype, const Collection& c, int64_t steps, int threa
       }
       done += keep;
     }
+    if (on_steps) on_steps(done - before);
   }
 }
 
@@ -164,8 +167,9 @@ void CheckInitialStudent(const Env& env, const HyperParams& hp, const MlpPolicyD
 /// mean squared error on 90%, the epoch with the lowest error on the other 10% kept). With
 /// opt.init_policy the network starts as that policy (epoch 0, kept when no epoch beats it),
 /// with its observation statistics and output squash; otherwise from random weights with the
-/// data's statistics and the "clip" squash. The error is taken after a tanh squash, before a
-/// clip (so that a clipped output still has a gradient).
+/// data's statistics and the "clip" squash. The error is taken after a tanh squash; for a
+/// clip, on the raw output from random weights and on the clipped output from an initial
+/// policy (see `predict`).
 MlpPolicyData Fit(const Env& env, const HyperParams& hp, const TrainOptions& opt, const Dataset& data,
                   std::string& curve, TrainResult& res) {
   const EnvSpec& spec = env.Spec();
@@ -214,9 +218,15 @@ MlpPolicyData Fit(const Env& env, const HyperParams& hp, const TrainOptions& opt
 
   Mlp net(n, hp.hidden, m, ParseActivation(hp.activation, "activation"));
   const OutputSquash squash = init != nullptr ? init->squash : OutputSquash::kClip;
+  // The deployed action's error. A network from random weights is fitted on its raw output (its
+  // outputs stay near the targets' range, and the clip then changes nothing); an initial
+  // policy's raw outputs may lie far outside [-1, 1] where its clip saturates, so there the
+  // error is that of the clipped output, with the gradient passed straight through the clip.
+  const bool clip_error = init != nullptr && squash == OutputSquash::kClip;
   const auto predict = [&](const torch::Tensor& in) {
     const torch::Tensor out = net->forward(in);
-    return squash == OutputSquash::kTanh ? torch::tanh(out) : out;
+    if (squash == OutputSquash::kTanh) return torch::tanh(out);
+    return clip_error ? out + (out.clamp(-1.0, 1.0) - out).detach() : out;
   };
   double best = std::numeric_limits<double>::infinity();
   MlpPolicyData best_data;

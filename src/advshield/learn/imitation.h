@@ -41,6 +41,8 @@ struct DaggerOptions {
   /// is then applied as the action, which saves a second teacher call per labelled state.
   bool teacher_acts_when_labelled_in_round0 = false;
   int threads = 1;  ///< Collection workers (0 = all cores); results do not depend on it.
+  /// Called after each batch of episodes with the env steps it added (progress display).
+  std::function<void(int64_t steps)> on_steps;
 };
 TrainResult DistillDagger(const Env& env, const HyperParams& hp, const TrainOptions& options,
                           const DaggerOptions& dagger);

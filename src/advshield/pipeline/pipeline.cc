@@ -221,6 +221,11 @@ class Pipeline {
   json BoSettings() const {
     json j = AttackSettings();
     j["bo"] = schema::ToJson(cfg_.bo);
+    if (cfg_.bo.options.method == "gp-ei") {  // GP-EI's key is the one it had before TuRBO existed
+      for (auto it = j["bo"].begin(); it != j["bo"].end();) {
+        it = it.key() == "method" || it.key().starts_with("turbo_") ? j["bo"].erase(it) : std::next(it);
+      }
+    }
     return j;
   }
   json CeilingSettings() const { return schema::ToJson(cfg_.ceiling.options); }
@@ -256,7 +261,7 @@ class Pipeline {
       j["teacher"] = a.teacher;
       j["teacher_hash"] = PolicyHash(a.teacher);
       j["dagger_rounds"] = a.dagger_rounds;
-      j["dagger_version"] = 2;  // per-episode policy streams, parallel collection, optional init
+      j["dagger_version"] = 3;  // 2: per-episode streams, parallel collection, init; 3: clipped error from an init
       if (a.teacher == "mpc") j["mpc"] = MpcSettingsJson(a.mpc, UsesLinearMpc(*env_, *spec_));
     }
     return j;
@@ -658,7 +663,10 @@ class Pipeline {
       t.init_policy = &init;
     }
     Say(fmt::format("aux: DAgger from {} ({} rounds of {} steps)", teacher->Describe(), d.rounds, t.steps));
+    Progress progress("aux DAgger collection", static_cast<int64_t>(d.rounds) * t.steps, !opt_.quiet);
+    d.on_steps = [&progress](int64_t n) { progress.Tick(n); };
     const learn::TrainResult r = learn::DistillDagger(aux_env, hp, t, d);
+    progress.Finish();
     const json j = {{"algo", "dagger"},
                     {"teacher", cfg_.aux.teacher},
                     {"teacher_description", teacher->Describe()},
