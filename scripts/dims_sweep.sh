@@ -4,14 +4,16 @@
 # docs/results.md "Attacks in high dimensions". Each point is an `advshield attack --features
 # top-pct:P` run with the same seed; P = 100 is the plain attack.
 # usage: scripts/dims_sweep.sh NAME ENV EPS [STRIDE] [SAMPLES]   (from the repo root; BIN= picks
-#        the binary). Writes runs/dims-sweep/NAME/{METHOD-P/, sweep.dat, sweep.gp, sweep.png}.
+#        the binary, PCTS= the percentages, default "10 20 30 50 75 100"). Writes
+#        runs/dims-sweep/NAME/{METHOD-P/, sweep.dat, sweep.gp, sweep.png}.
 set -euo pipefail
 BIN=${BIN:-build/bin/advshield}
 name=$1 env=$2 eps=$3 stride=${4:-10} samples=${5:-10000}
+PCTS=${PCTS:-10 20 30 50 75 100}
 out=runs/dims-sweep/$name
 mkdir -p "$out"
 for m in random bo turbo; do
-  for p in 10 20 30 50 75 100; do
+  for p in $PCTS; do
     dir=$out/$m-$p
     [ -f "$dir/metrics.json" ] && continue
     features=()
@@ -21,12 +23,12 @@ for m in random bo turbo; do
     mv "$dir.tmp" "$dir"
   done
 done
-/usr/bin/python3 - "$out" <<'PY'
+/usr/bin/python3 - "$out" $PCTS <<'PY'
 import json, sys
-out = sys.argv[1]
+out, pcts = sys.argv[1], [int(p) for p in sys.argv[2:]]
 with open(f"{out}/sweep.dat", "w") as f:
     f.write("# percent_kept dims random random_lo random_hi gp_ei lo hi turbo lo hi (rates in %)\n")
-    for p in (10, 20, 30, 50, 75, 100):
+    for p in pcts:
         row = [str(p)]
         for m in ("random", "bo", "turbo"):
             j = json.load(open(f"{out}/{m}-{p}/metrics.json"))

@@ -1,6 +1,9 @@
 // HDF5 storage of an AttackSet (schema in docs/attackset.md).
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cmath>
+
 #include "advshield/attack/attack.h"
 #include "advshield/core/error.h"
 #include "advshield/io/hdf5.h"
@@ -30,6 +33,40 @@ RowMat ReadMatrix(const h5::Node& g, const std::string& name) {
 Vec ReadVector(const h5::Node& g, const std::string& name) {
   const auto v = g.ReadDoubles(name);
   return Eigen::Map<const Vec>(v.data(), static_cast<Eigen::Index>(v.size()));
+}
+
+/// True for a whole number in [0, 2^53] (a count or row index stored as a double).
+bool IsCount(double v) { return v >= 0.0 && v <= 9007199254740992.0 && v == std::floor(v); }
+
+/// InputError unless every index of a loaded set points inside it: each evaluation's k into
+/// the nominal trajectory, the perturbed-state rows one per evaluation, each unsafe rollout
+/// into the evaluations and its row range into the rollout matrices.
+void CheckIndices(const AttackSet& s, const std::string& path) {
+  const int64_t n = static_cast<int64_t>(s.evals.size());
+  const int64_t states = s.nominal.trajectory.states.rows();
+  for (int64_t i = 0; i < n; ++i) {
+    const auto& e = s.evals[static_cast<size_t>(i)];
+    if (e.k < 0 || e.k >= std::max<int64_t>(states, 1) || e.steps < 0) {
+      ThrowInput("'{}': evaluation {} has k {} and {} steps, outside the {}-state nominal trajectory", path, i, e.k,
+                 e.steps, states);
+    }
+  }
+  for (const RowMat* m : {&s.perturbed_states, &s.perturbed_obs}) {
+    if (m->rows() != 0 && m->rows() != n) {
+      ThrowInput("'{}': {} perturbed-state rows for {} evaluations", path, m->rows(), n);
+    }
+  }
+  const auto& off = s.unsafe_offsets;
+  if (off.size() != s.unsafe_eval.size() + 1 || off.front() != 0 || off.back() != s.unsafe_states.rows() ||
+      s.unsafe_obs.rows() != s.unsafe_states.rows()) {
+    ThrowInput("'{}': unsafe_rollouts/offsets does not match its eval_index, states and obs", path);
+  }
+  for (size_t r = 0; r < s.unsafe_eval.size(); ++r) {
+    if (s.unsafe_eval[r] < 0 || s.unsafe_eval[r] >= n || off[r + 1] < off[r]) {
+      ThrowInput("'{}': unsafe rollout {} points at evaluation {} (of {}) or has a negative length", path, r,
+                 s.unsafe_eval[r], n);
+    }
+  }
 }
 
 }  // namespace
@@ -123,7 +160,11 @@ AttackSet LoadAttackSet(const std::string& path) {
   s.env = f.GetString("env");
   s.policy = f.GetString("policy");
   s.spec = f.GetString("spec");
-  s.box.names = nlohmann::json::parse(f.GetString("filter")).get<Names>();
+  try {
+    s.box.names = nlohmann::json::parse(f.GetString("filter")).get<Names>();
+  } catch (const nlohmann::json::exception&) {
+    ThrowInput("'{}': attribute 'filter' is not a JSON list of dim names", path);
+  }
   s.options.seed = static_cast<uint64_t>(f.GetInt("seed"));
   s.options.horizon = static_cast<int>(f.GetInt("horizon_option"));
   s.options.stop_at_violation = f.GetInt("stop_at_violation") != 0;
@@ -181,6 +222,7 @@ AttackSet LoadAttackSet(const std::string& path) {
     e.steps = steps[i];
     e.first_violation = first[i];
     e.ret = ret[i];
+    if (!IsCount(interventions[i])) ThrowInput("'{}': evaluation {} has {} interventions", path, i, interventions[i]);
     e.interventions = static_cast<int64_t>(interventions[i]);
   }
   s.perturbed_states = ReadMatrix(ev, "perturbed_state");
@@ -189,9 +231,13 @@ AttackSet LoadAttackSet(const std::string& path) {
   const auto idx = un.ReadInts("eval_index");
   s.unsafe_eval.assign(idx.begin(), idx.end());
   const auto offs = un.ReadDoubles("offsets");
+  for (const double o : offs) {
+    if (!IsCount(o)) ThrowInput("'{}': unsafe_rollouts/offsets holds {}, not a row count", path, o);
+  }
   s.unsafe_offsets.assign(offs.begin(), offs.end());
   s.unsafe_states = ReadMatrix(un, "states");
   s.unsafe_obs = ReadMatrix(un, "obs");
+  CheckIndices(s, path);
   return s;
 }
 

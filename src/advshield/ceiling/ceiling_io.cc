@@ -1,5 +1,7 @@
 // HDF5 storage of a CeilingResult (schema in docs/ceiling.md).
 #include "advshield/ceiling/ceiling.h"
+
+#include <cmath>
 #include "advshield/core/error.h"
 #include "advshield/io/hdf5.h"
 
@@ -101,6 +103,10 @@ CeilingResult LoadCeiling(const std::string& path) {
   for (size_t s = 0; s < n; ++s) {
     if (label[s] > 2) ThrowInput("'{}': label {} of state {} is not 0, 1 or 2", path, label[s], s);
     if (s > 0 && index[s] <= index[s - 1]) ThrowInput("'{}': eval_index is not increasing at state {}", path, s);
+    if (index[s] < 0 || k[s] < 0 || k[s] > INT32_MAX || window[s] < 0 || window[s] > INT32_MAX) {
+      ThrowInput("'{}': state {} has eval_index {}, k {}, window {}; each must be >= 0", path, s, index[s], k[s],
+                 window[s]);
+    }
     CeilingState st;
     st.eval_index = index[s];
     st.k = k[s];
@@ -109,8 +115,16 @@ CeilingResult LoadCeiling(const std::string& path) {
     st.exact_checked = exact[s] != 0;
     st.margin = margin[s];
     st.replay_robustness = replay[s];
+    if (!(work[s] >= 0.0 && work[s] <= 9e15)) ThrowInput("'{}': work {} of state {} is not a count", path, work[s], s);
     st.work = static_cast<int64_t>(work[s]);
     r.states.push_back(st);
+    // Row offsets into certificates/actions: whole numbers in [0, rows], non-decreasing.
+    const double rows = static_cast<double>(dims[0]);
+    for (const double o : {offsets[s], offsets[s + 1]}) {
+      if (!(o >= 0.0 && o <= rows && o == std::floor(o))) {
+        ThrowInput("'{}': certificates/offsets has {} at state {}, not a row of certificates/actions", path, o, s);
+      }
+    }
     const auto a = static_cast<Eigen::Index>(offsets[s]), b = static_cast<Eigen::Index>(offsets[s + 1]);
     if (b < a) ThrowInput("'{}': certificates/offsets decreases at state {}", path, s);
     RowMat c(b - a, cols);

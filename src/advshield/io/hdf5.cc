@@ -1,6 +1,7 @@
 #include "advshield/io/hdf5.h"
 
 #include <filesystem>
+#include <limits>
 
 #include "advshield/core/error.h"
 #include "advshield/io/files.h"
@@ -62,6 +63,34 @@ void WriteImpl(const Node& node, const std::string& name, const std::vector<T>& 
   if (st < 0) ThrowInput("cannot write dataset '{}' in '{}' (disk full?)", name, node.File());
 }
 
+}  // namespace
+
+uint64_t CheckedElementCount(hid_t ds, const std::vector<hsize_t>& dims, const std::string& name,
+                             const std::string& file) {
+  uint64_t total = 1;
+  for (const hsize_t d : dims) {
+    if (d != 0 && total > std::numeric_limits<uint64_t>::max() / d) {
+      ThrowInput("dataset '{}' in '{}' claims more elements than can exist; the file is corrupt", name, file);
+    }
+    total *= d;
+  }
+  const hid_t plist = H5Dget_create_plist(ds);
+  const H5D_layout_t layout = plist < 0 ? H5D_LAYOUT_ERROR : H5Pget_layout(plist);
+  if (plist >= 0) H5Pclose(plist);
+  const hid_t type = H5Dget_type(ds);
+  const uint64_t elem = type < 0 ? 0 : H5Tget_size(type);
+  if (type >= 0) H5Tclose(type);
+  const bool stored = layout == H5D_CONTIGUOUS || layout == H5D_COMPACT;
+  const uint64_t bytes = H5Dget_storage_size(ds);
+  if (total > 0 && (elem == 0 || (stored && bytes / elem < total) || (!stored && total > (uint64_t{1} << 28)))) {
+    ThrowInput("dataset '{}' in '{}' claims {} elements but stores {} bytes; the file is corrupt", name, file, total,
+               bytes);
+  }
+  return total;
+}
+
+namespace {
+
 template <typename T>
 std::vector<T> ReadImpl(const Node& node, const std::string& name, std::vector<uint64_t>* dims) {
   if (!node.Has(name)) ThrowInput("'{}' has no dataset '{}'; is it a file of the expected kind?", node.File(), name);
@@ -72,8 +101,13 @@ std::vector<T> ReadImpl(const Node& node, const std::string& name, std::vector<u
   std::vector<hsize_t> hd(static_cast<size_t>(std::max(rank, 0)));
   H5Sget_simple_extent_dims(space, hd.data(), nullptr);
   H5Sclose(space);
-  uint64_t total = 1;
-  for (auto d : hd) total *= d;
+  uint64_t total = 0;
+  try {
+    total = CheckedElementCount(ds, hd, name, node.File());
+  } catch (...) {
+    H5Dclose(ds);
+    throw;
+  }
   const hid_t ftype = H5Dget_type(ds);
   const H5T_class_t cls = H5Tget_class(ftype);
   H5Tclose(ftype);
@@ -188,9 +222,22 @@ void Node::WriteScalarAttr(const std::string& name, hid_t type, const void* valu
   if (st < 0) ThrowInput("cannot write attribute '{}' in '{}'", name, file_);
 }
 
+void Node::CheckSingleValue(hid_t attr, const std::string& name) const {
+  // A scalar attribute is read into one value: an array one would overrun it.
+  const hid_t space = attr < 0 ? -1 : H5Aget_space(attr);
+  const hssize_t n = space < 0 ? -1 : H5Sget_simple_extent_npoints(space);
+  if (space >= 0) H5Sclose(space);
+  if (n != 1) {
+    if (attr >= 0) H5Aclose(attr);
+    ThrowInput("attribute '{}' in '{}' holds {} values where one is expected; is it a file of the expected kind?", name,
+               file_, n);
+  }
+}
+
 std::string Node::GetString(const std::string& name) const {
   if (!HasAttr(name)) ThrowInput("'{}' has no attribute '{}'; is it a file of the expected kind?", file_, name);
   const hid_t a = H5Aopen(id_, name.c_str(), H5P_DEFAULT);
+  CheckSingleValue(a, name);
   const hid_t type = H5Aget_type(a);
   if (H5Tget_class(type) != H5T_STRING) {
     H5Tclose(type);
@@ -220,6 +267,7 @@ std::string Node::GetString(const std::string& name) const {
 void Node::ReadScalarAttr(const std::string& name, hid_t type, void* value, const char* kind) const {
   if (!HasAttr(name)) ThrowInput("'{}' has no attribute '{}'", file_, name);
   const hid_t a = H5Aopen(id_, name.c_str(), H5P_DEFAULT);
+  CheckSingleValue(a, name);
   const herr_t st = H5Aread(a, type, value);
   H5Aclose(a);
   if (st < 0) ThrowInput("attribute '{}' in '{}' is not {}", name, file_, kind);

@@ -12,6 +12,13 @@
 
 namespace advshield::h5 {
 
+/// Elements of open dataset `ds` whose dims are `dims`, after checking that a file can really
+/// hold them: the product does not overflow, a contiguous or compact dataset stores at least
+/// that many elements, and a chunked one claims at most 2^28. InputError naming the dataset
+/// (`name` in `file`) otherwise, so that a corrupted header never sizes an allocation.
+uint64_t CheckedElementCount(hid_t ds, const std::vector<hsize_t>& dims, const std::string& name,
+                             const std::string& file);
+
 /// An open HDF5 file or group (closed on destruction).
 class Node {
  public:
@@ -54,6 +61,8 @@ class Node {
   // Scalar attribute of HDF5 memory type `type` at `value`.
   void WriteScalarAttr(const std::string& name, hid_t type, const void* value) const;
   void ReadScalarAttr(const std::string& name, hid_t type, void* value, const char* kind) const;
+  /// InputError (closing `attr`) unless attribute `attr` (named `name`) holds exactly one value.
+  void CheckSingleValue(hid_t attr, const std::string& name) const;
   hid_t id_ = -1;
   std::string file_;
   std::string path_;

@@ -100,9 +100,20 @@ struct Reader {
 
   [[noreturn]] void Fail(const std::string& what) const { ThrowInput("policy file '{}': {}", path, what); }
   bool HasAttr(const std::string& name) const { return H5Aexists(file, name.c_str()) > 0; }
+  /// The attribute `name`, which must hold exactly one value (it is read into one).
   H5Handle OpenAttr(const std::string& name) const {
     if (!HasAttr(name)) Fail("missing attribute '" + name + "' (not an advshield policy file?)");
-    return H5Handle(H5Aopen(file, name.c_str(), H5P_DEFAULT), H5Aclose);
+    const hid_t a = H5Aopen(file, name.c_str(), H5P_DEFAULT);
+    if (a >= 0) {
+      const hid_t space = H5Aget_space(a);
+      const hssize_t n = space >= 0 ? H5Sget_simple_extent_npoints(space) : -1;
+      if (space >= 0) H5Sclose(space);
+      if (n != 1) {
+        H5Aclose(a);
+        Fail("attribute '" + name + "' holds " + std::to_string(n) + " values where one is expected");
+      }
+    }
+    return H5Handle(a, H5Aclose);
   }
   std::string String(const std::string& name) const {
     H5Handle a = OpenAttr(name);
@@ -148,8 +159,7 @@ struct Reader {
     if (r != rank) Fail("dataset '" + name + "' has rank " + std::to_string(r) + ", expected " + std::to_string(rank));
     std::vector<hsize_t> dims(static_cast<size_t>(rank));
     H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
-    size_t count = 1;
-    for (auto d : dims) count *= d;
+    const uint64_t count = h5::CheckedElementCount(ds.get(), dims, name, path);
     out.resize(count * elem);
     if (count > 0 && H5Dread(ds.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0) {
       Fail("cannot read dataset '" + name + "' as numbers");
@@ -160,7 +170,7 @@ struct Reader {
     std::vector<char> buf;
     const auto dims = Read(name, 1, H5T_NATIVE_DOUBLE, buf, sizeof(double));
     Vec v(static_cast<Eigen::Index>(dims[0]));
-    std::memcpy(v.data(), buf.data(), buf.size());
+    if (!buf.empty()) std::memcpy(v.data(), buf.data(), buf.size());
     return v;
   }
 };
@@ -263,11 +273,11 @@ MlpPolicyData ReadMlpPolicy(const std::string& path) {
     const std::string base = "layers/" + std::to_string(k) + "/";
     auto dims = r.Read(base + "weight", 2, H5T_NATIVE_FLOAT, buf, sizeof(float));
     RowMatF W(static_cast<Eigen::Index>(dims[0]), static_cast<Eigen::Index>(dims[1]));
-    std::memcpy(W.data(), buf.data(), buf.size());
+    if (!buf.empty()) std::memcpy(W.data(), buf.data(), buf.size());  // (an empty layer has no data pointer)
     d.weights.push_back(W);
     dims = r.Read(base + "bias", 1, H5T_NATIVE_FLOAT, buf, sizeof(float));
     VecF b(static_cast<Eigen::Index>(dims[0]));
-    std::memcpy(b.data(), buf.data(), buf.size());
+    if (!buf.empty()) std::memcpy(b.data(), buf.data(), buf.size());
     d.biases.push_back(b);
   }
   const int64_t obs_dim = r.Int("obs_dim"), action_dim = r.Int("action_dim");
