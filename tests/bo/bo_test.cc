@@ -248,8 +248,7 @@ TEST(Turbo, IsDeterministicSharesInitialPointsAndStaysInTheBox) {
       EXPECT_EQ(a.evaluations[i].x, ei.evaluations[i].x) << i;
     }
   }
-  // Proposals stay in the first trust region: within 0.8 / 2 times the largest side weight of
-  // the incumbent, so well inside the box's width; GP-EI's roam the whole box.
+  // After the shared initial points the two methods propose different points.
   EXPECT_NE(a.evaluations[20].x, ei.evaluations[20].x);
 }
 

@@ -142,19 +142,10 @@ void Collect(const Env& prototype, const Collection& c, int64_t steps, int threa
   }
 }
 
-/// InputError unless `init` can start the student: the env's dims, hp's normalize_obs, and a
-/// tanh or clip squash (layer shapes are checked when it is loaded into the network).
+/// InputError unless `init` can start the student: CheckInitPolicy, and a tanh or clip squash.
 void CheckInitialStudent(const Env& env, const HyperParams& hp, const MlpPolicyData& init) {
   const EnvSpec& spec = env.Spec();
-  if (init.ObsDim() != spec.ObsDim() || init.ActionDim() != spec.ActionDim()) {
-    ThrowInput("the initial student has {} obs / {} actions but env '{}' has {} / {}", init.ObsDim(), init.ActionDim(),
-               spec.name, spec.ObsDim(), spec.ActionDim());
-  }
-  if (init.normalize_obs != hp.normalize_obs) {
-    ThrowInput("the initial student {} its observations but normalize_obs is {}; set normalize_obs: {}",
-               init.normalize_obs ? "normalises" : "does not normalise", hp.normalize_obs ? "true" : "false",
-               init.normalize_obs ? "true" : "false");
-  }
+  CheckInitPolicy(init, spec.ObsDim(), spec.ActionDim(), spec.name, hp.normalize_obs);
   if (init.squash != OutputSquash::kClip && init.squash != OutputSquash::kTanh) {
     ThrowInput(
         "the initial student's output squash is '{}'; a student starts from a policy that squashes with "

@@ -61,6 +61,19 @@ void ExportMlp(const MlpImpl& net, MlpPolicyData& data, int out_rows) {
   }
 }
 
+void CheckInitPolicy(const MlpPolicyData& init, int obs_dim, int action_dim, const std::string& env_name,
+                     bool normalize_obs) {
+  if (init.ObsDim() != obs_dim || init.ActionDim() != action_dim) {
+    ThrowInput("the initial policy has {} obs / {} actions but env '{}' has {} / {}", init.ObsDim(), init.ActionDim(),
+               env_name, obs_dim, action_dim);
+  }
+  if (init.normalize_obs != normalize_obs) {
+    ThrowInput("the initial policy {} its observations but normalize_obs is {}; set normalize_obs: {}",
+               init.normalize_obs ? "normalises" : "does not normalise", normalize_obs ? "true" : "false",
+               init.normalize_obs ? "true" : "false");
+  }
+}
+
 void ImportMlp(const MlpPolicyData& d, MlpImpl& net) {
   const auto& layers = net.Layers();
   if (d.weights.size() != layers.size()) {

@@ -43,6 +43,11 @@ void ExportMlp(const MlpImpl& net, MlpPolicyData& data, int out_rows = -1);
 /// The inverse of ExportMlp: copies the layers of `data` into `net`; InputError naming the
 /// mismatch (and the hyper-parameter to change) unless every layer's shape and activation agree.
 void ImportMlp(const MlpPolicyData& data, MlpImpl& net);
+/// InputError unless the warm-start policy `init` fits an env of `obs_dim` / `action_dim`
+/// (named `env_name`) and has the normalize_obs of the hyper-parameters (`normalize_obs`).
+/// Layer shapes are checked by ImportMlp.
+void CheckInitPolicy(const MlpPolicyData& init, int obs_dim, int action_dim, const std::string& env_name,
+                     bool normalize_obs);
 
 /// PPO's clipped surrogate loss: -mean(min(r A, clip(r, 1-eps, 1+eps) A)), r = exp(logp - old_logp).
 /// All tensors [batch]; returns a scalar.

@@ -807,15 +807,7 @@ TrainResult Train(const Env& env, const HyperParams& hp, const TrainOptions& opt
   }
   if (opt.init_policy != nullptr && !opt.resume) {
     const MlpPolicyData& init = *opt.init_policy;
-    if (init.ObsDim() != n || init.ActionDim() != m) {
-      ThrowInput("the initial policy has {} obs / {} actions but env '{}' has {} / {}", init.ObsDim(), init.ActionDim(),
-                 env.Spec().name, n, m);
-    }
-    if (init.normalize_obs != hp.normalize_obs) {
-      ThrowInput("the initial policy {} its observations but normalize_obs is {}; set normalize_obs: {}",
-                 init.normalize_obs ? "normalises" : "does not normalise", hp.normalize_obs ? "true" : "false",
-                 init.normalize_obs ? "true" : "false");
-    }
+    CheckInitPolicy(init, n, m, env.Spec().name, hp.normalize_obs);
     algo->InitActor(init);
     if (hp.normalize_obs)
       runner.SetObsStats(init.obs_mean, init.obs_var, static_cast<double>(std::max<int64_t>(init.training_steps, 1)));
