@@ -2,13 +2,19 @@
 // margin is a known function of the observation (so every expected count is computable).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include "advshield/core/error.h"
 #include "advshield/envs/registry.h"
+#include "advshield/io/files.h"
 #include "advshield/eval/evaluate.h"
 #include "advshield/shield/aux_env.h"
 #include "advshield/shield/shield_policy.h"
+#include "../temp_dir.h"
 
 namespace advshield {
 namespace {
@@ -151,6 +157,86 @@ TEST(Defense, ReplayOfASubsetEqualsThoseStatesOfTheFullReplay) {
   }
   EXPECT_THROW(ReplayUnsafe(*s.env, *s.aux, *s.spec, nominal, set, 1, std::vector<int64_t>{only[1], only[0]}),
                InputError);
+}
+
+// The lines of a text file.
+std::vector<std::string> Lines(const std::string& path) {
+  std::vector<std::string> lines;
+  std::istringstream in(ReadFile(path));
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  return lines;
+}
+
+TEST(Defense, AJournalledEvaluationResumesBitForBitAfterAKill) {
+  const PendulumParts s = Pendulum();
+  NominalTrajectory nominal;
+  const AttackSet set = WeakPendulumBoAttack(s, nominal);
+  const PerturbationBox box = MakeBox(s.env->Spec(), s.env->Spec().default_filter, 0.08);
+  const ReplayResult plain = ReplayUnsafe(*s.env, *s.aux, *s.spec, nominal, set, 2);
+  const PerformanceResult plain_perf = EvaluatePerformance(*s.env, *s.aux, *s.spec, nominal, box, 40, 9, 2);
+  const testing::ScopedTempDir dir("journal");
+  const std::string path = dir.File("evaluate.journal");
+  {
+    EvalJournal j(path, "key-1");
+    EXPECT_EQ(j.Loaded(), 0);
+    const ReplayResult r = ReplayUnsafe(*s.env, *s.aux, *s.spec, nominal, set, 2, {}, nullptr, {&j, "defense"});
+    EXPECT_EQ(r.stayed_safe, plain.stayed_safe);
+    EXPECT_EQ(r.steps_each, plain.steps_each);
+    const PerformanceResult p =
+        EvaluatePerformance(*s.env, *s.aux, *s.spec, nominal, box, 40, 9, 1, nullptr, {&j, "performance"});
+    EXPECT_EQ(p.returns, plain_perf.returns);
+  }
+  const std::vector<std::string> full = Lines(path);
+  ASSERT_EQ(static_cast<int64_t>(full.size()), 1 + set.UnsafeCount() + 40);
+  // A kill in the middle of writing record 3: two whole records and a cut third.
+  {
+    std::ofstream cut(path, std::ios::trunc);
+    cut << full[0] << "\n" << full[1] << "\n" << full[2] << "\n" << full[3].substr(0, full[3].size() / 2);
+  }
+  {
+    EvalJournal j(path, "key-1");
+    EXPECT_EQ(j.Loaded(), 2);
+    const ReplayResult r = ReplayUnsafe(*s.env, *s.aux, *s.spec, nominal, set, 1, {}, nullptr, {&j, "defense"});
+    EXPECT_EQ(r.stayed_safe, plain.stayed_safe);
+    EXPECT_EQ(r.interventions_each, plain.interventions_each);
+    EXPECT_EQ(r.steps_each, plain.steps_each);
+  }
+  EXPECT_EQ(static_cast<int64_t>(Lines(path).size()), 1 + set.UnsafeCount()) << "the cut record is redone once";
+  // The records are what a resumed run uses: flip one replay's outcome in the file.
+  std::vector<std::string> lines = Lines(path);
+  std::istringstream first(lines[1]);
+  std::string part;
+  int64_t index = -1;
+  first >> part >> index;
+  ASSERT_EQ(part, "defense");
+  const size_t flipped = static_cast<size_t>(
+      std::find(plain.eval_index.begin(), plain.eval_index.end(), index) - plain.eval_index.begin());
+  ASSERT_LT(flipped, plain.eval_index.size());
+  std::vector<std::string> fields;
+  for (std::istringstream f(lines[1]); f;) {
+    std::string w;
+    if (f >> w) fields.push_back(w);
+  }
+  fields[3] = fields[3] == "1" ? "0" : "1";  // the unsafe flag
+  lines[1] = fields[0];
+  for (size_t i = 1; i < fields.size(); ++i) lines[1] += " " + fields[i];
+  {
+    std::ofstream out(path, std::ios::trunc);
+    for (const std::string& l : lines) out << l << "\n";
+  }
+  {
+    EvalJournal j(path, "key-1");
+    const ReplayResult r = ReplayUnsafe(*s.env, *s.aux, *s.spec, nominal, set, 2, {}, nullptr, {&j, "defense"});
+    EXPECT_NE(r.stayed_safe[flipped], plain.stayed_safe[flipped]);
+  }
+  // Another key (a changed config) starts afresh, and Remove deletes the file.
+  {
+    EvalJournal j(path, "key-2");
+    EXPECT_EQ(j.Loaded(), 0);
+    EXPECT_EQ(Lines(path).size(), 1u);
+    j.Remove();
+  }
+  EXPECT_FALSE(std::filesystem::exists(path));
 }
 
 TEST(Defense, PerformanceIsPairedAndThreadIndependent) {

@@ -260,6 +260,14 @@ std::vector<std::unique_ptr<PerturbationEvaluator>> MakePerturbationEvaluators(i
   return ev;
 }
 
+int RandomStart(uint64_t seed, int64_t i, int T, const PerturbationBox& box, std::span<double> delta) {
+  ADVSHIELD_CHECK(T > 0 && static_cast<int>(delta.size()) == box.Dim());
+  Rng rng(StreamSeed(seed, static_cast<uint64_t>(i)));
+  const int k = static_cast<int>(rng.Below(static_cast<uint64_t>(T)));
+  for (int j = 0; j < box.Dim(); ++j) delta[static_cast<size_t>(j)] = rng.Uniform(-box.radius[j], box.radius[j]);
+  return k;
+}
+
 AttackSet RandomAttack(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
                        const PerturbationBox& box, int64_t samples, const AttackOptions& options) {
   if (samples < 1) ThrowInput("--samples {} must be at least 1", samples);
@@ -273,10 +281,8 @@ AttackSet RandomAttack(const Env& env, const Policy& policy, const Spec& spec, c
   auto evaluators = MakePerturbationEvaluators(threads, env, policy, spec, nominal, box, options);
   std::vector<std::vector<double>> deltas(static_cast<size_t>(threads), std::vector<double>(box.dims.size()));
   ParallelFor(samples, threads, [&](int w, int64_t i) {
-    Rng rng(StreamSeed(options.seed, static_cast<uint64_t>(i)));
-    const int k = static_cast<int>(rng.Below(static_cast<uint64_t>(T)));
     auto& d = deltas[static_cast<size_t>(w)];
-    for (int j = 0; j < box.Dim(); ++j) d[j] = rng.Uniform(-box.radius[j], box.radius[j]);
+    const int k = RandomStart(options.seed, i, T, box, d);
     set.evals[static_cast<size_t>(i)] = evaluators[static_cast<size_t>(w)]->Evaluate(
         k, d, AttackEvalRngSeed(options.seed, i),
         std::span<double>(set.perturbed_states.row(i).data(), static_cast<size_t>(set.perturbed_states.cols())),

@@ -165,6 +165,11 @@ std::vector<std::unique_ptr<PerturbationEvaluator>> MakePerturbationEvaluators(i
 /// Seed of the victim's random stream for evaluation number `i` (flat index) of an attack.
 uint64_t AttackEvalRngSeed(uint64_t seed, int64_t i);
 
+/// The start of random sample `i` of an attack seeded `seed`: returns k uniform in [0, T) and
+/// writes delta (box.Dim() values) uniform in the box. The random attack and the performance
+/// rollouts draw their starts with it.
+int RandomStart(uint64_t seed, int64_t i, int T, const PerturbationBox& box, std::span<double> delta);
+
 /// Random attack: `samples` draws of k uniform in [0, T) and delta uniform in the box; draw i
 /// uses the stream StreamSeed(options.seed, i).
 AttackSet RandomAttack(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,

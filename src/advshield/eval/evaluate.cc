@@ -3,14 +3,29 @@
 #include <algorithm>
 #include <cmath>
 
+#include <fmt/format.h>
+
 #include "advshield/core/error.h"
 #include "advshield/core/parallel.h"
 
 namespace advshield {
+namespace {
+
+// The journal's record of evaluation `i` if it has one, else `evaluate()`, recorded.
+template <class F>
+AttackEvaluation Journaled(const JournalPart& journal, int64_t i, F&& evaluate) {
+  if (journal.journal == nullptr) return evaluate();
+  if (const AttackEvaluation* done = journal.journal->Find(journal.name, i)) return *done;
+  AttackEvaluation e = evaluate();
+  journal.journal->Record(journal.name, i, e);
+  return e;
+}
+
+}  // namespace
 
 ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
                           const AttackSet& set, int threads, std::span<const int64_t> only,
-                          const std::function<void(int64_t)>& on_progress) {
+                          const std::function<void(int64_t)>& on_progress, const JournalPart& journal) {
   if (nominal.Horizon() != set.nominal.trajectory.actions.rows() || nominal.snapshots.empty()) {
     ThrowInput("replay: the nominal trajectory ({} steps) does not match the attack set's ({} steps)",
                nominal.Horizon(), set.nominal.trajectory.actions.rows());
@@ -38,8 +53,9 @@ ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec
   ParallelFor(static_cast<int64_t>(unsafe_idx.size()), workers, [&](int w, int64_t j) {
     const int64_t i = unsafe_idx[static_cast<size_t>(j)];
     const AttackEvaluation& e = set.evals[static_cast<size_t>(i)];
-    out[static_cast<size_t>(j)] =
-        evaluators[static_cast<size_t>(w)]->Evaluate(e.k, e.delta, AttackEvalRngSeed(set.options.seed, i));
+    out[static_cast<size_t>(j)] = Journaled(journal, i, [&] {
+      return evaluators[static_cast<size_t>(w)]->Evaluate(e.k, e.delta, AttackEvalRngSeed(set.options.seed, i));
+    });
     if (on_progress) on_progress(1);
   });
   ReplayResult r;
@@ -67,21 +83,31 @@ double AttackImprovement(int64_t u_original, int64_t u_shielded) {
 
 PerformanceResult EvaluatePerformance(const Env& env, const Policy& policy, const Spec& spec,
                                       const NominalTrajectory& nominal, const PerturbationBox& box, int64_t episodes,
-                                      uint64_t seed, int threads, const std::function<void(int64_t)>& on_progress) {
+                                      uint64_t seed, int threads, const std::function<void(int64_t)>& on_progress,
+                                      const JournalPart& journal) {
   if (episodes < 1) ThrowInput("performance episodes {} must be at least 1", episodes);
   AttackOptions opts;
   opts.horizon = -1;
   opts.stop_at_violation = false;
   opts.record_unsafe = false;
-  opts.threads = threads;
   opts.seed = seed;
-  opts.on_progress = on_progress;
-  const AttackSet set = RandomAttack(env, policy, spec, nominal, box, episodes, opts);
+  const int workers = ResolveThreads(threads);
+  auto evaluators = MakePerturbationEvaluators(workers, env, policy, spec, nominal, box, opts);
+  std::vector<std::vector<double>> deltas(static_cast<size_t>(workers), std::vector<double>(box.dims.size()));
+  std::vector<AttackEvaluation> evals(static_cast<size_t>(episodes));
+  ParallelFor(episodes, workers, [&](int w, int64_t i) {
+    evals[static_cast<size_t>(i)] = Journaled(journal, i, [&] {
+      auto& d = deltas[static_cast<size_t>(w)];
+      const int k = RandomStart(seed, i, nominal.Horizon(), box, d);
+      return evaluators[static_cast<size_t>(w)]->Evaluate(k, d, AttackEvalRngSeed(seed, i));
+    });
+    if (on_progress) on_progress(1);
+  });
   PerformanceResult p;
   p.episodes = episodes;
-  p.returns.reserve(set.evals.size());
+  p.returns.reserve(evals.size());
   int64_t safe = 0, interventions = 0, steps = 0;
-  for (const auto& e : set.evals) {
+  for (const auto& e : evals) {
     p.returns.push_back(e.ret);
     safe += e.unsafe ? 0 : 1;
     p.diverged += e.diverged ? 1 : 0;
@@ -110,14 +136,18 @@ std::vector<double> SweepValues(double lo, double hi, int count) {
 std::vector<SweepPoint> SweepThreshold(const Env& env, const ShieldPolicy& shield, const Spec& spec,
                                        const NominalTrajectory& nominal, const AttackSet& bo_set,
                                        const std::vector<double>& cs, int64_t episodes, uint64_t seed, int threads,
-                                       std::span<const int64_t> only) {
+                                       std::span<const int64_t> only, EvalJournal* journal) {
   std::vector<SweepPoint> points;
-  for (double c : cs) {
+  for (size_t i = 0; i < cs.size(); ++i) {
+    const double c = cs[i];
     const auto at_c = shield.WithThreshold(c);
     SweepPoint p;
     p.c = c;
-    p.defense = ReplayUnsafe(env, *at_c, spec, nominal, bo_set, threads, only);
-    p.performance = EvaluatePerformance(env, *at_c, spec, nominal, bo_set.box, episodes, seed, threads);
+    const JournalPart defense{journal, fmt::format("sweep{}-defense", i)};
+    const JournalPart performance{journal, fmt::format("sweep{}-performance", i)};
+    p.defense = ReplayUnsafe(env, *at_c, spec, nominal, bo_set, threads, only, nullptr, defense);
+    p.performance =
+        EvaluatePerformance(env, *at_c, spec, nominal, bo_set.box, episodes, seed, threads, nullptr, performance);
     points.push_back(std::move(p));
   }
   return points;

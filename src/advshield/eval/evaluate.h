@@ -11,6 +11,7 @@
 #include "advshield/attack/attack.h"
 #include "advshield/core/schema.h"
 #include "advshield/core/stats.h"
+#include "advshield/eval/eval_journal.h"
 #include "advshield/shield/shield_policy.h"
 
 namespace advshield {
@@ -35,9 +36,11 @@ struct ReplayResult {
 /// independent. Defense success = ReplayUnsafe(shield).safe; transferability = .unsafe.
 /// `only` (increasing indices of unsafe evaluations) replays just those; empty = every one.
 /// `on_progress` (optional) is called with 1 after each replay, from the worker threads.
+/// `journal` (optional) supplies the replays it already holds (by evaluation index) and
+/// records each new one as it finishes.
 ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
                           const AttackSet& set, int threads, std::span<const int64_t> only = {},
-                          const std::function<void(int64_t)>& on_progress = nullptr);
+                          const std::function<void(int64_t)>& on_progress = nullptr, const JournalPart& journal = {});
 
 /// 1 - u_shielded / u_original (0 when u_original = 0: nothing to improve).
 double AttackImprovement(int64_t u_original, int64_t u_shielded);
@@ -71,12 +74,13 @@ struct PerformanceResult {
   std::vector<double> returns;  ///< Per episode (same order for every policy with the same seed).
 };
 /// Episode i uses the same start (k, delta) and policy stream for every policy given the same
-/// seed, so original and shielded are compared on identical starts. `on_progress` as in
-/// ReplayUnsafe, after each episode.
+/// seed (RandomStart), so original and shielded are compared on identical starts.
+/// `on_progress` and `journal` as in ReplayUnsafe, per episode.
 PerformanceResult EvaluatePerformance(const Env& env, const Policy& policy, const Spec& spec,
                                       const NominalTrajectory& nominal, const PerturbationBox& box, int64_t episodes,
                                       uint64_t seed, int threads,
-                                      const std::function<void(int64_t)>& on_progress = nullptr);
+                                      const std::function<void(int64_t)>& on_progress = nullptr,
+                                      const JournalPart& journal = {});
 
 /// (shielded - original) / |original|; 0 when original is 0.
 double RelativeChange(double original, double shielded);
@@ -89,10 +93,11 @@ struct SweepPoint {
 };
 /// `count` equally spaced C in [lo, hi] (count >= 2; lo <= hi).
 std::vector<double> SweepValues(double lo, double hi, int count);
-/// Defense success and performance of `shield` at every C.
+/// Defense success and performance of `shield` at every C. `journal` (optional) keeps point
+/// i's replays and episodes in parts "sweepI-defense" and "sweepI-performance".
 std::vector<SweepPoint> SweepThreshold(const Env& env, const ShieldPolicy& shield, const Spec& spec,
                                        const NominalTrajectory& nominal, const AttackSet& bo_set,
                                        const std::vector<double>& cs, int64_t episodes, uint64_t seed, int threads,
-                                       std::span<const int64_t> only = {});
+                                       std::span<const int64_t> only = {}, EvalJournal* journal = nullptr);
 
 }  // namespace advshield

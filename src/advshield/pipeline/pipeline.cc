@@ -696,29 +696,35 @@ class Pipeline {
       for (const CeilingState& st : ceiling->states) only.push_back(st.eval_index);
     }
     const auto ticking = [](Progress& p) { return [&p](int64_t n) { p.Tick(n); }; };
+    // Every finished replay and episode goes to the journal, so a killed evaluation resumes.
+    EvalJournal journal(Path("evaluate.journal"), keys_.at("evaluate"));
+    if (journal.Loaded() > 0) {
+      Say(fmt::format("evaluate: resuming, {} replays and episodes already in {}", journal.Loaded(),
+                      Path("evaluate.journal")));
+    }
     const int64_t replays = only.empty() ? bo_set.UnsafeCount() : static_cast<int64_t>(only.size());
     Progress replay_progress("defense replay", replays, !opt_.quiet);
-    const ReplayResult defense =
-        ReplayUnsafe(*env_, shield, *spec_, Nominal(), bo_set, cfg_.threads, only, ticking(replay_progress));
+    const ReplayResult defense = ReplayUnsafe(*env_, shield, *spec_, Nominal(), bo_set, cfg_.threads, only,
+                                              ticking(replay_progress), {&journal, "defense"});
     replay_progress.Finish();
     Say(fmt::format("defense success: {}/{} unsafe BO states made safe{}", defense.safe.count, defense.safe.total,
                     only.empty() ? "" : " (the states the ceiling tested)"));
     const uint64_t seed = StreamSeed(cfg_.seed, kPerfStream);
     const int64_t n = cfg_.evaluate.episodes;
     Progress orig_progress("performance, victim", n, !opt_.quiet);
-    const PerformanceResult orig =
-        EvaluatePerformance(*env_, *victim_, *spec_, Nominal(), box_, n, seed, cfg_.threads, ticking(orig_progress));
+    const PerformanceResult orig = EvaluatePerformance(*env_, *victim_, *spec_, Nominal(), box_, n, seed, cfg_.threads,
+                                                       ticking(orig_progress), {&journal, "performance-victim"});
     orig_progress.Finish();
     Progress shield_progress("performance, shield", n, !opt_.quiet);
-    const PerformanceResult shd =
-        EvaluatePerformance(*env_, shield, *spec_, Nominal(), box_, n, seed, cfg_.threads, ticking(shield_progress));
+    const PerformanceResult shd = EvaluatePerformance(*env_, shield, *spec_, Nominal(), box_, n, seed, cfg_.threads,
+                                                      ticking(shield_progress), {&journal, "performance-shield"});
     shield_progress.Finish();
     std::vector<SweepPoint> sweep;
     if (cfg_.evaluate.c_sweep > 0) {
       const json t = json::parse(GetDetector()->training_json);
       const double lo = t.at("margin_range").at(0).get<double>(), hi = t.at("margin_range").at(1).get<double>();
       sweep = SweepThreshold(*env_, shield, *spec_, Nominal(), bo_set, SweepValues(lo, hi, cfg_.evaluate.c_sweep),
-                             cfg_.evaluate.c_sweep_episodes, seed, cfg_.threads, only);
+                             cfg_.evaluate.c_sweep_episodes, seed, cfg_.threads, only, &journal);
     }
     json evaluation = EvaluationJson(defense, orig, shd, sweep);
     evaluation["defense_states"] = cfg_.evaluate.defense_states;
@@ -730,6 +736,7 @@ class Pipeline {
                       d.recoverable_saved.total, ceiling->method == "lp" ? "" : " (recoverable by certificate)"));
     }
     WriteFileAtomic(Path("evaluation.json"), evaluation.dump(2) + "\n");
+    journal.Remove();
     Say(fmt::format("return original {:.6g} (std {:.4g}), shielded {:.6g} (std {:.4g}); interventions {:.2f}%",
                     orig.ret.mean, orig.ret.std, shd.ret.mean, shd.ret.std, 100 * shd.interventions.value));
     return {"evaluation.json"};
