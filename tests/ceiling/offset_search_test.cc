@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "../env_fixture.h"
+#include "advshield/core/error.h"
 #include "advshield/rollout/rollout.h"
 
 namespace advshield {
@@ -73,6 +74,39 @@ TEST(OffsetSearch, StepFirstActionGivesTheStateTheFirstActionLeadsTo) {
   env->Save(next);
   EXPECT_EQ(next.data, from_search.data);
   EXPECT_NE(next.data, p.start.data);
+}
+
+// Mean squared offset in half-ranges (the pendulum's torque half-range is the bound's).
+double MeanSquaredOffset(const Vec& offsets, double half) { return (offsets.array() / half).square().mean(); }
+
+TEST(OffsetSearch, AnOffsetPriceFindsASmallerSafeCorrectionThanTheFirstOne) {
+  WeakPendulum p;
+  const int window = 60;
+  const double half = 0.5 * (p.f.env->Spec().action_bounds.high[0] - p.f.env->Spec().action_bounds.low[0]);
+  OffsetSearch first(*p.f.env, p.f.spec, {p.weak.get()}, WeakPendulum::Options());
+  const OffsetSearch::Outcome a = first.Run(p.start, window, 1, 2, 0.05, 0.05);
+  ASSERT_TRUE(a.stopped);
+  SamplingOptions priced = WeakPendulum::Options();
+  priced.offset_weight = 0.1;
+  OffsetSearch smallest(*p.f.env, p.f.spec, {p.weak.get()}, priced);
+  const OffsetSearch::Outcome b = smallest.Run(p.start, window, 1, 2, 0.05, 0.05);
+  // It searches every iteration (the base fails, so nothing stops it) and keeps a safe plan:
+  // the same first candidates as the unpriced search, so at least as small a correction.
+  EXPECT_FALSE(b.stopped);
+  EXPECT_GT(b.steps, a.steps);
+  EXPECT_GT(b.best_score, window + 1 - 0.1) << "a safe plan (window + 1, minus at most the price)";
+  EXPECT_LT(MeanSquaredOffset(b.offsets, half), MeanSquaredOffset(a.offsets, half));
+  // Where the base itself holds the margin it stops at once with zero offsets.
+  auto env = p.f.env->Clone();
+  env->SetState(std::vector<double>{0.05, 0.0});
+  SimState calm;
+  env->Save(calm);
+  const OffsetSearch::Outcome& c = smallest.Run(calm, window, 1, 2, 0.05, 0.05);
+  EXPECT_TRUE(c.stopped);
+  EXPECT_EQ(c.offsets.squaredNorm(), 0.0);
+  EXPECT_EQ(c.steps, window);
+  priced.offset_weight = 0.2;
+  EXPECT_THROW(CheckSamplingOptions(priced, "test"), InputError);
 }
 
 }  // namespace

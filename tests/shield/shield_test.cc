@@ -8,13 +8,13 @@
 #include <fstream>
 #include <sstream>
 
+#include "../temp_dir.h"
 #include "advshield/core/error.h"
 #include "advshield/envs/registry.h"
-#include "advshield/io/files.h"
 #include "advshield/eval/evaluate.h"
+#include "advshield/io/files.h"
 #include "advshield/shield/aux_env.h"
 #include "advshield/shield/shield_policy.h"
-#include "../temp_dir.h"
 
 namespace advshield {
 namespace {
@@ -209,8 +209,8 @@ TEST(Defense, AJournalledEvaluationResumesBitForBitAfterAKill) {
   int64_t index = -1;
   first >> part >> index;
   ASSERT_EQ(part, "defense");
-  const size_t flipped = static_cast<size_t>(
-      std::find(plain.eval_index.begin(), plain.eval_index.end(), index) - plain.eval_index.begin());
+  const size_t flipped = static_cast<size_t>(std::find(plain.eval_index.begin(), plain.eval_index.end(), index) -
+                                             plain.eval_index.begin());
   ASSERT_LT(flipped, plain.eval_index.size());
   std::vector<std::string> fields;
   for (std::istringstream f(lines[1]); f;) {

@@ -12,7 +12,13 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 }  // namespace
 
-void CheckSamplingOptions(const SamplingOptions& o, const char* what) { schema::Validate(o, what); }
+void CheckSamplingOptions(const SamplingOptions& o, const char* what) {
+  schema::Validate(o, what);
+  if (!(o.offset_weight >= 0.0 && o.offset_weight <= 0.1)) {
+    ThrowInput("{}: offset_weight {} must be in [0, 0.1] (a safe plan must outscore an unsafe one)", what,
+               o.offset_weight);
+  }
+}
 
 OffsetSearch::OffsetSearch(const Env& env, const Spec& spec, std::vector<const Policy*> bases,
                            const SamplingOptions& options)
@@ -92,11 +98,21 @@ const OffsetSearch::Outcome& OffsetSearch::Run(const SimState& start, int window
         }
         double rob = 0.0;
         const int64_t steps_before = out.steps;
-        const double score =
+        double score =
             Rollout(start, window, *base, th, plan, knots, policy_seed, robustness_cap, scratch_, out.steps, rob);
+        bool is_base = true;
+        if (opt_.offset_weight > 0.0) {
+          double squares = 0.0;
+          for (int d = 0; d < dim; ++d) {
+            const double z = th[d] / half_[d % m];
+            squares += z * z;
+            is_base = is_base && th[d] == 0.0;
+          }
+          score -= opt_.offset_weight * squares / dim;
+        }
         scores_[static_cast<size_t>(c)] = score;
         out.robustness = std::max(out.robustness, rob);
-        if (rob > stop_above) {
+        if (rob > stop_above && (opt_.offset_weight == 0.0 || is_base)) {
           keep(score, steps_before, th);
           out.stopped = true;
           out.robustness = rob;

@@ -28,6 +28,11 @@ struct SamplingOptions {
   int knots = 4;          ///< Offset segments over the planned steps.
   int plan_steps = 60;    ///< Steps of the window the offsets cover (capped at the window).
   double init_std = 0.5;  ///< Initial offset std in units of each action's half-range.
+  /// Price of the candidate's mean squared offset (in half-ranges) in its score, at most 0.1 so
+  /// that a safe candidate always outscores an unsafe one; > 0 makes the search look for the
+  /// smallest safe correction and stop early only when the base itself holds. Set by the MPC
+  /// (MpcOptions::offset_weight); not a ceiling setting, so not in the schema below.
+  double offset_weight = 0.0;
 };
 
 /// The schema of SamplingOptions (core/schema.h): config keys, CLI flags, rules.
@@ -64,8 +69,9 @@ class OffsetSearch {
   /// Searches from `start` over `window` steps; `seed` drives the offsets, `policy_seed` the
   /// base controllers' streams. A candidate scores the steps it stays safe (window + 1 if it
   /// never violates the spec) plus 0.49 x its min robustness capped at `robustness_cap` and
-  /// clamped to [-1, 1]; ties go to the earlier candidate (the first is the base itself). The
-  /// search stops at the first candidate whose robustness exceeds `stop_above`.
+  /// clamped to [-1, 1], minus offset_weight x its mean squared offset; ties go to the earlier
+  /// candidate (the first is the base itself). The search stops at the first candidate whose
+  /// robustness exceeds `stop_above` (with offset_weight > 0: only if it is the base itself).
   /// `warm` (optional, the `offsets` of an earlier Outcome of the same sizes) warm-starts the
   /// first base controller: its first iteration tries the base itself, then `warm`, then
   /// samples around `warm` (docs/fallbacks.md "Warm start").

@@ -60,6 +60,7 @@ SamplingOptions SearchOptions(const MpcOptions& o) {
   s.knots = o.knots;
   s.plan_steps = o.plan_steps > 0 ? std::min(o.plan_steps, o.horizon) : o.horizon;
   s.init_std = o.init_std;
+  s.offset_weight = o.offset_weight;
   return s;
 }
 
@@ -75,9 +76,11 @@ class SamplingMpcPolicy final : public Policy {
   int ActionDim() const override { return base_->ActionDim(); }
   std::string Describe() const override {
     return fmt::format(
-        "mpc (sampling: {} x {} plans over {} steps of {}, {} offset knots over the first {} around [{}], margin {}{})",
+        "mpc (sampling: {} x {} plans over {} steps of {}, {} offset knots over the first {} around [{}], margin "
+        "{}{}{})",
         opt_.iterations, opt_.samples, opt_.horizon, env_name_, opt_.knots, search_.plan_steps, base_->Describe(),
-        opt_.margin, opt_.warm_start ? ", warm-started" : "");
+        opt_.margin, opt_.warm_start ? ", warm-started" : "",
+        opt_.offset_weight > 0 ? fmt::format(", smallest correction (weight {})", opt_.offset_weight) : "");
   }
   void Act(std::span<const double>, std::span<double> action, ActContext& ctx) const override {
     if (ctx.plant == nullptr) {
@@ -195,6 +198,7 @@ nlohmann::json MpcSettingsJson(const MpcOptions& o, bool linear) {
   j.erase("action_weight");
   if (!o.warm_start) j.erase("warm_start");
   if (o.plan_steps == 0) j.erase("plan_steps");
+  if (o.offset_weight == 0.0) j.erase("offset_weight");
   return j;
 }
 

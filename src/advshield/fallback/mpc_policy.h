@@ -40,6 +40,10 @@ struct MpcOptions {
   double init_std = 0.3;        ///< Sampling: initial offset std, in units of each action's half-range.
   bool warm_start = true;       ///< Sampling: start each step's search from the last step's plan.
   int plan_steps = 0;           ///< Sampling: steps the offsets cover (the victim flies the rest); 0 = horizon.
+  /// Sampling: price of a plan's mean squared offset (half-ranges) in its score, in [0, 0.1]:
+  /// > 0 applies the smallest safe correction found instead of the first (docs/fallbacks.md
+  /// "Smallest correction"); 0 = the first plan that holds the margin.
+  double offset_weight = 0.0;
 };
 
 /// The schema of MpcOptions (core/schema.h): config keys aux.mpc_NAME, flags --mpc-NAME.
@@ -56,6 +60,9 @@ void VisitFields(V& v, MpcOptions& o) {
   v("warm_start", o.warm_start, "sampling mpc: start each step's search from the last step's plan");
   v("plan_steps", o.plan_steps, "sampling mpc: steps the offsets cover, the victim flying the rest (0 = horizon)",
     schema::AtLeast(0));
+  v("offset_weight", o.offset_weight,
+    "sampling mpc: price of a plan's mean squared offset; > 0 applies the smallest safe correction (0 = the first)",
+    schema::Rule{"be in [0, 0.1]", [](double x) { return x >= 0 && x <= 0.1; }, {}});
 }
 
 /// The linear MPC of `env` (a linear env) for `spec` (a conjunction of affine predicates).
@@ -74,8 +81,8 @@ std::unique_ptr<Policy> MakeSamplingMpcPolicy(const Env& env, const Spec& spec, 
 bool UsesLinearMpc(const Env& env, const Spec& spec);
 
 /// The settings that the MPC of that kind depends on: horizon, margin and action_weight
-/// (linear) or horizon, margin, samples, iterations, elites, knots, init_std and warm_start
-/// (sampling).
+/// (linear) or horizon, margin, samples, iterations, elites, knots, init_std, warm_start,
+/// plan_steps and offset_weight (sampling; the last three only when not at their defaults).
 nlohmann::json MpcSettingsJson(const MpcOptions& options, bool linear);
 
 /// A fallback argument: "mpc" (the linear MPC on a linear env with an affine spec, else the
