@@ -146,7 +146,7 @@ if(TARGET advshield_learn)
     add_test(NAME KillHarness.QuickPipelineAndTrainingSurviveRandomKills
              COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/kill_test.py --bin $<TARGET_FILE:advshield_cli>
                      --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/pendulum-weak-lqr-quick.yaml --kills 8 --train)
-    set_tests_properties(KillHarness.QuickPipelineAndTrainingSurviveRandomKills PROPERTIES LABELS torch TIMEOUT 600)
+    set_tests_properties(KillHarness.QuickPipelineAndTrainingSurviveRandomKills PROPERTIES LABELS "torch;slow" TIMEOUT 600)
   endif()
 endif()
 

@@ -84,6 +84,35 @@ TEST(Schema, AbsentKeysKeepTheStructsDefaults) {
   EXPECT_EQ(Load<MpcOptions>("{mpc_samples: 5}", "mpc_").iterations, MpcOptions{}.iterations);
 }
 
+TEST(Schema, StageKeysLeaveOutFieldsAtTheirUnkeyedValue) {
+  // The sampling MPC's key: warm_start (unkeyed at false), plan_steps and offset_weight
+  // (unkeyed at 0) appear only away from those values, the other fields always.
+  MpcOptions m;
+  m.warm_start = false;
+  nlohmann::json k = schema::ToKeyJson(m);
+  EXPECT_EQ(k.size(), schema::ToJson(m).size() - 3);
+  EXPECT_FALSE(k.contains("warm_start") || k.contains("plan_steps") || k.contains("offset_weight"));
+  EXPECT_TRUE(k.contains("horizon") && k.contains("samples"));
+  m.warm_start = true;
+  m.plan_steps = 60;
+  m.offset_weight = 0.05;
+  k = schema::ToKeyJson(m);
+  EXPECT_EQ(k, schema::ToJson(m));
+  EXPECT_EQ(MpcSettingsJson(m, false).value("plan_steps", -1), 60);
+  EXPECT_EQ(MpcSettingsJson(m, true).size(), 3u) << "the linear MPC keeps horizon, margin and action_weight";
+  // BO: a GP-EI run at the TuRBO defaults keys neither the method nor the turbo_* settings.
+  bo::BoOptions b;
+  const nlohmann::json gp = schema::ToKeyJson(b);
+  for (const auto& [name, value] : gp.items()) EXPECT_FALSE(name == "method" || name.starts_with("turbo_")) << name;
+  b.method = "turbo";
+  b.turbo_length_init = 0.4;
+  const nlohmann::json tr = schema::ToKeyJson(b);
+  EXPECT_EQ(tr.at("method"), "turbo");
+  EXPECT_EQ(tr.at("turbo_length_init"), 0.4);
+  EXPECT_FALSE(tr.contains("turbo_length_max"));
+  EXPECT_EQ(tr.size(), gp.size() + 2);
+}
+
 TEST(Schema, BadValuesNameTheKeyTheRuleAndTheValue) {
   EXPECT_EQ(ErrorOf([] { Load<MpcOptions>("{mpc_samples: 0}", "mpc_"); }),
             "test.yaml: section: 'mpc_samples' must be >= 1, got 0");

@@ -79,11 +79,13 @@ class TrustRegion {
 };
 
 /// The schema of BoOptions (core/schema.h): the `bo.*` config keys and the attack's and
-/// `bench bo`'s flags. The kernel is chosen by `bench bo --kernel` only.
+/// `bench bo`'s flags. The kernel is chosen by `bench bo --kernel` only. Stage keys leave out
+/// method and the turbo_* settings at the values they had when TuRBO was added (gp-ei and the
+/// defaults), so a GP-EI run keeps the key it had before.
 template <class V>
 void VisitFields(V& v, BoOptions& o) {
   v("method", o.method, "optimiser: gp-ei (the paper's) or turbo (trust-region BO, docs/bo.md)",
-    schema::OneOf({"gp-ei", "turbo"}));
+    schema::OneOf({"gp-ei", "turbo"}).UnkeyedAt("gp-ei"));
   v("calls", o.n_calls, "evaluations of the objective per run (per attacked state)", schema::AtLeast(1));
   v("initial", o.n_initial, "uniform random points evaluated first (<= calls)", schema::AtLeast(1));
   v("xi", o.xi, "EI exploration margin, objective units", schema::AtLeast(0));
@@ -98,15 +100,17 @@ void VisitFields(V& v, BoOptions& o) {
   v("avoid_duplicates", o.avoid_duplicates, "improvement: never re-propose an evaluated point");
   v("duplicate_tol", o.duplicate_tol, "duplicate radius of avoid_duplicates, normalised units", schema::Above(0));
   v("turbo_length_init", o.turbo_length_init, "turbo: first side of the trust region, normalised units",
-    schema::Above(0));
-  v("turbo_length_min", o.turbo_length_min, "turbo: a side below this restarts the search", schema::Above(0));
-  v("turbo_length_max", o.turbo_length_max, "turbo: largest side of the trust region", schema::Above(0));
+    schema::Above(0).UnkeyedAt("0.8"));
+  v("turbo_length_min", o.turbo_length_min, "turbo: a side below this restarts the search",
+    schema::Above(0).UnkeyedAt("0.0078125"));
+  v("turbo_length_max", o.turbo_length_max, "turbo: largest side of the trust region",
+    schema::Above(0).UnkeyedAt("1.6"));
   v("turbo_success_tolerance", o.turbo_success_tolerance, "turbo: consecutive successes that double the side",
-    schema::AtLeast(1));
+    schema::AtLeast(1).UnkeyedAt("3"));
   v("turbo_failure_tolerance", o.turbo_failure_tolerance,
-    "turbo: consecutive failures that halve the side (0 = max(4, dims))", schema::AtLeast(0));
+    "turbo: consecutive failures that halve the side (0 = max(4, dims))", schema::AtLeast(0).UnkeyedAt("0"));
   v("turbo_perturb_dims", o.turbo_perturb_dims, "turbo: expected coordinates a candidate moves from the centre",
-    schema::Above(0));
+    schema::Above(0).UnkeyedAt("20"));
 }
 
 /// Checks every rule of the schema and initial <= calls; InputError "`where`: 'NAME' ..." with

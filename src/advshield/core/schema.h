@@ -21,6 +21,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -32,11 +33,28 @@ namespace advshield::schema {
 /// A constraint on one field; `what` completes "'name' must ..." in errors. The default
 /// accepts every value.
 struct Rule {
+  Rule(std::string what_ = {}, std::function<bool(double)> number_ = {}, std::vector<std::string> one_of_ = {},
+       size_t min_size_ = 0)
+      : what(std::move(what_)), number(std::move(number_)), one_of(std::move(one_of_)), min_size(min_size_) {}
   std::string what;                    ///< e.g. "be >= 1"; empty = no constraint.
   std::function<bool(double)> number;  ///< For numeric fields (ints are converted).
   std::vector<std::string> one_of;     ///< For string fields: the accepted values.
   size_t min_size = 0;                 ///< For lists: the fewest entries (each entry is checked).
+  /// Stage keys (io/json_schema.h ToKeyJson) leave the field out while it has this value,
+  /// spelt as fmt prints it ("0", "false", "gp-ei"): the value with which the code behaves as
+  /// it did before the field existed, so the keys of earlier runs stay valid. Empty = always
+  /// keyed.
+  std::optional<std::string> unkeyed_at;
+  /// This rule, with the field left out of stage keys at `value`.
+  Rule UnkeyedAt(std::string value) const {
+    Rule r = *this;
+    r.unkeyed_at = std::move(value);
+    return r;
+  }
 };
+
+/// No constraint; the field is left out of stage keys at `value` (Rule::unkeyed_at).
+inline Rule UnkeyedAt(std::string value) { return Rule{}.UnkeyedAt(std::move(value)); }
 
 template <class T>
 struct IsList : std::false_type {};

@@ -192,13 +192,10 @@ bool UsesLinearMpc(const Env& env, const Spec& spec) {
 }
 
 nlohmann::json MpcSettingsJson(const MpcOptions& o, bool linear) {
-  nlohmann::json j = schema::ToJson(o);
-  // Each kind keeps the settings it depends on (and the keys of earlier runs stay valid).
+  nlohmann::json j = schema::ToKeyJson(o);
+  // Each kind keeps the settings it depends on.
   if (linear) return {{"horizon", j["horizon"]}, {"margin", j["margin"]}, {"action_weight", j["action_weight"]}};
   j.erase("action_weight");
-  if (!o.warm_start) j.erase("warm_start");
-  if (o.plan_steps == 0) j.erase("plan_steps");
-  if (o.offset_weight == 0.0) j.erase("offset_weight");
   return j;
 }
 

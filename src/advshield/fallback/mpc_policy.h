@@ -57,12 +57,13 @@ void VisitFields(V& v, MpcOptions& o) {
   v("elites", o.elites, "sampling mpc: best plans that refit the distribution", schema::AtLeast(1));
   v("knots", o.knots, "sampling mpc: offset segments over the horizon", schema::AtLeast(1));
   v("init_std", o.init_std, "sampling mpc: first offset std, in action half-ranges", schema::Above(0));
-  v("warm_start", o.warm_start, "sampling mpc: start each step's search from the last step's plan");
+  v("warm_start", o.warm_start, "sampling mpc: start each step's search from the last step's plan",
+    schema::UnkeyedAt("false"));
   v("plan_steps", o.plan_steps, "sampling mpc: steps the offsets cover, the victim flying the rest (0 = horizon)",
-    schema::AtLeast(0));
+    schema::AtLeast(0).UnkeyedAt("0"));
   v("offset_weight", o.offset_weight,
     "sampling mpc: price of a plan's mean squared offset; > 0 applies the smallest safe correction (0 = the first)",
-    schema::Rule{"be in [0, 0.1]", [](double x) { return x >= 0 && x <= 0.1; }, {}});
+    schema::Rule{"be in [0, 0.1]", [](double x) { return x >= 0 && x <= 0.1; }, {}}.UnkeyedAt("0"));
 }
 
 /// The linear MPC of `env` (a linear env) for `spec` (a conjunction of affine predicates).
@@ -82,7 +83,8 @@ bool UsesLinearMpc(const Env& env, const Spec& spec);
 
 /// The settings that the MPC of that kind depends on: horizon, margin and action_weight
 /// (linear) or horizon, margin, samples, iterations, elites, knots, init_std, warm_start,
-/// plan_steps and offset_weight (sampling; the last three only when not at their defaults).
+/// plan_steps and offset_weight (sampling; the last three only away from the values that give
+/// the behaviour from before they existed: off, 0 and 0).
 nlohmann::json MpcSettingsJson(const MpcOptions& options, bool linear);
 
 /// A fallback argument: "mpc" (the linear MPC on a linear env with an affine spec, else the

@@ -17,4 +17,18 @@ nlohmann::json ToJson(const Options& options) {
   return j;
 }
 
+/// The fields of `options` that a stage key holds: every field but those at their
+/// Rule::unkeyed_at value.
+template <class Options>
+nlohmann::json ToKeyJson(const Options& options) {
+  Options copy = options;
+  nlohmann::json j = nlohmann::json::object();
+  auto write = [&](const char* name, const auto& value, const char*, const Rule& rule = {}) {
+    if (rule.unkeyed_at && fmt::format("{}", value) == *rule.unkeyed_at) return;
+    j[name] = value;
+  };
+  VisitFields(write, copy);
+  return j;
+}
+
 }  // namespace advshield::schema

@@ -212,37 +212,32 @@ class Pipeline {
             {"seed", cfg_.seed},
             {"nominal_draws", cfg_.nominal_draws}};
   }
-  json AttackSettings() const { return {{"box", BoxKey(box_)}, {"attack", schema::ToJson(cfg_.attack)}}; }
+  json AttackSettings() const { return {{"box", BoxKey(box_)}, {"attack", schema::ToKeyJson(cfg_.attack)}}; }
   json RandomSettings() const {
     json j = AttackSettings();
-    j["random"] = schema::ToJson(cfg_.random);
+    j["random"] = schema::ToKeyJson(cfg_.random);
     return j;
   }
   json BoSettings() const {
     json j = AttackSettings();
-    j["bo"] = schema::ToJson(cfg_.bo);
-    if (cfg_.bo.options.method == "gp-ei") {  // GP-EI's key is the one it had before TuRBO existed
-      for (auto it = j["bo"].begin(); it != j["bo"].end();) {
-        it = it.key() == "method" || it.key().starts_with("turbo_") ? j["bo"].erase(it) : std::next(it);
-      }
-    }
+    j["bo"] = schema::ToKeyJson(cfg_.bo);
     return j;
   }
-  json CeilingSettings() const { return schema::ToJson(cfg_.ceiling.options); }
+  json CeilingSettings() const { return schema::ToKeyJson(cfg_.ceiling.options); }
   json FeatureSettings() const {
-    return {{"fractions", cfg_.features.fractions}, {"forest", schema::ToJson(cfg_.features.forest)}};
+    return {{"fractions", cfg_.features.fractions}, {"forest", schema::ToKeyJson(cfg_.features.forest)}};
   }
   json DataSettings() const {
     return {
         {"data", cfg_.detector.data}, {"max_safe", cfg_.detector.max_safe}, {"max_unsafe", cfg_.detector.max_unsafe}};
   }
-  json EvaluateSettings() const { return schema::ToJson(cfg_.evaluate); }
+  json EvaluateSettings() const { return schema::ToKeyJson(cfg_.evaluate); }
   json DetectorSettings() const {
     const auto& d = cfg_.detector;
     return {{"kind", d.kind},
             {"test_fraction", d.test_fraction},
             {"threshold", d.threshold},
-            {d.kind, d.kind == "mlp" ? schema::ToJson(d.mlp) : schema::ToJson(d.forest)}};
+            {d.kind, d.kind == "mlp" ? schema::ToKeyJson(d.mlp) : schema::ToKeyJson(d.forest)}};
   }
   json AuxSettings() const {
     const auto& a = cfg_.aux;
@@ -250,7 +245,7 @@ class Pipeline {
       return {{"policy", a.policy}, {"mpc", MpcSettingsJson(a.mpc, UsesLinearMpc(*env_, *spec_))}};
     }
     if (!a.policy.empty()) return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}};
-    json j = schema::ToJson(a.reward);
+    json j = schema::ToKeyJson(a.reward);
     j.update({{"algo", a.algo},
               {"steps", a.steps},
               {"hyper", a.hyper_yaml},
