@@ -41,8 +41,8 @@ aux:
     hidden: [64, 64]
     activation: tanh
     normalize_obs: true
-    learning_rate: 3.0e-4
-    n_epochs: 30
+    learning_rate: 1.0e-3
+    n_epochs: 300          # the 30 epochs of hopper-ppo-dagger-plan60 left the fit still falling
     action_noise: 0.05
 evaluate:
   episodes: 200
