@@ -2,7 +2,8 @@
 """Generates src/advshield/envs/f16/f16_tables.cc from the numeric tables in the AeroBench tables (docs/f16.md).
 
 Usage: scripts/gen_f16_tables.py DATA_DIR > src/advshield/envs/f16/f16_tables.cc
-(DATA_DIR = the shared data folder, e.g. /work/shared/data)
+(DATA_DIR = a folder holding the AeroBench model's f16_*.txt tables; the output is committed,
+so building advshield needs no DATA_DIR)
 The numbers are copied verbatim (as decimal text) so the C++ arrays hold exactly the
 values of the data files; the provenance lines of each file are repeated in the output.
 """

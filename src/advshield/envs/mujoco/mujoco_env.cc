@@ -91,6 +91,33 @@ std::shared_ptr<const mjModel> LoadMjModel(const std::string& path) {
 
 // ---- setup and spec --------------------------------------------------------------------------
 
+namespace {
+
+// Gymnasium v5's constants per robot (docs/mujoco.md "Env semantics") and the paper's spec.
+using Noise = MujocoSetup::Noise;
+constexpr MujocoRobotConstants kRobotConstants[] = {
+    {MujocoRobot::kHopper, "hopper", "MuJoCo Hopper (planar one-legged hopper), Gymnasium Hopper-v5 rules, dt 0.008 s",
+     4, 1.0, 1.0, 1e-3, 0.0, true, Noise::kUniform, Noise::kUniform, 5e-3, 5e-3, "z > 0.8 && abs(pitch) < 1"},
+    {MujocoRobot::kHalfCheetah, "half-cheetah",
+     "MuJoCo HalfCheetah (planar quadruped), Gymnasium HalfCheetah-v5 rules, dt 0.05 s", 5, 1.0, 0.0, 0.1, 0.0, false,
+     Noise::kUniform, Noise::kNormal, 0.1, 0.1,
+     "contact_bthigh < 0.5 && contact_bshin < 0.5 && contact_fthigh < 0.5 && contact_fshin < 0.5 && abs(pitch) < 1"},
+    {MujocoRobot::kAnt, "ant", "MuJoCo Ant (3-D quadruped), Gymnasium Ant-v5 rules, dt 0.05 s", 5, 1.0, 1.0, 0.5, 5e-4,
+     true, Noise::kUniform, Noise::kNormal, 0.1, 0.1, "z > 0.26"},
+    {MujocoRobot::kHumanoid, "humanoid", "MuJoCo Humanoid (3-D biped), Gymnasium Humanoid-v5 rules, dt 0.015 s", 5,
+     1.25, 5.0, 0.1, 5e-7, true, Noise::kUniform, Noise::kUniform, 1e-2, 1e-2, "z > 0.78"},
+};
+
+}  // namespace
+
+const MujocoRobotConstants& RobotConstants(MujocoRobot robot) {
+  for (const MujocoRobotConstants& c : kRobotConstants) {
+    if (c.robot == robot) return c;
+  }
+  ADVSHIELD_CHECK(false, "no constants for a MuJoCo robot");
+  return kRobotConstants[0];
+}
+
 void BuildMujocoSetup(MujocoRobot robot, const std::string& path, std::shared_ptr<const MujocoSetup>& setup_out,
                       std::shared_ptr<const EnvSpec>& spec_out) {
   auto s = std::make_shared<MujocoSetup>();
@@ -99,52 +126,20 @@ void BuildMujocoSetup(MujocoRobot robot, const std::string& path, std::shared_pt
   s->model_path = path;
   const mjModel* m = s->model.get();
   EnvSpec spec;
-  using Noise = MujocoSetup::Noise;
-  switch (robot) {
-    case MujocoRobot::kHopper:
-      spec.name = "hopper";
-      spec.description = "MuJoCo Hopper (planar one-legged hopper), Gymnasium Hopper-v5 rules, dt 0.008 s";
-      s->frame_skip = 4;
-      s->healthy_reward = 1.0;
-      s->ctrl_cost_weight = 1e-3;
-      s->qpos_noise_scale = s->qvel_noise_scale = 5e-3;
-      spec.default_spec = "z > 0.8 && abs(pitch) < 1";
-      break;
-    case MujocoRobot::kHalfCheetah:
-      spec.name = "half-cheetah";
-      spec.description = "MuJoCo HalfCheetah (planar quadruped), Gymnasium HalfCheetah-v5 rules, dt 0.05 s";
-      s->frame_skip = 5;
-      s->ctrl_cost_weight = 0.1;
-      s->terminates = false;
-      s->qpos_noise_scale = 0.1;
-      s->qvel_noise = Noise::kNormal;
-      s->qvel_noise_scale = 0.1;
-      spec.default_spec =
-          "contact_bthigh < 0.5 && contact_bshin < 0.5 && contact_fthigh < 0.5 && contact_fshin < 0.5 && "
-          "abs(pitch) < 1";
-      break;
-    case MujocoRobot::kAnt:
-      spec.name = "ant";
-      spec.description = "MuJoCo Ant (3-D quadruped), Gymnasium Ant-v5 rules, dt 0.05 s";
-      s->frame_skip = 5;
-      s->healthy_reward = 1.0;
-      s->ctrl_cost_weight = 0.5;
-      s->qpos_noise_scale = 0.1;
-      s->qvel_noise = Noise::kNormal;
-      s->qvel_noise_scale = 0.1;
-      spec.default_spec = "z > 0.26";
-      break;
-    case MujocoRobot::kHumanoid:
-      spec.name = "humanoid";
-      spec.description = "MuJoCo Humanoid (3-D biped), Gymnasium Humanoid-v5 rules, dt 0.015 s";
-      s->frame_skip = 5;
-      s->forward_weight = 1.25;
-      s->healthy_reward = 5.0;
-      s->ctrl_cost_weight = 0.1;
-      s->qpos_noise_scale = s->qvel_noise_scale = 1e-2;
-      spec.default_spec = "z > 0.78";
-      break;
-  }
+  const MujocoRobotConstants& c = RobotConstants(robot);
+  spec.name = c.name;
+  spec.description = c.description;
+  spec.default_spec = c.paper_spec;
+  s->frame_skip = c.frame_skip;
+  s->forward_weight = c.forward_weight;
+  s->healthy_reward = c.healthy_reward;
+  s->ctrl_cost_weight = c.ctrl_cost_weight;
+  s->contact_cost_weight = c.contact_cost_weight;
+  s->terminates = c.terminates;
+  s->qpos_noise = c.qpos_noise;
+  s->qvel_noise = c.qvel_noise;
+  s->qpos_noise_scale = c.qpos_noise_scale;
+  s->qvel_noise_scale = c.qvel_noise_scale;
   s->dt = m->opt.timestep * s->frame_skip;
   s->torso = mj_name2id(m, mjOBJ_BODY, "torso");
   s->floor_geom = mj_name2id(m, mjOBJ_GEOM, "floor");
@@ -533,10 +528,10 @@ StepResult MujocoEnv::DoStep(std::span<const double> action) {
       const double f = std::clamp(d_->cfrc_ext[i], -1.0, 1.0);
       contact_cost += f * f;
     }
-    contact_cost *= 5e-4;
+    contact_cost *= s.contact_cost_weight;
   } else if (s.robot == MujocoRobot::kHumanoid) {
     for (int i = 0; i < 6 * m_->nbody; ++i) contact_cost += d_->cfrc_ext[i] * d_->cfrc_ext[i];
-    contact_cost = std::min(5e-7 * contact_cost, 10.0);
+    contact_cost = std::min(s.contact_cost_weight * contact_cost, kHumanoidContactCostMax);
   }
   bool healthy = GymnasiumHealthy();
   if (healthy && s.health_spec) {

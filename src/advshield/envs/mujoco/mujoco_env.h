@@ -60,7 +60,8 @@ struct MujocoSetup {
   double forward_weight = 1.0;
   double healthy_reward = 0.0;
   double ctrl_cost_weight = 0.0;
-  bool terminates = true;  ///< HalfCheetah never terminates.
+  double contact_cost_weight = 0.0;  ///< Ant: of the clipped cfrc_ext squares; Humanoid: of the raw ones.
+  bool terminates = true;            ///< HalfCheetah never terminates.
   /// Option health=paper: also unhealthy (no healthy reward; terminated) where the env's default
   /// (the paper's) safety spec fails, to train controllers for that spec. Null: Gymnasium's rule.
   std::shared_ptr<const class Spec> health_spec;
@@ -73,6 +74,28 @@ struct MujocoSetup {
   std::vector<MujocoAttackCoord> attack;  ///< One per attack dim (2 nv).
   double total_mass = 0.0;                ///< Sum of body masses (kg).
 };
+
+/// Humanoid-v5 caps its contact cost at this value.
+inline constexpr double kHumanoidContactCostMax = 10.0;
+
+/// One robot's row of Gymnasium v5's constants (docs/mujoco.md "Env semantics") and the paper's spec.
+struct MujocoRobotConstants {
+  MujocoRobot robot;
+  const char* name;         ///< The env's registry name.
+  const char* description;  ///< EnvSpec::description.
+  int frame_skip;           ///< Simulator steps per env step.
+  double forward_weight;    ///< Reward per m/s of forward speed.
+  double healthy_reward;    ///< Reward per healthy step.
+  double ctrl_cost_weight;  ///< Price of sum(action^2).
+  double contact_cost_weight;
+  bool terminates;  ///< Whether an unhealthy state ends the episode.
+  MujocoSetup::Noise qpos_noise, qvel_noise;
+  double qpos_noise_scale, qvel_noise_scale;
+  const char* paper_spec;  ///< The paper's safety spec (the env's default).
+};
+
+/// The constants of `robot`.
+const MujocoRobotConstants& RobotConstants(MujocoRobot robot);
 
 /// Builds the setup and the EnvSpec of `robot` from the model file `path`.
 void BuildMujocoSetup(MujocoRobot robot, const std::string& path, std::shared_ptr<const MujocoSetup>& setup,
