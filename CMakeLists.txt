@@ -17,6 +17,14 @@ option(ADVSHIELD_SANITIZE "Build with AddressSanitizer and UBSan (needs ADVSHIEL
 option(ADVSHIELD_TSAN "Build with ThreadSanitizer (needs ADVSHIELD_WITH_TORCH=OFF; plain threads replace TBB)" OFF)
 option(ADVSHIELD_BENCH "Build the Google Benchmark programs in bench/" ON)
 option(ADVSHIELD_FUZZ "Build the libFuzzer targets of fuzz/ (needs clang; scripts/fuzz.sh)" OFF)
+option(ADVSHIELD_PYTHON "Build the Python module (pybind11; docs/python.md)" ON)
+if(ADVSHIELD_SANITIZE OR ADVSHIELD_TSAN OR ADVSHIELD_FUZZ)
+  set(ADVSHIELD_PYTHON OFF)  # an instrumented module would need the sanitizer runtime preloaded into python
+endif()
+if(ADVSHIELD_PYTHON)
+  # The static libraries are linked into the module, a shared object.
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
 
 add_compile_options(-Wall -Wextra)
 if(ADVSHIELD_WERROR)
@@ -118,6 +126,30 @@ if(TARGET advshield_learn)
   target_link_libraries(advshield_cli PRIVATE advshield_learn)
 endif()
 
+# ---- Python module ---------------------------------------------------------------------------
+if(ADVSHIELD_PYTHON)
+  # Debian's interpreter, which has Debian's pybind11, numpy, h5py and pytest, even when another
+  # python3 comes first on PATH (pass -DPython3_EXECUTABLE=... to build for another one).
+  if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG REQUIRED)
+  set(ADVSHIELD_PYTHON_SOURCES python/advshield_module.cc)
+  if(TARGET advshield_learn)
+    list(APPEND ADVSHIELD_PYTHON_SOURCES apps/advshield/torch/register_torch_loaders.cc)
+  endif()
+  pybind11_add_module(advshield_python MODULE ${ADVSHIELD_PYTHON_SOURCES})
+  set_target_properties(advshield_python PROPERTIES OUTPUT_NAME advshield
+                                                    LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
+  if(TARGET advshield_learn)
+    target_link_libraries(advshield_python PRIVATE advshield_learn)
+  else()
+    target_link_libraries(advshield_python PRIVATE advshield)
+  endif()
+  install(TARGETS advshield_python LIBRARY DESTINATION ${Python3_SITEARCH})
+endif()
+
 # ---- tests ---------------------------------------------------------------------------------
 enable_testing()
 include(GoogleTest)
@@ -147,6 +179,14 @@ if(TARGET advshield_learn)
              COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/kill_test.py --bin $<TARGET_FILE:advshield_cli>
                      --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/pendulum-weak-lqr-quick.yaml --kills 8 --train)
     set_tests_properties(KillHarness.QuickPipelineAndTrainingSurviveRandomKills PROPERTIES LABELS "torch;slow" TIMEOUT 600)
+    if(TARGET advshield_python)
+      # The Python module against the command line (tests/python/test_module.py).
+      add_test(NAME Python.ModuleMatchesTheCommandLine
+               COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests/python)
+      set_tests_properties(Python.ModuleMatchesTheCommandLine PROPERTIES LABELS "torch;python" TIMEOUT 600
+                           ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;ADVSHIELD_CLI=$<TARGET_FILE:advshield_cli>;ADVSHIELD_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}")
+      add_dependencies(advshield_learn_tests advshield_python)
+    endif()
   endif()
 endif()
 

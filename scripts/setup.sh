@@ -26,6 +26,8 @@ PACKAGES=(
   gnuplot-nox
   # python side: reference checks and file readers used by tests
   python3 python3-numpy python3-h5py python3-sklearn python3-scipy python3-torch
+  # the Python module (pybind11) and its tests
+  python3-dev pybind11-dev python3-pybind11 python3-pytest
 )
 
 missing=()

@@ -1,0 +1,123 @@
+"""The Python module against the command line: the same seed gives the same numbers.
+
+Run by CTest (Python.ModuleMatchesTheCommandLine) with PYTHONPATH at the build's python/
+folder, ADVSHIELD_CLI the advshield program and ADVSHIELD_SOURCE_DIR the source tree.
+"""
+import json
+import os
+import subprocess
+
+import h5py
+import numpy as np
+import pytest
+
+import advshield
+
+CLI = os.environ["ADVSHIELD_CLI"]
+SOURCE = os.environ["ADVSHIELD_SOURCE_DIR"]
+VOLATILE = {"wall_seconds", "cpu_seconds", "training_seconds", "seconds", "started", "finished",
+            "wall_seconds_last_invocation", "config_hash"}  # the hash covers the effective config, threads included
+
+
+def cli(*args):
+    return subprocess.run([CLI, *args], check=True, capture_output=True, text=True).stdout
+
+
+def stripped(x):
+    if isinstance(x, dict):
+        return {k: stripped(v) for k, v in x.items() if k not in VOLATILE}
+    if isinstance(x, list):
+        return [stripped(v) for v in x]
+    return x
+
+
+def h5_contents(path):
+    """Every dataset's values and every attribute but the timings, by name."""
+    out = {}
+    with h5py.File(path) as f:
+        def visit(name, obj):
+            for k, v in obj.attrs.items():
+                if k not in VOLATILE:
+                    out[f"{name}@{k}"] = np.asarray(v).tolist()
+            if isinstance(obj, h5py.Dataset):
+                out[name] = np.asarray(obj[()]).tolist()
+        for k, v in f.attrs.items():
+            if k not in VOLATILE:
+                out[f"@{k}"] = np.asarray(v).tolist()
+        f.visititems(visit)
+    return out
+
+
+def test_rollouts_equal_the_cli_at_any_thread_count():
+    # The random policy: each episode's draws come from its own stream, at any thread count.
+    env = advshield.make_env("pendulum")
+    policy = advshield.load_policy("random", env)
+    r1 = advshield.rollouts(env, policy, episodes=24, seed=3, threads=1)
+    r2 = advshield.rollouts(env, policy, episodes=24, seed=3, threads=2)
+    for k in r1:
+        np.testing.assert_array_equal(r1[k], r2[k])
+    j = json.loads(cli("rollout", "--env", "pendulum", "--policy", "random", "--episodes", "24", "--seed", "3",
+                       "--json", "--quiet"))
+    assert [e["return"] for e in j["episodes"]] == r1["return"].tolist()
+    assert [e["min_robustness"] for e in j["episodes"]] == r1["min_robustness"].tolist()
+    assert [e["safe"] for e in j["episodes"]] == r1["safe"].tolist()
+    assert [e["final_state"] for e in j["episodes"]] == r1["final_state"].tolist()
+    assert len(set(r1["return"].tolist())) == 24, "every episode its own start and draws"
+
+
+def test_bo_attack_writes_the_cli_attack_set(tmp_path):
+    env = advshield.make_env("pendulum")
+    policy = advshield.load_policy("0.35*lqr", env)
+    mine = tmp_path / "module"
+    theirs = tmp_path / "cli"
+    r = advshield.attack(env, policy, method="bo", eps=0.08, stride=25, seed=1, threads=2, out=str(mine),
+                         bo={"calls": 12, "initial": 5})
+    cli("attack", "--env", "pendulum", "--policy", "0.35*lqr", "--method", "bo", "--eps", "0.08", "--stride", "25",
+        "--calls", "12", "--initial", "5", "--seed", "1", "--threads", "1", "--out", str(theirs), "--quiet")
+    assert h5_contents(mine / "attack_bo.h5") == h5_contents(theirs / "attack_bo.h5")
+    assert r["evaluations"] == 12 * 8  # 200 nominal states, every 25th
+    assert r["unsafe"] == int(r["is_unsafe"].sum()) > 0
+    np.testing.assert_array_equal(r["is_unsafe"], r["robustness"] <= 0)
+
+
+def test_env_steps_and_snapshots_replay_exactly():
+    env = advshield.make_env("hopper")
+    assert (env.obs_dim, env.action_dim) == (11, 3)
+    env.reset(7)
+    snap = env.save()
+    a = np.array([0.3, -0.2, 0.1])
+    first = [env.step(a) for _ in range(20)]
+    env.restore(snap)
+    again = [env.step(a) for _ in range(20)]
+    for (o1, r1, t1, d1), (o2, r2, t2, d2) in zip(first, again):
+        np.testing.assert_array_equal(o1, o2)
+        assert (r1, t1, d1) == (r2, t2, d2)
+    spec = advshield.make_spec(env)
+    assert spec.text == env.default_spec
+    assert spec.robustness(env) > 0
+    state = env.state
+    env.state = state
+    np.testing.assert_array_equal(env.state, state)
+    with pytest.raises(ValueError, match="action must be a 1-D array of 3 values"):
+        env.step(np.zeros(2))
+
+
+def test_bad_input_is_a_value_error_naming_it():
+    env = advshield.make_env("pendulum")
+    policy = advshield.load_policy("lqr", env)
+    with pytest.raises(ValueError, match="callz"):
+        advshield.attack(env, policy, method="bo", eps=0.1, bo={"callz": 3})
+    with pytest.raises(ValueError, match="nosuchenv"):
+        advshield.make_env("nosuchenv")
+    with pytest.raises(ValueError, match="exactly one of eps"):
+        advshield.attack(env, policy)
+
+
+@pytest.mark.skipif(not hasattr(advshield, "run"), reason="built without libtorch")
+def test_pipeline_gives_the_cli_metrics(tmp_path):
+    config = os.path.join(SOURCE, "configs", "pendulum-weak-lqr-quick.yaml")
+    m = advshield.run(config, str(tmp_path / "module"), threads=1)
+    cli("run", config, "--out", str(tmp_path / "cli"), "--threads", "2")
+    with open(tmp_path / "cli" / "metrics.json") as f:
+        assert stripped(m) == stripped(json.load(f))
+    assert m["defense"]["total"] > 0
