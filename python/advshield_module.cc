@@ -12,6 +12,7 @@
 #include "advshield/attack/attack.h"
 #include "advshield/attack/attack_runner.h"
 #include "advshield/core/error.h"
+#include "advshield/envs/classic/linear_env.h"
 #include "advshield/envs/registry.h"
 #include "advshield/io/files.h"
 #include "advshield/io/yaml_map.h"
@@ -139,6 +140,37 @@ py::dict RolloutsDict(const std::vector<EpisodeResult>& results, int state_dim) 
   return d;
 }
 
+/// A Python callable obs -> action as a Policy. Each call takes the GIL, so episodes on
+/// several threads take turns in Python; an exception in the callable becomes an InputError
+/// carrying its message.
+class CallablePolicy final : public Policy {
+ public:
+  CallablePolicy(py::function fn, int obs_dim, int action_dim, std::string name)
+      : fn_(std::move(fn)), n_(obs_dim), m_(action_dim), name_(std::move(name)) {}
+  ~CallablePolicy() override {
+    py::gil_scoped_acquire locked;
+    fn_ = py::function();
+  }
+  int ObsDim() const override { return n_; }
+  int ActionDim() const override { return m_; }
+  std::string Describe() const override { return name_; }
+  void Act(std::span<const double> obs, std::span<double> action, ActContext&) const override {
+    py::gil_scoped_acquire locked;
+    try {
+      const Array a = fn_(ToArray(obs));
+      const std::span<const double> got = AsSpan(a, m_, "the callable's action");
+      std::copy(got.begin(), got.end(), action.begin());
+    } catch (py::error_already_set& e) {
+      ThrowInput("the policy callable '{}' raised: {}", name_, e.what());
+    }
+  }
+
+ private:
+  py::function fn_;
+  int n_, m_;
+  std::string name_;
+};
+
 }  // namespace
 }  // namespace advshield
 
@@ -209,6 +241,28 @@ PYBIND11_MODULE(advshield, m) {
           "An exact snapshot; restore() replays bit for bit.")
       .def(
           "restore", [](PyEnv& e, const SimState& s) { e.env->Restore(s); }, py::arg("snapshot"))
+      .def(
+          "linear_model",
+          [](const PyEnv& e) {
+            const auto* linear = dynamic_cast<const LinearEnv*>(e.env.get());
+            if (linear == nullptr) ThrowInput("env '{}' is not a linear system", e.Spec().name);
+            Mat Ad, Bd;
+            linear->DiscreteModel(Ad, Bd);
+            const auto rows = [](const Mat& x) {
+              py::array_t<double> a({static_cast<py::ssize_t>(x.rows()), static_cast<py::ssize_t>(x.cols())});
+              for (Eigen::Index i = 0; i < x.rows(); ++i) {
+                for (Eigen::Index j = 0; j < x.cols(); ++j) a.mutable_at(i, j) = x(i, j);
+              }
+              return a;
+            };
+            py::dict d;
+            d["A"] = rows(Ad);
+            d["B"] = rows(Bd);
+            d["q_diag"] = ToArray(linear->System().q_diag);
+            d["r_diag"] = ToArray(linear->System().r_diag);
+            return d;
+          },
+          "Linear envs: the one-step model x+ = A x + B u (A, B) and the cost weights (q_diag, r_diag).")
       .def("__repr__", [](const PyEnv& e) { return fmt::format("<advshield.Env {}>", e.Spec().name); });
 
   m.def(
@@ -259,6 +313,15 @@ PYBIND11_MODULE(advshield, m) {
       },
       py::arg("policy"), py::arg("env"),
       "A builtin of the env (e.g. 'lqr', '0.5*lqr'), 'zero', 'random', or a .policy / .pt file.");
+
+  m.def(
+      "callable_policy",
+      [](py::function fn, const PyEnv& e, const std::string& name) -> std::shared_ptr<Policy> {
+        return std::make_shared<CallablePolicy>(std::move(fn), e.Spec().ObsDim(), e.Spec().ActionDim(), name);
+      },
+      py::arg("fn"), py::arg("env"), py::arg("name") = "python callable",
+      "A victim (or any controller) computed in Python: fn(obs) -> action, numpy 1-D arrays of the env's obs_dim "
+      "and action_dim. Usable wherever a Policy is; each call takes the GIL.");
 
   m.def(
       "rollouts",

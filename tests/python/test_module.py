@@ -121,3 +121,33 @@ def test_pipeline_gives_the_cli_metrics(tmp_path):
     with open(tmp_path / "cli" / "metrics.json") as f:
         assert stripped(m) == stripped(json.load(f))
     assert m["defense"]["total"] > 0
+
+
+def test_a_python_callable_is_a_victim():
+    env = advshield.make_env("pendulum")
+    lqr = advshield.load_policy("lqr", env)
+    wrapped = advshield.callable_policy(lambda obs: lqr.act(obs), env)
+    kw = dict(method="random", eps=0.5, samples=300, seed=5)  # 11 of 300 unsafe
+    builtin = advshield.attack(env, lqr, threads=1, **kw)
+    called = advshield.attack(env, wrapped, threads=2, **kw)
+    for k in ("k", "robustness", "is_unsafe"):
+        np.testing.assert_array_equal(builtin[k], called[k])
+    assert 0 < builtin["unsafe"] < 300
+
+    # The LQR computed in Python from the env's model (scipy's DARE), saturated at the bounds.
+    from scipy.linalg import solve_discrete_are
+    m = env.linear_model()
+    A, B, Q, R = m["A"], m["B"], np.diag(m["q_diag"]), np.diag(m["r_diag"])
+    P = solve_discrete_are(A, B, Q, R)
+    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    mine = advshield.callable_policy(lambda x: np.clip(-K @ x, env.action_low, env.action_high), env, "scipy lqr")
+    ours = advshield.attack(env, mine, threads=2, **kw)
+    np.testing.assert_array_equal(ours["k"], builtin["k"])
+    np.testing.assert_allclose(ours["robustness"], builtin["robustness"], rtol=1e-7, atol=1e-9)
+    clear = np.abs(builtin["robustness"]) > 1e-6
+    np.testing.assert_array_equal(ours["is_unsafe"][clear], builtin["is_unsafe"][clear])
+
+    def broken(obs):
+        raise RuntimeError("no action today")
+    with pytest.raises(ValueError, match="no action today"):
+        advshield.rollouts(env, advshield.callable_policy(broken, env), episodes=2)
