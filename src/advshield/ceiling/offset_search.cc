@@ -14,9 +14,9 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 void CheckSamplingOptions(const SamplingOptions& o, const char* what) {
   schema::Validate(o, what);
-  if (!(o.offset_weight >= 0.0 && o.offset_weight <= 0.1)) {
-    ThrowInput("{}: offset_weight {} must be in [0, 0.1] (a safe plan must outscore an unsafe one)", what,
-               o.offset_weight);
+  if (!(o.offset_weight >= 0.0 && o.offset_weight <= kMaxOffsetWeight)) {
+    ThrowInput("{}: offset_weight {} must be in [0, {}] (a safe plan must outscore an unsafe one)", what,
+               o.offset_weight, kMaxOffsetWeight);
   }
 }
 

@@ -18,6 +18,10 @@
 
 namespace advshield {
 
+/// The largest SamplingOptions::offset_weight: the price is at most 4 x weight, and a safe
+/// candidate must outscore an unsafe one by more than the 0.49 robustness term allows.
+inline constexpr double kMaxOffsetWeight = 0.1;
+
 /// A candidate adds a piecewise constant offset (`knots` segments over the first `plan_steps`
 /// steps) to a base controller's closed-loop action; the base controller flies the rest of
 /// the window unchanged. Bases are tried in order.
@@ -28,8 +32,8 @@ struct SamplingOptions {
   int knots = 4;          ///< Offset segments over the planned steps.
   int plan_steps = 60;    ///< Steps of the window the offsets cover (capped at the window).
   double init_std = 0.5;  ///< Initial offset std in units of each action's half-range.
-  /// Price of the candidate's mean squared offset (in half-ranges) in its score, at most 0.1 so
-  /// that a safe candidate always outscores an unsafe one; > 0 makes the search look for the
+  /// Price of the candidate's mean squared offset (in half-ranges) in its score, at most
+  /// kMaxOffsetWeight so that a safe candidate always outscores an unsafe one; > 0 makes the search look for the
   /// smallest safe correction and stop early only when the base itself holds. Set by the MPC
   /// (MpcOptions::offset_weight); not a ceiling setting, so not in the schema below.
   double offset_weight = 0.0;

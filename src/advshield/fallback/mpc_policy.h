@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "advshield/ceiling/offset_search.h"
 #include "advshield/core/schema.h"
 #include "advshield/envs/env.h"
 #include "advshield/policy/policy.h"
@@ -63,7 +64,9 @@ void VisitFields(V& v, MpcOptions& o) {
     schema::AtLeast(0).UnkeyedAt("0"));
   v("offset_weight", o.offset_weight,
     "sampling mpc: price of a plan's mean squared offset; > 0 applies the smallest safe correction (0 = the first)",
-    schema::Rule{"be in [0, 0.1]", [](double x) { return x >= 0 && x <= 0.1; }, {}}.UnkeyedAt("0"));
+    schema::Rule{fmt::format("be in [0, {}]", kMaxOffsetWeight),
+                 [](double x) { return x >= 0 && x <= kMaxOffsetWeight; }}
+        .UnkeyedAt("0"));
 }
 
 /// The linear MPC of `env` (a linear env) for `spec` (a conjunction of affine predicates).

@@ -7,28 +7,33 @@
 
 namespace advshield::schema {
 
-/// Every field of `options` as a JSON object keyed by name.
+namespace detail {
+/// The fields of `options` as a JSON object keyed by name; with `for_key`, without those at
+/// their Rule::unkeyed_at value.
 template <class Options>
-nlohmann::json ToJson(const Options& options) {
+nlohmann::json FieldsJson(const Options& options, bool for_key) {
   Options copy = options;
   nlohmann::json j = nlohmann::json::object();
-  auto write = [&](const char* name, const auto& value, const char*, const Rule& = {}) { j[name] = value; };
+  auto write = [&](const char* name, const auto& value, const char*, const Rule& rule = {}) {
+    if (for_key && rule.unkeyed_at && fmt::format("{}", value) == *rule.unkeyed_at) return;
+    j[name] = value;
+  };
   VisitFields(write, copy);
   return j;
+}
+}  // namespace detail
+
+/// Every field of `options` as a JSON object keyed by name (settings records).
+template <class Options>
+nlohmann::json ToJson(const Options& options) {
+  return detail::FieldsJson(options, false);
 }
 
 /// The fields of `options` that a stage key holds: every field but those at their
 /// Rule::unkeyed_at value.
 template <class Options>
 nlohmann::json ToKeyJson(const Options& options) {
-  Options copy = options;
-  nlohmann::json j = nlohmann::json::object();
-  auto write = [&](const char* name, const auto& value, const char*, const Rule& rule = {}) {
-    if (rule.unkeyed_at && fmt::format("{}", value) == *rule.unkeyed_at) return;
-    j[name] = value;
-  };
-  VisitFields(write, copy);
-  return j;
+  return detail::FieldsJson(options, true);
 }
 
 }  // namespace advshield::schema
