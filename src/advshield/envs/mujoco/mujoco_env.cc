@@ -95,17 +95,19 @@ namespace {
 
 // Gymnasium v5's constants per robot (docs/mujoco.md "Env semantics") and the paper's spec.
 using Noise = MujocoSetup::Noise;
+constexpr double kNoLimit = std::numeric_limits<double>::infinity();
 constexpr MujocoRobotConstants kRobotConstants[] = {
     {MujocoRobot::kHopper, "hopper", "MuJoCo Hopper (planar one-legged hopper), Gymnasium Hopper-v5 rules, dt 0.008 s",
-     4, 1.0, 1.0, 1e-3, 0.0, true, Noise::kUniform, Noise::kUniform, 5e-3, 5e-3, "z > 0.8 && abs(pitch) < 1"},
+     4, 1.0, 1.0, 1e-3, 0.0, kNoLimit, kNoLimit, true, Noise::kUniform, Noise::kUniform, 5e-3, 5e-3,
+     "z > 0.8 && abs(pitch) < 1"},
     {MujocoRobot::kHalfCheetah, "half-cheetah",
-     "MuJoCo HalfCheetah (planar quadruped), Gymnasium HalfCheetah-v5 rules, dt 0.05 s", 5, 1.0, 0.0, 0.1, 0.0, false,
-     Noise::kUniform, Noise::kNormal, 0.1, 0.1,
+     "MuJoCo HalfCheetah (planar quadruped), Gymnasium HalfCheetah-v5 rules, dt 0.05 s", 5, 1.0, 0.0, 0.1, 0.0,
+     kNoLimit, kNoLimit, false, Noise::kUniform, Noise::kNormal, 0.1, 0.1,
      "contact_bthigh < 0.5 && contact_bshin < 0.5 && contact_fthigh < 0.5 && contact_fshin < 0.5 && abs(pitch) < 1"},
     {MujocoRobot::kAnt, "ant", "MuJoCo Ant (3-D quadruped), Gymnasium Ant-v5 rules, dt 0.05 s", 5, 1.0, 1.0, 0.5, 5e-4,
-     true, Noise::kUniform, Noise::kNormal, 0.1, 0.1, "z > 0.26"},
+     kNoLimit, 1.0, true, Noise::kUniform, Noise::kNormal, 0.1, 0.1, "z > 0.26"},
     {MujocoRobot::kHumanoid, "humanoid", "MuJoCo Humanoid (3-D biped), Gymnasium Humanoid-v5 rules, dt 0.015 s", 5,
-     1.25, 5.0, 0.1, 5e-7, true, Noise::kUniform, Noise::kUniform, 1e-2, 1e-2, "z > 0.78"},
+     1.25, 5.0, 0.1, 5e-7, 10.0, kNoLimit, true, Noise::kUniform, Noise::kUniform, 1e-2, 1e-2, "z > 0.78"},
 };
 
 }  // namespace
@@ -135,6 +137,8 @@ void BuildMujocoSetup(MujocoRobot robot, const std::string& path, std::shared_pt
   s->healthy_reward = c.healthy_reward;
   s->ctrl_cost_weight = c.ctrl_cost_weight;
   s->contact_cost_weight = c.contact_cost_weight;
+  s->contact_cost_max = c.contact_cost_max;
+  s->cfrc_clip = c.cfrc_clip;
   s->terminates = c.terminates;
   s->qpos_noise = c.qpos_noise;
   s->qvel_noise = c.qvel_noise;
@@ -405,7 +409,7 @@ void MujocoEnv::ComputeObs() {
     for (int i = 6; i < nv; ++i) *o++ = d_->qfrc_actuator[i];
     for (int i = 6; i < 6 * nb; ++i) *o++ = d_->cfrc_ext[i];
   } else if (setup_->robot == MujocoRobot::kAnt) {
-    for (int i = 6; i < 6 * nb; ++i) *o++ = std::clamp(d_->cfrc_ext[i], -1.0, 1.0);
+    for (int i = 6; i < 6 * nb; ++i) *o++ = std::clamp(d_->cfrc_ext[i], -setup_->cfrc_clip, setup_->cfrc_clip);
   }
   ADVSHIELD_CHECK(o == obs_.data() + obs_.size());
 }
@@ -523,15 +527,12 @@ StepResult MujocoEnv::DoStep(std::span<const double> action) {
   if (three_d) mj_rnePostConstraint(m_, d_);
   const double after = ForwardPosition();
   double contact_cost = 0.0;
-  if (s.robot == MujocoRobot::kAnt) {
+  if (s.contact_cost_weight > 0.0) {
     for (int i = 0; i < 6 * m_->nbody; ++i) {
-      const double f = std::clamp(d_->cfrc_ext[i], -1.0, 1.0);
+      const double f = std::clamp(d_->cfrc_ext[i], -s.cfrc_clip, s.cfrc_clip);
       contact_cost += f * f;
     }
-    contact_cost *= s.contact_cost_weight;
-  } else if (s.robot == MujocoRobot::kHumanoid) {
-    for (int i = 0; i < 6 * m_->nbody; ++i) contact_cost += d_->cfrc_ext[i] * d_->cfrc_ext[i];
-    contact_cost = std::min(s.contact_cost_weight * contact_cost, kHumanoidContactCostMax);
+    contact_cost = std::min(s.contact_cost_weight * contact_cost, s.contact_cost_max);
   }
   bool healthy = GymnasiumHealthy();
   if (healthy && s.health_spec) {

@@ -60,7 +60,9 @@ struct MujocoSetup {
   double forward_weight = 1.0;
   double healthy_reward = 0.0;
   double ctrl_cost_weight = 0.0;
-  double contact_cost_weight = 0.0;  ///< Ant: of the clipped cfrc_ext squares; Humanoid: of the raw ones.
+  double contact_cost_weight = 0.0;  ///< Price of sum(clip(cfrc_ext)^2) (Ant, Humanoid).
+  double contact_cost_max = 0.0;     ///< Cap of the contact cost.
+  double cfrc_clip = 0.0;            ///< |cfrc_ext| clip in the contact cost and the observation.
   bool terminates = true;            ///< HalfCheetah never terminates.
   /// Option health=paper: also unhealthy (no healthy reward; terminated) where the env's default
   /// (the paper's) safety spec fails, to train controllers for that spec. Null: Gymnasium's rule.
@@ -75,20 +77,19 @@ struct MujocoSetup {
   double total_mass = 0.0;                ///< Sum of body masses (kg).
 };
 
-/// Humanoid-v5 caps its contact cost at this value.
-inline constexpr double kHumanoidContactCostMax = 10.0;
-
 /// One robot's row of Gymnasium v5's constants (docs/mujoco.md "Env semantics") and the paper's spec.
 struct MujocoRobotConstants {
   MujocoRobot robot;
-  const char* name;         ///< The env's registry name.
-  const char* description;  ///< EnvSpec::description.
-  int frame_skip;           ///< Simulator steps per env step.
-  double forward_weight;    ///< Reward per m/s of forward speed.
-  double healthy_reward;    ///< Reward per healthy step.
-  double ctrl_cost_weight;  ///< Price of sum(action^2).
-  double contact_cost_weight;
-  bool terminates;  ///< Whether an unhealthy state ends the episode.
+  const char* name;            ///< The env's registry name.
+  const char* description;     ///< EnvSpec::description.
+  int frame_skip;              ///< Simulator steps per env step.
+  double forward_weight;       ///< Reward per m/s of forward speed.
+  double healthy_reward;       ///< Reward per healthy step.
+  double ctrl_cost_weight;     ///< Price of sum(action^2).
+  double contact_cost_weight;  ///< Price of sum(clip(cfrc_ext)^2); 0 = no contact cost.
+  double contact_cost_max;     ///< Cap of the contact cost (Humanoid-v5: 10).
+  double cfrc_clip;            ///< |cfrc_ext| clip in the contact cost and the observation (Ant-v5: 1).
+  bool terminates;             ///< Whether an unhealthy state ends the episode.
   MujocoSetup::Noise qpos_noise, qvel_noise;
   double qpos_noise_scale, qvel_noise_scale;
   const char* paper_spec;  ///< The paper's safety spec (the env's default).
