@@ -358,19 +358,12 @@ PYBIND11_MODULE(advshield, m) {
         const Spec& s = SpecOrDefault(e, spec, holder);
         const EnvSpec& es = e.Spec();
         CheckPolicyFits(p, es, p.Describe());
-        if (eps_from_initial_set == (eps != 0.0))
-          ThrowInput("give exactly one of eps=X (X > 0) or eps_from_initial_set=True");
         AttackRequest req;
-        const Names dims = filter.empty() ? es.default_filter : filter;
-        req.box = eps_from_initial_set ? MakeBoxFromInitialSet(es, dims) : MakeBox(es, dims, eps);
-        if (method != "random" && method != "bo" && method != "turbo") {
-          ThrowInput("method '{}' is not known; use random, bo or turbo", method);
-        }
-        req.method = method == "turbo" ? "bo" : method;
+        req.box = AttackBox(es, filter.empty() ? es.default_filter : filter, eps, eps_from_initial_set);
         StrictMap bo_map(DictToYaml(bo), "bo options");
         schema::ReadYaml(bo_map, req.bo);
         bo_map.Finish();
-        if (method == "turbo") req.bo.method = "turbo";
+        SetAttackMethod(req, method);
         if (req.method == "bo") bo::CheckBoOptions(req.bo, "bo options");
         req.samples = samples;
         req.stride = stride;

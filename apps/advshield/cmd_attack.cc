@@ -37,16 +37,9 @@ int RunAttackCommand(AttackFlags& f) {
   const auto policy = ResolvePolicy(f.policy, *env);
   CheckPolicyFits(*policy, es, f.policy);
   const Names filter = f.filter.empty() ? es.default_filter : Split(f.filter, ',');
-  if (f.eps_from_initial_set == (f.eps != 0.0)) {
-    ThrowInput("give exactly one of --eps X (X > 0) or --eps-from-initial-set");
-  }
-  f.request.box = f.eps_from_initial_set ? MakeBoxFromInitialSet(es, filter) : MakeBox(es, filter, f.eps);
+  f.request.box = AttackBox(es, filter, f.eps, f.eps_from_initial_set, FlagSpelling(""));
   cli::ValidateFlags(f.request.options, "");
-  if (f.method != "random" && f.method != "bo" && f.method != "turbo") {
-    ThrowInput("--method '{}' is not known; use random, bo or turbo", f.method);
-  }
-  f.request.method = f.method == "turbo" ? "bo" : f.method;
-  if (f.method == "turbo") f.request.bo.method = "turbo";
+  SetAttackMethod(f.request, f.method, FlagSpelling(""));
   if (f.request.method == "bo") bo::CheckBoOptions(f.request.bo, "flags", FlagSpelling(""));
   ValidateAttackRequest(f.request, es);
   EnsureWritableDirectory(f.out);

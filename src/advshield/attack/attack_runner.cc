@@ -6,6 +6,22 @@
 
 namespace advshield {
 
+PerturbationBox AttackBox(const EnvSpec& spec, const Names& filter, double eps, bool from_initial_set,
+                          const schema::NameOf& name_of) {
+  if (from_initial_set == (eps != 0.0)) {
+    ThrowInput("give exactly one of {} X (X > 0) or {}", name_of("eps"), name_of("eps_from_initial_set"));
+  }
+  return from_initial_set ? MakeBoxFromInitialSet(spec, filter) : MakeBox(spec, filter, eps);
+}
+
+void SetAttackMethod(AttackRequest& request, const std::string& method, const schema::NameOf& name_of) {
+  if (method != "random" && method != "bo" && method != "turbo") {
+    ThrowInput("{} '{}' is not known; use random, bo or turbo", name_of("method"), method);
+  }
+  request.method = method == "turbo" ? "bo" : method;
+  if (method == "turbo") request.bo.method = "turbo";
+}
+
 void ValidateAttackRequest(const AttackRequest& r, const EnvSpec& spec) {
   if (r.method != "random" && r.method != "bo") ThrowInput("--method {} is not accepted; use random or bo", r.method);
   if (r.box.Dim() == 0) ThrowInput("the attack filter of env '{}' is empty; name at least one dim", spec.name);

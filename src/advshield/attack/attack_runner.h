@@ -5,6 +5,7 @@
 #include <string>
 
 #include "advshield/attack/attack.h"
+#include "advshield/core/schema.h"
 #include "advshield/forest/forest.h"
 
 namespace advshield {
@@ -46,6 +47,17 @@ PerturbationBox SubBox(const PerturbationBox& box, const std::vector<int>& kept)
 
 /// features.json content of a two-stage run: dims, importance, kept dims, selector.
 std::string FeaturesJson(const AttackRun& run, const std::string& selector);
+
+/// The attack's box on the `filter` dims: radius `eps` on each, or (`from_initial_set`) the
+/// initial set's half-widths (the paper's "*"); exactly one of the two, else InputError, with
+/// eps and eps_from_initial_set spelt by `name_of` as the caller's user writes them.
+PerturbationBox AttackBox(const EnvSpec& spec, const Names& filter, double eps, bool from_initial_set,
+                          const schema::NameOf& name_of = schema::AsNamed);
+/// Sets the request's method from its name: random, bo (GP-EI) or turbo (a BO attack with
+/// TuRBO, bo.method = turbo). Call it after the BO options are read. InputError names the
+/// field (spelt by `name_of`) for any other name.
+void SetAttackMethod(AttackRequest& request, const std::string& method,
+                     const schema::NameOf& name_of = schema::AsNamed);
 
 /// Checks the request against the env; throws InputError naming the bad value.
 void ValidateAttackRequest(const AttackRequest& request, const EnvSpec& spec);
