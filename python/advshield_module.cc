@@ -258,11 +258,12 @@ PYBIND11_MODULE(advshield, m) {
             py::dict d;
             d["A"] = rows(Ad);
             d["B"] = rows(Bd);
+            d["c"] = ToArray(linear->DiscreteOffset());
             d["q_diag"] = ToArray(linear->System().q_diag);
             d["r_diag"] = ToArray(linear->System().r_diag);
             return d;
           },
-          "Linear envs: the one-step model x+ = A x + B u (A, B) and the cost weights (q_diag, r_diag).")
+          "Linear envs: the one-step model x+ = A x + B u + c (A, B, c) and the cost weights (q_diag, r_diag).")
       .def("__repr__", [](const PyEnv& e) { return fmt::format("<advshield.Env {}>", e.Spec().name); });
 
   m.def(

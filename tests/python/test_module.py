@@ -102,6 +102,19 @@ def test_env_steps_and_snapshots_replay_exactly():
         env.step(np.zeros(2))
 
 
+def test_a_system_file_is_an_env_equal_to_the_builtin():
+    path = os.path.join(SOURCE, "examples", "linear", "car-platoon-4.yaml")
+    mine, builtin = advshield.make_env(path), advshield.make_env("car-platoon-4")
+    a = advshield.rollouts(mine, advshield.load_policy("lqr", mine), episodes=5, seed=3)
+    b = advshield.rollouts(builtin, advshield.load_policy("lqr", builtin), episodes=5, seed=3)
+    for key in ("return", "min_robustness", "steps"):
+        np.testing.assert_array_equal(a[key], b[key])
+    model = advshield.make_env(os.path.join(SOURCE, "examples", "linear", "heated-room.yaml")).linear_model()
+    np.testing.assert_array_equal(model["c"], [0.05, 0.025])  # continuous time, dt = 1 minute
+    with pytest.raises(ValueError, match="do not apply to the system file"):
+        advshield.make_env(path, {"clip": "each"})
+
+
 def test_bad_input_is_a_value_error_naming_it():
     env = advshield.make_env("pendulum")
     policy = advshield.load_policy("lqr", env)

@@ -95,6 +95,7 @@ LinearSafetyProblem LinearSafetyProblem::FromEnv(const LinearEnv& env, const Spe
   }
   LinearSafetyProblem p;
   env.DiscreteModel(p.A, p.B);
+  p.c = env.DiscreteOffset();
   p.action_bounds = env.Spec().action_bounds;
   // The env's variables are linear in its state: column i of V is Variables(e_i) - Variables(0).
   const int n = env.Spec().StateDim(), nv = env.Spec().NumVars();
@@ -178,7 +179,8 @@ RecoveryPlan SolveRecoveryLp(const LinearSafetyProblem& p, const Vec& x0, int wi
   Triplets tr;
   const Vec ax0 = p.A * x0;
   int row = 1;
-  for (int t = 0; t < W; ++t) {  // x_{t+1} - A x_t - B u_t = 0 (A x0 on the right for t = 0)
+  const bool affine = p.c.size() != 0;
+  for (int t = 0; t < W; ++t) {  // x_{t+1} - A x_t - B u_t = c (A x0 + c on the right for t = 0)
     for (int i = 0; i < n; ++i, ++row) {
       tr.Add(row, xcol(t + 1, i), 1.0);
       if (t > 0) {
@@ -188,7 +190,7 @@ RecoveryPlan SolveRecoveryLp(const LinearSafetyProblem& p, const Vec& x0, int wi
         tr.Add(row, ucol(t, j), -p.B(i, j));
         if (priced) tr.Add(row, qcol(t, j), p.B(i, j));
       }
-      const double rhs = t == 0 ? ax0[i] : 0.0;
+      const double rhs = (t == 0 ? ax0[i] : 0.0) + (affine ? p.c[i] : 0.0);
       glp_set_row_bnds(lp, row, GLP_FX, rhs, rhs);
     }
   }
@@ -199,10 +201,11 @@ RecoveryPlan SolveRecoveryLp(const LinearSafetyProblem& p, const Vec& x0, int wi
       glp_set_row_bnds(lp, row, GLP_UP, 0.0, p.h[r]);
     }
   }
-  for (int i = 0; i < hold_rows; ++i, ++row) {  // (A - I) x_W + B u_hold = 0
+  for (int i = 0; i < hold_rows; ++i, ++row) {  // (A - I) x_W + B u_hold = -c
     for (int k = 0; k < n; ++k) tr.Add(row, xcol(W, k), p.A(i, k) - (i == k ? 1.0 : 0.0));
     for (int j = 0; j < m; ++j) tr.Add(row, hcol(j), p.B(i, j));
-    glp_set_row_bnds(lp, row, GLP_FX, 0.0, 0.0);
+    const double rhs = affine ? -p.c[i] : 0.0;
+    glp_set_row_bnds(lp, row, GLP_FX, rhs, rhs);
   }
   for (int t = 1; t <= W && per_step; ++t, ++row) {  // s - s_t <= 0
     tr.Add(row, scol, 1.0);

@@ -13,11 +13,12 @@ namespace advshield {
 class LinearEnv;
 class Spec;
 
-/// x+ = A x + B u with u in `action_bounds`; safety on a state is G x < h on the rows with
+/// x+ = A x + B u + c with u in `action_bounds`; safety on a state is G x < h on the rows with
 /// strict[r] (their slack h_r - G_r x is the spec's robustness) and G x <= h on the others.
 struct LinearSafetyProblem {
   Mat A;                        ///< n x n, one env step.
   Mat B;                        ///< n x m.
+  Vec c;                        ///< n: the affine term (zeros for a linear system).
   Box action_bounds;            ///< Every action inside is applied unchanged by the env.
   Mat G;                        ///< r x n.
   Vec h;                        ///< r.

@@ -48,6 +48,8 @@ struct EnvSpec {
   Names default_filter;  ///< Default attack dims (subset of attack_dims).
 
   std::map<std::string, std::string> options;  ///< Effective construction options.
+  /// Hash of the file that defined the env (a user's system file); empty for registered envs.
+  std::string definition_hash;
 
   int StateDim() const { return static_cast<int>(state_names.size()); }
   int ObsDim() const { return static_cast<int>(obs_names.size()); }

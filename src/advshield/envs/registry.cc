@@ -2,6 +2,7 @@
 
 #include "advshield/core/error.h"
 #include "advshield/core/parse.h"
+#include "advshield/envs/classic/linear_system_file.h"
 
 namespace advshield {
 
@@ -17,6 +18,13 @@ const std::vector<EnvEntry>& EnvRegistry() {
 }
 
 std::unique_ptr<Env> MakeEnv(const std::string& name, const EnvOptions& options) {
+  if (IsSystemFile(name)) {
+    if (!options.empty()) {
+      ThrowInput("env options ({}=...) do not apply to the system file '{}'; write the setting into the file",
+                 options.begin()->first, name);
+    }
+    return LoadLinearSystemFile(name);
+  }
   for (const auto& e : EnvRegistry()) {
     if (e.name != name) continue;
     for (const auto& [k, v] : options) {
@@ -30,7 +38,7 @@ std::unique_ptr<Env> MakeEnv(const std::string& name, const EnvOptions& options)
   }
   std::string names;
   for (const auto& e : EnvRegistry()) names += (names.empty() ? "" : ", ") + e.name;
-  ThrowInput("unknown env '{}'; available: {}", name, names);
+  ThrowInput("unknown env '{}'; available: {}, or a system file (*.yaml, docs/linear-systems.md)", name, names);
 }
 
 EnvOptions ParseEnvOptions(const std::string& text) {

@@ -25,7 +25,8 @@ struct EnvEntry {
 
 /// All registered environments, in registration order.
 const std::vector<EnvEntry>& EnvRegistry();
-/// Builds env `name`; throws InputError for an unknown name or option (listing accepted ones).
+/// Builds env `name`, a registered env or a system file (*.yaml, docs/linear-systems.md);
+/// throws InputError for an unknown name or option (listing accepted ones).
 std::unique_ptr<Env> MakeEnv(const std::string& name, const EnvOptions& options = {});
 /// Parses "k=v,k2=v2" into options; throws InputError on a malformed item.
 EnvOptions ParseEnvOptions(const std::string& text);

@@ -6,6 +6,7 @@
 #include <functional>
 
 #include "advshield/core/error.h"
+#include "advshield/envs/classic/linear_system_file.h"
 #include "advshield/io/files.h"
 #include "advshield/io/yaml_map.h"
 #include "advshield/io/yaml_schema.h"
@@ -68,7 +69,13 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
   RunConfig c;
   c.name = m.String("name", "");
   c.env = m.String("env", "");
-  Check(!c.env.empty(), where, "'env' is required (an env name from `advshield envs`)");
+  Check(!c.env.empty(), where, "'env' is required (an env name from `advshield envs`, or a system file *.yaml)");
+  if (IsSystemFile(c.env)) {  // a system file is resolved against the config's directory, like the victim
+    fs::path p(c.env);
+    if (p.is_relative()) p = fs::path(dir) / p;
+    c.env = fs::weakly_canonical(p).string();
+    if (c.name.empty()) c.name = p.stem().string();
+  }
   if (c.name.empty()) c.name = c.env;
   {
     const YAML::Node opts = m.Raw("env_options");

@@ -203,14 +203,20 @@ class Pipeline {
   // Settings (each stage's own part of the config).
   json NoSettings() const { return json::object(); }
   json NominalSettings() const {
-    return {{"env", cfg_.env},
-            {"env_options", cfg_.env_options},
-            {"victim_hash", victim_hash_},
-            {"spec", spec_->Text()},
-            {"delta", fmt::format("{:.17g}", cfg_.delta)},
-            {"semantics", cfg_.semantics},
-            {"seed", cfg_.seed},
-            {"nominal_draws", cfg_.nominal_draws}};
+    json j = {{"env", cfg_.env},
+              {"env_options", cfg_.env_options},
+              {"victim_hash", victim_hash_},
+              {"spec", spec_->Text()},
+              {"delta", fmt::format("{:.17g}", cfg_.delta)},
+              {"semantics", cfg_.semantics},
+              {"seed", cfg_.seed},
+              {"nominal_draws", cfg_.nominal_draws}};
+    // A system file is keyed by its name and content, not by where it lies.
+    if (const EnvSpec& es = env_->Spec(); !es.definition_hash.empty()) {
+      j["env"] = es.name;
+      j["env_file_hash"] = es.definition_hash;
+    }
+    return j;
   }
   json AttackSettings() const { return {{"box", BoxKey(box_)}, {"attack", schema::ToKeyJson(cfg_.attack)}}; }
   json RandomSettings() const {

@@ -56,9 +56,10 @@ class RandomPolicy final : public Policy {
 
 class LinearFeedbackPolicy final : public Policy {
  public:
-  LinearFeedbackPolicy(Mat gain, Vec ref, Box bounds, std::string description)
+  LinearFeedbackPolicy(Mat gain, Vec ref, Vec action_ref, Box bounds, std::string description)
       : gain_(std::move(gain)),
         ref_(std::move(ref)),
+        action_ref_(std::move(action_ref)),
         bounds_(std::move(bounds)),
         description_(std::move(description)) {}
   int ObsDim() const override { return static_cast<int>(gain_.cols()); }
@@ -67,7 +68,7 @@ class LinearFeedbackPolicy final : public Policy {
   void Act(std::span<const double> obs, std::span<double> action, ActContext&) const override {
     const Eigen::Index m = gain_.rows(), n = gain_.cols();
     for (Eigen::Index i = 0; i < m; ++i) {
-      double u = 0.0;
+      double u = action_ref_[i];
       for (Eigen::Index j = 0; j < n; ++j) u -= gain_(i, j) * (obs[j] - ref_[j]);
       action[i] = std::clamp(u, bounds_.low[i], bounds_.high[i]);
     }
@@ -76,6 +77,7 @@ class LinearFeedbackPolicy final : public Policy {
  private:
   Mat gain_;
   Vec ref_;
+  Vec action_ref_;
   Box bounds_;
   std::string description_;
 };
@@ -120,10 +122,13 @@ std::unique_ptr<Policy> MakeRandomPolicy(int obs_dim, const Box& action_bounds) 
   return std::make_unique<RandomPolicy>(obs_dim, action_bounds);
 }
 
-std::unique_ptr<Policy> MakeLinearFeedbackPolicy(Mat gain, Vec obs_ref, Box action_bounds, std::string description) {
-  ADVSHIELD_CHECK(gain.rows() == action_bounds.Dim() && gain.cols() == obs_ref.size());
-  return std::make_unique<LinearFeedbackPolicy>(std::move(gain), std::move(obs_ref), std::move(action_bounds),
-                                                std::move(description));
+std::unique_ptr<Policy> MakeLinearFeedbackPolicy(Mat gain, Vec obs_ref, Box action_bounds, std::string description,
+                                                 Vec action_ref) {
+  if (action_ref.size() == 0) action_ref = Vec::Zero(gain.rows());
+  ADVSHIELD_CHECK(gain.rows() == action_bounds.Dim() && gain.cols() == obs_ref.size() &&
+                  action_ref.size() == gain.rows());
+  return std::make_unique<LinearFeedbackPolicy>(std::move(gain), std::move(obs_ref), std::move(action_ref),
+                                                std::move(action_bounds), std::move(description));
 }
 
 std::unique_ptr<Policy> MakeScaledPolicy(std::unique_ptr<Policy> inner, double factor) {

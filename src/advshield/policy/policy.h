@@ -65,8 +65,10 @@ class Policy {
 std::unique_ptr<Policy> MakeZeroPolicy(int obs_dim, int action_dim);
 /// Uniform in the action box, drawn from the context's random stream.
 std::unique_ptr<Policy> MakeRandomPolicy(int obs_dim, const Box& action_bounds);
-/// u = clip(-K (obs - obs_ref), bounds): a linear state-feedback gain K (action x obs).
-std::unique_ptr<Policy> MakeLinearFeedbackPolicy(Mat gain, Vec obs_ref, Box action_bounds, std::string description);
+/// u = clip(action_ref - K (obs - obs_ref), bounds): a linear state-feedback gain K
+/// (action x obs) around an operating point (action_ref empty: zero).
+std::unique_ptr<Policy> MakeLinearFeedbackPolicy(Mat gain, Vec obs_ref, Box action_bounds, std::string description,
+                                                 Vec action_ref = {});
 
 /// pi'(o) = factor * pi(o): weakens (factor < 1) or strengthens a controller; the env still
 /// clips the result to its action bounds.

@@ -19,10 +19,14 @@ std::string FormatNumber(double v) { return fmt::format("{}", v); }
 void FillLinearSpec(EnvSpec& spec, const LinearSystem& s) {
   const int n = static_cast<int>(s.A.rows());
   const int m = static_cast<int>(s.B.cols());
-  spec.state_names.clear();
-  spec.action_names.clear();
-  for (int i = 0; i < n; ++i) spec.state_names.push_back(fmt::format("x{}", i));
-  for (int j = 0; j < m; ++j) spec.action_names.push_back(fmt::format("u{}", j));
+  if (static_cast<int>(spec.state_names.size()) != n) {
+    spec.state_names.clear();
+    for (int i = 0; i < n; ++i) spec.state_names.push_back(fmt::format("x{}", i));
+  }
+  if (static_cast<int>(spec.action_names.size()) != m) {
+    spec.action_names.clear();
+    for (int j = 0; j < m; ++j) spec.action_names.push_back(fmt::format("u{}", j));
+  }
   spec.obs_names = spec.state_names;
   spec.variables = spec.state_names;
   std::vector<std::pair<int, std::string>> aliases;
@@ -34,8 +38,8 @@ void FillLinearSpec(EnvSpec& spec, const LinearSystem& s) {
   std::string text;
   for (int i = 0; i < n; ++i) {
     if (!text.empty()) text += " && ";
-    text +=
-        fmt::format("x{} > {} && x{} < {}", i, FormatNumber(s.safe_set.low[i]), i, FormatNumber(s.safe_set.high[i]));
+    const std::string& x = spec.state_names[static_cast<size_t>(i)];
+    text += fmt::format("{} > {} && {} < {}", x, FormatNumber(s.safe_set.low[i]), x, FormatNumber(s.safe_set.high[i]));
   }
   spec.default_spec = text;
   spec.dt = s.dt;
@@ -88,6 +92,7 @@ StepResult LinearEnv::DoStep(std::span<const double> action) {
   }
   next_.noalias() = s.A * x_;
   next_.noalias() += s.B * u_;
+  if (s.offset.size() != 0) next_ += s.offset;
   if (s.continuous) {
     x_ += s.dt * next_;
   } else {
@@ -96,11 +101,14 @@ StepResult LinearEnv::DoStep(std::span<const double> action) {
   StepResult r;
   double cost = 0.0;
   bool safe = true;
+  // The cost is measured from the equilibrium when the system has one (the origin otherwise).
+  const bool shifted = s.equilibrium_x.size() != 0;
   for (Eigen::Index i = 0; i < x_.size(); ++i) {
-    cost += s.q_diag[i] * std::abs(x_[i]);
+    cost += s.q_diag[i] * std::abs(shifted ? x_[i] - s.equilibrium_x[i] : x_[i]);
     safe = safe && x_[i] > s.safe_set.low[i] && x_[i] < s.safe_set.high[i];
   }
-  for (Eigen::Index j = 0; j < m; ++j) cost += s.r_diag[j] * std::abs(action[j]);
+  for (Eigen::Index j = 0; j < m; ++j)
+    cost += s.r_diag[j] * std::abs(shifted ? action[j] - s.equilibrium_u[j] : action[j]);
   r.reward = safe ? -cost : s.bad_reward;
   r.terminated = !safe;
   r.diverged = !x_.allFinite();
@@ -148,17 +156,33 @@ void LinearEnv::DiscreteModel(Mat& Ad, Mat& Bd) const {
   }
 }
 
+Vec LinearEnv::DiscreteOffset() const {
+  const LinearSystem& s = *system_;
+  if (s.offset.size() == 0) return Vec::Zero(s.A.rows());
+  return s.continuous ? Vec(s.dt * s.offset) : s.offset;
+}
+
+Names LinearEnv::BuiltinPolicies() const {
+  const LinearSystem& s = *system_;
+  const bool drifts = s.offset.size() != 0 && s.offset.cwiseAbs().maxCoeff() > 0.0;
+  if (drifts && s.equilibrium_x.size() == 0) return {};
+  return {"lqr"};
+}
+
 std::unique_ptr<Policy> LinearEnv::MakeBuiltinPolicy(const std::string& name) const {
-  if (name != "lqr") return nullptr;
+  if (name != "lqr" || BuiltinPolicies().empty()) return nullptr;
   Mat Ad, Bd;
   DiscreteModel(Ad, Bd);
   const LinearSystem& s = *system_;
   const LqrSolution lqr =
       SolveDiscreteLqr(Ad, Bd, s.q_diag.asDiagonal().toDenseMatrix(), s.r_diag.asDiagonal().toDenseMatrix());
-  return MakeLinearFeedbackPolicy(lqr.K, Vec::Zero(s.A.rows()), Spec().action_bounds,
+  const Vec x_ref = s.equilibrium_x.size() != 0 ? s.equilibrium_x : Vec::Zero(s.A.rows());
+  const Vec u_ref = s.equilibrium_u.size() != 0 ? s.equilibrium_u : Vec::Zero(s.B.cols());
+  return MakeLinearFeedbackPolicy(lqr.K, x_ref, Spec().action_bounds,
                                   fmt::format("lqr (discrete Riccati gain for Q = diag(q), R = diag(r) of {}, "
                                               "saturated to the action bounds)",
-                                              Spec().name));
+                                              Spec().name),
+                                  u_ref);
 }
 
 }  // namespace advshield

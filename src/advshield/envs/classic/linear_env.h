@@ -1,6 +1,7 @@
-// Generic linear system with box safety, covering the VRL classic-control benchmarks
-// (docs/envs.md and docs/f16.md): x+ = x + dt (A x + B u) (continuous, Euler) or
-// x+ = A x + B u (discrete), full-state observation, VRL's reward and clipping rules.
+// Generic linear (or affine) system with box safety, covering the VRL classic-control
+// benchmarks (docs/envs.md and docs/f16.md) and users' own systems (docs/linear-systems.md):
+// x+ = x + dt (A x + B u + c) (continuous, Euler) or x+ = A x + B u + c (discrete),
+// full-state observation, VRL's reward and clipping rules.
 #pragma once
 
 #include <memory>
@@ -27,6 +28,10 @@ struct LinearSystem {
   double bad_reward = -900.0;  ///< Reward of a step that leaves the safe set.
   ActionClip clip = ActionClip::kAllComponents;
   std::map<std::string, int> aliases;  ///< Extra variable names for state entries (e.g. theta -> 0).
+  Vec offset;                          ///< The affine term c (n); empty for a linear system.
+  Vec equilibrium_x;  ///< The builtin LQR regulates to this state (n) and the cost is measured from it; empty: the
+                      ///< origin.
+  Vec equilibrium_u;  ///< ... with this action (m) at it (both or neither are set).
 };
 
 /// A linear benchmark env; state = observation = x (deviation coordinates).
@@ -47,12 +52,15 @@ class LinearEnv final : public Env {
   void SetAttackVector(std::span<const double> in) override;
   bool Healthy() const override { return x_.allFinite(); }
   std::unique_ptr<Env> Clone() const override { return std::make_unique<LinearEnv>(*this); }
-  Names BuiltinPolicies() const override { return {"lqr"}; }
+  /// "lqr", unless the system is affine (c != 0) without an equilibrium to regulate to.
+  Names BuiltinPolicies() const override;
   std::unique_ptr<Policy> MakeBuiltinPolicy(const std::string& name) const override;
 
   const LinearSystem& System() const { return *system_; }
   /// Discrete-time matrices of one step: (I + dt A, dt B) or (A, B).
   void DiscreteModel(Mat& Ad, Mat& Bd) const;
+  /// The discrete-time affine term of one step (dt c or c; zeros for a linear system).
+  Vec DiscreteOffset() const;
 
  private:
   std::shared_ptr<const LinearSystem> system_;
@@ -61,9 +69,9 @@ class LinearEnv final : public Env {
   Vec next_;  // scratch
 };
 
-/// Builds the EnvSpec fields common to linear systems (names x0.., u0.., variables, the
-/// default spec from the safe box, attack dims = all states) for a system with n states
-/// and m actions.
+/// Builds the EnvSpec fields common to linear systems (names x0.., u0.. unless the spec
+/// already has n state and m action names, variables, the default spec from the safe box,
+/// attack dims = all states) for a system with n states and m actions.
 void FillLinearSpec(EnvSpec& spec, const LinearSystem& system);
 
 }  // namespace advshield
