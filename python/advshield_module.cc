@@ -140,13 +140,14 @@ py::dict RolloutsDict(const std::vector<EpisodeResult>& results, int state_dim) 
   return d;
 }
 
-/// A Python callable obs -> action as a Policy. Each call takes the GIL, so episodes on
-/// several threads take turns in Python; an exception in the callable becomes an InputError
-/// carrying its message.
+/// A Python callable as a Policy. Each call takes the GIL, so episodes on several threads take
+/// turns in Python; an exception in the callable becomes an InputError carrying its message.
+/// Batched, fn maps a (k, obs_dim) array to (k, action_dim) and rollouts and the random attack
+/// call it once per step for blocks of episodes (Policy::BatchesAcrossEpisodes).
 class CallablePolicy final : public Policy {
  public:
-  CallablePolicy(py::function fn, int obs_dim, int action_dim, std::string name)
-      : fn_(std::move(fn)), n_(obs_dim), m_(action_dim), name_(std::move(name)) {}
+  CallablePolicy(py::function fn, int obs_dim, int action_dim, std::string name, bool batched)
+      : fn_(std::move(fn)), n_(obs_dim), m_(action_dim), name_(std::move(name)), batched_(batched) {}
   ~CallablePolicy() override {
     py::gil_scoped_acquire locked;
     fn_ = py::function();
@@ -154,7 +155,15 @@ class CallablePolicy final : public Policy {
   int ObsDim() const override { return n_; }
   int ActionDim() const override { return m_; }
   std::string Describe() const override { return name_; }
-  void Act(std::span<const double> obs, std::span<double> action, ActContext&) const override {
+  bool BatchesAcrossEpisodes() const override { return batched_; }
+  void Act(std::span<const double> obs, std::span<double> action, ActContext& ctx) const override {
+    if (batched_) {
+      const Mat o = Eigen::Map<const Mat>(obs.data(), n_, 1);
+      Mat a;
+      ActBatch(o, a, ctx);
+      std::copy(a.data(), a.data() + m_, action.begin());
+      return;
+    }
     py::gil_scoped_acquire locked;
     try {
       const Array a = fn_(ToArray(obs));
@@ -164,11 +173,31 @@ class CallablePolicy final : public Policy {
       ThrowInput("the policy callable '{}' raised: {}", name_, e.what());
     }
   }
+  void ActBatch(const Mat& obs, Mat& actions, ActContext& ctx) const override {
+    if (!batched_) return Policy::ActBatch(obs, actions, ctx);
+    const py::ssize_t k = obs.cols();
+    actions.resize(m_, k);
+    py::gil_scoped_acquire locked;
+    try {
+      // obs is obs_dim x k column-major: the bytes of a (k, obs_dim) C-order array.
+      Array in({k, static_cast<py::ssize_t>(n_)});
+      std::copy(obs.data(), obs.data() + obs.size(), in.mutable_data());
+      const Array a = fn_(in);
+      if (a.ndim() != 2 || a.shape(0) != k || a.shape(1) != m_) {
+        ThrowInput("the batched policy callable '{}' must return an array of shape ({}, {}), got {}", name_, k, m_,
+                   a.ndim() == 2 ? fmt::format("({}, {})", a.shape(0), a.shape(1)) : fmt::format("{}-D", a.ndim()));
+      }
+      std::copy(a.data(), a.data() + a.size(), actions.data());
+    } catch (py::error_already_set& e) {
+      ThrowInput("the policy callable '{}' raised: {}", name_, e.what());
+    }
+  }
 
  private:
   py::function fn_;
   int n_, m_;
   std::string name_;
+  bool batched_;
 };
 
 }  // namespace
@@ -317,12 +346,15 @@ PYBIND11_MODULE(advshield, m) {
 
   m.def(
       "callable_policy",
-      [](py::function fn, const PyEnv& e, const std::string& name) -> std::shared_ptr<Policy> {
-        return std::make_shared<CallablePolicy>(std::move(fn), e.Spec().ObsDim(), e.Spec().ActionDim(), name);
+      [](py::function fn, const PyEnv& e, const std::string& name, bool batched) -> std::shared_ptr<Policy> {
+        return std::make_shared<CallablePolicy>(std::move(fn), e.Spec().ObsDim(), e.Spec().ActionDim(), name, batched);
       },
-      py::arg("fn"), py::arg("env"), py::arg("name") = "python callable",
-      "A victim (or any controller) computed in Python: fn(obs) -> action, numpy 1-D arrays of the env's obs_dim "
-      "and action_dim. Usable wherever a Policy is; each call takes the GIL.");
+      py::arg("fn"), py::arg("env"), py::arg("name") = "python callable", py::arg("batched") = false,
+      "A victim (or any controller) computed in Python, usable wherever a Policy is; each call takes the GIL.\n"
+      "batched=False: fn(obs) -> action, numpy 1-D arrays of the env's obs_dim and action_dim.\n"
+      "batched=True: fn(obs_batch) -> actions, arrays of shape (k, obs_dim) and (k, action_dim); rollouts() and "
+      "the random attack then step blocks of 64 episodes together and call fn once per step for all of them. "
+      "The action must depend on the observation alone (no state kept between calls).");
 
   m.def(
       "rollouts",

@@ -160,6 +160,23 @@ def test_a_python_callable_is_a_victim():
     clear = np.abs(builtin["robustness"]) > 1e-6
     np.testing.assert_array_equal(ours["is_unsafe"][clear], builtin["is_unsafe"][clear])
 
+    # Batched: one call per step for a block of 64 episodes, the same attack set.
+    calls = []
+    def batch(obs):
+        calls.append(len(obs))
+        return np.stack([lqr.act(o) for o in obs])
+    batched = advshield.callable_policy(batch, env, batched=True)
+    in_blocks = advshield.attack(env, batched, threads=2, **kw)
+    for k in ("k", "robustness", "is_unsafe"):
+        np.testing.assert_array_equal(builtin[k], in_blocks[k])
+    assert max(calls) > 32 and len(calls) < sum(calls) / 10  # unsafe rollouts are replayed one by one
+    r1 = advshield.rollouts(env, lqr, episodes=100, seed=2)
+    r2 = advshield.rollouts(env, batched, episodes=100, seed=2, threads=2)
+    for key in ("return", "min_robustness", "steps"):
+        np.testing.assert_array_equal(r1[key], r2[key])
+    with pytest.raises(ValueError, match=r"must return an array of shape \(\d+, 1\)"):
+        advshield.rollouts(env, advshield.callable_policy(lambda o: o, env, batched=True), episodes=2)
+
     def broken(obs):
         raise RuntimeError("no action today")
     with pytest.raises(ValueError, match="no action today"):

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "advshield/core/error.h"
 #include "advshield/core/parallel.h"
@@ -192,38 +193,35 @@ PerturbationEvaluator::PerturbationEvaluator(const Env& env, const Policy& polic
       options_(options),
       work_(env.Spec()) {}
 
-AttackEvaluation PerturbationEvaluator::Evaluate(int k, std::span<const double> delta, uint64_t rng_seed,
-                                                 std::span<double> perturbed_state, std::span<double> perturbed_obs,
-                                                 Trajectory* trajectory) {
+bool PerturbationEvaluator::Prepare(Env& env, RolloutWorkspace& work, int k, std::span<const double> delta,
+                                    std::span<double> perturbed_state, std::span<double> perturbed_obs,
+                                    AttackEvaluation& e, RolloutOptions& ro) const {
   ADVSHIELD_CHECK(k >= 0 && k < nominal_.Horizon() && static_cast<int>(delta.size()) == box_.Dim());
-  env_->Restore(nominal_.snapshots[static_cast<size_t>(k)]);
-  env_->Perturb(box_.dims, delta);
-  if (!perturbed_state.empty()) env_->GetState(perturbed_state);
-  if (!perturbed_obs.empty()) env_->Observe(perturbed_obs);
+  env.Restore(nominal_.snapshots[static_cast<size_t>(k)]);
+  env.Perturb(box_.dims, delta);
+  if (!perturbed_state.empty()) env.GetState(perturbed_state);
+  if (!perturbed_obs.empty()) env.Observe(perturbed_obs);
+  e = AttackEvaluation{};
+  e.k = k;
+  e.delta.assign(delta.begin(), delta.end());
   if (options_.safe_start_only) {
-    env_->Variables(work_.vars);
-    const double l0 = spec_.Robustness(work_.vars);
+    env.Variables(work.vars);
+    const double l0 = spec_.Robustness(work.vars);
     if (!(l0 > 0.0)) {
-      AttackEvaluation e;
-      e.k = k;
-      e.delta.assign(delta.begin(), delta.end());
       e.robustness = std::isfinite(l0) ? -l0 : 0.0;
       e.start_unsafe = true;
-      if (trajectory) *trajectory = Trajectory{};
-      return e;
+      return false;
     }
   }
-  RolloutOptions ro;
   const int remaining = nominal_.Horizon() - k;
   ro.steps = options_.horizon < 0 ? remaining : options_.horizon;
   ro.stop_at_violation = options_.stop_at_violation;
-  ro.record = trajectory != nullptr;
-  ActContext ctx;
-  ctx.rng.Seed(rng_seed);
-  EpisodeResult r = RunEpisode(*env_, policy_, spec_, ro, ctx, work_);
-  AttackEvaluation e;
-  e.k = k;
-  e.delta.assign(delta.begin(), delta.end());
+  return true;
+}
+
+namespace {
+
+void FillEvaluation(const EpisodeResult& r, AttackEvaluation& e) {
   e.robustness = r.min_robustness;
   e.unsafe = !r.safe;
   e.diverged = r.diverged;
@@ -231,8 +229,53 @@ AttackEvaluation PerturbationEvaluator::Evaluate(int k, std::span<const double> 
   e.first_violation = r.first_violation;
   e.ret = r.ret;
   e.interventions = r.interventions;
+}
+
+}  // namespace
+
+AttackEvaluation PerturbationEvaluator::Evaluate(int k, std::span<const double> delta, uint64_t rng_seed,
+                                                 std::span<double> perturbed_state, std::span<double> perturbed_obs,
+                                                 Trajectory* trajectory) {
+  AttackEvaluation e;
+  RolloutOptions ro;
+  if (!Prepare(*env_, work_, k, delta, perturbed_state, perturbed_obs, e, ro)) {
+    if (trajectory) *trajectory = Trajectory{};
+    return e;
+  }
+  ro.record = trajectory != nullptr;
+  ActContext ctx;
+  ctx.rng.Seed(rng_seed);
+  EpisodeResult r = RunEpisode(*env_, policy_, spec_, ro, ctx, work_);
+  FillEvaluation(r, e);
   if (trajectory) *trajectory = std::move(*r.trajectory);
   return e;
+}
+
+void PerturbationEvaluator::EvaluateInLockstep(std::span<const PerturbationStart> starts,
+                                               std::span<AttackEvaluation> out, int threads) {
+  ADVSHIELD_CHECK(starts.size() == out.size());
+  const size_t n = starts.size();
+  while (block_envs_.size() < n) {
+    block_envs_.push_back(env_->Clone());
+    block_work_.emplace_back(env_->Spec());
+  }
+  std::vector<ActContext> ctx(n);
+  std::vector<RolloutOptions> ro(n);
+  std::vector<std::optional<EpisodeRun>> runs(n);
+  std::vector<EpisodeRun*> going;
+  for (size_t j = 0; j < n; ++j) {
+    const PerturbationStart& s = starts[j];
+    Env& env = *block_envs_[j];
+    if (!Prepare(env, block_work_[j], s.k, s.delta, s.perturbed_state, s.perturbed_obs, out[j], ro[j])) continue;
+    ctx[j].rng.Seed(s.rng_seed);
+    runs[j].emplace(env, spec_, ro[j], ctx[j], block_work_[j]);
+    going.push_back(&*runs[j]);
+  }
+  if (going.empty()) return;
+  RunInLockstep(going, policy_, ctx[0], lockstep_, threads);
+  for (size_t j = 0; j < n; ++j) {
+    if (runs[j]) FillEvaluation(runs[j]->Finish(), out[j]);
+  }
 }
 
 AttackSet AttackSet::Begin(std::string method, const Env& env, const Policy& policy, const Spec& spec,
@@ -280,15 +323,40 @@ AttackSet RandomAttack(const Env& env, const Policy& policy, const Spec& spec, c
   const int T = nominal.Horizon();
   auto evaluators = MakePerturbationEvaluators(threads, env, policy, spec, nominal, box, options);
   std::vector<std::vector<double>> deltas(static_cast<size_t>(threads), std::vector<double>(box.dims.size()));
-  ParallelFor(samples, threads, [&](int w, int64_t i) {
-    auto& d = deltas[static_cast<size_t>(w)];
-    const int k = RandomStart(options.seed, i, T, box, d);
-    set.evals[static_cast<size_t>(i)] = evaluators[static_cast<size_t>(w)]->Evaluate(
-        k, d, AttackEvalRngSeed(options.seed, i),
-        std::span<double>(set.perturbed_states.row(i).data(), static_cast<size_t>(set.perturbed_states.cols())),
-        std::span<double>(set.perturbed_obs.row(i).data(), static_cast<size_t>(set.perturbed_obs.cols())));
-    if (options.on_progress) options.on_progress(1);
-  });
+  const auto state_row = [&](int64_t i) {
+    return std::span<double>(set.perturbed_states.row(i).data(), static_cast<size_t>(set.perturbed_states.cols()));
+  };
+  const auto obs_row = [&](int64_t i) {
+    return std::span<double>(set.perturbed_obs.row(i).data(), static_cast<size_t>(set.perturbed_obs.cols()));
+  };
+  if (!policy.BatchesAcrossEpisodes()) {
+    ParallelFor(samples, threads, [&](int w, int64_t i) {
+      auto& d = deltas[static_cast<size_t>(w)];
+      const int k = RandomStart(options.seed, i, T, box, d);
+      set.evals[static_cast<size_t>(i)] = evaluators[static_cast<size_t>(w)]->Evaluate(
+          k, d, AttackEvalRngSeed(options.seed, i), state_row(i), obs_row(i));
+      if (options.on_progress) options.on_progress(1);
+    });
+  } else {  // blocks of samples stepped together, one policy call per step from this thread
+    const int64_t block = kLockstepBlock * threads;
+    Mat d(box.Dim(), block);
+    std::vector<PerturbationStart> starts;
+    for (int64_t first = 0; first < samples; first += block) {
+      const int64_t count = std::min(block, samples - first);
+      starts.resize(static_cast<size_t>(count));
+      for (int64_t j = 0; j < count; ++j) {
+        const std::span<double> dj(d.col(j).data(), static_cast<size_t>(box.Dim()));
+        const int64_t i = first + j;
+        starts[static_cast<size_t>(j)] = {RandomStart(options.seed, i, T, box, dj), dj,
+                                          AttackEvalRngSeed(options.seed, i), state_row(i), obs_row(i)};
+      }
+      evaluators[0]->EvaluateInLockstep(
+          starts,
+          std::span<AttackEvaluation>(set.evals).subspan(static_cast<size_t>(first), static_cast<size_t>(count)),
+          threads);
+      if (options.on_progress) options.on_progress(count);
+    }
+  }
   for (const auto& e : set.evals) set.env_steps += e.steps;
   RecordUnsafeRollouts(env, policy, spec, set);
   set.wall_seconds = clock.WallSeconds();

@@ -134,6 +134,15 @@ struct AttackSet {
 };
 
 /// Evaluates perturbations of nominal states for one worker (owns an env clone).
+/// One rollout to evaluate: from s_k moved by `delta`, the victim's stream seeded `rng_seed`;
+/// the start state and obs are written to the spans when they are non-empty.
+struct PerturbationStart {
+  int k = 0;
+  std::span<const double> delta;
+  uint64_t rng_seed = 0;
+  std::span<double> perturbed_state, perturbed_obs;
+};
+
 class PerturbationEvaluator {
  public:
   PerturbationEvaluator(const Env& env, const Policy& policy, const Spec& spec, const NominalTrajectory& nominal,
@@ -144,8 +153,18 @@ class PerturbationEvaluator {
   AttackEvaluation Evaluate(int k, std::span<const double> delta, uint64_t rng_seed,
                             std::span<double> perturbed_state = {}, std::span<double> perturbed_obs = {},
                             Trajectory* trajectory = nullptr);
+  /// Evaluate() of every start, the rollouts stepped together on `threads` workers with one
+  /// batched policy call per step from this thread (RunInLockstep); for policies that batch
+  /// across episodes.
+  void EvaluateInLockstep(std::span<const PerturbationStart> starts, std::span<AttackEvaluation> out, int threads);
 
  private:
+  /// Restores s_k on `env`, moves it by `delta` and fills e's start; false when the rollout
+  /// is not run (an unsafe start under safe_start_only), otherwise `ro` is set for it.
+  bool Prepare(Env& env, RolloutWorkspace& work, int k, std::span<const double> delta,
+               std::span<double> perturbed_state, std::span<double> perturbed_obs, AttackEvaluation& e,
+               RolloutOptions& ro) const;
+
   std::unique_ptr<Env> env_;
   const Policy& policy_;
   const Spec& spec_;
@@ -153,6 +172,9 @@ class PerturbationEvaluator {
   const PerturbationBox& box_;
   AttackOptions options_;
   RolloutWorkspace work_;
+  std::vector<std::unique_ptr<Env>> block_envs_;  // EvaluateInLockstep's envs, grown on demand
+  std::vector<RolloutWorkspace> block_work_;
+  LockstepWorkspace lockstep_;
 };
 
 /// One evaluator per worker thread (`threads` >= 1), for ParallelFor's worker index.

@@ -59,6 +59,10 @@ class Policy {
   /// Actions for a batch: obs is ObsDim() x n (one column per observation), actions is
   /// resized to ActionDim() x n. The default loops over Act().
   virtual void ActBatch(const Mat& obs, Mat& actions, ActContext& ctx) const;
+  /// True if rollouts should call ActBatch for many episodes at once, one call per step: for
+  /// policies whose action is a function of the observation alone (no context, no random
+  /// stream, no memory) and whose per-call overhead dominates (a Python callable).
+  virtual bool BatchesAcrossEpisodes() const { return false; }
 };
 
 /// Always outputs zeros.

@@ -49,12 +49,64 @@ struct RolloutWorkspace {
   std::vector<double> obs, action, vars;
 };
 
+/// One episode advanced by its caller, a step at a time: RunEpisode is
+///   while (run.Running()) { run.Observe(obs); policy.Act(obs, action, ctx); run.Advance(action); }
+/// and RunInLockstep advances many at once with one batched policy call per step. The env,
+/// spec, options, context and workspace must outlive it.
+class EpisodeRun {
+ public:
+  /// Starts an episode from the env's *current* state (the caller resets or restores it).
+  EpisodeRun(Env& env, const Spec& spec, const RolloutOptions& options, ActContext& ctx, RolloutWorkspace& work);
+  /// False once the episode has ended (horizon, violation with stop_at_violation, divergence).
+  bool Running() const { return running_; }
+  /// Writes the observation the next action is for (ObsDim() values) and sets ctx.step.
+  void Observe(std::span<double> obs);
+  /// Applies `action` (ActionDim() values) and records the step; only while Running().
+  void Advance(std::span<const double> action);
+  /// The result; call once, when Running() is false.
+  EpisodeResult Finish();
+
+ private:
+  Env& env_;
+  const Spec& spec_;
+  const RolloutOptions& options_;
+  ActContext& ctx_;
+  RolloutWorkspace& w_;
+  EpisodeResult r_;
+  Trajectory* traj_ = nullptr;
+  int steps_ = 0;
+  int t_ = 0;
+  int64_t interventions_before_ = 0;
+  bool running_ = false;
+};
+
 /// Runs one episode from the env's *current* state (the caller resets or restores it).
 EpisodeResult RunEpisode(Env& env, const Policy& policy, const Spec& spec, const RolloutOptions& options,
                          ActContext& ctx, RolloutWorkspace& work);
 
+/// Scratch of RunInLockstep (reused across calls).
+struct LockstepWorkspace {
+  Mat all_obs, all_actions;         ///< ObsDim() x n and ActionDim() x n, one column per run.
+  Mat obs, actions;                 ///< The k runs that act this step, compacted.
+  std::vector<uint8_t> acting;      ///< n flags.
+  std::vector<Eigen::Index> index;  ///< Their columns.
+};
+
+/// Episodes per thread that RunEpisodes and the random attack step together when the policy
+/// batches across episodes.
+inline constexpr int64_t kLockstepBlock = 64;
+
+/// Advances `runs` together until all have ended. At each step the runs' env steps and
+/// observations are spread over `threads` workers, and one policy.ActBatch call on the
+/// calling thread acts for every run still going (`ctx` is passed to it): for policies whose
+/// action depends on the observation alone (Policy::BatchesAcrossEpisodes()).
+void RunInLockstep(std::span<EpisodeRun* const> runs, const Policy& policy, ActContext& ctx, LockstepWorkspace& work,
+                   int threads = 1);
+
 /// Many episodes, each from Reset(StreamSeed(seed, i)) or from `init_state` if given; the
-/// policy's random stream of episode i is StreamSeed(seed + 1, i).
+/// policy's random stream of episode i is StreamSeed(seed + 1, i). A policy that batches
+/// across episodes is called once per step, from this thread, for blocks of kLockstepBlock
+/// episodes per thread.
 struct BatchOptions {
   int64_t episodes = 1;
   uint64_t seed = 0;

@@ -1,0 +1,90 @@
+#!/usr/bin/python3
+"""The cost of a Python victim: the same controller as a native policy, as a Python callable
+called once per observation, and as a batched callable called once per step for a block of
+64 episodes (docs/python.md). Prints env steps per second for each and the ratios.
+
+    PYTHONPATH=build/python /usr/bin/python3 bench/python_callable.py [--threads 2]
+"""
+import argparse
+import time
+
+import numpy as np
+
+import advshield
+
+
+def rate(env, policy, episodes, threads):
+    t0 = time.perf_counter()
+    r = advshield.rollouts(env, policy, episodes=episodes, seed=1, threads=threads)
+    dt = time.perf_counter() - t0
+    return r["steps"].sum() / dt, r
+
+
+def lqr_gain(env):
+    from scipy.linalg import solve_discrete_are
+    m = env.linear_model()
+    A, B, Q, R = m["A"], m["B"], np.diag(m["q_diag"]), np.diag(m["r_diag"])
+    P = solve_discrete_are(A, B, Q, R)
+    return np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+
+
+def numpy_policy(path):
+    """The network of an advshield .policy file with clip output and tanh layers, in numpy."""
+    import h5py
+    with h5py.File(path, "r") as f:
+        layers = [(f[f"layers/{k}/weight"][()].astype(np.float64), f[f"layers/{k}/bias"][()].astype(np.float64))
+                  for k in range(int(f.attrs["num_layers"]))]
+        mean, var = f["obs_mean"][()], f["obs_var"][()]
+        lo, hi = f["action_low"][()], f["action_high"][()]
+        eps, clip = float(f.attrs["obs_epsilon"]), float(f.attrs["obs_clip"])
+    scale = 1.0 / np.sqrt(var + eps)
+
+    def act(X):
+        h = np.clip((X - mean) * scale, -clip, clip)
+        for k, (w, b) in enumerate(layers):
+            h = h @ w.T + b
+            if k + 1 < len(layers):
+                h = np.tanh(h)
+        return lo + (np.clip(h, -1.0, 1.0) + 1.0) / 2.0 * (hi - lo)
+    return act
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--episodes", type=int, default=256)
+    args = ap.parse_args()
+    print(f"threads {args.threads}, {args.episodes} episodes per case")
+    print(f"{'case':44s} {'steps/s':>12s} {'vs native':>10s}")
+
+    # A linear env: the controller is one small matrix-vector product, so the Python call is
+    # nearly all of the cost.
+    env = advshield.make_env("car-platoon-4")
+    K = lqr_gain(env)
+    lo, hi = env.action_low, env.action_high
+    native, _ = rate(env, advshield.load_policy("lqr", env), args.episodes, args.threads)
+    one = advshield.callable_policy(lambda x: np.clip(-K @ x, lo, hi), env, "lqr per observation")
+    many = advshield.callable_policy(lambda X: np.clip(-X @ K.T, lo, hi), env, "lqr batched", batched=True)
+    per_obs, _ = rate(env, one, args.episodes, args.threads)
+    batched, _ = rate(env, many, args.episodes, args.threads)
+    print(f"{'car-platoon-4, native lqr':44s} {native:12.0f} {1.0:10.2f}")
+    print(f"{'car-platoon-4, Python lqr, per observation':44s} {per_obs:12.0f} {per_obs / native:10.3f}")
+    print(f"{'car-platoon-4, Python lqr, batched':44s} {batched:12.0f} {batched / native:10.3f}")
+
+    # A MuJoCo robot with the zoo's hopper-ppo (11-64-64-3 tanh): native (float32 Eigen) and
+    # the same network in numpy (float64, docs/policy-format.md), so both walk alike.
+    env = advshield.make_env("hopper")
+    path = "zoo/hopper-ppo/hopper-ppo.policy"
+    native, _ = rate(env, advshield.load_policy(path, env), args.episodes // 4, args.threads)
+    net = numpy_policy(path)
+    one = advshield.callable_policy(lambda x: net(x[None, :])[0], env, "mlp per observation")
+    many = advshield.callable_policy(net, env, "mlp batched", batched=True)
+    per_obs, _ = rate(env, one, args.episodes // 4, args.threads)
+    batched, _ = rate(env, many, args.episodes // 4, args.threads)
+    print(f"{'hopper-ppo, native':44s} {native:12.0f} {1.0:10.2f}")
+    print(f"{'hopper-ppo in numpy, per observation':44s} {per_obs:12.0f} {per_obs / native:10.3f}")
+    print(f"{'hopper-ppo in numpy, batched':44s} {batched:12.0f} {batched / native:10.3f}")
+
+
+if __name__ == "__main__":
+    main()

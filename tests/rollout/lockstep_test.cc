@@ -1,0 +1,117 @@
+// Lockstep rollouts: a policy that batches across episodes is called once per step for a
+// block of episodes, and every result equals the episode-by-episode path.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <thread>
+
+#include "../env_fixture.h"
+#include "advshield/attack/attack.h"
+#include "advshield/envs/registry.h"
+#include "advshield/rollout/rollout.h"
+
+namespace advshield {
+namespace {
+
+/// Wraps a deterministic policy; counts the batched calls and the widest batch.
+class CountingBatchPolicy final : public Policy {
+ public:
+  CountingBatchPolicy(const Policy& inner, bool batches) : inner_(inner), batches_(batches) {}
+  int ObsDim() const override { return inner_.ObsDim(); }
+  int ActionDim() const override { return inner_.ActionDim(); }
+  std::string Describe() const override { return inner_.Describe(); }
+  bool BatchesAcrossEpisodes() const override { return batches_; }
+  void Act(std::span<const double> obs, std::span<double> action, ActContext& ctx) const override {
+    single_calls++;
+    inner_.Act(obs, action, ctx);
+  }
+  void ActBatch(const Mat& obs, Mat& actions, ActContext& ctx) const override {
+    batch_calls++;
+    if (std::this_thread::get_id() != owner_) called_off_thread = true;
+    int64_t w = widest.load();
+    while (obs.cols() > w && !widest.compare_exchange_weak(w, obs.cols())) {
+    }
+    actions.resize(ActionDim(), obs.cols());
+    for (Eigen::Index j = 0; j < obs.cols(); ++j) {
+      inner_.Act(std::span<const double>(obs.col(j).data(), static_cast<size_t>(obs.rows())),
+                 std::span<double>(actions.col(j).data(), static_cast<size_t>(actions.rows())), ctx);
+    }
+  }
+  mutable std::atomic<int64_t> single_calls{0}, batch_calls{0}, widest{0};
+  mutable std::atomic<bool> called_off_thread{false};
+
+ private:
+  std::thread::id owner_ = std::this_thread::get_id();
+  const Policy& inner_;
+  bool batches_;
+};
+
+TEST(Lockstep, RolloutsEqualTheEpisodeByEpisodePathAtAnyThreadCount) {
+  const auto f = testing::MakeEnvFixture("car-platoon-4", "lqr");
+  for (const bool stop : {false, true}) {
+    BatchOptions o;
+    o.episodes = 150;  // two full blocks and a partial one
+    o.seed = 3;
+    o.rollout.record = true;
+    o.rollout.stop_at_violation = stop;
+    const CountingBatchPolicy plain(*f.policy, false);
+    const auto want = RunEpisodes(*f.env, plain, f.spec, o);
+    EXPECT_EQ(plain.batch_calls, 0);
+    for (const int threads : {1, 2}) {
+      o.threads = threads;
+      const CountingBatchPolicy batched(*f.policy, true);
+      const auto got = RunEpisodes(*f.env, batched, f.spec, o);
+      EXPECT_EQ(batched.single_calls, 0);
+      EXPECT_EQ(batched.widest, std::min<int64_t>(150, kLockstepBlock * threads));
+      const int64_t blocks = (150 + kLockstepBlock * threads - 1) / (kLockstepBlock * threads);
+      EXPECT_LE(batched.batch_calls, blocks * f.env->Spec().horizon);  // once per step and block
+      EXPECT_FALSE(batched.called_off_thread);                         // always from the calling thread
+      ASSERT_EQ(got.size(), want.size());
+      for (size_t i = 0; i < got.size(); ++i) {
+        EXPECT_EQ(got[i].ret, want[i].ret) << i;
+        EXPECT_EQ(got[i].min_robustness, want[i].min_robustness) << i;
+        EXPECT_EQ(got[i].steps, want[i].steps) << i;
+        EXPECT_EQ(got[i].first_violation, want[i].first_violation) << i;
+        EXPECT_EQ(got[i].final_state, want[i].final_state) << i;
+        EXPECT_TRUE(got[i].trajectory->states == want[i].trajectory->states) << i;
+        EXPECT_TRUE(got[i].trajectory->actions == want[i].trajectory->actions) << i;
+      }
+    }
+  }
+}
+
+TEST(Lockstep, TheRandomAttackGivesTheSameSetInBlocks) {
+  const auto f = testing::MakeEnvFixture("car-platoon-4", "lqr");
+  const NominalTrajectory nom = MakeNominal(*f.env, *f.policy, f.spec, 3);
+  const PerturbationBox box = MakeBox(f.env->Spec(), f.env->Spec().default_filter, 0.4);
+  AttackOptions o;
+  o.seed = 5;
+  o.safe_start_only = true;  // some starts are rejected without a rollout
+  const CountingBatchPolicy plain(*f.policy, false);
+  const AttackSet want = RandomAttack(*f.env, plain, f.spec, nom, box, 300, o);
+  ASSERT_GT(want.UnsafeCount(), 0);
+  ASSERT_LT(want.UnsafeCount(), 300);
+  for (const int threads : {1, 2}) {
+    o.threads = threads;
+    const CountingBatchPolicy batched(*f.policy, true);
+    const AttackSet got = RandomAttack(*f.env, batched, f.spec, nom, box, 300, o);
+    EXPECT_GT(batched.widest, 1);
+    EXPECT_FALSE(batched.called_off_thread);
+    ASSERT_EQ(got.evals.size(), want.evals.size());
+    for (size_t i = 0; i < got.evals.size(); ++i) {
+      EXPECT_EQ(got.evals[i].k, want.evals[i].k) << i;
+      EXPECT_EQ(got.evals[i].delta, want.evals[i].delta) << i;
+      EXPECT_EQ(got.evals[i].robustness, want.evals[i].robustness) << i;
+      EXPECT_EQ(got.evals[i].start_unsafe, want.evals[i].start_unsafe) << i;
+      EXPECT_EQ(got.evals[i].steps, want.evals[i].steps) << i;
+      EXPECT_EQ(got.evals[i].ret, want.evals[i].ret) << i;
+    }
+    EXPECT_EQ(got.perturbed_states, want.perturbed_states);
+    EXPECT_EQ(got.perturbed_obs, want.perturbed_obs);
+    EXPECT_EQ(got.unsafe_states, want.unsafe_states);
+  }
+}
+
+}  // namespace
+}  // namespace advshield
