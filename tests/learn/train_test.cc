@@ -391,6 +391,51 @@ TEST(Train, DaggerGivesTheSameStudentAtAnyThreadCount) {
   }
 }
 
+// A run stopped after a round's checkpoint and resumed ends with the files of an uninterrupted
+// run: the same labels, curve, student and counters (random initial weights each round, so
+// torch's generator must be restored too).
+TEST(Train, DaggerResumedAfterARoundGivesTheUninterruptedStudent) {
+  const testing::ScopedTempDir tmp("train_test_dagger_resume");
+  const auto env = MakeEnv("pendulum");
+  const auto lqr = env->MakeBuiltinPolicy("lqr");
+  const std::shared_ptr<const Policy> weak = ResolvePolicy("0.35*lqr", *env);
+  const HyperParams hp = ParseHyperParams("bc", "hidden: [16]\nn_epochs: 4\naction_noise: 0.2\n", "dagger test");
+  const auto run = [&](const std::string& name, bool resume, int stop_after) {
+    TrainOptions opt;
+    opt.steps = 1200;
+    opt.seed = 4;
+    opt.out = tmp.File(name + ".policy");
+    opt.resume = resume;
+    opt.teacher = lqr.get();
+    DaggerOptions d;
+    d.rounds = 3;
+    d.driver = [&](std::shared_ptr<const Policy> student) { return student ? student : weak; };
+    d.label_here = [](std::span<const double> obs) { return std::abs(obs[0]) > 0.02; };
+    d.on_checkpoint = [&](int done) {
+      if (done == stop_after) throw std::runtime_error("stopped");
+    };
+    return DistillDagger(*env, hp, opt, d);
+  };
+  const TrainResult whole = run("whole", false, -1);
+  EXPECT_FALSE(std::filesystem::exists(tmp.File("whole.policy.ckpt")));  // removed at the end
+  for (const int stop : {1, 2}) {
+    const std::string name = "cut" + std::to_string(stop);
+    EXPECT_THROW(run(name, true, stop), std::runtime_error);
+    ASSERT_TRUE(std::filesystem::exists(tmp.File(name + ".policy.ckpt")));
+    ASSERT_TRUE(std::filesystem::exists(tmp.File(name + ".policy.ckpt.round" + std::to_string(stop - 1) + ".policy")));
+    const TrainResult resumed = run(name, true, -1);
+    EXPECT_EQ(resumed.start_steps, stop * 1200);
+    EXPECT_EQ(resumed.gradient_steps, whole.gradient_steps);
+    EXPECT_EQ(resumed.validation_mse, whole.validation_mse);
+    EXPECT_EQ(ReadFile(tmp.File(name + ".policy.curve.csv")), ReadFile(tmp.File("whole.policy.curve.csv")));
+    const MlpPolicyData a = ReadMlpPolicy(tmp.File(name + ".policy")), b = ReadMlpPolicy(tmp.File("whole.policy"));
+    EXPECT_EQ(a.training_steps, b.training_steps);
+    ASSERT_EQ(a.weights.size(), b.weights.size());
+    for (size_t k = 0; k < a.weights.size(); ++k) EXPECT_EQ(a.weights[k], b.weights[k]) << k;
+    EXPECT_FALSE(std::filesystem::exists(tmp.File(name + ".policy.ckpt")));
+  }
+}
+
 TEST(Train, DaggerStudentStartsFromTheInitialPolicy) {
   const testing::ScopedTempDir tmp("train_test_dagger_init");
   const auto env = MakeEnv("pendulum");

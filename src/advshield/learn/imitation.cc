@@ -1,13 +1,16 @@
 #include "advshield/learn/imitation.h"
 
+#include <ATen/CPUGeneratorImpl.h>
 #include <fmt/format.h>
 #include <torch/torch.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <functional>
 #include <limits>
+#include <mutex>
 #include <numeric>
 
 #include "advshield/core/error.h"
@@ -15,7 +18,9 @@
 #include "advshield/core/rng.h"
 #include "advshield/envs/env.h"
 #include "advshield/io/files.h"
+#include "advshield/io/hdf5.h"
 #include "advshield/learn/nets.h"
+#include "advshield/policy/mlp_policy.h"
 
 namespace advshield::learn {
 namespace {
@@ -303,6 +308,77 @@ TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptio
   return res;
 }
 
+namespace {
+
+/// DAgger's state after a finished round (docs/fallbacks.md "Resuming DAgger"): the labels so
+/// far, the curve, the counters and torch's generator; the round's student is the policy file
+/// next to it, named by the round.
+struct DaggerCheckpoint {
+  int rounds_done = 0;
+  Dataset data;
+  std::string curve;
+  int64_t gradient_steps = 0;
+  std::vector<uint8_t> torch_rng;
+};
+
+constexpr const char* kDaggerFormat = "advshield.dagger-checkpoint";
+
+std::string StudentPath(const std::string& checkpoint, int round) {
+  return fmt::format("{}.round{}.policy", checkpoint, round);
+}
+
+void SaveDaggerCheckpoint(const std::string& path, const DaggerCheckpoint& c, int n, int m) {
+  h5::WriteFileAtomic(path, [&](const h5::Node& f) {
+    f.SetAttr("format", std::string(kDaggerFormat));
+    f.SetAttr("rounds_done", static_cast<int64_t>(c.rounds_done));
+    f.SetAttr("steps", c.data.steps);
+    f.SetAttr("episodes", c.data.episodes);
+    f.SetAttr("gradient_steps", c.gradient_steps);
+    f.SetAttr("curve", c.curve);
+    const auto rows = static_cast<uint64_t>(c.data.steps);
+    f.Write("obs", c.data.obs, {rows, static_cast<uint64_t>(n)});
+    f.Write("target", c.data.target, {rows, static_cast<uint64_t>(m)});
+    f.Write("torch_rng", c.torch_rng, {static_cast<uint64_t>(c.torch_rng.size())});
+  });
+}
+
+DaggerCheckpoint LoadDaggerCheckpoint(const std::string& path, int n, int m) {
+  const h5::Node f = h5::OpenFile(path);
+  if (f.GetString("format") != kDaggerFormat)
+    ThrowInput("{} is not a DAgger checkpoint; delete it to start over", path);
+  DaggerCheckpoint c;
+  c.rounds_done = static_cast<int>(f.GetInt("rounds_done"));
+  c.data.steps = f.GetInt("steps");
+  c.data.episodes = f.GetInt("episodes");
+  c.gradient_steps = f.GetInt("gradient_steps");
+  c.curve = f.GetString("curve");
+  c.data.obs = f.ReadDoubles("obs");
+  c.data.target = f.ReadDoubles("target");
+  c.torch_rng = f.ReadBytes("torch_rng");
+  if (c.data.obs.size() != static_cast<size_t>(c.data.steps * n) ||
+      c.data.target.size() != static_cast<size_t>(c.data.steps * m)) {
+    ThrowInput("DAgger checkpoint {} holds labels of another env's size; delete it to start over", path);
+  }
+  return c;
+}
+
+std::vector<uint8_t> TorchRngState() {
+  const at::Generator& g = at::detail::getDefaultCPUGenerator();
+  const at::Tensor state = g.get_state();
+  const auto* bytes = state.data_ptr<uint8_t>();
+  return {bytes, bytes + state.numel()};
+}
+
+void SetTorchRngState(const std::vector<uint8_t>& bytes) {
+  at::Tensor state = torch::empty({static_cast<int64_t>(bytes.size())}, torch::kUInt8);
+  std::copy(bytes.begin(), bytes.end(), state.data_ptr<uint8_t>());
+  at::Generator g = at::detail::getDefaultCPUGenerator();
+  const std::lock_guard<std::mutex> lock(g.mutex());
+  g.set_state(state);
+}
+
+}  // namespace
+
 TrainResult DistillDagger(const Env& env, const HyperParams& hp, const TrainOptions& opt, const DaggerOptions& dagger) {
   if (opt.teacher == nullptr) ThrowInput("DAgger needs a teacher controller (e.g. aux.teacher: mpc)");
   if (dagger.rounds < 1) ThrowInput("DAgger rounds {} must be >= 1", dagger.rounds);
@@ -316,7 +392,29 @@ TrainResult DistillDagger(const Env& env, const HyperParams& hp, const TrainOpti
   TrainResult res;
   std::string curve = "round,epoch,train_mse,validation_mse,labelled_states\n";
   std::shared_ptr<const Policy> student;
-  for (int round = 0; round < dagger.rounds; ++round) {
+  const int n = env.Spec().ObsDim(), m = env.Spec().ActionDim();
+  const std::string checkpoint = opt.checkpoint.empty() ? opt.out + ".ckpt" : opt.checkpoint;
+  int first_round = 0;
+  if (opt.resume && std::filesystem::exists(checkpoint)) {
+    DaggerCheckpoint c = LoadDaggerCheckpoint(checkpoint, n, m);
+    if (c.rounds_done >= 1 && c.rounds_done <= dagger.rounds) {
+      const MlpPolicyData last = ReadMlpPolicy(StudentPath(checkpoint, c.rounds_done - 1));
+      if (last.training_steps != c.data.steps) {
+        ThrowInput("DAgger checkpoint {} and its student {} disagree ({} and {} labels); delete both to start over",
+                   checkpoint, StudentPath(checkpoint, c.rounds_done - 1), c.data.steps, last.training_steps);
+      }
+      first_round = c.rounds_done;
+      data = std::move(c.data);
+      curve = std::move(c.curve);
+      res.gradient_steps = c.gradient_steps;
+      SetTorchRngState(c.torch_rng);
+      res.policy = last;
+      student = std::make_shared<MlpPolicy>(res.policy);
+      res.start_steps = static_cast<int64_t>(first_round) * opt.steps;
+      if (dagger.on_steps) dagger.on_steps(res.start_steps);
+    }
+  }
+  for (int round = first_round; round < dagger.rounds; ++round) {
     const std::shared_ptr<const Policy> driver = dagger.driver ? dagger.driver(student) : nullptr;
     const Policy& drive = driver ? *driver : (student ? *student : *opt.teacher);
     const bool teacher_acts = round == 0 && dagger.teacher_acts_when_labelled_in_round0;
@@ -331,10 +429,19 @@ TrainResult DistillDagger(const Env& env, const HyperParams& hp, const TrainOpti
       curve += fmt::format("{},{},{}\n", round, round_curve.substr(a, b - a), data.steps);
     }
     student = std::make_shared<MlpPolicy>(res.policy);
+    if (round + 1 < dagger.rounds) {  // the round's student first, then the checkpoint that names it
+      SaveMlpPolicy(StudentPath(checkpoint, round), res.policy);
+      SaveDaggerCheckpoint(checkpoint, {round + 1, data, curve, res.gradient_steps, TorchRngState()}, n, m);
+      if (round > 0) std::filesystem::remove(StudentPath(checkpoint, round - 1));
+      if (dagger.on_checkpoint) dagger.on_checkpoint(round + 1);
+    }
   }
   res.policy.algorithm = "dagger";
   SaveMlpPolicy(opt.out, res.policy);
   WriteFileAtomic(opt.curve.empty() ? opt.out + ".curve.csv" : opt.curve, curve);
+  std::error_code ignored;
+  std::filesystem::remove(checkpoint, ignored);
+  for (int round = 0; round < dagger.rounds; ++round) std::filesystem::remove(StudentPath(checkpoint, round), ignored);
   res.steps = static_cast<int64_t>(dagger.rounds) * opt.steps;
   res.episodes = data.episodes;
   res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

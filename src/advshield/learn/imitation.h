@@ -31,7 +31,11 @@ TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptio
 /// squash; epoch 0 of the curve). Episodes are collected in parallel batches of a fixed size;
 /// every policy draws from its episode's own stream, so the result does not depend on
 /// `threads`. The policy file records algorithm "dagger"; the curve has a row per round and
-/// epoch with the number of labelled states.
+/// epoch with the number of labelled states. After every round but the last the labels, the
+/// curve and the student are checkpointed (options.checkpoint, default out + ".ckpt", and
+/// the student beside it); with options.resume a run continues after the last finished
+/// round and ends with the same files as an uninterrupted one. The checkpoint is removed
+/// at the end.
 struct DaggerOptions {
   int rounds = 3;
   std::function<std::shared_ptr<const Policy>(std::shared_ptr<const Policy> student)> driver;
@@ -41,8 +45,11 @@ struct DaggerOptions {
   /// is then applied as the action, which saves a second teacher call per labelled state.
   bool teacher_acts_when_labelled_in_round0 = false;
   int threads = 1;  ///< Collection workers (0 = all cores); results do not depend on it.
-  /// Called after each batch of episodes with the env steps it added (progress display).
+  /// Called after each batch of episodes with the env steps it added (progress display); on
+  /// resuming, once with the steps of the rounds already done.
   std::function<void(int64_t steps)> on_steps;
+  /// Called after the checkpoint of each round but the last is written, with the rounds done.
+  std::function<void(int rounds_done)> on_checkpoint;
 };
 TrainResult DistillDagger(const Env& env, const HyperParams& hp, const TrainOptions& options,
                           const DaggerOptions& dagger);

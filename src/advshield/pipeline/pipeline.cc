@@ -595,12 +595,8 @@ class Pipeline {
     t.steps = cfg_.aux.steps;
     t.seed = StreamSeed(cfg_.seed, kAuxStream);
     t.out = Path("aux.policy");
-    t.checkpoint = Path("aux.ckpt");
     t.curve = Path("aux.curve.csv");
-    // Resume only a checkpoint of this very stage key (a changed config starts afresh).
-    const std::string key_file = Path("aux.ckpt.key");
-    t.resume = fs::exists(t.checkpoint) && fs::exists(key_file) && ReadFile(key_file) == keys_.at("aux");
-    WriteFileAtomic(key_file, keys_.at("aux"));
+    const std::string key_file = UseAuxCheckpoint(t);
     t.abort_after_checkpoints = opt_.abort_aux_after_checkpoints;
     MlpPolicyData init;
     if (!cfg_.aux.init.empty()) {
@@ -613,7 +609,6 @@ class Pipeline {
       progress.Tick(p.steps - shown);
       shown = p.steps;
     };
-    if (t.resume) Say(fmt::format("aux: resuming from {}", t.checkpoint));
     const learn::TrainResult r = learn::Train(*aux_env, hp, t);
     progress.Finish();
     const double last = r.curve.empty() ? std::nan("") : r.curve.back().mean_return;
@@ -633,6 +628,17 @@ class Pipeline {
     return {"aux.policy", "aux.json", "aux.curve.csv"};
   }
 
+  /// Points `t` at the aux stage's checkpoint, to be resumed only if it was written under this
+  /// very stage key (a changed config starts afresh); returns the key file to remove at the end.
+  std::string UseAuxCheckpoint(learn::TrainOptions& t) const {
+    t.checkpoint = Path("aux.ckpt");
+    const std::string key_file = Path("aux.ckpt.key");
+    t.resume = fs::exists(t.checkpoint) && fs::exists(key_file) && ReadFile(key_file) == keys_.at("aux");
+    WriteFileAtomic(key_file, keys_.at("aux"));
+    if (t.resume) Say(fmt::format("aux: resuming from {}", t.checkpoint));
+    return key_file;
+  }
+
   /// The fallback distilled from aux.teacher by DAgger on M' (docs/fallbacks.md): the shield
   /// drives collection (with the teacher, then the student, as its fallback) and the states
   /// where its detector hands over are labelled by the teacher.
@@ -647,6 +653,7 @@ class Pipeline {
     t.seed = StreamSeed(cfg_.seed, kAuxStream);
     t.out = Path("aux.policy");
     t.curve = Path("aux.curve.csv");
+    const std::string key_file = UseAuxCheckpoint(t);  // DAgger checkpoints each round
     t.teacher = teacher.get();
     const auto detector = GetDetector();
     const double c = cfg_.detector.threshold;
@@ -677,8 +684,10 @@ class Pipeline {
                     {"labelled_states", r.policy.training_steps},
                     {"validation_mse", r.validation_mse},
                     {"wall_seconds", r.wall_seconds},
+                    {"resumed_from_steps", r.start_steps},
                     {"start_states", start_states}};
     WriteFileAtomic(Path("aux.json"), j.dump(2) + "\n");
+    fs::remove(key_file);
     aux_.reset();
     shield_.reset();
     Say(fmt::format("aux policy: DAgger, {} labelled states, validation MSE {:.4g}", r.policy.training_steps,
