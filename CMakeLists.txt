@@ -148,6 +148,9 @@ if(ADVSHIELD_PYTHON)
     target_link_libraries(advshield_python PRIVATE advshield)
   endif()
   install(TARGETS advshield_python LIBRARY DESTINATION ${Python3_SITEARCH})
+  # The type stubs beside the module, in the build tree and installed.
+  configure_file(python/advshield.pyi ${CMAKE_BINARY_DIR}/python/advshield.pyi COPYONLY)
+  install(FILES python/advshield.pyi DESTINATION ${Python3_SITEARCH})
 endif()
 
 # ---- tests ---------------------------------------------------------------------------------

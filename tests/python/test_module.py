@@ -5,7 +5,9 @@ folder, ADVSHIELD_CLI the advshield program and ADVSHIELD_SOURCE_DIR the source 
 """
 import json
 import os
+import re
 import subprocess
+import sys
 
 import h5py
 import numpy as np
@@ -181,3 +183,49 @@ def test_a_python_callable_is_a_victim():
         raise RuntimeError("no action today")
     with pytest.raises(ValueError, match="no action today"):
         advshield.rollouts(env, advshield.callable_policy(broken, env), episodes=2)
+
+
+def test_the_stubs_declare_the_module():
+    """python/advshield.pyi (copied beside the module) names every public function, class and
+    member of the module, with the module's parameter names in order."""
+    import ast
+    import re
+    stub_path = os.path.join(os.path.dirname(advshield.__file__), "advshield.pyi")
+    tree = ast.parse(open(stub_path).read())
+    declared = {}
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef):
+            declared[node.name] = [a.arg for a in node.args.args]
+        elif isinstance(node, ast.ClassDef):
+            members = set()
+            for item in node.body:
+                if isinstance(item, ast.FunctionDef):
+                    members.add(item.name)
+                elif isinstance(item, ast.AnnAssign):
+                    members.add(item.target.id)
+            declared[node.name] = members
+    public = [n for n in dir(advshield) if not n.startswith("_")]
+    assert sorted(public) == sorted(n for n in declared if n != "FloatArray")
+    for name in public:
+        obj = getattr(advshield, name)
+        if isinstance(obj, type):
+            if issubclass(obj, Exception):
+                continue
+            members = {m for m in dir(obj) if not m.startswith("_")}
+            assert members == declared[name], name
+        else:
+            signature = obj.__doc__.splitlines()[0]
+            params = re.findall(r"(\w+): ", signature[signature.index("(") + 1:signature.rindex(")")])
+            assert params == declared[name], name
+
+
+def test_the_python_example_runs(tmp_path):
+    """examples/python/attack_hopper.py end to end (about 20 s): the hand replay of the worst
+    BO state agrees with the attack's robustness."""
+    env = dict(os.environ, ADVSHIELD_EXAMPLE_OUT=str(tmp_path))
+    out = subprocess.run([sys.executable, os.path.join(SOURCE, "examples", "python", "attack_hopper.py")], env=env,
+                         capture_output=True, text=True, check=True).stdout
+    line = next(l for l in out.splitlines() if l.startswith("most violating evaluation"))
+    attack, replay = re.findall(r"(-?\d+\.\d+)", line.split("robustness", 1)[1])
+    assert float(attack) <= 0 and attack == replay
+    assert (tmp_path / "example-python-platoon" / "metrics.json").exists()
