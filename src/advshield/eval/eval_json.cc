@@ -48,6 +48,11 @@ nlohmann::json EvaluationJson(const ReplayResult& defense, const PerformanceResu
   j["defense"]["interventions"] = defense.interventions;
   j["defense"]["steps"] = defense.steps;
   j["defense"]["diverged"] = defense.diverged;
+  // Per replayed state, so that the defense can be read against any ceiling file later.
+  j["defense_replays"] = {{"eval_index", defense.eval_index},
+                          {"stayed_safe", defense.stayed_safe},
+                          {"interventions", defense.interventions_each},
+                          {"steps", defense.steps_each}};
   nlohmann::json orig = PerformanceJson(original);
   orig.erase("interventions");
   j["performance"] = {{"episodes", original.episodes},

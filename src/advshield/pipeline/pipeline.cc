@@ -800,7 +800,9 @@ class Pipeline {
     if (done("aux")) m["aux"] = json::parse(ReadFile(Path("aux.json")));
     if (done("evaluate")) {
       const json e = json::parse(ReadFile(Path("evaluation.json")));
-      for (const auto& [k, v] : e.items()) m[k] = v;
+      for (const auto& [k, v] : e.items()) {
+        if (k != "defense_replays") m[k] = v;  // per-state arrays stay in evaluation.json
+      }
     }
     if (attacks.contains("bo") && attacks.contains("bo_shielded")) {
       const int64_t u0 = attacks["bo"]["count"], u1 = attacks["bo_shielded"]["count"];
