@@ -229,10 +229,13 @@ if(ADVSHIELD_FUZZ)
     target_compile_options(${target}_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
     target_link_options(${target}_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   endforeach()
-  # The file readers' target reaches much of the library: it links the whole (instrumented) one.
+  # The file readers' and system files' targets reach much of the library: they link the whole
+  # (instrumented) one.
   target_compile_options(advshield PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined)
-  add_executable(readers_fuzz fuzz/readers_fuzz.cc)
-  target_link_libraries(readers_fuzz PRIVATE advshield)
-  target_compile_options(readers_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
-  target_link_options(readers_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  foreach(target readers system)
+    add_executable(${target}_fuzz fuzz/${target}_fuzz.cc)
+    target_link_libraries(${target}_fuzz PRIVATE advshield)
+    target_compile_options(${target}_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
+    target_link_options(${target}_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  endforeach()
 endif()
