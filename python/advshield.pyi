@@ -79,6 +79,15 @@ class Policy:
     def describe(self) -> str: ...
 
 
+class Detector:
+    """An adversarial-state detector (docs/detector.md): margin(obs) <= C fires the shield."""
+
+    def margin(self, obs: FloatArray) -> float:
+        """The margin of one observation, in [-1, 1] (low: adversarial)."""
+    def fires(self, obs: FloatArray, c: float = 0.0) -> bool:
+        """True if the shield hands over at threshold C."""
+
+
 def make_env(name: str, options: Dict[str, str] = {}) -> Env:
     """An env of `advshield envs` with its options, or a system file (*.yaml,
     docs/linear-systems.md)."""
@@ -105,3 +114,13 @@ def run(config: str, out: str, threads: int = -1, force: bool = False,
         stop_after: str = "") -> Optional[Dict[str, Any]]:
     """Runs (or resumes) the pipeline of a config file, as `advshield run`; metrics.json as a
     dict (None when stopped before the report)."""
+def ceiling(env: Env, policy: Policy, attack: str, method: str = "auto", max_states: int = 0, seed: int = 0,
+            threads: int = 1, out: str = "", fallback: Optional[Policy] = None,
+            options: Dict[str, Any] = {}) -> Dict[str, Any]:
+    """The recoverability ceiling of an attack set file, as `advshield ceiling`: ceiling.json's
+    numbers and per-state arrays (eval_index, k, label, margin); with `out` the files."""
+def load_detector(path: str, env: Env) -> Detector:
+    """A detector file (a run's detector.det, or `advshield detector train`)."""
+def make_shield(victim: Policy, fallback: Policy, detector: Detector, c: float = 0.0) -> Policy:
+    """The shield as a Policy: the fallback acts where detector.fires(obs, c), the victim
+    elsewhere."""

@@ -11,6 +11,7 @@
 
 #include "advshield/attack/attack.h"
 #include "advshield/attack/attack_runner.h"
+#include "advshield/ceiling/ceiling.h"
 #include "advshield/core/error.h"
 #include "advshield/envs/classic/linear_env.h"
 #include "advshield/envs/registry.h"
@@ -19,6 +20,8 @@
 #include "advshield/io/yaml_schema.h"
 #include "advshield/policy/policy.h"
 #include "advshield/rollout/rollout.h"
+#include "advshield/shield/detector.h"
+#include "advshield/shield/shield_policy.h"
 #include "advshield/spec/spec.h"
 #ifdef ADVSHIELD_HAVE_TORCH
 #include "advshield/pipeline/config.h"
@@ -447,6 +450,87 @@ PYBIND11_MODULE(advshield, m) {
       "half-widths (eps_from_initial_set). `bo` holds BO settings by their config names (calls, initial, ...). "
       "With `out` the attack set is written there as attack_METHOD.h5 (docs/attackset.md). Returns counts and "
       "per-evaluation arrays (k, robustness, is_unsafe).");
+
+  m.def(
+      "ceiling",
+      [](const PyEnv& e, const Policy& victim, const std::string& attack, const std::string& method, int64_t max_states,
+         uint64_t seed, int threads, const std::string& out, const Policy* fallback, const py::dict& options) {
+        const AttackSet set = LoadAttackSet(attack);
+        CheckAttackSetEnv(set, attack, e.Spec());
+        const Spec spec = Spec::Parse(set.spec, e.Spec().variables);  // the attack's own spec
+        CeilingOptions o;
+        StrictMap map(DictToYaml(options), "ceiling options");
+        schema::ReadYaml(map, o);
+        map.Finish();
+        o.method = method;
+        o.max_states = max_states;
+        o.seed = seed;
+        o.threads = threads;
+        schema::Validate(o, "ceiling options");
+        if (!out.empty()) EnsureWritableDirectory(out);
+        std::optional<CeilingResult> r;
+        {
+          py::gil_scoped_release unlocked;
+          r = CeilingOfAttackSet(*e.env, victim, spec, set, attack, o, fallback);
+        }
+        const nlohmann::json j = CeilingJson(*r);
+        if (!out.empty()) {
+          SaveCeiling(*r, (std::filesystem::path(out) / "ceiling.h5").string());
+          WriteFileAtomic((std::filesystem::path(out) / "ceiling.json").string(), j.dump(2) + "\n");
+        }
+        py::dict d = py::module_::import("json").attr("loads")(j.dump());
+        const auto n = static_cast<py::ssize_t>(r->states.size());
+        py::array_t<int64_t> index(n), k(n);
+        py::list label;
+        Array margin(n);
+        for (py::ssize_t i = 0; i < n; ++i) {
+          const CeilingState& st = r->states[static_cast<size_t>(i)];
+          index.mutable_at(i) = st.eval_index;
+          k.mutable_at(i) = st.k;
+          label.append(RecoveryLabelName(st.label));
+          margin.mutable_at(i) = st.margin;
+        }
+        d["eval_index"] = index;
+        d["k"] = k;
+        d["label"] = label;
+        d["margin"] = margin;
+        return d;
+      },
+      py::arg("env"), py::arg("policy"), py::arg("attack"), py::arg("method") = "auto", py::arg("max_states") = 0,
+      py::arg("seed") = 0, py::arg("threads") = 1, py::arg("out") = "", py::arg("fallback") = nullptr,
+      py::arg("options") = py::dict(),
+      "The recoverability ceiling of an attack set file made with `policy` on `env`, as `advshield ceiling`: for "
+      "each of its unsafe states (or a seeded sample of max_states), whether some admissible action sequence "
+      "keeps the spec (exact LPs on linear envs; certified sampling, a lower bound, elsewhere; docs/ceiling.md). "
+      "`fallback` is a second base controller of the sampling search; `options` holds its settings by their "
+      "config names (samples, iterations, ...). Returns ceiling.json's numbers and per-state arrays (eval_index, "
+      "k, label, margin); with `out` writes ceiling.h5 and ceiling.json there.");
+
+  py::class_<Detector, std::shared_ptr<Detector>>(m, "Detector",
+                                                  "An adversarial-state detector (docs/detector.md): Margin(obs) <= C "
+                                                  "fires the shield.")
+      .def(
+          "margin", [](const Detector& d, const Array& obs) { return d.Margin(AsSpan(obs, d.ObsDim(), "obs")); },
+          py::arg("obs"), "The detector's margin of one observation (low: adversarial).")
+      .def(
+          "fires",
+          [](const Detector& d, const Array& obs, double c) { return d.Fires(AsSpan(obs, d.ObsDim(), "obs"), c); },
+          py::arg("obs"), py::arg("c") = 0.0, "True if the shield hands over at threshold C.");
+  m.def(
+      "load_detector",
+      [](const std::string& path, const PyEnv& e) -> std::shared_ptr<Detector> {
+        return LoadDetector(path, &e.Spec());
+      },
+      py::arg("path"), py::arg("env"), "A detector file (detector.det of a run, or `advshield detector train`).");
+  m.def(
+      "make_shield",
+      [](std::shared_ptr<Policy> victim, std::shared_ptr<Policy> fallback, std::shared_ptr<Detector> detector,
+         double c) -> std::shared_ptr<Policy> {
+        return std::make_shared<ShieldPolicy>(std::move(victim), std::move(fallback), std::move(detector), c);
+      },
+      py::arg("victim"), py::arg("fallback"), py::arg("detector"), py::arg("c") = 0.0,
+      "The shield as a Policy: the fallback acts where detector.fires(obs, c), the victim elsewhere (docs/"
+      "pipeline.md). Usable in rollouts and attacks like any policy.");
 
 #ifdef ADVSHIELD_HAVE_TORCH
   m.def(

@@ -29,16 +29,11 @@ int RunCeiling(const CeilingFlags& f) {
   const auto env = MakeEnvFromFlags(f.env);
   const EnvSpec& es = env->Spec();
   const AttackSet set = LoadAttackSet(f.attack);
-  if (set.env != es.name)
-    ThrowInput("'{}' was made on env '{}', not '{}'; pass --env {}", f.attack, set.env, es.name, set.env);
+  CheckAttackSetEnv(set, f.attack, es);
   // The ceiling tests the attack's own spec: 'default' means the set's spec text.
   EnvFlags spec_flags = f.env;
   if (spec_flags.spec == "default") spec_flags.spec = set.spec;
   const Spec spec = MakeSpecFromFlags(spec_flags, es);
-  if (spec.Text() != set.spec) {
-    ThrowInput("--spec \"{}\" is not the spec the attack set '{}' was made with (\"{}\"); omit --spec to use the set's",
-               spec.Text(), f.attack, set.spec);
-  }
   const auto victim = ResolvePolicy(f.policy, *env);
   CheckPolicyFits(*victim, es, f.policy);
   std::unique_ptr<Policy> fallback;
@@ -46,14 +41,13 @@ int RunCeiling(const CeilingFlags& f) {
     fallback = ResolvePolicy(f.fallback, *env);
     CheckPolicyFits(*fallback, es, f.fallback);
   }
-  const NominalTrajectory nominal = ReplayNominal(*env, *victim, spec, set);
   if (!f.out.empty()) EnsureWritableDirectory(f.out);
 
   CeilingOptions o = f.options;
   const int64_t unsafe = set.UnsafeCount();
   Progress progress("ceiling", o.max_states > 0 ? std::min(o.max_states, unsafe) : unsafe, !f.quiet && !f.json);
   o.on_progress = [&](int64_t n) { progress.Tick(n); };
-  const CeilingResult r = ComputeCeiling(*env, *victim, spec, nominal, set, o, fallback.get());
+  const CeilingResult r = CeilingOfAttackSet(*env, *victim, spec, set, f.attack, o, fallback.get());
   progress.Finish();
   const nlohmann::json j = CeilingJson(r);
   if (!f.out.empty()) {

@@ -62,10 +62,7 @@ int RunData(DataFlags& f) {
   for (size_t a = 0; a < f.attacks.size(); ++a) {
     const std::string& path = f.attacks[a];
     const AttackSet set = LoadAttackSet(path);
-    if (set.env != es.name) {
-      ThrowInput("attack set '{}' was made on env '{}' but --env is '{}'; pass --env {}", path, set.env, es.name,
-                 set.env);
-    }
+    CheckAttackSetEnv(set, path, es);
     EnvFlags sf = f.env;
     if (sf.spec == "default") sf.spec = set.spec;  // the spec the attack was scored with
     const Spec spec = MakeSpecFromFlags(sf, es);

@@ -43,10 +43,7 @@ int RunEvaluate(const EvaluateFlags& f) {
   CheckPolicyFits(*aux, es, f.aux);
   std::shared_ptr<const Detector> detector = LoadDetector(f.detector, &es);
   const AttackSet set = LoadAttackSet(f.attack);
-  if (set.env != es.name) {
-    ThrowInput("--attack '{}' was made on env '{}', not '{}'; give the attack set of this env", f.attack, set.env,
-               es.name);
-  }
+  CheckAttackSetEnv(set, f.attack, es);
   const NominalTrajectory nominal = ReplayNominal(*env, *victim, spec, set);
   const ShieldPolicy shield(victim, aux, detector, f.c);
   const ReplayResult defense = ReplayUnsafe(*env, shield, spec, nominal, set, f.threads);

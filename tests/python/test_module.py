@@ -137,6 +137,34 @@ def test_pipeline_gives_the_cli_metrics(tmp_path):
         assert stripped(m) == stripped(json.load(f))
     assert m["defense"]["total"] > 0
 
+    # The ceiling of the run's BO attack, recomputed from Python: the same exact labels.
+    run = tmp_path / "module"
+    env = advshield.make_env("pendulum")
+    victim = advshield.load_policy("0.35*lqr", env)
+    c = advshield.ceiling(env, victim, str(run / "attack_bo.h5"), threads=2, out=str(tmp_path / "ceiling"))
+    with h5py.File(run / "ceiling.h5", "r") as f:
+        np.testing.assert_array_equal(c["eval_index"], f["eval_index"][()])
+        names = {0: "unrecoverable", 1: "recoverable", 2: "unknown"}
+        assert c["label"] == [names[int(l)] for l in f["label"][()]]
+    assert c["method"] == "lp" and c["recoverable"] == m["ceiling"]["recoverable"]
+    assert (tmp_path / "ceiling" / "ceiling.h5").exists()
+    with pytest.raises(ValueError, match="was made on env 'pendulum'"):
+        car = advshield.make_env("car-platoon-4")
+        advshield.ceiling(car, advshield.load_policy("lqr", car), str(run / "attack_bo.h5"))
+
+    # The run's shield from Python: a threshold below every margin never hands over (the
+    # victim's episodes), one above every margin always does (the fallback's).
+    detector = advshield.load_detector(str(run / "detector.det"), env)
+    fallback = advshield.load_policy(str(run / "aux.policy"), env)
+    obs = env.reset(3)
+    assert -1.0 <= detector.margin(obs) <= 1.0
+    assert detector.fires(obs, 2.0) and not detector.fires(obs, -2.0)
+    for c_value, alone in ((-2.0, victim), (2.0, fallback)):
+        shield = advshield.make_shield(victim, fallback, detector, c_value)
+        a = advshield.rollouts(env, shield, episodes=8, seed=4)
+        b = advshield.rollouts(env, alone, episodes=8, seed=4)
+        np.testing.assert_array_equal(a["return"], b["return"])
+
 
 def test_a_python_callable_is_a_victim():
     env = advshield.make_env("pendulum")

@@ -106,6 +106,13 @@ NominalTrajectory MakeNominal(const Env& proto, const Policy& policy, const Spec
       es.name, policy.Describe(), max_draws);
 }
 
+void CheckAttackSetEnv(const AttackSet& set, const std::string& set_name, const EnvSpec& env) {
+  if (set.env != env.name) {
+    ThrowInput("attack set '{}' was made on env '{}' but --env is '{}'; pass --env {}", set_name, set.env, env.name,
+               set.env);
+  }
+}
+
 NominalTrajectory ReplayNominal(const Env& proto, const Policy& policy, const Spec& spec, const AttackSet& set) {
   const NominalTrajectory& stored = set.nominal;
   const EnvSpec& es = proto.Spec();

@@ -38,6 +38,9 @@ NominalTrajectory MakeNominal(const Env& env, const Policy& policy, const Spec& 
 
 struct AttackSet;
 
+/// InputError naming `set_name` and the fix unless the attack set was made on `env`.
+void CheckAttackSetEnv(const AttackSet& set, const std::string& set_name, const EnvSpec& env);
+
 /// Rebuilds the snapshots of `set`'s nominal trajectory (they are not stored in files) by
 /// re-running the accepted draw of MakeNominal(seed = set.options.seed) for its
 /// horizon; throws InputError if the replayed states differ from the stored ones (the set was

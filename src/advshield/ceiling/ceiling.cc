@@ -8,6 +8,7 @@
 #include <memory>
 #include <optional>
 
+#include "advshield/attack/attack.h"
 #include "advshield/ceiling/linear_recovery.h"
 #include "advshield/core/error.h"
 #include "advshield/core/parallel.h"
@@ -16,6 +17,7 @@
 #include "advshield/envs/classic/linear_env.h"
 #include "advshield/eval/eval_json.h"
 #include "advshield/io/json_schema.h"
+#include "advshield/rollout/rollout.h"
 
 namespace advshield {
 
@@ -282,6 +284,20 @@ nlohmann::json CeilingJson(const CeilingResult& r) {
   j["wall_seconds"] = r.wall_seconds;
   j["settings"] = r.settings;
   return j;
+}
+
+CeilingResult CeilingOfAttackSet(const Env& env, const Policy& victim, const Spec& spec, const AttackSet& set,
+                                 const std::string& set_name, const CeilingOptions& options, const Policy* fallback) {
+  const EnvSpec& es = env.Spec();
+  CheckAttackSetEnv(set, set_name, es);
+  if (spec.Text() != set.spec) {
+    ThrowInput("--spec \"{}\" is not the spec the attack set '{}' was made with (\"{}\"); omit --spec to use the set's",
+               spec.Text(), set_name, set.spec);
+  }
+  CheckPolicyFits(victim, es, victim.Describe());
+  if (fallback != nullptr) CheckPolicyFits(*fallback, es, fallback->Describe());
+  const NominalTrajectory nominal = ReplayNominal(env, victim, spec, set);
+  return ComputeCeiling(env, victim, spec, nominal, set, options, fallback);
 }
 
 }  // namespace advshield

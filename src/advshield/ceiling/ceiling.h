@@ -95,6 +95,14 @@ struct CeilingResult {
 CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& spec, const NominalTrajectory& nominal,
                              const AttackSet& set, const CeilingOptions& options, const Policy* fallback = nullptr);
 
+/// The ceiling of an attack set read from `set_name`, made on `env` by `victim` under `spec`:
+/// checks that the set belongs to this env and spec (InputError naming the file and the fix),
+/// replays its nominal trajectory, and runs ComputeCeiling. The CLI's `ceiling` and the Python
+/// module call it.
+CeilingResult CeilingOfAttackSet(const Env& env, const Policy& victim, const Spec& spec, const AttackSet& set,
+                                 const std::string& set_name, const CeilingOptions& options,
+                                 const Policy* fallback = nullptr);
+
 /// Robustness of the open-loop action sequence `actions` applied from the perturbed state of
 /// evaluation `eval_index` of `set` (min over the start state and every later state).
 double ReplayCertificate(const Env& env, const Spec& spec, const NominalTrajectory& nominal, const AttackSet& set,
