@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "advshield/core/rng.h"
 
@@ -66,6 +67,13 @@ TEST(Stats, MeanStdAndQuantile) {
   EXPECT_DOUBLE_EQ(m.std, std::sqrt(1.25));
   EXPECT_DOUBLE_EQ(Quantile(v, 0.5), 2.5);
   EXPECT_DOUBLE_EQ(Quantile(v, 0.25), 1.75);
+  // Diverged episodes have min robustness -inf: quantiles over them are -inf, not NaN.
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(Quantile(std::vector<double>{-inf, -inf}, 0.5), -inf);
+  EXPECT_EQ(Quantile(std::vector<double>{-inf, 1.0}, 0.5), -inf);
+  EXPECT_EQ(Quantile(std::vector<double>{-inf, 1.0, 3.0}, 0.5), 1.0);
+  EXPECT_EQ(Quantile(std::vector<double>{1.0, inf}, 0.25), inf);
+  EXPECT_TRUE(std::isnan(Quantile(std::vector<double>{-inf, inf}, 0.5)));
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <boost/math/special_functions/beta.hpp>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "advshield/core/error.h"
@@ -43,7 +44,13 @@ double Quantile(std::span<const double> values, double q) {
   const double pos = q * static_cast<double>(v.size() - 1);
   const size_t i = static_cast<size_t>(std::floor(pos));
   const size_t j = std::min(i + 1, v.size() - 1);
-  return v[i] + (pos - static_cast<double>(i)) * (v[j] - v[i]);
+  const double f = pos - static_cast<double>(i);
+  if (f == 0.0 || v[i] == v[j]) return v[i];   // also when both are the same infinity (-inf - -inf is NaN)
+  if (std::isinf(v[i]) || std::isinf(v[j])) {  // between an infinity and anything else: that infinity
+    return std::isinf(v[i]) && std::isinf(v[j]) ? std::numeric_limits<double>::quiet_NaN()
+                                                : (std::isinf(v[i]) ? v[i] : v[j]);
+  }
+  return v[i] + f * (v[j] - v[i]);
 }
 
 }  // namespace advshield
