@@ -6,11 +6,17 @@ called once per observation, and as a batched callable called once per step for 
     PYTHONPATH=build/python /usr/bin/python3 bench/python_callable.py [--threads 2]
 """
 import argparse
+import os
+import sys
 import time
 
 import numpy as np
 
 import advshield
+
+# The zoo network in numpy: the example's reader (examples/python/attack_hopper.py).
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "examples", "python"))
+from attack_hopper import numpy_policy  # noqa: E402
 
 
 def rate(env, policy, episodes, threads):
@@ -26,27 +32,6 @@ def lqr_gain(env):
     A, B, Q, R = m["A"], m["B"], np.diag(m["q_diag"]), np.diag(m["r_diag"])
     P = solve_discrete_are(A, B, Q, R)
     return np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
-
-
-def numpy_policy(path):
-    """The network of an advshield .policy file with clip output and tanh layers, in numpy."""
-    import h5py
-    with h5py.File(path, "r") as f:
-        layers = [(f[f"layers/{k}/weight"][()].astype(np.float64), f[f"layers/{k}/bias"][()].astype(np.float64))
-                  for k in range(int(f.attrs["num_layers"]))]
-        mean, var = f["obs_mean"][()], f["obs_var"][()]
-        lo, hi = f["action_low"][()], f["action_high"][()]
-        eps, clip = float(f.attrs["obs_epsilon"]), float(f.attrs["obs_clip"])
-    scale = 1.0 / np.sqrt(var + eps)
-
-    def act(X):
-        h = np.clip((X - mean) * scale, -clip, clip)
-        for k, (w, b) in enumerate(layers):
-            h = h @ w.T + b
-            if k + 1 < len(layers):
-                h = np.tanh(h)
-        return lo + (np.clip(h, -1.0, 1.0) + 1.0) / 2.0 * (hi - lo)
-    return act
 
 
 def main():

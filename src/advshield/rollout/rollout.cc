@@ -125,13 +125,12 @@ void RunInLockstep(std::span<EpisodeRun* const> runs, const Policy& policy, ActC
   const Eigen::Index od = policy.ObsDim(), ad = policy.ActionDim();
   w.all_obs.resize(od, n);
   w.all_actions.resize(ad, n);
-  w.acting.assign(static_cast<size_t>(n), 0);
-  std::vector<uint8_t> acted(static_cast<size_t>(n), 0);
+  w.acting.assign(static_cast<size_t>(n), 0);  // per run: it acted at the last step
   for (;;) {
     // In parallel: apply each run's last action, then observe where it goes on.
     ParallelFor(n, threads, [&](int, int64_t r) {
       EpisodeRun& run = *runs[static_cast<size_t>(r)];
-      if (acted[static_cast<size_t>(r)]) run.Advance({w.all_actions.col(r).data(), static_cast<size_t>(ad)});
+      if (w.acting[static_cast<size_t>(r)]) run.Advance({w.all_actions.col(r).data(), static_cast<size_t>(ad)});
       const bool going = run.Running();
       if (going) run.Observe({w.all_obs.col(r).data(), static_cast<size_t>(od)});
       w.acting[static_cast<size_t>(r)] = going ? 1 : 0;
@@ -148,7 +147,6 @@ void RunInLockstep(std::span<EpisodeRun* const> runs, const Policy& policy, ActC
     policy.ActBatch(w.obs, w.actions, ctx);
     ADVSHIELD_CHECK(w.actions.rows() == ad && w.actions.cols() == k);
     for (Eigen::Index c = 0; c < k; ++c) w.all_actions.col(w.index[static_cast<size_t>(c)]) = w.actions.col(c);
-    acted = w.acting;
   }
 }
 
