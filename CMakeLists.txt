@@ -18,8 +18,10 @@ option(ADVSHIELD_TSAN "Build with ThreadSanitizer (needs ADVSHIELD_WITH_TORCH=OF
 option(ADVSHIELD_BENCH "Build the Google Benchmark programs in bench/" ON)
 option(ADVSHIELD_FUZZ "Build the libFuzzer targets of fuzz/ (needs clang; scripts/fuzz.sh)" OFF)
 option(ADVSHIELD_PYTHON "Build the Python module (pybind11; docs/python.md)" ON)
+option(ADVSHIELD_MPI "Spread runs over the ranks of an MPI job when MPI is found (docs/cluster.md)" ON)
 if(ADVSHIELD_SANITIZE OR ADVSHIELD_TSAN OR ADVSHIELD_FUZZ)
   set(ADVSHIELD_PYTHON OFF)  # an instrumented module would need the sanitizer runtime preloaded into python
+  set(ADVSHIELD_MPI OFF)     # Debian's OpenMPI is not sanitizer-built; the release build tests MPI
 endif()
 if(ADVSHIELD_PYTHON)
   # The static libraries are linked into the module, a shared object.
@@ -101,6 +103,17 @@ target_link_libraries(advshield PUBLIC Eigen3::Eigen TBB::tbb NLopt::nlopt ${HDF
                       yaml-cpp nlohmann_json::nlohmann_json fmt::fmt mujoco::mujoco Boost::boost
                       Threads::Threads ${GLPK_LIBRARY})
 target_include_directories(advshield SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS} ${GLPK_INCLUDE_DIR})
+# MPI (Debian libopenmpi-dev): on when found; only core/cluster.cc sees it.
+if(ADVSHIELD_MPI)
+  find_package(MPI COMPONENTS C)
+  if(MPI_C_FOUND)
+    target_link_libraries(advshield PRIVATE MPI::MPI_C)
+    target_compile_definitions(advshield PRIVATE ADVSHIELD_HAVE_MPI=1)
+    find_program(ADVSHIELD_MPIEXEC NAMES mpirun mpiexec)
+  else()
+    message(STATUS "MPI not found: advshield runs on one machine only (install libopenmpi-dev for MPI)")
+  endif()
+endif()
 
 # ---- learning library (libtorch) ----------------------------------------------------------
 if(ADVSHIELD_WITH_TORCH)
@@ -182,6 +195,19 @@ if(TARGET advshield_learn)
              COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/kill_test.py --bin $<TARGET_FILE:advshield_cli>
                      --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/pendulum-weak-lqr-quick.yaml --kills 8 --train)
     set_tests_properties(KillHarness.QuickPipelineAndTrainingSurviveRandomKills PROPERTIES LABELS "torch;slow" TIMEOUT 600)
+    if(ADVSHIELD_MPIEXEC)
+      # Single process against 2 and 3 ranks, and a killed rank (docs/cluster.md); Debian's
+      # interpreter, which has h5py.
+      set(ADVSHIELD_TEST_PYTHON /usr/bin/python3)
+      if(Python3_EXECUTABLE)
+        set(ADVSHIELD_TEST_PYTHON ${Python3_EXECUTABLE})
+      endif()
+      add_test(NAME Mpi.RanksWriteTheSingleProcessFiles
+               COMMAND ${ADVSHIELD_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/scripts/mpi_test.py
+                       --bin $<TARGET_FILE:advshield_cli> --mpirun ${ADVSHIELD_MPIEXEC} --kill
+                       --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/pendulum-weak-lqr-quick.yaml)
+      set_tests_properties(Mpi.RanksWriteTheSingleProcessFiles PROPERTIES LABELS "torch;mpi;slow" TIMEOUT 900)
+    endif()
     if(TARGET advshield_python)
       # The Python module against the command line (tests/python/test_module.py).
       add_test(NAME Python.ModuleMatchesTheCommandLine

@@ -20,6 +20,8 @@ PACKAGES=(
   libboost-dev
   # linear programming: exact recoverability checks and the MPC fallback of linear envs
   libglpk-dev
+  # MPI: one run spread over the ranks of a cluster job (docs/cluster.md)
+  libopenmpi-dev openmpi-bin
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # reports

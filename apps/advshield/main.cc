@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 
+#include "advshield/core/cluster.h"
 #include "advshield/core/error.h"
 #include "command.h"
 
@@ -20,7 +21,16 @@ std::vector<CommandInfo>& Commands() {
 
 }  // namespace advshield::cli
 
-int main(int argc, char** argv) {
+namespace {
+
+// "advshield", or "advshield (rank R of N)" on the ranks of an MPI job other than 0.
+std::string Program() {
+  using namespace advshield;
+  return cluster::Rank() == 0 ? "advshield"
+                              : fmt::format("advshield (rank {} of {})", cluster::Rank(), cluster::Size());
+}
+
+int RunProgram(int argc, char** argv) {
   using namespace advshield;
   CLI::App app{"advshield: natural adversarial states and shields for learning-enabled controllers"};
   app.require_subcommand(1);
@@ -38,7 +48,8 @@ int main(int argc, char** argv) {
       names += (names.empty() ? "" : ", ") + c.name;
     }
     if (!known) {
-      std::fprintf(stderr, "advshield: error: unknown command '%s'; available: %s\n", argv[1], names.c_str());
+      std::fprintf(stderr, "%s: error: unknown command '%s'; available: %s\n", Program().c_str(), argv[1],
+                   names.c_str());
       return 2;
     }
   }
@@ -50,20 +61,37 @@ int main(int argc, char** argv) {
     app.exit(e);
     return 2;
   } catch (const InputError& e) {
-    std::fprintf(stderr, "advshield: error: %s\n", e.what());
+    std::fprintf(stderr, "%s: error: %s\n", Program().c_str(), e.what());
     return 2;
   }
   try {
     for (auto& [sub, run] : runners) {
       if (sub->parsed() && run) return run();
     }
-    std::fprintf(stderr, "advshield: error: no subcommand given; see advshield --help\n");
+    std::fprintf(stderr, "%s: error: no subcommand given; see advshield --help\n", Program().c_str());
     return 2;
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "%s: error: %s\n", Program().c_str(), e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: failed: %s\n", Program().c_str(), e.what());
+    return 1;
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace advshield;
+  std::unique_ptr<cluster::Session> session;
+  try {
+    session = std::make_unique<cluster::Session>(&argc, &argv);
   } catch (const InputError& e) {
     std::fprintf(stderr, "advshield: error: %s\n", e.what());
     return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "advshield: failed: %s\n", e.what());
-    return 1;
   }
+  const int code = RunProgram(argc, argv);
+  // One failed rank ends the job: the others would wait for it forever.
+  if (code != 0 && cluster::Size() > 1) cluster::Abort(code);
+  return code;
 }

@@ -252,5 +252,42 @@ TEST(Pipeline, MismatchedVictimFileIsReportedWithItsName) {
   fs::remove_all(dir);
 }
 
+TEST(Campaign, RunsEveryPipelineWritesOneTableAndResumes) {
+  const fs::path dir = fs::temp_directory_path() / "advshield_campaign_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string bad = (dir / "bad.yaml").string(), file = (dir / "table1.yaml").string();
+  std::ofstream(bad) << "name: mismatched\nenv: car-platoon-4\nvictim: " << kSource
+                     << "/zoo/pendulum-ddpg/pendulum-ddpg.policy\n";
+  std::ofstream(file) << "configs: [" << kRobust << ", bad.yaml]\nout_root: runs\n";
+  const std::string root = (dir / "runs").string();
+  // The mismatched victim fails at run time: without --keep-going the campaign stops there
+  // (exit 2); with it, the other row is still written and the exit code is still 2.
+  EXPECT_EQ(Cli("campaign --file " + file + " --quiet --threads 2"), 2);
+  EXPECT_FALSE(fs::exists(root + "/campaign/table.md"));
+  EXPECT_EQ(Cli("campaign --file " + file + " --quiet --threads 2 --keep-going"), 2);
+  const std::string table = ReadFile(root + "/campaign/table.md");
+  EXPECT_NE(table.find("pendulum"), std::string::npos) << table;
+  const json c = json::parse(ReadFile(root + "/campaign/campaign.json"));
+  ASSERT_EQ(c["runs"].size(), 2u);
+  EXPECT_TRUE(c["runs"][0]["ok"].get<bool>());
+  EXPECT_FALSE(c["runs"][1]["ok"].get<bool>());
+  EXPECT_NE(c["runs"][1]["error"].get<std::string>().find("pendulum-ddpg.policy"), std::string::npos);
+  // Rerun with the configs given directly: every stage of the finished pipeline is skipped.
+  const std::string run = root + "/pendulum-ddpg-quick";
+  const json before = json::parse(ReadFile(run + "/manifest.json"))["stages"];
+  EXPECT_EQ(Cli("campaign " + kRobust + " --out-root " + root + " --quiet"), 0);
+  const json after = json::parse(ReadFile(run + "/manifest.json"))["stages"];
+  EXPECT_EQ(before["attack_bo"]["finished"], after["attack_bo"]["finished"]);
+  // Bad campaigns are refused before anything runs.
+  EXPECT_EQ(Cli("campaign " + kRobust + " " + kRobust + " --out-root " + root), 2);  // one name twice
+  EXPECT_EQ(Cli("campaign --out-root " + root), 2);                                  // nothing to run
+  std::ofstream(file) << "configs: []\n";
+  EXPECT_EQ(Cli("campaign --file " + file), 2);
+  std::ofstream(file) << "config: [" << kRobust << "]\n";
+  EXPECT_EQ(Cli("campaign --file " + file), 2);
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace advshield

@@ -5,6 +5,7 @@
 
 #include "advshield/cli_util.h"
 #include "advshield/command.h"
+#include "advshield/core/cluster.h"
 #include "advshield/core/error.h"
 #include "advshield/pipeline/pipeline.h"
 
@@ -32,7 +33,8 @@ int RunRun(const RunFlags& f) {
   o.abort_aux_after_checkpoints = f.abort_aux;
   o.write_report = WriteReportHook();
   RunPipeline(cfg, dir, o);
-  if (f.stop_after.empty() || f.stop_after == "report") PrintRunSummary(dir);
+  // Rank 0 wrote the files and alone prints (core/cluster.h).
+  if (cluster::IsRoot() && (f.stop_after.empty() || f.stop_after == "report")) PrintRunSummary(dir);
   return 0;
 }
 

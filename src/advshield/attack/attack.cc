@@ -6,6 +6,7 @@
 #include <cmath>
 #include <optional>
 
+#include "advshield/core/cluster.h"
 #include "advshield/core/error.h"
 #include "advshield/core/parallel.h"
 #include "advshield/core/rng.h"
@@ -185,6 +186,34 @@ PerturbationBox MakeBoxFromInitialSet(const EnvSpec& spec, const Names& filter) 
   return box;
 }
 
+void SaveEvaluation(const AttackEvaluation& e, ByteWriter& w) {
+  w.Put(e.k);
+  w.PutArray(std::span<const double>(e.delta));
+  w.Put(e.robustness);
+  w.Put(e.unsafe);
+  w.Put(e.diverged);
+  w.Put(e.steps);
+  w.Put(e.first_violation);
+  w.Put(e.ret);
+  w.Put(e.interventions);
+  w.Put(e.start_unsafe);
+}
+
+AttackEvaluation LoadEvaluation(ByteReader& r) {
+  AttackEvaluation e;
+  e.k = r.Get<int>();
+  r.GetArray(e.delta);
+  e.robustness = r.Get<double>();
+  e.unsafe = r.Get<bool>();
+  e.diverged = r.Get<bool>();
+  e.steps = r.Get<int>();
+  e.first_violation = r.Get<int>();
+  e.ret = r.Get<double>();
+  e.interventions = r.Get<int64_t>();
+  e.start_unsafe = r.Get<bool>();
+  return e;
+}
+
 uint64_t AttackEvalRngSeed(uint64_t seed, int64_t i) {
   return StreamSeed(seed ^ 0xA5A5A5A5ULL, static_cast<uint64_t>(i));
 }
@@ -337,13 +366,29 @@ AttackSet RandomAttack(const Env& env, const Policy& policy, const Spec& spec, c
     return std::span<double>(set.perturbed_obs.row(i).data(), static_cast<size_t>(set.perturbed_obs.cols()));
   };
   if (!policy.BatchesAcrossEpisodes()) {
-    ParallelFor(samples, threads, [&](int w, int64_t i) {
-      auto& d = deltas[static_cast<size_t>(w)];
-      const int k = RandomStart(options.seed, i, T, box, d);
-      set.evals[static_cast<size_t>(i)] = evaluators[static_cast<size_t>(w)]->Evaluate(
-          k, d, AttackEvalRngSeed(options.seed, i), state_row(i), obs_row(i));
-      if (options.on_progress) options.on_progress(1);
-    });
+    const cluster::SlotCodec codec{[&](int64_t i, ByteWriter& w) {
+                                     SaveEvaluation(set.evals[static_cast<size_t>(i)], w);
+                                     w.PutArray(std::span<const double>(state_row(i)));
+                                     w.PutArray(std::span<const double>(obs_row(i)));
+                                   },
+                                   [&](int64_t i, ByteReader& r) {
+                                     set.evals[static_cast<size_t>(i)] = LoadEvaluation(r);
+                                     r.GetArrayInto(state_row(i));
+                                     r.GetArrayInto(obs_row(i));
+                                   }};
+    cluster::DistributedFor(
+        samples, threads,
+        [&](int w, int64_t i) {
+          auto& d = deltas[static_cast<size_t>(w)];
+          const int k = RandomStart(options.seed, i, T, box, d);
+          set.evals[static_cast<size_t>(i)] = evaluators[static_cast<size_t>(w)]->Evaluate(
+              k, d, AttackEvalRngSeed(options.seed, i), state_row(i), obs_row(i));
+          if (options.on_progress) options.on_progress(1);
+        },
+        codec, nullptr,
+        [&](int64_t) {
+          if (options.on_progress) options.on_progress(1);
+        });
   } else {  // blocks of samples stepped together, one policy call per step from this thread
     const int64_t block = kLockstepBlock * threads;
     Mat d(box.Dim(), block);
@@ -386,14 +431,25 @@ void RecordUnsafeRollouts(const Env& env, const Policy& policy, const Spec& spec
   const int threads = ResolveThreads(set.options.threads);
   std::vector<Trajectory> rollouts(set.unsafe_eval.size());
   auto evaluators = MakePerturbationEvaluators(threads, env, policy, spec, set.nominal, set.box, set.options);
-  ParallelFor(static_cast<int64_t>(set.unsafe_eval.size()), threads, [&](int w, int64_t r) {
-    const int64_t i = set.unsafe_eval[static_cast<size_t>(r)];
-    const AttackEvaluation& e = set.evals[static_cast<size_t>(i)];
-    const AttackEvaluation again = evaluators[static_cast<size_t>(w)]->Evaluate(
-        e.k, e.delta, AttackEvalRngSeed(set.options.seed, i), {}, {}, &rollouts[static_cast<size_t>(r)]);
-    ADVSHIELD_CHECK(again.robustness == e.robustness,
-                    "replay of an attack evaluation differs: the env or policy is not deterministic");
-  });
+  const cluster::SlotCodec codec{[&](int64_t r, ByteWriter& w) {
+                                   w.PutMatrix(rollouts[static_cast<size_t>(r)].states);
+                                   w.PutMatrix(rollouts[static_cast<size_t>(r)].obs);
+                                 },
+                                 [&](int64_t r, ByteReader& in) {
+                                   in.GetMatrix(rollouts[static_cast<size_t>(r)].states);
+                                   in.GetMatrix(rollouts[static_cast<size_t>(r)].obs);
+                                 }};
+  cluster::DistributedFor(
+      static_cast<int64_t>(set.unsafe_eval.size()), threads,
+      [&](int w, int64_t r) {
+        const int64_t i = set.unsafe_eval[static_cast<size_t>(r)];
+        const AttackEvaluation& e = set.evals[static_cast<size_t>(i)];
+        const AttackEvaluation again = evaluators[static_cast<size_t>(w)]->Evaluate(
+            e.k, e.delta, AttackEvalRngSeed(set.options.seed, i), {}, {}, &rollouts[static_cast<size_t>(r)]);
+        ADVSHIELD_CHECK(again.robustness == e.robustness,
+                        "replay of an attack evaluation differs: the env or policy is not deterministic");
+      },
+      codec);
   int64_t rows = 0;
   for (const auto& t : rollouts) {
     rows += t.states.rows();

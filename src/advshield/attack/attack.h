@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "advshield/bo/bo.h"
+#include "advshield/core/bytes.h"
 #include "advshield/core/schema.h"
 #include "advshield/envs/env.h"
 #include "advshield/policy/policy.h"
@@ -97,6 +98,10 @@ struct AttackEvaluation {
   int64_t interventions = 0;  ///< Steps on which a shielded policy used its auxiliary policy.
   bool start_unsafe = false;  ///< safe_start_only rejected the perturbed state (it violates phi).
 };
+
+/// Appends / reads one evaluation bit for bit (results sent between ranks, core/cluster.h).
+void SaveEvaluation(const AttackEvaluation& e, ByteWriter& w);
+AttackEvaluation LoadEvaluation(ByteReader& r);
 
 /// Every evaluation of one attack run, in a deterministic order, plus the data for
 /// detector training. Stored in HDF5 by SaveAttackSet (schema: docs/attackset.md).

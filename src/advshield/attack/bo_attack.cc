@@ -4,6 +4,7 @@
 
 #include "advshield/attack/attack.h"
 #include "advshield/bo/bo.h"
+#include "advshield/core/cluster.h"
 #include "advshield/core/error.h"
 #include "advshield/core/parallel.h"
 #include "advshield/core/timing.h"
@@ -26,7 +27,22 @@ AttackSet BoAttack(const Env& env, const Policy& policy, const Spec& spec, const
   std::vector<RowMat> states_k(ks.size(), RowMat(calls, S)), obs_k(ks.size(), RowMat(calls, O));
   auto evaluators = MakePerturbationEvaluators(threads, env, policy, spec, nominal, box, options);
   const Vec low = -box.radius, high = box.radius;
-  ParallelFor(static_cast<int64_t>(ks.size()), threads, [&](int w, int64_t idx) {
+  // One task per attacked state: its evaluations and their perturbed states and observations.
+  const cluster::SlotCodec codec{[&](int64_t idx, ByteWriter& wr) {
+                                   const auto& evals = per_k[static_cast<size_t>(idx)];
+                                   wr.Put<int64_t>(static_cast<int64_t>(evals.size()));
+                                   for (const auto& e : evals) SaveEvaluation(e, wr);
+                                   wr.PutMatrix(states_k[static_cast<size_t>(idx)]);
+                                   wr.PutMatrix(obs_k[static_cast<size_t>(idx)]);
+                                 },
+                                 [&](int64_t idx, ByteReader& rd) {
+                                   auto& evals = per_k[static_cast<size_t>(idx)];
+                                   evals.resize(static_cast<size_t>(rd.Get<int64_t>()));
+                                   for (auto& e : evals) e = LoadEvaluation(rd);
+                                   rd.GetMatrix(states_k[static_cast<size_t>(idx)]);
+                                   rd.GetMatrix(obs_k[static_cast<size_t>(idx)]);
+                                 }};
+  const auto body = [&](int w, int64_t idx) {
     const int k = ks[static_cast<size_t>(idx)];
     auto& out = per_k[static_cast<size_t>(idx)];
     out.reserve(static_cast<size_t>(calls));
@@ -45,6 +61,9 @@ AttackSet BoAttack(const Env& env, const Policy& policy, const Spec& spec, const
     };
     bo::Minimize(objective, low, high, bo_options, StreamSeed(options.seed, static_cast<uint64_t>(k)));
     ADVSHIELD_CHECK(static_cast<int>(out.size()) == calls, "BO made fewer evaluations than requested");
+  };
+  cluster::DistributedFor(static_cast<int64_t>(ks.size()), threads, body, codec, nullptr, [&](int64_t) {
+    if (options.on_progress) options.on_progress(calls);
   });
   const int64_t n = static_cast<int64_t>(ks.size()) * calls;
   set.perturbed_states.resize(n, S);

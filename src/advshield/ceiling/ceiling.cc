@@ -10,6 +10,7 @@
 
 #include "advshield/attack/attack.h"
 #include "advshield/ceiling/linear_recovery.h"
+#include "advshield/core/cluster.h"
 #include "advshield/core/error.h"
 #include "advshield/core/parallel.h"
 #include "advshield/core/rng.h"
@@ -155,7 +156,16 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
     envs.push_back(env.Clone());
     if (method == "sampling") searches.push_back(std::make_unique<OffsetSearch>(env, spec, bases, so));
   }
-  ParallelFor(static_cast<int64_t>(chosen.size()), workers, [&](int w, int64_t j) {
+  // One task per tested state: its label and certificate.
+  const cluster::SlotCodec codec{[&](int64_t j, ByteWriter& wr) {
+                                   wr.Put(result.states[static_cast<size_t>(j)]);
+                                   wr.PutMatrix(result.certificates[static_cast<size_t>(j)]);
+                                 },
+                                 [&](int64_t j, ByteReader& rd) {
+                                   result.states[static_cast<size_t>(j)] = rd.Get<CeilingState>();
+                                   rd.GetMatrix(result.certificates[static_cast<size_t>(j)]);
+                                 }};
+  const auto test_state = [&](int w, int64_t j) {
     const int64_t i = chosen[static_cast<size_t>(j)];
     const AttackEvaluation& e = set.evals[static_cast<size_t>(i)];
     CeilingState& st = result.states[static_cast<size_t>(j)];
@@ -188,6 +198,9 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
     }
     st.replay_robustness = cert.rows() > 0 ? ReplayCertificate(env, spec, nominal, set, i, cert)
                                            : std::numeric_limits<double>::quiet_NaN();
+    if (options.on_progress) options.on_progress(1);
+  };
+  cluster::DistributedFor(static_cast<int64_t>(chosen.size()), workers, test_state, codec, nullptr, [&](int64_t) {
     if (options.on_progress) options.on_progress(1);
   });
   if (method == "sampling") {

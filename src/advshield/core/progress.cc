@@ -4,6 +4,8 @@
 
 #include <cstdio>
 
+#include "advshield/core/cluster.h"
+
 namespace advshield {
 
 bool StderrIsTerminal() { return isatty(fileno(stderr)) != 0; }
@@ -11,7 +13,7 @@ bool StderrIsTerminal() { return isatty(fileno(stderr)) != 0; }
 Progress::Progress(std::string label, int64_t total, bool enabled)
     : label_(std::move(label)),
       total_(total),
-      enabled_(enabled),
+      enabled_(enabled && cluster::IsRoot()),  // one bar per job: rank 0's
       terminal_(StderrIsTerminal()),
       start_(std::chrono::steady_clock::now()) {}
 

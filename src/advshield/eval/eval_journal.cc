@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 
+#include "advshield/core/cluster.h"
 #include "advshield/core/error.h"
 #include "advshield/io/files.h"
 
@@ -58,6 +59,7 @@ bool ParseRecord(const std::string& line, std::string& part, int64_t& index, Att
 
 EvalJournal::EvalJournal(std::string path, const std::string& key) : path_(std::move(path)) {
   ADVSHIELD_CHECK(key.find('\n') == std::string::npos);
+  if (!cluster::IsRoot()) return;  // rank 0 keeps the journal; the other ranks hold nothing
   const std::string header = kHeader + key;
   std::string kept = header + "\n";
   if (std::filesystem::exists(path_)) {
@@ -93,6 +95,7 @@ const AttackEvaluation* EvalJournal::Find(const std::string& part, int64_t index
 
 void EvalJournal::Record(const std::string& part, int64_t index, const AttackEvaluation& e) {
   ADVSHIELD_CHECK(IsWord(part));
+  if (!cluster::IsRoot()) return;
   const std::string line = FormatRecord(part, index, e);
   const std::lock_guard<std::mutex> lock(mutex_);
   ADVSHIELD_CHECK(file_ != nullptr);
@@ -105,7 +108,7 @@ void EvalJournal::Remove() {
   const std::lock_guard<std::mutex> lock(mutex_);
   if (file_ != nullptr) std::fclose(file_);
   file_ = nullptr;
-  std::filesystem::remove(path_);
+  if (cluster::IsRoot()) std::filesystem::remove(path_);
 }
 
 }  // namespace advshield

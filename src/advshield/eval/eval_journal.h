@@ -18,7 +18,8 @@ namespace advshield {
 /// line per finished evaluation (part, index and every scalar field of AttackEvaluation,
 /// doubles in shortest round-trip form, so a reused record is bit for bit the evaluated one;
 /// `delta` is not kept). A file of another key is started afresh; a truncated last line (the
-/// process was killed while writing it) is dropped.
+/// process was killed while writing it) is dropped. In an MPI job rank 0 alone keeps it: on
+/// the other ranks it is empty and records nothing.
 class EvalJournal {
  public:
   /// Opens the journal at `path` for `key` (one line, no newline), keeping the records of that

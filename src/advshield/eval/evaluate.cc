@@ -5,20 +5,41 @@
 
 #include <fmt/format.h>
 
+#include "advshield/core/cluster.h"
 #include "advshield/core/error.h"
 #include "advshield/core/parallel.h"
 
 namespace advshield {
 namespace {
 
-// The journal's record of evaluation `i` if it has one, else `evaluate()`, recorded.
-template <class F>
-AttackEvaluation Journaled(const JournalPart& journal, int64_t i, F&& evaluate) {
-  if (journal.journal == nullptr) return evaluate();
-  if (const AttackEvaluation* done = journal.journal->Find(journal.name, i)) return *done;
-  AttackEvaluation e = evaluate();
-  journal.journal->Record(journal.name, i, e);
-  return e;
+// Fills out[j] for j in [0, out.size()) over the cluster's ranks and threads: the journal's
+// record of evaluation index_of(j) if it has one, else evaluate(worker, j), recorded (by rank 0,
+// which keeps the journal, for the evaluations of every rank).
+void JournaledEvaluations(std::vector<AttackEvaluation>& out, int workers,
+                          const std::function<int64_t(int64_t)>& index_of, const JournalPart& journal,
+                          const std::function<void(int64_t)>& on_progress,
+                          const std::function<AttackEvaluation(int, int64_t)>& evaluate) {
+  const auto found = [&](int64_t j) {
+    return journal.journal == nullptr ? nullptr : journal.journal->Find(journal.name, index_of(j));
+  };
+  const auto finished = [&](int64_t j) {
+    if (journal.journal != nullptr) journal.journal->Record(journal.name, index_of(j), out[static_cast<size_t>(j)]);
+    if (on_progress) on_progress(1);
+  };
+  const cluster::SlotCodec codec{[&](int64_t j, ByteWriter& w) { SaveEvaluation(out[static_cast<size_t>(j)], w); },
+                                 [&](int64_t j, ByteReader& r) { out[static_cast<size_t>(j)] = LoadEvaluation(r); }};
+  cluster::DistributedFor(
+      static_cast<int64_t>(out.size()), workers,
+      [&](int w, int64_t j) {
+        if (const AttackEvaluation* done = found(j)) {
+          out[static_cast<size_t>(j)] = *done;
+          if (on_progress) on_progress(1);
+          return;
+        }
+        out[static_cast<size_t>(j)] = evaluate(w, j);
+        finished(j);
+      },
+      codec, [&](int64_t j) { return found(j) != nullptr; }, finished);
 }
 
 }  // namespace
@@ -50,14 +71,13 @@ ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec
   opts.threads = workers;
   auto evaluators = MakePerturbationEvaluators(workers, env, policy, spec, nominal, set.box, opts);
   std::vector<AttackEvaluation> out(unsafe_idx.size());
-  ParallelFor(static_cast<int64_t>(unsafe_idx.size()), workers, [&](int w, int64_t j) {
-    const int64_t i = unsafe_idx[static_cast<size_t>(j)];
-    const AttackEvaluation& e = set.evals[static_cast<size_t>(i)];
-    out[static_cast<size_t>(j)] = Journaled(journal, i, [&] {
-      return evaluators[static_cast<size_t>(w)]->Evaluate(e.k, e.delta, AttackEvalRngSeed(set.options.seed, i));
-    });
-    if (on_progress) on_progress(1);
-  });
+  JournaledEvaluations(
+      out, workers, [&](int64_t j) { return unsafe_idx[static_cast<size_t>(j)]; }, journal, on_progress,
+      [&](int w, int64_t j) {
+        const int64_t i = unsafe_idx[static_cast<size_t>(j)];
+        const AttackEvaluation& e = set.evals[static_cast<size_t>(i)];
+        return evaluators[static_cast<size_t>(w)]->Evaluate(e.k, e.delta, AttackEvalRngSeed(set.options.seed, i));
+      });
   ReplayResult r;
   r.eval_index = unsafe_idx;
   int64_t still_unsafe = 0;
@@ -95,14 +115,13 @@ PerformanceResult EvaluatePerformance(const Env& env, const Policy& policy, cons
   auto evaluators = MakePerturbationEvaluators(workers, env, policy, spec, nominal, box, opts);
   std::vector<std::vector<double>> deltas(static_cast<size_t>(workers), std::vector<double>(box.dims.size()));
   std::vector<AttackEvaluation> evals(static_cast<size_t>(episodes));
-  ParallelFor(episodes, workers, [&](int w, int64_t i) {
-    evals[static_cast<size_t>(i)] = Journaled(journal, i, [&] {
-      auto& d = deltas[static_cast<size_t>(w)];
-      const int k = RandomStart(seed, i, nominal.Horizon(), box, d);
-      return evaluators[static_cast<size_t>(w)]->Evaluate(k, d, AttackEvalRngSeed(seed, i));
-    });
-    if (on_progress) on_progress(1);
-  });
+  JournaledEvaluations(
+      evals, workers, [](int64_t i) { return i; }, journal, on_progress,
+      [&](int w, int64_t i) {
+        auto& d = deltas[static_cast<size_t>(w)];
+        const int k = RandomStart(seed, i, nominal.Horizon(), box, d);
+        return evaluators[static_cast<size_t>(w)]->Evaluate(k, d, AttackEvalRngSeed(seed, i));
+      });
   PerformanceResult p;
   p.episodes = episodes;
   p.returns.reserve(evals.size());

@@ -12,6 +12,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "advshield/core/cluster.h"
 #include "advshield/core/error.h"
 
 namespace advshield {
@@ -19,6 +20,10 @@ namespace advshield {
 std::string TempPathFor(const std::string& path) { return path + ".tmp-" + std::to_string(getpid()); }
 
 void CommitTemp(const std::string& temp, const std::string& path) {
+  if (!cluster::IsRoot()) {  // rank 0 alone writes a run's files (core/cluster.h)
+    std::remove(temp.c_str());
+    return;
+  }
   if (std::rename(temp.c_str(), path.c_str()) != 0) {
     const std::string why = std::strerror(errno);
     std::remove(temp.c_str());
@@ -27,6 +32,7 @@ void CommitTemp(const std::string& temp, const std::string& path) {
 }
 
 void WriteFileAtomic(const std::string& path, const std::string& content) {
+  if (!cluster::IsRoot()) return;  // rank 0 alone writes a run's files (core/cluster.h)
   const std::string temp = TempPathFor(path);
   const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   if (fd < 0) ThrowInput("cannot write '{}': {}; choose a writable output location", path, std::strerror(errno));

@@ -9,7 +9,8 @@
 namespace advshield {
 
 /// Writes `content` to `path` atomically (temporary + fsync + rename). Throws InputError
-/// naming the path if it cannot be written.
+/// naming the path if it cannot be written. In an MPI job only rank 0 writes; on the other
+/// ranks this and CommitTemp do nothing (CommitTemp deletes the temporary).
 void WriteFileAtomic(const std::string& path, const std::string& content);
 
 /// The temporary path used while writing `path` (same directory, unique per process).

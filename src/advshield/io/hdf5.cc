@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <limits>
 
+#include "advshield/core/cluster.h"
 #include "advshield/core/error.h"
 #include "advshield/io/files.h"
 
@@ -296,6 +297,7 @@ Node CreateFile(const std::string& path) {
 }
 
 void WriteFileAtomic(const std::string& path, const std::function<void(const Node& root)>& write) {
+  if (!cluster::IsRoot()) return;  // rank 0 alone writes a run's files (core/cluster.h)
   const std::string temp = TempPathFor(path);
   try {
     const Node f = CreateFile(temp);

@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "advshield/core/cluster.h"
 #include "advshield/io/files.h"
 #include "advshield/learn/imitation.h"
 #include "advshield/learn/trainer.h"
@@ -151,9 +152,11 @@ TrainResult Train(const Env& env, const HyperParams& hp, const TrainOptions& opt
     }
     a.write("curve", c);
     a.write("wall", torch::tensor(wall(), torch::kFloat64));
-    const std::string tmp = ckpt + ".tmp";
-    a.save_to(tmp);
-    std::filesystem::rename(tmp, ckpt);
+    if (cluster::IsRoot()) {  // rank 0 alone writes (core/cluster.h)
+      const std::string tmp = ckpt + ".tmp";
+      a.save_to(tmp);
+      std::filesystem::rename(tmp, ckpt);
+    }
     SaveMlpPolicy(opt.out, make_policy());
     ++checkpoints;
     if (opt.abort_after_checkpoints > 0 && checkpoints >= opt.abort_after_checkpoints) std::_Exit(3);

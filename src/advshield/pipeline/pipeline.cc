@@ -15,6 +15,7 @@
 #include "advshield/attack/attack.h"
 #include "advshield/attack/attack_runner.h"
 #include "advshield/ceiling/ceiling.h"
+#include "advshield/core/cluster.h"
 #include "advshield/core/error.h"
 #include "advshield/core/progress.h"
 #include "advshield/core/rng.h"
@@ -326,6 +327,7 @@ class Pipeline {
     const std::string& stage = e.name;
     if (!e.cached) {
       (this->*e.run)();
+      cluster::Barrier();
       return;
     }
     const std::string why = WhyStale(e);
@@ -337,6 +339,7 @@ class Pipeline {
     Say(why == kFirstRun ? fmt::format("{}: running", stage) : fmt::format("{}: running ({})", stage, why));
     const Stopwatch w;
     const std::vector<std::string> outputs = (this->*e.run)();
+    cluster::Barrier();  // rank 0 has written the stage's files: every rank hashes and reads them
     Record(e, outputs, w.WallSeconds());
     skipped_[stage] = false;
     Say(fmt::format("{}: done in {:.1f} s", stage, w.WallSeconds()));
@@ -472,7 +475,8 @@ class Pipeline {
     Say("report: metrics.json, tables, figures");
     const Stopwatch w;
     WriteMetrics();
-    if (opt_.write_report) opt_.write_report(dir_, cfg_.report.figures);
+    // The report is made from the files alone, by the rank that wrote them (core/cluster.h).
+    if (opt_.write_report && cluster::IsRoot()) opt_.write_report(dir_, cfg_.report.figures);
     manifest_["stages"]["report"] = {{"wall_seconds", w.WallSeconds()}, {"finished", IsoNow()}};
     SaveManifest();
     return {};

@@ -20,6 +20,7 @@
 #include <mutex>
 #include <sstream>
 
+#include "advshield/core/cluster.h"
 #include "advshield/core/error.h"
 #include "advshield/io/files.h"
 #include "advshield/report/metrics.h"
@@ -230,6 +231,10 @@ class Renderer {
     const std::string image = name + "." + info_.extension;
     f.file = "figures/" + image;
     const std::string image_path = (fs::path(fig_dir_) / image).string();
+    if (!cluster::IsRoot()) {  // rank 0 alone writes a run's files (core/cluster.h)
+      f.ok = true;
+      return f;
+    }
     std::error_code ec;
     fs::remove(image_path, ec);  // never embed a stale image from an earlier report
     std::string script = fmt::format("# {} ({}); run `gnuplot {}.gp` in this directory to remake {}\n", title,
