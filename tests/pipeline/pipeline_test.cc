@@ -12,6 +12,7 @@
 #include "advshield/core/error.h"
 #include "advshield/io/files.h"
 #include "advshield/io/json_schema.h"
+#include "advshield/pipeline/campaign.h"
 #include "advshield/pipeline/config.h"
 #include "advshield/pipeline/pipeline.h"
 
@@ -287,6 +288,13 @@ TEST(Campaign, RunsEveryPipelineWritesOneTableAndResumes) {
   std::ofstream(file) << "config: [" << kRobust << "]\n";
   EXPECT_EQ(Cli("campaign --file " + file), 2);
   fs::remove_all(dir);
+}
+
+TEST(Campaign, TheCommittedCampaignNamesLoadableConfigs) {
+  const Campaign c = LoadCampaign(kSource + "/configs/campaigns/table1.yaml");
+  EXPECT_EQ(c.configs.size(), 8u);
+  for (const std::string& path : c.configs) EXPECT_NO_THROW(LoadRunConfig(path)) << path;
+  EXPECT_EQ(fs::weakly_canonical(c.out_root), fs::weakly_canonical(kSource + "/runs"));
 }
 
 }  // namespace

@@ -53,6 +53,18 @@ void WaitQuietly(MPI_Request& request) {
   }
 }
 
+// Waits for a message from `source` with `tag` the same way (Iprobe, then a sleep that grows
+// from 20 us to 1 ms while nothing comes); returns its status.
+MPI_Status ProbeQuietly(int source, int tag) {
+  for (int sleep_us = 20;; sleep_us = std::min(2 * sleep_us, 1000)) {
+    int flag = 0;
+    MPI_Status st;
+    MPI_Iprobe(source, tag, MPI_COMM_WORLD, &flag, &st);
+    if (flag) return st;
+    std::this_thread::sleep_for(std::chrono::microseconds(sleep_us));
+  }
+}
+
 void SendBytes(const std::string& bytes, int dest, int tag) {
   MPI_Send(bytes.data(), static_cast<int>(bytes.size()), MPI_BYTE, dest, tag, MPI_COMM_WORLD);
 }
@@ -118,13 +130,7 @@ void RootLoop(int64_t n, int threads, const std::function<void(int, int64_t)>& b
       int done_ranks = 0;
       std::string msg;
       while (done_ranks < g_size - 1) {
-        int flag = 0;
-        MPI_Status st;
-        MPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st);
-        if (!flag) {
-          std::this_thread::sleep_for(std::chrono::microseconds(50));
-          continue;
-        }
+        const MPI_Status st = ProbeQuietly(MPI_ANY_SOURCE, MPI_ANY_TAG);
         int count = 0;
         MPI_Get_count(&st, MPI_BYTE, &count);
         msg.resize(static_cast<size_t>(count));
@@ -169,8 +175,7 @@ void WorkerLoop(int64_t n, int threads, const std::function<void(int, int64_t)>&
       {
         const std::lock_guard<std::mutex> lock(mpi);
         MPI_Send(nullptr, 0, MPI_BYTE, 0, kTagRequest, MPI_COMM_WORLD);
-        MPI_Status st;
-        MPI_Probe(0, kTagWork, MPI_COMM_WORLD, &st);
+        const MPI_Status st = ProbeQuietly(0, kTagWork);
         int count = 0;
         MPI_Get_count(&st, MPI_BYTE, &count);
         work.resize(static_cast<size_t>(count) / sizeof(int64_t));
