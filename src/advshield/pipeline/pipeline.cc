@@ -129,6 +129,7 @@ class Pipeline {
     manifest_["config_hash"] = HexDigest(HashBytes(config_yaml));
     manifest_["seed"] = cfg_.seed;
     manifest_["threads"] = cfg_.threads;
+    manifest_["ranks"] = cluster::Size();  // MPI ranks of the last invocation (docs/cluster.md)
     manifest_["versions"] = {{"advshield", ADVSHIELD_VERSION},
                              {"mujoco", mj_versionString()},
                              {"libtorch", TORCH_VERSION},
