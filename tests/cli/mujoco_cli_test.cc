@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
+
 #include <nlohmann/json.hpp>
 
 #include "cli_test_util.h"
@@ -42,6 +45,29 @@ TEST(MujocoCli, RandomRolloutsRunOnEveryRobot) {
   const auto bad = RunCli("rollout --env hopper --env-opt frame_skip=2 --policy zero --quiet");
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.err.find("frame_skip"), std::string::npos) << bad.err;
+}
+
+TEST(MujocoCli, ARobotFileIsAnEnvForEveryCommand) {
+  const std::string file = std::string(ADVSHIELD_SOURCE_DIR) + "/examples/mujoco/long-leg-hopper.yaml";
+  const auto d = RunCli("envs --env " + file + " --json");
+  ASSERT_EQ(d.exit_code, 0) << d.err;
+  const auto j = nlohmann::json::parse(d.out);
+  ASSERT_EQ(j.size(), 1u);
+  EXPECT_EQ(j[0]["name"], "long-leg-hopper");
+  EXPECT_EQ(j[0]["attack_dim"], 12);
+  const std::string dir = ::testing::TempDir() + "/robot_file_attack";
+  std::filesystem::remove_all(dir);
+  // (The random controller falls within the horizon, so the attack's spec here only bounds speed.)
+  const auto a =
+      RunCli("attack --env " + file + " --spec 'abs(v_rootx) < 50' --policy random --method random --eps 0.05 " +
+             "--samples 64 --seed 2 --threads 2 --out " + dir);
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  const auto m = nlohmann::json::parse(std::ifstream(dir + "/metrics.json"));
+  EXPECT_EQ(m["attack_random"]["env"], "long-leg-hopper");
+  EXPECT_EQ(m["attack_random"]["evaluations"], 64);
+  const auto bad = RunCli("rollout --env " + file + " --env-opt health=paper --policy zero --quiet");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("write the setting into the file"), std::string::npos) << bad.err;
 }
 
 }  // namespace

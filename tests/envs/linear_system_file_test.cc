@@ -13,36 +13,15 @@
 #include "advshield/policy/policy.h"
 #include "advshield/rollout/rollout.h"
 #include "advshield/spec/spec.h"
+#include "rollout_compare.h"
 
 namespace advshield {
 namespace {
 
 std::string Example(const std::string& name) { return std::string(ADVSHIELD_SOURCE_DIR) + "/examples/linear/" + name; }
 
-std::vector<EpisodeResult> Rollouts(const Env& env, const std::string& policy_arg, int episodes) {
-  const auto policy = ResolvePolicy(policy_arg, env);
-  const Spec spec = Spec::Parse(env.Spec().default_spec, env.Spec().variables);
-  BatchOptions o;
-  o.episodes = episodes;
-  o.seed = 7;
-  o.threads = 2;
-  o.rollout.record = true;
-  return RunEpisodes(env, *policy, spec, o);
-}
-
-/// Every reward, state and robustness of two sets of episodes agree bit for bit.
-void ExpectIdentical(const std::vector<EpisodeResult>& a, const std::vector<EpisodeResult>& b,
-                     const std::string& what) {
-  ASSERT_EQ(a.size(), b.size());
-  for (size_t i = 0; i < a.size(); ++i) {
-    EXPECT_EQ(a[i].ret, b[i].ret) << what << " episode " << i;
-    EXPECT_EQ(a[i].min_robustness, b[i].min_robustness) << what << " episode " << i;
-    EXPECT_EQ(a[i].steps, b[i].steps) << what << " episode " << i;
-    ASSERT_TRUE(a[i].trajectory && b[i].trajectory);
-    EXPECT_TRUE(a[i].trajectory->states == b[i].trajectory->states) << what << " episode " << i;
-    EXPECT_TRUE(a[i].trajectory->actions == b[i].trajectory->actions) << what << " episode " << i;
-  }
-}
+using testing::ExpectIdentical;
+using testing::Rollouts;
 
 TEST(LinearSystemFile, ThePlatoonFileReproducesTheBuiltinBitForBit) {
   const auto builtin = MakeEnv("car-platoon-4");

@@ -2,7 +2,7 @@
 
 #include "advshield/core/error.h"
 #include "advshield/core/parse.h"
-#include "advshield/envs/classic/linear_system_file.h"
+#include "advshield/envs/system_file.h"
 
 namespace advshield {
 
@@ -23,7 +23,7 @@ std::unique_ptr<Env> MakeEnv(const std::string& name, const EnvOptions& options)
       ThrowInput("env options ({}=...) do not apply to the system file '{}'; write the setting into the file",
                  options.begin()->first, name);
     }
-    return LoadLinearSystemFile(name);
+    return LoadSystemFile(name);
   }
   for (const auto& e : EnvRegistry()) {
     if (e.name != name) continue;
@@ -38,7 +38,9 @@ std::unique_ptr<Env> MakeEnv(const std::string& name, const EnvOptions& options)
   }
   std::string names;
   for (const auto& e : EnvRegistry()) names += (names.empty() ? "" : ", ") + e.name;
-  ThrowInput("unknown env '{}'; available: {}, or a system file (*.yaml, docs/linear-systems.md)", name, names);
+  ThrowInput(
+      "unknown env '{}'; available: {}, or a system file (*.yaml: docs/linear-systems.md, docs/mujoco-robots.md)", name,
+      names);
 }
 
 EnvOptions ParseEnvOptions(const std::string& text) {

@@ -6,7 +6,7 @@
 #include <functional>
 
 #include "advshield/core/error.h"
-#include "advshield/envs/classic/linear_system_file.h"
+#include "advshield/envs/system_file.h"
 #include "advshield/io/files.h"
 #include "advshield/io/yaml_map.h"
 #include "advshield/io/yaml_schema.h"

@@ -132,8 +132,6 @@ Names DefaultNames(const char* prefix, size_t size) {
 
 }  // namespace
 
-bool IsSystemFile(const std::string& name) { return name.ends_with(".yaml") || name.ends_with(".yml"); }
-
 std::unique_ptr<Env> ParseLinearSystem(const std::string& text, const std::string& where) {
   SystemReader r(ParseYaml(text, where), where);
   StrictMap& m = r.map();
@@ -218,7 +216,5 @@ std::unique_ptr<Env> ParseLinearSystem(const std::string& text, const std::strin
   return std::make_unique<LinearEnv>(std::make_shared<const EnvSpec>(std::move(spec)),
                                      std::make_shared<const LinearSystem>(std::move(s)));
 }
-
-std::unique_ptr<Env> LoadLinearSystemFile(const std::string& path) { return ParseLinearSystem(ReadFile(path), path); }
 
 }  // namespace advshield

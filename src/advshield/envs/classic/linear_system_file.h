@@ -9,15 +9,9 @@
 
 namespace advshield {
 
-/// True if `name` names a system file rather than a registered env (it ends in .yaml/.yml).
-bool IsSystemFile(const std::string& name);
-
 /// Builds the env described by the YAML text `text`; `where` names it in errors (a path).
 /// Every error is an InputError naming `where`, the key and the fix. The env's spec records
 /// `definition_hash`, the hash of `text`.
 std::unique_ptr<Env> ParseLinearSystem(const std::string& text, const std::string& where);
-
-/// ParseLinearSystem of the file at `path`; InputError naming an unreadable path.
-std::unique_ptr<Env> LoadLinearSystemFile(const std::string& path);
 
 }  // namespace advshield

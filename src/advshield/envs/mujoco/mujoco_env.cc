@@ -93,63 +93,112 @@ std::shared_ptr<const mjModel> LoadMjModel(const std::string& path) {
 
 namespace {
 
-// Gymnasium v5's constants per robot (docs/mujoco.md "Env semantics") and the paper's spec.
 using Noise = MujocoSetup::Noise;
-constexpr double kNoLimit = std::numeric_limits<double>::infinity();
-constexpr MujocoRobotConstants kRobotConstants[] = {
-    {MujocoRobot::kHopper, "hopper", "MuJoCo Hopper (planar one-legged hopper), Gymnasium Hopper-v5 rules, dt 0.008 s",
-     4, 1.0, 1.0, 1e-3, 0.0, kNoLimit, kNoLimit, true, Noise::kUniform, Noise::kUniform, 5e-3, 5e-3,
-     "z > 0.8 && abs(pitch) < 1"},
-    {MujocoRobot::kHalfCheetah, "half-cheetah",
-     "MuJoCo HalfCheetah (planar quadruped), Gymnasium HalfCheetah-v5 rules, dt 0.05 s", 5, 1.0, 0.0, 0.1, 0.0,
-     kNoLimit, kNoLimit, false, Noise::kUniform, Noise::kNormal, 0.1, 0.1,
-     "contact_bthigh < 0.5 && contact_bshin < 0.5 && contact_fthigh < 0.5 && contact_fshin < 0.5 && abs(pitch) < 1"},
-    {MujocoRobot::kAnt, "ant", "MuJoCo Ant (3-D quadruped), Gymnasium Ant-v5 rules, dt 0.05 s", 5, 1.0, 1.0, 0.5, 5e-4,
-     kNoLimit, 1.0, true, Noise::kUniform, Noise::kNormal, 0.1, 0.1, "z > 0.26"},
-    {MujocoRobot::kHumanoid, "humanoid", "MuJoCo Humanoid (3-D biped), Gymnasium Humanoid-v5 rules, dt 0.015 s", 5,
-     1.25, 5.0, 0.1, 5e-7, 10.0, kNoLimit, true, Noise::kUniform, Noise::kUniform, 1e-2, 1e-2, "z > 0.78"},
-};
+using Part = MujocoObsPart;
+using Block = MujocoObsPart::Block;
 
 }  // namespace
 
-const MujocoRobotConstants& RobotConstants(MujocoRobot robot) {
-  for (const MujocoRobotConstants& c : kRobotConstants) {
-    if (c.robot == robot) return c;
+MujocoRobotRules BuiltinRobotRules(MujocoRobot robot) {
+  // Gymnasium v5's constants per robot (docs/mujoco.md "Env semantics") and the paper's spec.
+  MujocoRobotRules r;
+  r.robot = robot;
+  switch (robot) {
+    case MujocoRobot::kHopper:
+      r.name = "hopper";
+      r.description = "MuJoCo Hopper (planar one-legged hopper), Gymnasium Hopper-v5 rules, dt 0.008 s";
+      r.frame_skip = 4;
+      r.healthy_reward = 1.0;
+      r.ctrl_cost_weight = 1e-3;
+      r.qpos_noise_scale = r.qvel_noise_scale = 5e-3;
+      r.observation = {{Block::kQpos, 1}, {Block::kQvel, 0, 10.0}};
+      r.default_spec = "z > 0.8 && abs(pitch) < 1";
+      break;
+    case MujocoRobot::kHalfCheetah:
+      r.name = "half-cheetah";
+      r.description = "MuJoCo HalfCheetah (planar quadruped), Gymnasium HalfCheetah-v5 rules, dt 0.05 s";
+      r.frame_skip = 5;
+      r.ctrl_cost_weight = 0.1;
+      r.terminates = false;
+      r.qvel_noise = Noise::kNormal;
+      r.qpos_noise_scale = r.qvel_noise_scale = 0.1;
+      r.observation = {{Block::kQpos, 1}, {Block::kQvel}};
+      r.default_spec =
+          "contact_bthigh < 0.5 && contact_bshin < 0.5 && contact_fthigh < 0.5 && contact_fshin < 0.5 && abs(pitch) < "
+          "1";
+      r.specs["paper-hinge-pitch"] =
+          "contact_bthigh < 0.5 && contact_bshin < 0.5 && contact_fthigh < 0.5 && contact_fshin < 0.5 && "
+          "abs(rooty) < 1";
+      r.notes =
+          "HalfCheetah never terminates, so 'health' always holds; 'paper-hinge-pitch' uses the rooty hinge angle (a "
+          "flipped cheetah then fails)";
+      break;
+    case MujocoRobot::kAnt:
+      r.name = "ant";
+      r.description = "MuJoCo Ant (3-D quadruped), Gymnasium Ant-v5 rules, dt 0.05 s";
+      r.frame_skip = 5;
+      r.healthy_reward = 1.0;
+      r.ctrl_cost_weight = 0.5;
+      r.contact_cost_weight = 5e-4;
+      r.cfrc_clip = 1.0;
+      r.qvel_noise = Noise::kNormal;
+      r.qpos_noise_scale = r.qvel_noise_scale = 0.1;
+      r.forward = MujocoForward::kTorsoX;
+      r.observation = {{Block::kQpos, 2}, {Block::kQvel}, {Block::kCfrcExt, 0, 1.0}};
+      r.default_spec = "z > 0.26";
+      break;
+    case MujocoRobot::kHumanoid:
+      r.name = "humanoid";
+      r.description = "MuJoCo Humanoid (3-D biped), Gymnasium Humanoid-v5 rules, dt 0.015 s";
+      r.frame_skip = 5;
+      r.forward_weight = 1.25;
+      r.healthy_reward = 5.0;
+      r.ctrl_cost_weight = 0.1;
+      r.contact_cost_weight = 5e-7;
+      r.contact_cost_max = 10.0;
+      r.qpos_noise_scale = r.qvel_noise_scale = 1e-2;
+      r.forward = MujocoForward::kComX;
+      r.observation = {{Block::kQpos, 2},         {Block::kQvel},   {Block::kCinert}, {Block::kCvel},
+                       {Block::kQfrcActuator, 6}, {Block::kCfrcExt}};
+      r.default_spec = "z > 0.78";
+      break;
+    case MujocoRobot::kCustom:
+      ADVSHIELD_CHECK(false, "a custom robot has no builtin rules");
   }
-  ADVSHIELD_CHECK(false, "no constants for a MuJoCo robot");
-  return kRobotConstants[0];
+  return r;
 }
 
-void BuildMujocoSetup(MujocoRobot robot, const std::string& path, std::shared_ptr<const MujocoSetup>& setup_out,
-                      std::shared_ptr<const EnvSpec>& spec_out) {
+void BuildMujocoSetup(const MujocoRobotRules& rules, const std::string& path,
+                      std::shared_ptr<const MujocoSetup>& setup_out, std::shared_ptr<const EnvSpec>& spec_out) {
   auto s = std::make_shared<MujocoSetup>();
+  const MujocoRobot robot = rules.robot;
   s->robot = robot;
   s->model = LoadMjModel(path);
   s->model_path = path;
   const mjModel* m = s->model.get();
   EnvSpec spec;
-  const MujocoRobotConstants& c = RobotConstants(robot);
-  spec.name = c.name;
-  spec.description = c.description;
-  spec.default_spec = c.paper_spec;
-  s->frame_skip = c.frame_skip;
-  s->forward_weight = c.forward_weight;
-  s->healthy_reward = c.healthy_reward;
-  s->ctrl_cost_weight = c.ctrl_cost_weight;
-  s->contact_cost_weight = c.contact_cost_weight;
-  s->contact_cost_max = c.contact_cost_max;
-  s->cfrc_clip = c.cfrc_clip;
-  s->terminates = c.terminates;
-  s->qpos_noise = c.qpos_noise;
-  s->qvel_noise = c.qvel_noise;
-  s->qpos_noise_scale = c.qpos_noise_scale;
-  s->qvel_noise_scale = c.qvel_noise_scale;
+  spec.name = rules.name;
+  spec.description = rules.description;
+  spec.default_spec = rules.default_spec;
+  s->frame_skip = rules.frame_skip;
+  s->forward_weight = rules.forward_weight;
+  s->healthy_reward = rules.healthy_reward;
+  s->ctrl_cost_weight = rules.ctrl_cost_weight;
+  s->contact_cost_weight = rules.contact_cost_weight;
+  s->contact_cost_max = rules.contact_cost_max;
+  s->cfrc_clip = rules.cfrc_clip;
+  s->terminates = rules.terminates;
+  s->qpos_noise = rules.qpos_noise;
+  s->qvel_noise = rules.qvel_noise;
+  s->qpos_noise_scale = rules.qpos_noise_scale;
+  s->qvel_noise_scale = rules.qvel_noise_scale;
+  s->observation = rules.observation;
+  s->forward = rules.forward;
   s->dt = m->opt.timestep * s->frame_skip;
-  s->torso = mj_name2id(m, mjOBJ_BODY, "torso");
-  s->floor_geom = mj_name2id(m, mjOBJ_GEOM, "floor");
-  if (s->torso < 1 || s->floor_geom < 0) {
-    ThrowInput("MuJoCo model '{}' needs a body named 'torso' and a geom named 'floor'", path);
-  }
+  s->torso = mj_name2id(m, mjOBJ_BODY, rules.torso.c_str());
+  s->floor_geom = mj_name2id(m, mjOBJ_GEOM, rules.floor.c_str());
+  if (s->torso < 1) ThrowInput("MuJoCo model '{}' has no body named '{}' (the torso)", path, rules.torso);
+  if (s->floor_geom < 0) ThrowInput("MuJoCo model '{}' has no geom named '{}' (the floor)", path, rules.floor);
   for (int b = 1; b < m->nbody; ++b) s->total_mass += m->body_mass[b];
 
   // Coordinate names: qpos (state), qvel (state, dofs), tangent positions (attack).
@@ -185,34 +234,48 @@ void BuildMujocoSetup(MujocoRobot robot, const std::string& path, std::shared_pt
         ThrowInput("MuJoCo model '{}': joint '{}' is a ball joint, which the locomotion envs do not support", path, n);
     }
   }
-  s->obs_qpos_start = s->three_d ? 2 : 1;
 
   for (const auto& n : qpos_names) spec.state_names.push_back("qpos:" + n);
   for (const auto& n : qvel_names) spec.state_names.push_back("qvel:" + n);
 
-  // Observation (Gymnasium v5 layout).
-  for (int i = s->obs_qpos_start; i < m->nq; ++i) spec.obs_names.push_back("qpos:" + qpos_names[i]);
-  for (int i = 0; i < m->nv; ++i) spec.obs_names.push_back("qvel:" + qvel_names[i]);
+  // Observation: the rules' blocks, in order.
   const char* six_rot_first[6] = {"rx", "ry", "rz", "x", "y", "z"};
-  if (robot == MujocoRobot::kHumanoid) {
-    for (int b = 1; b < m->nbody; ++b) {
-      for (int k = 0; k < 10; ++k)
-        spec.obs_names.push_back(fmt::format("cinert:{}:{}", Name(m, mjOBJ_BODY, b, "body"), k));
+  for (const Part& p : s->observation) {
+    const int limit = p.block == Block::kQpos ? m->nq : m->nv;
+    if ((p.block == Block::kQpos || p.block == Block::kQvel || p.block == Block::kQfrcActuator) &&
+        (p.skip < 0 || p.skip > limit)) {
+      ThrowInput("MuJoCo model '{}': an observation block skips {} entries of {}", path, p.skip, limit);
     }
-    for (int b = 1; b < m->nbody; ++b) {
-      for (int k = 0; k < 6; ++k) {
-        spec.obs_names.push_back(fmt::format("cvel:{}:{}", Name(m, mjOBJ_BODY, b, "body"), six_rot_first[k]));
-      }
+    switch (p.block) {
+      case Block::kQpos:
+        for (int i = p.skip; i < m->nq; ++i) spec.obs_names.push_back("qpos:" + qpos_names[i]);
+        break;
+      case Block::kQvel:
+        for (int i = p.skip; i < m->nv; ++i) spec.obs_names.push_back("qvel:" + qvel_names[i]);
+        break;
+      case Block::kQfrcActuator:
+        for (int i = p.skip; i < m->nv; ++i) spec.obs_names.push_back("qfrc_actuator:" + qvel_names[i]);
+        break;
+      case Block::kCinert:
+        for (int b = 1; b < m->nbody; ++b) {
+          for (int k = 0; k < 10; ++k)
+            spec.obs_names.push_back(fmt::format("cinert:{}:{}", Name(m, mjOBJ_BODY, b, "body"), k));
+        }
+        break;
+      case Block::kCvel:
+      case Block::kCfrcExt:
+        for (int b = 1; b < m->nbody; ++b) {
+          for (int k = 0; k < 6; ++k) {
+            spec.obs_names.push_back(fmt::format("{}:{}:{}", p.block == Block::kCvel ? "cvel" : "cfrc_ext",
+                                                 Name(m, mjOBJ_BODY, b, "body"), six_rot_first[k]));
+          }
+        }
+        break;
     }
-    for (int i = 6; i < m->nv; ++i) spec.obs_names.push_back("qfrc_actuator:" + qvel_names[i]);
+    if (p.block == Block::kCfrcExt) s->needs_cfrc_ext = true;
   }
-  if (robot == MujocoRobot::kAnt || robot == MujocoRobot::kHumanoid) {
-    for (int b = 1; b < m->nbody; ++b) {
-      for (int k = 0; k < 6; ++k) {
-        spec.obs_names.push_back(fmt::format("cfrc_ext:{}:{}", Name(m, mjOBJ_BODY, b, "body"), six_rot_first[k]));
-      }
-    }
-  }
+  if (s->contact_cost_weight > 0.0) s->needs_cfrc_ext = true;
+  if (spec.obs_names.empty()) ThrowInput("MuJoCo robot '{}': the observation has no entries", rules.name);
 
   // Actions: one per actuator, named by its joint, bounds = ctrlrange.
   spec.action_bounds.low.resize(m->nu);
@@ -222,6 +285,7 @@ void BuildMujocoSetup(MujocoRobot robot, const std::string& path, std::shared_pt
     spec.action_bounds.low[a] = m->actuator_ctrlrange[2 * a];
     spec.action_bounds.high[a] = m->actuator_ctrlrange[2 * a + 1];
   }
+  if (m->nu == 0) ThrowInput("MuJoCo model '{}' has no actuator: a controller has nothing to act on", path);
 
   // Initial set: qpos0 +- noise, zero velocity +- noise (normal draws are unbounded).
   const int n_state = m->nq + m->nv;
@@ -238,7 +302,7 @@ void BuildMujocoSetup(MujocoRobot robot, const std::string& path, std::shared_pt
     spec.initial_set.low[m->nq + i] = -w;
     spec.initial_set.high[m->nq + i] = w;
   }
-  spec.horizon = 1000;
+  spec.horizon = rules.horizon;
   spec.dt = s->dt;
 
   // Spec variables.
@@ -263,12 +327,25 @@ void BuildMujocoSetup(MujocoRobot robot, const std::string& path, std::shared_pt
     spec.attack_dims.push_back("qvel:" + qvel_names[i]);
     s->attack.push_back({MujocoAttackCoord::Kind::kVel, i, 0});
   }
-  for (const auto& d : spec.attack_dims) {
-    const bool root_xy = s->three_d ? (d == "qpos:root_x" || d == "qpos:root_y") : d == "qpos:rootx";
-    if (!root_xy) spec.default_filter.push_back(d);
+  if (!rules.attack_filter.empty()) {
+    for (const auto& d : rules.attack_filter) {
+      if (std::find(spec.attack_dims.begin(), spec.attack_dims.end(), d) == spec.attack_dims.end()) {
+        ThrowInput("MuJoCo robot '{}': attack filter dim '{}' is not an attack dim; the dims are: {}", rules.name, d,
+                   fmt::join(spec.attack_dims, ", "));
+      }
+    }
+    spec.default_filter = rules.attack_filter;
+  } else {
+    // Every dim but the root's horizontal position (the first joint's x, and y in 3-D).
+    const std::string root = m->njnt > 0 ? Name(m, mjOBJ_JOINT, 0, "joint") : "";
+    for (const auto& d : spec.attack_dims) {
+      const bool root_xy =
+          s->three_d ? (d == "qpos:" + root + "_x" || d == "qpos:" + root + "_y") : d == "qpos:" + root;
+      if (!root_xy) spec.default_filter.push_back(d);
+    }
   }
 
-  // Gymnasium's health rule as a named spec, plus variants.
+  // The health rule as a named spec, plus variants.
   switch (robot) {
     case MujocoRobot::kHopper: {
       std::string h = "rootz > 0.7 && rooty > -0.2 && rooty < 0.2";
@@ -279,9 +356,6 @@ void BuildMujocoSetup(MujocoRobot robot, const std::string& path, std::shared_pt
     }
     case MujocoRobot::kHalfCheetah:
       spec.specs["health"] = "1 > 0";
-      spec.specs["paper-hinge-pitch"] =
-          "contact_bthigh < 0.5 && contact_bshin < 0.5 && contact_fthigh < 0.5 && contact_fshin < 0.5 && "
-          "abs(rooty) < 1";
       break;
     case MujocoRobot::kAnt:
       spec.specs["health"] = "root_z >= 0.2 && root_z <= 1";
@@ -289,22 +363,28 @@ void BuildMujocoSetup(MujocoRobot robot, const std::string& path, std::shared_pt
     case MujocoRobot::kHumanoid:
       spec.specs["health"] = "root_z > 1 && root_z < 2";
       break;
+    case MujocoRobot::kCustom:
+      spec.specs["health"] = rules.health.empty() ? "1 > 0" : rules.health;
+      break;
   }
+  for (const auto& [name, text] : rules.specs) spec.specs[name] = text;
   spec.specs["paper"] = spec.default_spec;
 
   std::string notes = fmt::format(
-      "model {} (authored from docs/mujoco.md); Gymnasium v5 obs/reward/termination/noise, frame_skip {}; "
-      "z = torso COM height, pitch/roll/yaw = Bullet Euler angles of the torso; contact_<body> = 1 if a geom of "
-      "the body touches the floor (within MuJoCo's margin); spec 'health' = Gymnasium's termination rule",
-      path, s->frame_skip);
-  if (robot == MujocoRobot::kHalfCheetah) {
-    notes +=
-        "; HalfCheetah never terminates, so 'health' always holds; 'paper-hinge-pitch' uses the rooty hinge "
-        "angle (a flipped cheetah then fails)";
+      "model {}{}; Gymnasium v5 obs/reward/termination/noise, frame_skip {}; z = torso COM height, pitch/roll/yaw = "
+      "Bullet Euler angles of the torso; contact_<body> = 1 if a geom of the body touches the floor (within "
+      "MuJoCo's margin); spec 'health' = {}",
+      path, robot == MujocoRobot::kCustom ? "" : " (authored from docs/mujoco.md)", s->frame_skip,
+      robot == MujocoRobot::kCustom ? "the file's health rule" : "Gymnasium's termination rule");
+  if (!rules.notes.empty()) notes += "; " + rules.notes;
+  if (s->qvel_noise == Noise::kNormal) {
+    notes += fmt::format("; initial velocities are {} N(0,1) (initial_set unbounded there)", s->qvel_noise_scale);
   }
-  if (s->qvel_noise == Noise::kNormal) notes += "; initial velocities are 0.1 N(0,1) (initial_set unbounded there)";
   if (s->three_d) notes += "; reset noise on the quaternion is renormalised (as MuJoCo 2.2.2 does in mj_forward)";
   spec.notes = notes;
+  if (robot == MujocoRobot::kCustom && !rules.health.empty()) {
+    s->health_rule = std::make_shared<const Spec>(Spec::Parse(rules.health, spec.variables));
+  }
   setup_out = s;
   spec_out = std::make_shared<const EnvSpec>(std::move(spec));
 }
@@ -373,19 +453,18 @@ void MujocoEnv::EnsurePositions() const {
 
 void MujocoEnv::Refresh(bool keep_warmstart) {
   Forward(keep_warmstart);
-  if (setup_->three_d) mj_rnePostConstraint(m_, d_);  // cfrc_ext for the Ant/Humanoid observation
+  if (setup_->needs_cfrc_ext) mj_rnePostConstraint(m_, d_);  // cfrc_ext for the observation or the cost
   ComputeObs();
   x_before_ = ForwardPosition();
 }
 
 double MujocoEnv::ForwardPosition() const {
-  switch (setup_->robot) {
-    case MujocoRobot::kHopper:
-    case MujocoRobot::kHalfCheetah:
+  switch (setup_->forward) {
+    case MujocoForward::kRootX:
       return d_->qpos[0];
-    case MujocoRobot::kAnt:
+    case MujocoForward::kTorsoX:
       return d_->xpos[3 * setup_->torso];
-    case MujocoRobot::kHumanoid: {
+    case MujocoForward::kComX: {
       double sx = 0.0;
       for (int b = 0; b < m_->nbody; ++b) sx += m_->body_mass[b] * d_->xipos[3 * b];
       return sx / setup_->total_mass;
@@ -397,19 +476,35 @@ double MujocoEnv::ForwardPosition() const {
 void MujocoEnv::ComputeObs() {
   double* o = obs_.data();
   const int nq = m_->nq, nv = m_->nv, nb = m_->nbody;
-  for (int i = setup_->obs_qpos_start; i < nq; ++i) *o++ = d_->qpos[i];
-  if (setup_->robot == MujocoRobot::kHopper) {
-    for (int i = 0; i < nv; ++i) *o++ = std::clamp(d_->qvel[i], -10.0, 10.0);
-  } else {
-    for (int i = 0; i < nv; ++i) *o++ = d_->qvel[i];
-  }
-  if (setup_->robot == MujocoRobot::kHumanoid) {
-    for (int i = 10; i < 10 * nb; ++i) *o++ = d_->cinert[i];
-    for (int i = 6; i < 6 * nb; ++i) *o++ = d_->cvel[i];
-    for (int i = 6; i < nv; ++i) *o++ = d_->qfrc_actuator[i];
-    for (int i = 6; i < 6 * nb; ++i) *o++ = d_->cfrc_ext[i];
-  } else if (setup_->robot == MujocoRobot::kAnt) {
-    for (int i = 6; i < 6 * nb; ++i) *o++ = std::clamp(d_->cfrc_ext[i], -setup_->cfrc_clip, setup_->cfrc_clip);
+  // Copies src[from..to), clipped to [-clip, clip] when the clip is finite.
+  const auto put = [&o](const double* src, int from, int to, double clip) {
+    if (std::isinf(clip)) {
+      for (int i = from; i < to; ++i) *o++ = src[i];
+    } else {
+      for (int i = from; i < to; ++i) *o++ = std::clamp(src[i], -clip, clip);
+    }
+  };
+  for (const MujocoObsPart& p : setup_->observation) {
+    switch (p.block) {
+      case MujocoObsPart::Block::kQpos:
+        put(d_->qpos, p.skip, nq, p.clip);
+        break;
+      case MujocoObsPart::Block::kQvel:
+        put(d_->qvel, p.skip, nv, p.clip);
+        break;
+      case MujocoObsPart::Block::kQfrcActuator:
+        put(d_->qfrc_actuator, p.skip, nv, p.clip);
+        break;
+      case MujocoObsPart::Block::kCinert:  // bodies 1.., the world body left out
+        put(d_->cinert, 10, 10 * nb, p.clip);
+        break;
+      case MujocoObsPart::Block::kCvel:
+        put(d_->cvel, 6, 6 * nb, p.clip);
+        break;
+      case MujocoObsPart::Block::kCfrcExt:
+        put(d_->cfrc_ext, 6, 6 * nb, p.clip);
+        break;
+    }
   }
   ADVSHIELD_CHECK(o == obs_.data() + obs_.size());
 }
@@ -454,6 +549,10 @@ bool MujocoEnv::GymnasiumHealthy() const {
     }
     case MujocoRobot::kHumanoid:
       return q[2] > 1.0 && q[2] < 2.0;
+    case MujocoRobot::kCustom:
+      if (!setup_->health_rule) return true;
+      Variables(health_vars_);
+      return setup_->health_rule->Holds(health_vars_);
   }
   return false;
 }
@@ -523,8 +622,7 @@ StepResult MujocoEnv::DoStep(std::span<const double> action) {
     r.diverged = r.terminated = true;
     return r;
   }
-  const bool three_d = s.three_d;
-  if (three_d) mj_rnePostConstraint(m_, d_);
+  if (s.needs_cfrc_ext) mj_rnePostConstraint(m_, d_);
   const double after = ForwardPosition();
   double contact_cost = 0.0;
   if (s.contact_cost_weight > 0.0) {

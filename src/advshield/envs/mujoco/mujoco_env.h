@@ -16,6 +16,8 @@
 
 #include <mujoco/mujoco.h>
 
+#include <limits>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -24,8 +26,30 @@
 
 namespace advshield {
 
-/// The four robots.
-enum class MujocoRobot { kHopper, kHalfCheetah, kAnt, kHumanoid };
+/// The four builtin robots, and a user's robot file (docs/mujoco-robots.md).
+enum class MujocoRobot { kHopper, kHalfCheetah, kAnt, kHumanoid, kCustom };
+
+/// One block of the observation vector, in order (the Gymnasium v5 layouts are lists of them).
+struct MujocoObsPart {
+  enum class Block : unsigned char {
+    kQpos,          ///< qpos[skip..nq)
+    kQvel,          ///< qvel[skip..nv)
+    kCinert,        ///< cinert of bodies 1..nbody-1 (10 each)
+    kCvel,          ///< cvel of bodies 1..nbody-1 (6 each, rotation first)
+    kQfrcActuator,  ///< qfrc_actuator[skip..nv)
+    kCfrcExt,       ///< cfrc_ext of bodies 1..nbody-1 (6 each, rotation first)
+  };
+  Block block = Block::kQpos;
+  int skip = 0;                                           ///< Leading qpos entries or dofs left out.
+  double clip = std::numeric_limits<double>::infinity();  ///< Each entry clipped to [-clip, clip].
+};
+
+/// The coordinate whose speed the forward reward pays for.
+enum class MujocoForward : unsigned char {
+  kRootX,   ///< qpos[0] (a planar robot's root slide)
+  kTorsoX,  ///< x of the torso body's frame
+  kComX,    ///< x of the whole robot's centre of mass
+};
 
 /// Loads (and caches per absolute path) an MJCF file. Throws InputError carrying MuJoCo's own
 /// error message when the file does not compile. Thread-safe. Also silences MuJoCo's default
@@ -51,11 +75,15 @@ struct MujocoSetup {
   std::shared_ptr<const mjModel> model;
   std::string model_path;
   int frame_skip = 1;
-  double dt = 0.0;         ///< timestep * frame_skip (s).
-  int torso = 1;           ///< Body id of the torso.
-  int floor_geom = 0;      ///< Geom id of the floor plane.
-  int obs_qpos_start = 1;  ///< First qpos entry in the observation (1 planar, 2 free root).
-  bool three_d = false;    ///< Free-joint root (roll and yaw exist).
+  double dt = 0.0;                                ///< timestep * frame_skip (s).
+  int torso = 1;                                  ///< Body id of the torso.
+  int floor_geom = 0;                             ///< Geom id of the floor plane.
+  std::vector<MujocoObsPart> observation;         ///< The observation's blocks, in order.
+  MujocoForward forward = MujocoForward::kRootX;  ///< What the forward reward differentiates.
+  bool three_d = false;                           ///< Free-joint root (roll and yaw exist).
+  bool needs_cfrc_ext = false;                    ///< cfrc_ext is observed or priced.
+  /// kCustom: the health rule (a spec on the env's variables; null = always healthy).
+  std::shared_ptr<const class Spec> health_rule;
   // Gymnasium v5 reward and health constants (docs/mujoco.md).
   double forward_weight = 1.0;
   double healthy_reward = 0.0;
@@ -77,29 +105,40 @@ struct MujocoSetup {
   double total_mass = 0.0;                ///< Sum of body masses (kg).
 };
 
-/// One robot's row of Gymnasium v5's constants (docs/mujoco.md "Env semantics") and the paper's spec.
-struct MujocoRobotConstants {
-  MujocoRobot robot;
-  const char* name;            ///< The env's registry name.
-  const char* description;     ///< EnvSpec::description.
-  int frame_skip;              ///< Simulator steps per env step.
-  double forward_weight;       ///< Reward per m/s of forward speed.
-  double healthy_reward;       ///< Reward per healthy step.
-  double ctrl_cost_weight;     ///< Price of sum(action^2).
-  double contact_cost_weight;  ///< Price of sum(clip(cfrc_ext)^2); 0 = no contact cost.
-  double contact_cost_max;     ///< Cap of the contact cost (Humanoid-v5: 10).
-  double cfrc_clip;            ///< |cfrc_ext| clip in the contact cost and the observation (Ant-v5: 1).
-  bool terminates;             ///< Whether an unhealthy state ends the episode.
-  MujocoSetup::Noise qpos_noise, qvel_noise;
-  double qpos_noise_scale, qvel_noise_scale;
-  const char* paper_spec;  ///< The paper's safety spec (the env's default).
+/// What turns an MJCF model into a locomotion env: the builtin robots' Gymnasium v5 rules
+/// (BuiltinRobotRules) or a user's robot file (docs/mujoco-robots.md).
+struct MujocoRobotRules {
+  MujocoRobot robot = MujocoRobot::kCustom;
+  std::string name;                          ///< The env's name.
+  std::string description;                   ///< EnvSpec::description.
+  std::string default_spec;                  ///< The safety spec (the env's default).
+  std::map<std::string, std::string> specs;  ///< More named specs.
+  std::string health;                        ///< kCustom: the health rule as spec text ("" = always healthy).
+  int frame_skip = 1;                        ///< Simulator steps per env step.
+  int horizon = 1000;                        ///< Episode length (env steps).
+  std::string torso = "torso";               ///< Body whose COM height and orientation give z, pitch, roll, yaw.
+  std::string floor = "floor";               ///< Geom the contact_<body> variables test against.
+  std::vector<MujocoObsPart> observation;
+  MujocoForward forward = MujocoForward::kRootX;
+  double forward_weight = 1.0;       ///< Reward per m/s of forward speed.
+  double healthy_reward = 0.0;       ///< Reward per healthy step.
+  double ctrl_cost_weight = 0.0;     ///< Price of sum(action^2).
+  double contact_cost_weight = 0.0;  ///< Price of sum(clip(cfrc_ext)^2); 0 = no contact cost.
+  double contact_cost_max = std::numeric_limits<double>::infinity();  ///< Cap of the contact cost.
+  double cfrc_clip = std::numeric_limits<double>::infinity();         ///< |cfrc_ext| clip in the contact cost.
+  bool terminates = true;                                             ///< Whether an unhealthy state ends the episode.
+  MujocoSetup::Noise qpos_noise = MujocoSetup::Noise::kUniform, qvel_noise = MujocoSetup::Noise::kUniform;
+  double qpos_noise_scale = 0.0, qvel_noise_scale = 0.0;
+  Names attack_filter;  ///< Default attack filter; empty = every attack dim but the root's x (and y).
+  std::string notes;    ///< Appended to EnvSpec::notes.
 };
 
-/// The constants of `robot`.
-const MujocoRobotConstants& RobotConstants(MujocoRobot robot);
+/// The Gymnasium v5 rules of a builtin robot (docs/mujoco.md "Env semantics") and the paper's spec.
+MujocoRobotRules BuiltinRobotRules(MujocoRobot robot);
 
-/// Builds the setup and the EnvSpec of `robot` from the model file `path`.
-void BuildMujocoSetup(MujocoRobot robot, const std::string& path, std::shared_ptr<const MujocoSetup>& setup,
+/// Builds the setup and the EnvSpec of the robot `rules` describe from the model file `path`.
+/// InputError when the model lacks the torso body or the floor geom, or has a ball joint.
+void BuildMujocoSetup(const MujocoRobotRules& rules, const std::string& path, std::shared_ptr<const MujocoSetup>& setup,
                       std::shared_ptr<const EnvSpec>& spec);
 
 /// One simulator instance of a MuJoCo robot.

@@ -25,7 +25,7 @@ std::unique_ptr<Env> MakeRobot(MujocoRobot robot, const char* file, const std::s
   reader.Finish();
   std::shared_ptr<const MujocoSetup> setup;
   std::shared_ptr<const EnvSpec> spec;
-  BuildMujocoSetup(robot, FindDataFile(std::string("mujoco/") + file), setup, spec);
+  BuildMujocoSetup(BuiltinRobotRules(robot), FindDataFile(std::string("mujoco/") + file), setup, spec);
   auto with_options = std::make_shared<EnvSpec>(*spec);
   with_options->options = {{"health", health}};
   if (health == "paper") {
