@@ -257,3 +257,17 @@ def test_the_python_example_runs(tmp_path):
     attack, replay = re.findall(r"(-?\d+\.\d+)", line.split("robustness", 1)[1])
     assert float(attack) <= 0 and attack == replay
     assert (tmp_path / "example-python-platoon" / "metrics.json").exists()
+
+
+def test_the_torchscript_example_runs(tmp_path):
+    """examples/python/shield_torchscript_hopper.py end to end (about 40 s): the SB3-layout
+    module exported to TorchScript acts exactly as the zoo network, and its shield is evaluated."""
+    env = dict(os.environ, ADVSHIELD_EXAMPLE_OUT=str(tmp_path))
+    script = os.path.join(SOURCE, "examples", "python", "shield_torchscript_hopper.py")
+    out = subprocess.run([sys.executable, script], env=env, capture_output=True, text=True, check=True).stdout
+    gap = float(re.search(r"largest action difference from the native network (\S+)", out).group(1))
+    assert gap < 1e-4
+    unsafe, total = map(int, re.search(r"BO attack on the TorchScript victim: (\d+) of (\d+)", out).groups())
+    assert total == 400 and 0 < unsafe <= total
+    m = json.load(open(tmp_path / "example-torchscript-hopper" / "pipeline" / "metrics.json"))
+    assert m["defense"]["total"] > 0 and m["system"]["victim"].endswith("hopper-ppo-sb3-style.pt")
