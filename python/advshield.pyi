@@ -124,3 +124,7 @@ def load_detector(path: str, env: Env) -> Detector:
 def make_shield(victim: Policy, fallback: Policy, detector: Detector, c: float = 0.0) -> Policy:
     """The shield as a Policy: the fallback acts where detector.fires(obs, c), the victim
     elsewhere."""
+def evaluate(env: Env, shield: Policy, attack: str, episodes: int = 1000, c_sweep: int = 10,
+             c_sweep_episodes: int = 1000, seed: int = 0, threads: int = 0, out: str = "") -> Dict[str, Any]:
+    """The shield's evaluation against a BO attack set (defense success, paired performance,
+    C sweep), as `advshield evaluate` writes it (evaluation.json)."""

@@ -15,6 +15,8 @@
 #include "advshield/core/error.h"
 #include "advshield/envs/classic/linear_env.h"
 #include "advshield/envs/registry.h"
+#include "advshield/eval/eval_json.h"
+#include "advshield/eval/evaluate.h"
 #include "advshield/io/files.h"
 #include "advshield/io/yaml_map.h"
 #include "advshield/io/yaml_schema.h"
@@ -531,6 +533,38 @@ PYBIND11_MODULE(advshield, m) {
       py::arg("victim"), py::arg("fallback"), py::arg("detector"), py::arg("c") = 0.0,
       "The shield as a Policy: the fallback acts where detector.fires(obs, c), the victim elsewhere (docs/"
       "pipeline.md). Usable in rollouts and attacks like any policy.");
+  m.def(
+      "evaluate",
+      [](const PyEnv& e, const Policy& shield_policy, const std::string& attack, int64_t episodes, int c_sweep,
+         int64_t c_sweep_episodes, uint64_t seed, int threads, const std::string& out) {
+        const auto* shield = dynamic_cast<const ShieldPolicy*>(&shield_policy);
+        if (shield == nullptr) {
+          ThrowInput("evaluate needs a shield (make_shield(victim, fallback, detector, c)); got '{}'",
+                     shield_policy.Describe());
+        }
+        const AttackSet set = LoadAttackSet(attack);
+        CheckAttackSetEnv(set, attack, e.Spec());
+        const Spec spec = Spec::Parse(set.spec, e.Spec().variables);  // the attack's own spec
+        ShieldEvaluationOptions budget;
+        budget.episodes = episodes;
+        budget.c_sweep = c_sweep;
+        budget.c_sweep_episodes = c_sweep_episodes;
+        if (!out.empty()) EnsureWritableDirectory(out);
+        std::optional<ShieldEvaluation> r;
+        {
+          py::gil_scoped_release unlocked;
+          r = EvaluateShieldOnAttackSet(*e.env, spec, *shield, set, "the shield's detector", budget, seed, threads);
+        }
+        const nlohmann::json j = EvaluationJson(r->defense, r->original, r->shielded, r->sweep);
+        if (!out.empty()) WriteFileAtomic((std::filesystem::path(out) / "evaluation.json").string(), j.dump(2) + "\n");
+        return py::module_::import("json").attr("loads")(j.dump());
+      },
+      py::arg("env"), py::arg("shield"), py::arg("attack"), py::arg("episodes") = 1000, py::arg("c_sweep") = 10,
+      py::arg("c_sweep_episodes") = 1000, py::arg("seed") = 0, py::arg("threads") = 0, py::arg("out") = "",
+      "The shield's evaluation against a BO attack set file (`advshield evaluate`, docs/pipeline.md): defense "
+      "success on every unsafe evaluation, victim and shield performance on the same `episodes` starts, and "
+      "the C sweep over the detector's training margins (c_sweep values; 0 = none). Returns evaluation.json as a "
+      "dict (and writes it into `out` when given).");
 
 #ifdef ADVSHIELD_HAVE_TORCH
   m.def(

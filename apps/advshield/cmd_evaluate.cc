@@ -44,24 +44,12 @@ int RunEvaluate(const EvaluateFlags& f) {
   std::shared_ptr<const Detector> detector = LoadDetector(f.detector, &es);
   const AttackSet set = LoadAttackSet(f.attack);
   CheckAttackSetEnv(set, f.attack, es);
-  const NominalTrajectory nominal = ReplayNominal(*env, *victim, spec, set);
   const ShieldPolicy shield(victim, aux, detector, f.c);
-  const ReplayResult defense = ReplayUnsafe(*env, shield, spec, nominal, set, f.threads);
-  const PerformanceResult orig =
-      EvaluatePerformance(*env, *victim, spec, nominal, set.box, f.budget.episodes, f.seed, f.threads);
-  const PerformanceResult shd =
-      EvaluatePerformance(*env, shield, spec, nominal, set.box, f.budget.episodes, f.seed, f.threads);
-  std::vector<SweepPoint> sweep;
-  if (f.budget.c_sweep > 0) {
-    const nlohmann::json t = nlohmann::json::parse(detector->training_json);
-    if (!t.contains("margin_range")) {
-      ThrowInput("--c-sweep needs the detector's training margin range, which '{}' does not record; give --c-sweep 0",
-                 f.detector);
-    }
-    sweep = SweepThreshold(*env, shield, spec, nominal, set,
-                           SweepValues(t["margin_range"][0], t["margin_range"][1], f.budget.c_sweep),
-                           f.budget.c_sweep_episodes, f.seed, f.threads);
-  }
+  const ShieldEvaluation e =
+      EvaluateShieldOnAttackSet(*env, spec, shield, set, f.detector, f.budget, f.seed, f.threads);
+  const ReplayResult& defense = e.defense;
+  const PerformanceResult &orig = e.original, &shd = e.shielded;
+  const std::vector<SweepPoint>& sweep = e.sweep;
   const nlohmann::json j = EvaluationJson(defense, orig, shd, sweep);
   if (!f.out.empty()) {
     EnsureWritableDirectory(f.out);

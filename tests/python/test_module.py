@@ -165,6 +165,19 @@ def test_pipeline_gives_the_cli_metrics(tmp_path):
         b = advshield.rollouts(env, alone, episodes=8, seed=4)
         np.testing.assert_array_equal(a["return"], b["return"])
 
+    # The shield's evaluation from Python is the CLI's, number for number.
+    shield = advshield.make_shield(victim, fallback, detector, 0.0)
+    budget = dict(episodes=100, c_sweep=3, c_sweep_episodes=50, seed=2)
+    e = advshield.evaluate(env, shield, str(run / "attack_bo.h5"), threads=2, **budget)
+    cli("evaluate", "--env", "pendulum", "--policy", "0.35*lqr", "--aux", str(run / "aux.policy"), "--detector",
+        str(run / "detector.det"), "--attack", str(run / "attack_bo.h5"), "--episodes", "100", "--c-sweep", "3",
+        "--c-sweep-episodes", "50", "--seed", "2", "--threads", "1", "--out", str(tmp_path / "evaluation"))
+    with open(tmp_path / "evaluation" / "evaluation.json") as f:
+        assert e == json.load(f)
+    assert e["defense"]["total"] == m["defense"]["total"] and len(e["c_sweep"]) == 3
+    with pytest.raises(ValueError, match="needs a shield"):
+        advshield.evaluate(env, victim, str(run / "attack_bo.h5"))
+
 
 def test_a_python_callable_is_a_victim():
     env = advshield.make_env("pendulum")

@@ -26,7 +26,9 @@ namespace {
 
 int g_rank = 0;
 int g_size = 1;
-bool g_joined = false;
+#ifdef ADVSHIELD_HAVE_MPI
+bool g_joined = false;  // MPI_Init was called
+#endif
 
 bool LaunchedByMpi() {
   for (const char* var : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK"}) {

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "advshield/core/cluster.h"
 #include "advshield/core/error.h"
@@ -170,6 +171,31 @@ std::vector<SweepPoint> SweepThreshold(const Env& env, const ShieldPolicy& shiel
     points.push_back(std::move(p));
   }
   return points;
+}
+
+ShieldEvaluation EvaluateShieldOnAttackSet(const Env& env, const Spec& spec, const ShieldPolicy& shield,
+                                           const AttackSet& set, const std::string& detector_path,
+                                           const ShieldEvaluationOptions& budget, uint64_t seed, int threads) {
+  schema::Validate(budget, "evaluation budget");
+  std::vector<double> cs;
+  if (budget.c_sweep > 0) {
+    const nlohmann::json t = nlohmann::json::parse(shield.GetDetector().training_json);
+    if (!t.contains("margin_range")) {
+      ThrowInput(
+          "a C sweep (--c-sweep, c_sweep) needs the detector's training margin range, which '{}' does not record; give "
+          "it 0",
+          detector_path);
+    }
+    cs = SweepValues(t["margin_range"][0], t["margin_range"][1], budget.c_sweep);
+  }
+  const NominalTrajectory nominal = ReplayNominal(env, shield.Victim(), spec, set);
+  ShieldEvaluation r;
+  r.defense = ReplayUnsafe(env, shield, spec, nominal, set, threads);
+  r.original = EvaluatePerformance(env, shield.Victim(), spec, nominal, set.box, budget.episodes, seed, threads);
+  r.shielded = EvaluatePerformance(env, shield, spec, nominal, set.box, budget.episodes, seed, threads);
+  if (!cs.empty())
+    r.sweep = SweepThreshold(env, shield, spec, nominal, set, cs, budget.c_sweep_episodes, seed, threads);
+  return r;
 }
 
 }  // namespace advshield

@@ -100,4 +100,20 @@ std::vector<SweepPoint> SweepThreshold(const Env& env, const ShieldPolicy& shiel
                                        const std::vector<double>& cs, int64_t episodes, uint64_t seed, int threads,
                                        std::span<const int64_t> only = {}, EvalJournal* journal = nullptr);
 
+/// Everything `advshield evaluate` measures of a shield against a BO attack set.
+struct ShieldEvaluation {
+  ReplayResult defense;           ///< The shield replayed on every unsafe evaluation of the set.
+  PerformanceResult original;     ///< The victim from the box (budget.episodes starts of `seed`).
+  PerformanceResult shielded;     ///< The shield from the same starts.
+  std::vector<SweepPoint> sweep;  ///< C swept over the detector's training margins (budget.c_sweep > 0).
+};
+
+/// Evaluates `shield` (its victim must be the set's) against the BO attack set `set` on its
+/// own nominal trajectory (replayed from the set): defense, paired performance and the C
+/// sweep. `detector_path` names the detector in the InputError given when a sweep is asked
+/// for and the detector records no training margins. Shared by the CLI and the Python module.
+ShieldEvaluation EvaluateShieldOnAttackSet(const Env& env, const Spec& spec, const ShieldPolicy& shield,
+                                           const AttackSet& set, const std::string& detector_path,
+                                           const ShieldEvaluationOptions& budget, uint64_t seed, int threads);
+
 }  // namespace advshield
