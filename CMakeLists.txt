@@ -258,8 +258,9 @@ if(ADVSHIELD_FUZZ)
   # The file readers' and system files' targets reach much of the library: they link the whole
   # (instrumented) one.
   target_compile_options(advshield PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined)
-  foreach(target readers system)
+  foreach(target readers system robot)
     add_executable(${target}_fuzz fuzz/${target}_fuzz.cc)
+    target_compile_definitions(${target}_fuzz PRIVATE ADVSHIELD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
     target_link_libraries(${target}_fuzz PRIVATE advshield)
     target_compile_options(${target}_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
     target_link_options(${target}_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
