@@ -177,7 +177,17 @@ target_compile_definitions(advshield_tests PRIVATE
   ADVSHIELD_CLI_PATH="$<TARGET_FILE:advshield_cli>"
   ADVSHIELD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 add_dependencies(advshield_tests advshield_cli)
-gtest_discover_tests(advshield_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS core)
+# Every test writes its temporaries under this build tree, not /tmp: two test runs on one
+# machine (two checkouts, CI beside a developer) never share a scratch directory.
+set(ADVSHIELD_TEST_TMP ${CMAKE_BINARY_DIR}/test-tmp)
+file(MAKE_DIRECTORY ${ADVSHIELD_TEST_TMP})
+set(ADVSHIELD_TEST_ENV "TMPDIR=${ADVSHIELD_TEST_TMP}" "TEST_TMPDIR=${ADVSHIELD_TEST_TMP}/")
+gtest_discover_tests(advshield_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS core
+                     ENVIRONMENT "${ADVSHIELD_TEST_ENV}")
+# The library's layering (docs/architecture.md "Module graph"): no module includes one above it.
+add_test(NAME Layers.NoModuleIncludesAModuleAboveIt
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layers.py ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(Layers.NoModuleIncludesAModuleAboveIt PROPERTIES LABELS core ENVIRONMENT "${ADVSHIELD_TEST_ENV}")
 
 if(TARGET advshield_learn)
   file(GLOB_RECURSE ADVSHIELD_LEARN_TEST_SOURCES CONFIGURE_DEPENDS tests/learn/*_test.cc tests/pipeline/*_test.cc)
@@ -188,13 +198,15 @@ if(TARGET advshield_learn)
       ADVSHIELD_CLI_PATH="$<TARGET_FILE:advshield_cli>"
       ADVSHIELD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
     add_dependencies(advshield_learn_tests advshield_cli)
-    gtest_discover_tests(advshield_learn_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900 LABELS torch)
+    gtest_discover_tests(advshield_learn_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900 LABELS torch
+                         ENVIRONMENT "${ADVSHIELD_TEST_ENV}")
     # The kill harness (docs/reliability.md), short: 8 SIGKILLs of a quick pipeline and of a
     # training run; scripts/kill_test.py --kills 50 is the long version.
     add_test(NAME KillHarness.QuickPipelineAndTrainingSurviveRandomKills
              COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/kill_test.py --bin $<TARGET_FILE:advshield_cli>
                      --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/pendulum-weak-lqr-quick.yaml --kills 8 --train)
-    set_tests_properties(KillHarness.QuickPipelineAndTrainingSurviveRandomKills PROPERTIES LABELS "torch;slow" TIMEOUT 600)
+    set_tests_properties(KillHarness.QuickPipelineAndTrainingSurviveRandomKills PROPERTIES LABELS "torch;slow" TIMEOUT 600
+                         ENVIRONMENT "${ADVSHIELD_TEST_ENV}")
     if(ADVSHIELD_MPIEXEC)
       # Single process against 2 and 3 ranks, and a killed rank (docs/cluster.md); Debian's
       # interpreter, which has h5py.
@@ -206,14 +218,15 @@ if(TARGET advshield_learn)
                COMMAND ${ADVSHIELD_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/scripts/mpi_test.py
                        --bin $<TARGET_FILE:advshield_cli> --mpirun ${ADVSHIELD_MPIEXEC} --kill
                        --config ${CMAKE_CURRENT_SOURCE_DIR}/configs/pendulum-weak-lqr-quick.yaml)
-      set_tests_properties(Mpi.RanksWriteTheSingleProcessFiles PROPERTIES LABELS "torch;mpi;slow" TIMEOUT 900)
+      set_tests_properties(Mpi.RanksWriteTheSingleProcessFiles PROPERTIES LABELS "torch;mpi;slow" TIMEOUT 900
+                           ENVIRONMENT "${ADVSHIELD_TEST_ENV}")
     endif()
     if(TARGET advshield_python)
       # The Python module against the command line (tests/python/test_module.py).
       add_test(NAME Python.ModuleMatchesTheCommandLine
                COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests/python)
       set_tests_properties(Python.ModuleMatchesTheCommandLine PROPERTIES LABELS "torch;python" TIMEOUT 600
-                           ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;ADVSHIELD_CLI=$<TARGET_FILE:advshield_cli>;ADVSHIELD_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}")
+                           ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;ADVSHIELD_CLI=$<TARGET_FILE:advshield_cli>;ADVSHIELD_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR};${ADVSHIELD_TEST_ENV}")
       add_dependencies(advshield_learn_tests advshield_python)
     endif()
   endif()

@@ -31,7 +31,7 @@ BENCHMARK(BM_ClosedLoopDerivative)->Arg(0)->Arg(1);
 // simulated second.
 void RunEpisodes(benchmark::State& state, const EnvOptions& options, int steps) {
   auto env = MakeEnv("f16-gcas", options);
-  const auto policy = env->MakeBuiltinPolicy("lqr");
+  const auto policy = MakeBuiltinPolicy(*env, "lqr");
   auto& f16 = dynamic_cast<F16GcasEnv&>(*env);
   std::vector<double> obs(8), act(3), vars(env->Spec().NumVars());
   ActContext ctx;

@@ -32,7 +32,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const Spec spec = Spec::Parse(es.default_spec, es.variables);
     env->Reset(2);
     for (const auto& name : env->BuiltinPolicies()) {
-      const auto policy = env->MakeBuiltinPolicy(name);
+      const auto policy = MakeBuiltinPolicy(*env, name);
       ActContext ctx;
       env->Observe(obs);
       policy->Act(obs, action, ctx);

@@ -27,7 +27,7 @@ struct Flight {
 
 Flight Fly(const EnvOptions& options, double vt, int steps) {
   auto env = MakeEnv("f16-gcas", options);
-  const auto policy = env->MakeBuiltinPolicy("lqr");
+  const auto policy = MakeBuiltinPolicy(*env, "lqr");
   const EnvSpec& es = env->Spec();
   const Spec spec = Spec::Parse(es.default_spec, es.variables);
   auto x0 = NominalInitialState();
@@ -115,7 +115,7 @@ TEST(F16Gcas, HigherAirspeedFailsOnAltitude) {
 TEST(F16Gcas, SurviveRewardIsOnePerStepInsideTheLimitsAndMinusTenAtTheCrash) {
   // The 600 ft/s Euler dive above crashes: 1 per step until then, -10 on the violating step.
   auto env = MakeEnv("f16-gcas", {{"reward", "survive"}});
-  const auto policy = env->MakeBuiltinPolicy("lqr");
+  const auto policy = MakeBuiltinPolicy(*env, "lqr");
   auto x0 = NominalInitialState();
   x0[kVt] = 600.0;
   env->SetState(x0);
@@ -149,7 +149,7 @@ TEST(F16Gcas, ContractDimsNamesAndBuiltinPolicy) {
   EXPECT_EQ(s.default_filter, (Names{"vt", "alpha", "phi", "theta", "psi", "h", "pow"}));
   for (const auto& name : {"nz", "ny", "mode", "time", "ps_rate"}) EXPECT_GE(IndexOf(s.variables, name), 0) << name;
   EXPECT_NO_THROW(Spec::Parse(s.SpecText("table-a2"), s.variables));
-  EXPECT_NE(env->MakeBuiltinPolicy("lqr"), nullptr);
+  EXPECT_NE(MakeBuiltinPolicy(*env, "lqr"), nullptr);
   EXPECT_THROW(MakeEnv("f16-gcas", {{"sim", "rk4"}}), InputError);
   EXPECT_THROW(MakeEnv("f16-gcas", {{"sim", "rk45"}, {"float32", "on"}}), InputError);
   // Resets stay in the Table A.2 box; the nominal set is a point.
@@ -180,7 +180,7 @@ TEST(F16Gcas, ContractDimsNamesAndBuiltinPolicy) {
 // Save at step 150 (after START->ROLL), run on, restore, run again: bit-identical states.
 void CheckReplay(const EnvOptions& options) {
   auto env = MakeEnv("f16-gcas", options);
-  const auto policy = env->MakeBuiltinPolicy("lqr");
+  const auto policy = MakeBuiltinPolicy(*env, "lqr");
   env->Reset(11);
   std::vector<double> obs(8), act(3), a(16), b(16), va(env->Spec().NumVars()), vb(va.size());
   ActContext ctx;
@@ -246,7 +246,7 @@ TEST(F16Gcas, ActionReplacesTheLqrUnlessLlcIsLqr) {
   // llc=lqr: the action is ignored and the result equals the LQR policy's.
   auto run = [](const EnvOptions& options, bool zero) {
     auto env = MakeEnv("f16-gcas", options);
-    const auto lqr = env->MakeBuiltinPolicy("lqr");
+    const auto lqr = MakeBuiltinPolicy(*env, "lqr");
     env->SetState(NominalInitialState());
     std::vector<double> obs(8), act(3, 0.0), x(16);
     ActContext ctx;

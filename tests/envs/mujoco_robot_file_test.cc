@@ -94,18 +94,14 @@ TEST(MujocoRobotFile, AModifiedRobotLoadsWithItsOwnRulesAndRuns) {
   EXPECT_LT(r.reward, 0.5);
 }
 
-// Writes `yaml` into a temporary robot file beside the example models and loads it; the error.
+// The error of reading `yaml` as a robot file that lies beside the example models.
 std::string ErrorOf(const std::string& yaml) {
-  const std::string path = Example("test-robot.tmp.yaml");
-  std::ofstream(path) << yaml;
-  std::string message;
   try {
-    MakeEnv(path);
+    ParseMujocoRobot(yaml, "test-robot.yaml", kSource + "/examples/mujoco");
   } catch (const InputError& e) {
-    message = e.what();
+    return e.what();
   }
-  std::filesystem::remove(path);
-  return message;
+  return "";
 }
 
 TEST(MujocoRobotFile, BadFilesAreRefusedNamingTheFileTheKeyAndTheFix) {
@@ -132,15 +128,29 @@ TEST(MujocoRobotFile, BadFilesAreRefusedNamingTheFileTheKeyAndTheFix) {
       {base + spec + "reset_noise: {qpos: {distribution: cauchy}}\n", "'reset_noise.qpos.distribution' is 'cauchy'"},
       {base + spec + "frame_skip: 0\n", "'frame_skip' must be >= 1"},
       {base + spec + "attack_filter: [qpos:knee]\n", "attack filter dim 'qpos:knee' is not an attack dim"},
-      {"kind: robot\n", "'kind' is 'robot'; a system file starts with 'kind: linear'"},
+      {"kind: robot\n", "'kind' is 'robot'; a robot file starts with 'kind: mujoco'"},
   };
   for (const auto& [yaml, message] : cases) {
     const std::string e = ErrorOf(yaml);
     EXPECT_NE(e.find(message), std::string::npos) << yaml << "\n-> " << e;
     if (!e.empty()) {
-      EXPECT_NE(e.find("test-robot.tmp.yaml"), std::string::npos) << e;
+      EXPECT_NE(e.find("test-robot.yaml"), std::string::npos) << e;
     }
   }
+}
+
+TEST(MujocoRobotFile, ASystemFileOfAnotherKindIsNamedWithTheKinds) {
+  const std::filesystem::path path = std::filesystem::temp_directory_path() / "advshield_kind_test.yaml";
+  std::ofstream(path) << "kind: robot\n";
+  try {
+    MakeEnv(path.string());
+    ADD_FAILURE() << "kind robot was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("'kind' is 'robot'; a system file starts with 'kind: linear'"),
+              std::string::npos)
+        << e.what();
+  }
+  std::filesystem::remove(path);
 }
 
 TEST(MujocoRobotFile, TheDefinitionHashFollowsTheModelFile) {

@@ -220,7 +220,7 @@ TEST(Train, BehaviourCloningReproducesTheLqrAndWarmStartsPpo) {
   const testing::ScopedTempDir tmp("train_test_bc");
   const fs::path& dir = tmp.path();
   const auto env = MakeEnv("pendulum");
-  const auto lqr = env->MakeBuiltinPolicy("lqr");
+  const auto lqr = MakeBuiltinPolicy(*env, "lqr");
   const EnvSpec& spec = env->Spec();
   const double half = 0.5 * (spec.action_bounds.high[0] - spec.action_bounds.low[0]);
   TrainOptions opt;
@@ -316,7 +316,7 @@ TEST(Train, OffPolicyActorsWarmStartFromTheirOwnKind) {
 TEST(Train, DaggerDistilsTheTeacherOnTheStatesItLabels) {
   const testing::ScopedTempDir tmp("train_test_dagger");
   const auto env = MakeEnv("pendulum");
-  const auto lqr = env->MakeBuiltinPolicy("lqr");
+  const auto lqr = MakeBuiltinPolicy(*env, "lqr");
   const std::shared_ptr<const Policy> weak = ResolvePolicy("0.35*lqr", *env);
   TrainOptions opt;
   opt.steps = 6000;
@@ -363,7 +363,7 @@ TEST(Train, DaggerDistilsTheTeacherOnTheStatesItLabels) {
 TEST(Train, DaggerGivesTheSameStudentAtAnyThreadCount) {
   const testing::ScopedTempDir tmp("train_test_dagger_threads");
   const auto env = MakeEnv("pendulum");
-  const auto lqr = env->MakeBuiltinPolicy("lqr");
+  const auto lqr = MakeBuiltinPolicy(*env, "lqr");
   const std::shared_ptr<const Policy> weak = ResolvePolicy("0.35*lqr", *env);
   const HyperParams hp = ParseHyperParams("bc", "hidden: [16]\nn_epochs: 5\naction_noise: 0.2\n", "dagger test");
   std::vector<MlpPolicyData> students;
@@ -397,7 +397,7 @@ TEST(Train, DaggerGivesTheSameStudentAtAnyThreadCount) {
 TEST(Train, DaggerResumedAfterARoundGivesTheUninterruptedStudent) {
   const testing::ScopedTempDir tmp("train_test_dagger_resume");
   const auto env = MakeEnv("pendulum");
-  const auto lqr = env->MakeBuiltinPolicy("lqr");
+  const auto lqr = MakeBuiltinPolicy(*env, "lqr");
   const std::shared_ptr<const Policy> weak = ResolvePolicy("0.35*lqr", *env);
   const HyperParams hp = ParseHyperParams("bc", "hidden: [16]\nn_epochs: 4\naction_noise: 0.2\n", "dagger test");
   const auto run = [&](const std::string& name, bool resume, int stop_after) {

@@ -1,7 +1,6 @@
 #include "advshield/envs/env.h"
 
 #include "advshield/core/error.h"
-#include "advshield/policy/policy.h"
 
 namespace advshield {
 
@@ -11,7 +10,7 @@ std::string EnvSpec::SpecText(const std::string& name_or_text) const {
   return it == specs.end() ? name_or_text : it->second;
 }
 
-std::unique_ptr<Policy> Env::MakeBuiltinPolicy(const std::string& /*name*/) const { return nullptr; }
+std::optional<LinearFeedbackLaw> Env::BuiltinPolicy(const std::string& /*name*/) const { return std::nullopt; }
 
 std::vector<int> ResolveAttackDims(const EnvSpec& spec, const Names& names) {
   if (names.empty()) {

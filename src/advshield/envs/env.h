@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -22,8 +23,6 @@
 #include "advshield/core/types.h"
 
 namespace advshield {
-
-class Policy;
 
 /// Immutable description of an environment.
 struct EnvSpec {
@@ -76,6 +75,15 @@ struct SimState {
 };
 
 /// One mutable simulator instance.
+/// A builtin controller as data: action = clip(action_ref - gain (obs - obs_ref), action_bounds).
+struct LinearFeedbackLaw {
+  Mat gain;           ///< ActionDim x ObsDim.
+  Vec obs_ref;        ///< ObsDim (the operating point).
+  Vec action_ref;     ///< ActionDim, or empty for zero.
+  Box action_bounds;  ///< The saturation (infinite bounds: none).
+  std::string description;
+};
+
 class Env {
  public:
   explicit Env(std::shared_ptr<const EnvSpec> spec) : spec_(std::move(spec)) {}
@@ -122,8 +130,9 @@ class Env {
 
   /// Names of controllers the env provides itself (e.g. "lqr"); empty by default.
   virtual Names BuiltinPolicies() const { return {}; }
-  /// The builtin controller `name`, or nullptr if the env has none of that name.
-  virtual std::unique_ptr<Policy> MakeBuiltinPolicy(const std::string& name) const;
+  /// The law of builtin controller `name`, or nullopt if the env has none of that name.
+  /// policy/ turns it into a Policy (MakeBuiltinPolicy), so that envs need not know policies.
+  virtual std::optional<LinearFeedbackLaw> BuiltinPolicy(const std::string& name) const;
 
  protected:
   /// Step() with a finite action.

@@ -6,15 +6,10 @@
 #include <span>
 
 #include "advshield/eval/evaluate.h"
+#include "advshield/io/json_values.h"
 
 namespace advshield {
 
-/// {"count", "total", "rate", "ci95": [lo, hi]}.
-nlohmann::json RateJson(const Rate& r);
-/// A double as JSON: the number when finite, else the string "inf", "-inf" or "nan".
-nlohmann::json JsonNumber(double v);
-/// A vector of doubles as a JSON array of JsonNumber.
-nlohmann::json JsonArray(std::span<const double> v);
 /// {"return_mean", "return_std", "safe", "interventions"}.
 nlohmann::json PerformanceJson(const PerformanceResult& p);
 /// [{"c", "defense", "return_mean", "return_std", "interventions", "safe"}, ...].

@@ -141,6 +141,13 @@ void RegisterPolicyLoader(const std::string& extension, PolicyLoader loader) {
   Loaders()[extension] = std::move(loader);
 }
 
+std::unique_ptr<Policy> MakeBuiltinPolicy(const Env& env, const std::string& name) {
+  std::optional<LinearFeedbackLaw> law = env.BuiltinPolicy(name);
+  if (!law) return nullptr;
+  return MakeLinearFeedbackPolicy(std::move(law->gain), std::move(law->obs_ref), std::move(law->action_bounds),
+                                  std::move(law->description), std::move(law->action_ref));
+}
+
 std::unique_ptr<Policy> ResolvePolicy(const std::string& arg, const Env& env) {
   const EnvSpec& spec = env.Spec();
   if (const size_t star = arg.find('*'); star != std::string::npos) {
@@ -150,7 +157,7 @@ std::unique_ptr<Policy> ResolvePolicy(const std::string& arg, const Env& env) {
   if (arg == "zero") return MakeZeroPolicy(spec.ObsDim(), spec.ActionDim());
   if (arg == "random") return MakeRandomPolicy(spec.ObsDim(), spec.action_bounds);
   for (const auto& b : env.BuiltinPolicies()) {
-    if (b == arg) return env.MakeBuiltinPolicy(b);
+    if (b == arg) return MakeBuiltinPolicy(env, b);
   }
   const std::string ext = std::filesystem::path(arg).extension().string();
   PolicyLoader loader;

@@ -73,6 +73,8 @@ std::unique_ptr<Policy> MakeRandomPolicy(int obs_dim, const Box& action_bounds);
 /// (action x obs) around an operating point (action_ref empty: zero).
 std::unique_ptr<Policy> MakeLinearFeedbackPolicy(Mat gain, Vec obs_ref, Box action_bounds, std::string description,
                                                  Vec action_ref = {});
+/// The env's builtin controller `name` (Env::BuiltinPolicy) as a Policy, or nullptr.
+std::unique_ptr<Policy> MakeBuiltinPolicy(const Env& env, const std::string& name);
 
 /// pi'(o) = factor * pi(o): weakens (factor < 1) or strengthens a controller; the env still
 /// clips the result to its action bounds.

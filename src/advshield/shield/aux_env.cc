@@ -63,8 +63,8 @@ class AuxTrainingEnv final : public Env {
     return std::make_unique<AuxTrainingEnv>(SharedSpec(), inner_->Clone(), detector_, safety_, starts_, options_);
   }
   Names BuiltinPolicies() const override { return inner_->BuiltinPolicies(); }
-  std::unique_ptr<Policy> MakeBuiltinPolicy(const std::string& name) const override {
-    return inner_->MakeBuiltinPolicy(name);
+  std::optional<LinearFeedbackLaw> BuiltinPolicy(const std::string& name) const override {
+    return inner_->BuiltinPolicy(name);
   }
 
  private:

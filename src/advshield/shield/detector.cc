@@ -2,8 +2,6 @@
 // (docs/detector.md "Scores and margin", "Metrics").
 #include "advshield/shield/detector.h"
 
-#include "advshield/eval/eval_json.h"
-
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
@@ -15,6 +13,7 @@
 
 #include "advshield/core/error.h"
 #include "advshield/core/parallel.h"
+#include "advshield/io/json_values.h"
 #include "advshield/shield/detector_internal.h"
 
 namespace advshield {

@@ -5,8 +5,8 @@
 #include <cmath>
 
 #include "advshield/core/error.h"
-#include "advshield/policy/lqr.h"
-#include "advshield/policy/policy.h"
+#include "advshield/core/lqr.h"
+#include "advshield/core/rng.h"
 
 namespace advshield {
 
@@ -169,8 +169,8 @@ Names LinearEnv::BuiltinPolicies() const {
   return {"lqr"};
 }
 
-std::unique_ptr<Policy> LinearEnv::MakeBuiltinPolicy(const std::string& name) const {
-  if (name != "lqr" || BuiltinPolicies().empty()) return nullptr;
+std::optional<LinearFeedbackLaw> LinearEnv::BuiltinPolicy(const std::string& name) const {
+  if (name != "lqr" || BuiltinPolicies().empty()) return std::nullopt;
   Mat Ad, Bd;
   DiscreteModel(Ad, Bd);
   const LinearSystem& s = *system_;
@@ -178,11 +178,10 @@ std::unique_ptr<Policy> LinearEnv::MakeBuiltinPolicy(const std::string& name) co
       SolveDiscreteLqr(Ad, Bd, s.q_diag.asDiagonal().toDenseMatrix(), s.r_diag.asDiagonal().toDenseMatrix());
   const Vec x_ref = s.equilibrium_x.size() != 0 ? s.equilibrium_x : Vec::Zero(s.A.rows());
   const Vec u_ref = s.equilibrium_u.size() != 0 ? s.equilibrium_u : Vec::Zero(s.B.cols());
-  return MakeLinearFeedbackPolicy(lqr.K, x_ref, Spec().action_bounds,
-                                  fmt::format("lqr (discrete Riccati gain for Q = diag(q), R = diag(r) of {}, "
-                                              "saturated to the action bounds)",
-                                              Spec().name),
-                                  u_ref);
+  return LinearFeedbackLaw{lqr.K, x_ref, u_ref, Spec().action_bounds,
+                           fmt::format("lqr (discrete Riccati gain for Q = diag(q), R = diag(r) of {}, "
+                                       "saturated to the action bounds)",
+                                       Spec().name)};
 }
 
 }  // namespace advshield

@@ -54,7 +54,7 @@ class LinearEnv final : public Env {
   std::unique_ptr<Env> Clone() const override { return std::make_unique<LinearEnv>(*this); }
   /// "lqr", unless the system is affine (c != 0) without an equilibrium to regulate to.
   Names BuiltinPolicies() const override;
-  std::unique_ptr<Policy> MakeBuiltinPolicy(const std::string& name) const override;
+  std::optional<LinearFeedbackLaw> BuiltinPolicy(const std::string& name) const override;
 
   const LinearSystem& System() const { return *system_; }
   /// Discrete-time matrices of one step: (I + dt A, dt B) or (A, B).

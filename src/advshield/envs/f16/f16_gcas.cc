@@ -10,9 +10,9 @@
 #include <limits>
 
 #include "advshield/core/error.h"
+#include "advshield/core/rng.h"
 #include "advshield/envs/f16/f16_tables.h"
 #include "advshield/envs/registry.h"
-#include "advshield/policy/policy.h"
 
 namespace advshield::f16 {
 
@@ -587,16 +587,16 @@ void F16GcasEnv::SetAttackVector(std::span<const double> in) {
 
 bool F16GcasEnv::Healthy() const { return healthy_ && AllFinite(x_.data(), kStates); }
 
-std::unique_ptr<Policy> F16GcasEnv::MakeBuiltinPolicy(const std::string& name) const {
-  if (name != "lqr") return nullptr;
+std::optional<LinearFeedbackLaw> F16GcasEnv::BuiltinPolicy(const std::string& name) const {
+  if (name != "lqr") return std::nullopt;
   Mat K(3, 8);
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 8; ++j) K(i, j) = kKlqr[i][j];
   }
   const double inf = std::numeric_limits<double>::infinity();
-  return MakeLinearFeedbackPolicy(K, Vec::Zero(8), Box{Vec::Constant(3, -inf), Vec::Constant(3, inf)},
-                                  "lqr (AeroBench v1 low-level controller: surfaces = -K_lqr x_ctrl, deg; the env "
-                                  "adds the trim and applies the surface limits)");
+  return LinearFeedbackLaw{K, Vec::Zero(8), Vec(), Box{Vec::Constant(3, -inf), Vec::Constant(3, inf)},
+                           "lqr (AeroBench v1 low-level controller: surfaces = -K_lqr x_ctrl, deg; the env adds the "
+                           "trim and applies the surface limits)"};
 }
 
 }  // namespace advshield::f16

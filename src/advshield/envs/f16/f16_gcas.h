@@ -110,7 +110,7 @@ class F16GcasEnv final : public Env {
   bool Healthy() const override;
   std::unique_ptr<Env> Clone() const override { return std::make_unique<F16GcasEnv>(*this); }
   Names BuiltinPolicies() const override { return {"lqr"}; }
-  std::unique_ptr<Policy> MakeBuiltinPolicy(const std::string& name) const override;
+  std::optional<LinearFeedbackLaw> BuiltinPolicy(const std::string& name) const override;
 
   const GcasConfig& Config() const { return config_; }
   /// Simulated time (s), accumulated as t += dt per step.

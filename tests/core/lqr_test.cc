@@ -1,4 +1,4 @@
-#include "advshield/policy/lqr.h"
+#include "advshield/core/lqr.h"
 
 #include <gtest/gtest.h>
 
