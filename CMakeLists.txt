@@ -93,8 +93,13 @@ set(ADVSHIELD_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data")
 
 # ---- core library: everything except libtorch ------------------------------------------
 file(GLOB_RECURSE ADVSHIELD_SOURCES CONFIGURE_DEPENDS src/advshield/*.cc)
-# learn/ (libtorch) and pipeline/ (which trains detectors and policies) form advshield_learn.
+# learn/ (libtorch) and pipeline/ (which trains detectors and policies) form advshield_learn,
+# except the run config's strict loader and the trainers' hyper-parameter schema: they need no
+# libtorch, so builds without it (the sanitizer and fuzz builds among them) load and check configs.
 list(FILTER ADVSHIELD_SOURCES EXCLUDE REGEX ".*/src/advshield/(learn|pipeline)/.*")
+set(ADVSHIELD_TORCH_FREE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/advshield/learn/hyper.cc
+                                 ${CMAKE_CURRENT_SOURCE_DIR}/src/advshield/pipeline/config.cc)
+list(APPEND ADVSHIELD_SOURCES ${ADVSHIELD_TORCH_FREE_SOURCES})
 add_library(advshield STATIC ${ADVSHIELD_SOURCES})
 target_include_directories(advshield PUBLIC src)
 target_compile_definitions(advshield PUBLIC ADVSHIELD_DATA_DIR="${ADVSHIELD_DATA_DIR}"
@@ -118,6 +123,7 @@ endif()
 # ---- learning library (libtorch) ----------------------------------------------------------
 if(ADVSHIELD_WITH_TORCH)
   file(GLOB_RECURSE ADVSHIELD_LEARN_SOURCES CONFIGURE_DEPENDS src/advshield/learn/*.cc src/advshield/pipeline/*.cc)
+  list(REMOVE_ITEM ADVSHIELD_LEARN_SOURCES ${ADVSHIELD_TORCH_FREE_SOURCES})
   if(ADVSHIELD_LEARN_SOURCES)
     add_library(advshield_learn STATIC ${ADVSHIELD_LEARN_SOURCES})
     target_link_libraries(advshield_learn PUBLIC advshield ${TORCH_LIBRARIES})
@@ -271,7 +277,7 @@ if(ADVSHIELD_FUZZ)
   # The file readers' and system files' targets reach much of the library: they link the whole
   # (instrumented) one.
   target_compile_options(advshield PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined)
-  foreach(target readers system robot)
+  foreach(target readers system robot config)
     add_executable(${target}_fuzz fuzz/${target}_fuzz.cc)
     target_compile_definitions(${target}_fuzz PRIVATE ADVSHIELD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
     target_link_libraries(${target}_fuzz PRIVATE advshield)

@@ -1,5 +1,5 @@
-// libFuzzer target: the HDF5 file readers (policy, attack set, detector dataset, detector,
-// ceiling) on mutated files. At start-up the target writes one valid file of each kind with the
+// libFuzzer target: the HDF5 file readers (policy, attack set, detector dataset, forest and MLP
+// detectors, ceiling) on mutated files. At start-up the target writes one valid file of each kind with the
 // library's own writers (small, deterministic). Each input picks a file and mutates a copy of
 // it, either at the dataset level (delete or retype attributes and datasets, reshape a
 // dataset, overwrite its values with arbitrary numbers including NaN and infinities) or at the
@@ -36,7 +36,7 @@ namespace {
 namespace fs = std::filesystem;
 using namespace advshield;
 
-enum Kind { kPolicy, kAttackSet, kDetectorData, kDetector, kCeiling, kKinds };
+enum Kind { kPolicy, kAttackSet, kDetectorData, kDetector, kCeiling, kMlpDetector, kKinds };
 
 struct Seeds {
   fs::path dir;
@@ -131,6 +131,25 @@ const Seeds& GetSeeds() {
     const fs::path detector = s.dir / "seed.det";
     SaveDetector(*FitForestDetector(data, fo, 5), detector.string());
 
+    // An MLP detector: 2 inputs, one hidden layer, 2 logits (safe, unsafe), no squash.
+    MlpPolicyData net;
+    net.weights = {MatF::Constant(3, 2, 0.5F), MatF::Constant(2, 3, -0.25F)};
+    net.biases = {VecF::Zero(3), VecF::Constant(2, 0.05F)};
+    net.activations = {Activation::kRelu, Activation::kIdentity};
+    net.normalize_obs = true;
+    net.obs_mean = Vec::Zero(2);
+    net.obs_var = Vec::Ones(2);
+    net.squash = OutputSquash::kNone;
+    net.action_low = Vec::Constant(2, -1.0);
+    net.action_high = Vec::Constant(2, 1.0);
+    net.env = es.name;
+    net.algorithm = "manual";
+    auto mlp = MakeMlpDetector(std::move(net));
+    mlp->env = es.name;
+    mlp->obs_names = es.obs_names;
+    const fs::path mlp_detector = s.dir / "seed_mlp.det";
+    SaveDetector(*mlp, mlp_detector.string());
+
     CeilingResult c;
     c.method = "sampling";
     c.env = es.name;
@@ -151,7 +170,7 @@ const Seeds& GetSeeds() {
     const fs::path ceiling = s.dir / "seed_ceiling.h5";
     SaveCeiling(c, ceiling.string());
 
-    for (const fs::path& f : {policy, attack, dataset, detector, ceiling}) {
+    for (const fs::path& f : {policy, attack, dataset, detector, ceiling, mlp_detector}) {
       s.bytes.push_back(Slurp(f));
       s.data_ranges.push_back(DataRanges(f));
     }
@@ -328,6 +347,12 @@ void Read(Kind kind, const std::string& path, const Seeds& s) {
     case kCeiling:
       LoadCeiling(path);
       break;
+    case kMlpDetector: {
+      const auto d = LoadDetector(path, &s.env->Spec());
+      const double obs[2] = {0.1, -0.2};
+      (void)d->Margin(obs);  // a detector that loads must also score
+      break;
+    }
     default:
       break;
   }

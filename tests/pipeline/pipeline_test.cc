@@ -1,5 +1,5 @@
-// The run configuration (strict YAML) and the pipeline: a quick pendulum run end to end, its
-// skip-on-rerun, and a killed run that resumes to the same numbers.
+// The pipeline: a quick pendulum run end to end, its skip-on-rerun, and a killed run that
+// resumes to the same numbers (the run config's loader is tested in tests/config/).
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
@@ -26,109 +26,9 @@ const std::string kSource = ADVSHIELD_SOURCE_DIR;
 const std::string kQuick = kSource + "/configs/pendulum-weak-lqr-quick.yaml";
 const std::string kRobust = kSource + "/configs/pendulum-ddpg-quick.yaml";
 
-std::string ErrorOf(const std::string& yaml) {
-  try {
-    ParseRunConfig(yaml, kSource + "/configs", "test.yaml");
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
-
-TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
-  const std::string base = "env: pendulum\nvictim: lqr\n";
-  EXPECT_NE(ErrorOf(base + "detecter: {}\n").find("unknown key 'detecter'"), std::string::npos);
-  EXPECT_NE(ErrorOf(base + "detector: {kind: svm}\n").find("'kind' must be one of mlp, forest, got svm"),
-            std::string::npos);
-  EXPECT_NE(ErrorOf(base + "bo: {calls: 5, initial: 10}\n").find("initial"), std::string::npos);
-  EXPECT_NE(ErrorOf(base + "attack: {eps: -1}\n").find("'eps' must be > 0"), std::string::npos);
-  EXPECT_NE(ErrorOf(base + "aux: {hyper: {learning_rat: 0.1}}\n").find("learning_rat"), std::string::npos);
-  EXPECT_NE(ErrorOf(base + "random: {samples: many}\n").find("must be an integer"), std::string::npos);
-  EXPECT_NE(ErrorOf("victim: lqr\n").find("'env' is required"), std::string::npos);
-  EXPECT_NE(ErrorOf(base + "bo: [1, 2\n").find("YAML syntax error"), std::string::npos);
-  EXPECT_NE(ErrorOf(base + "detector: {data: [bo, sobol]}\n")
-                .find("'data' must be a non-empty list with every entry one of bo, random"),
-            std::string::npos);
-  EXPECT_NE(
-      ErrorOf(base + "detector: {min_epochs: 9, max_epochs: 3}\n").find("'min_epochs' (9) must be <= 'max_epochs' (3)"),
-      std::string::npos);
-  EXPECT_NE(ErrorOf(base + "detector: {hidden: [64, 0.5]}\n").find("'hidden' must hold integers"), std::string::npos);
-  EXPECT_NE(ErrorOf(base + "features: {fractions: [0.2, 1.5]}\n").find("'fractions' must be fractions in (0, 1]"),
-            std::string::npos);
-  EXPECT_NE(ErrorOf(base + "evaluate: {c_sweep: 1}\n").find("'c_sweep' must be 0 (off) or >= 2, got 1"),
-            std::string::npos);
-  EXPECT_NE(ErrorOf(base + "aux: {attack_start_fraction: 2}\n").find("'attack_start_fraction' must be in [0, 1]"),
-            std::string::npos);
-  EXPECT_NE(ErrorOf(base + "attack: {horizon: 0}\n").find("'horizon' must be -1"), std::string::npos);
-  EXPECT_EQ(ErrorOf(base), "");
-  EXPECT_EQ(ErrorOf(base + "aux: {policy: lqr}\n"), "");
-  EXPECT_EQ(ErrorOf(base + "bo: {method: turbo}\n"), "");
-  EXPECT_NE(ErrorOf(base + "bo: {method: tpe}\n").find("'method' must be one of gp-ei, turbo, got tpe"),
-            std::string::npos);
-  EXPECT_NE(ErrorOf(base + "bo: {turbo_length_init: 2}\n").find("min < init <= max"), std::string::npos);
-  EXPECT_EQ(ErrorOf(base + "aux: {algo: ddpg, init: x.policy}\n"), "");    // off-policy actors warm-start too
-  EXPECT_EQ(ErrorOf(base + "aux: {algo: dagger, init: x.policy}\n"), "");  // the student starts from it
-  EXPECT_NE(ErrorOf(base + "aux: {algo: dagger, dagger_rounds: 0}\n").find("'dagger_rounds' must be >= 1"),
-            std::string::npos);
-  EXPECT_NE(
-      ErrorOf(base + "aux: {start_states: near}\n").find("'start_states' must be one of rollouts, perturbed, got near"),
-      std::string::npos);
-  EXPECT_NE(
-      ErrorOf(base + "ceiling: {method: simplex}\n").find("'method' must be one of auto, lp, sampling, got simplex"),
-      std::string::npos);
-  EXPECT_NE(ErrorOf(base + "aux: {mpc_horizon: 0}\n").find("'mpc_horizon' must be >= 1"), std::string::npos);
-  EXPECT_NE(ErrorOf(base + "aux: {mpc_samples: 0}\n").find("'mpc_samples'"), std::string::npos);
-  EXPECT_NE(ErrorOf(base + "evaluate: {defense_states: some}\n")
-                .find("'defense_states' must be one of all, ceiling, got some"),
-            std::string::npos);
-  EXPECT_NE(
-      ErrorOf(base + "ceiling: {enabled: false}\nevaluate: {defense_states: ceiling}\n").find("needs the ceiling"),
-      std::string::npos);
-  EXPECT_NE(ErrorOf(base + "aux: {algo: ppo, policy: lqr, init: x.policy}\n").find("drop"), std::string::npos);
-  EXPECT_NE(ErrorOf(base + "aux: {algo: bc}\n").find("'algo' must be"), std::string::npos);
-  EXPECT_EQ(ErrorOf(base + "aux: {algo: ppo, init: x.policy}\n"), "");
-}
-
-TEST(RunConfig, EffectiveConfigRoundTripsAndResolvesPathsAgainstTheFile) {
-  const RunConfig c = LoadRunConfig(kRobust);
-  EXPECT_EQ(c.victim, fs::weakly_canonical(kSource + "/zoo/pendulum-ddpg/pendulum-ddpg.policy").string());
-  EXPECT_TRUE(c.eps_from_initial_set);
-  EXPECT_TRUE(c.attack.safe_start_only);
-  EXPECT_EQ(c.bo.stride, 20);
-  const std::string yaml = RunConfigYaml(c);
-  const RunConfig back = ParseRunConfig(yaml, "/nonexistent", "effective");
-  EXPECT_EQ(RunConfigYaml(back), yaml);
-  EXPECT_EQ(back.victim, c.victim);
-}
-
-// The pipeline's config starts from the same structs: an empty section is the schema's defaults.
-TEST(RunConfig, SectionsDefaultToTheModulesStructsAndTheCliShowsTheSame) {
-  const RunConfig c = ParseRunConfig("env: pendulum\nvictim: lqr\n", kSource, "test.yaml");
-  EXPECT_EQ(schema::ToJson(c.bo.options), schema::ToJson(bo::BoOptions{}));
-  EXPECT_EQ(schema::ToJson(c.attack), schema::ToJson(AttackOptions{}));
-  EXPECT_EQ(schema::ToJson(c.ceiling.options), schema::ToJson(CeilingOptions{}));
-  EXPECT_EQ(schema::ToJson(c.features.forest), schema::ToJson(forest::ForestOptions{}));
-  EXPECT_EQ(schema::ToJson(c.detector.forest), schema::ToJson(forest::ForestOptions{}));
-  EXPECT_EQ(schema::ToJson(c.detector.mlp), schema::ToJson(learn::DetectorTrainOptions{}));
-  EXPECT_EQ(schema::ToJson(static_cast<const ShieldEvaluationOptions&>(c.evaluate)),
-            schema::ToJson(ShieldEvaluationOptions{}));
-  EXPECT_EQ(schema::ToJson(c.aux.mpc), schema::ToJson(MpcOptions{}));
-  EXPECT_EQ(schema::ToJson(c.aux.reward), schema::ToJson(AuxRewardOptions{}));
-  // `aux train` (libtorch builds) shares the M' reward's schema with aux.*.
+// `aux train` (libtorch builds only) shares the M' reward's schema with the config's aux.* keys.
+TEST(RunConfig, AuxTrainHelpShowsTheAuxRewardDefaults) {
   testing::ExpectHelpShowsDefaults("aux train", schema::ToJson(AuxRewardOptions{}), "");
-}
-
-// Every committed config survives load -> effective config -> load unchanged.
-TEST(RunConfig, EveryCommittedConfigRoundTrips) {
-  int n = 0;
-  for (const auto& entry : fs::directory_iterator(kSource + "/configs")) {
-    if (entry.path().extension() != ".yaml") continue;
-    const RunConfig c = LoadRunConfig(entry.path().string());
-    const std::string yaml = RunConfigYaml(c);
-    EXPECT_EQ(RunConfigYaml(ParseRunConfig(yaml, "/nonexistent", "effective")), yaml) << entry.path();
-    ++n;
-  }
-  EXPECT_GT(n, 20);
 }
 
 json Without(json j, const std::vector<std::string>& keys) {
