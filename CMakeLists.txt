@@ -93,12 +93,14 @@ set(ADVSHIELD_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data")
 
 # ---- core library: everything except libtorch ------------------------------------------
 file(GLOB_RECURSE ADVSHIELD_SOURCES CONFIGURE_DEPENDS src/advshield/*.cc)
-# learn/ (libtorch) and pipeline/ (which trains detectors and policies) form advshield_learn,
-# except the run config's strict loader and the trainers' hyper-parameter schema: they need no
-# libtorch, so builds without it (the sanitizer and fuzz builds among them) load and check configs.
-list(FILTER ADVSHIELD_SOURCES EXCLUDE REGEX ".*/src/advshield/(learn|pipeline)/.*")
-set(ADVSHIELD_TORCH_FREE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/advshield/learn/hyper.cc
-                                 ${CMAKE_CURRENT_SOURCE_DIR}/src/advshield/pipeline/config.cc)
+# learn/ is libtorch's (library advshield_learn), except the trainers' hyper-parameter schema;
+# the pipeline is in the core library and gets the trainers through PipelineLearners
+# (pipeline/torch_learners.cc, in advshield_learn), so builds without libtorch (the sanitizer
+# and fuzz builds among them) load configs and run forest/LQR pipelines.
+set(ADVSHIELD_TORCH_FREE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/advshield/learn/hyper.cc)
+set(ADVSHIELD_TORCH_ONLY_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/advshield/pipeline/torch_learners.cc)
+list(FILTER ADVSHIELD_SOURCES EXCLUDE REGEX ".*/src/advshield/learn/.*")
+list(REMOVE_ITEM ADVSHIELD_SOURCES ${ADVSHIELD_TORCH_ONLY_SOURCES})
 list(APPEND ADVSHIELD_SOURCES ${ADVSHIELD_TORCH_FREE_SOURCES})
 add_library(advshield STATIC ${ADVSHIELD_SOURCES})
 target_include_directories(advshield PUBLIC src)
@@ -122,8 +124,9 @@ endif()
 
 # ---- learning library (libtorch) ----------------------------------------------------------
 if(ADVSHIELD_WITH_TORCH)
-  file(GLOB_RECURSE ADVSHIELD_LEARN_SOURCES CONFIGURE_DEPENDS src/advshield/learn/*.cc src/advshield/pipeline/*.cc)
+  file(GLOB_RECURSE ADVSHIELD_LEARN_SOURCES CONFIGURE_DEPENDS src/advshield/learn/*.cc)
   list(REMOVE_ITEM ADVSHIELD_LEARN_SOURCES ${ADVSHIELD_TORCH_FREE_SOURCES})
+  list(APPEND ADVSHIELD_LEARN_SOURCES ${ADVSHIELD_TORCH_ONLY_SOURCES})
   if(ADVSHIELD_LEARN_SOURCES)
     add_library(advshield_learn STATIC ${ADVSHIELD_LEARN_SOURCES})
     target_link_libraries(advshield_learn PUBLIC advshield ${TORCH_LIBRARIES})

@@ -20,14 +20,15 @@
 #include "advshield/io/files.h"
 #include "advshield/io/yaml_map.h"
 #include "advshield/io/yaml_schema.h"
+#include "advshield/pipeline/config.h"
+#include "advshield/pipeline/pipeline.h"
 #include "advshield/policy/policy.h"
 #include "advshield/rollout/rollout.h"
 #include "advshield/shield/detector.h"
 #include "advshield/shield/shield_policy.h"
 #include "advshield/spec/spec.h"
 #ifdef ADVSHIELD_HAVE_TORCH
-#include "advshield/pipeline/config.h"
-#include "advshield/pipeline/pipeline.h"
+#include "advshield/pipeline/torch_learners.h"
 #endif
 
 namespace py = pybind11;
@@ -566,7 +567,6 @@ PYBIND11_MODULE(advshield, m) {
       "the C sweep over the detector's training margins (c_sweep values; 0 = none). Returns evaluation.json as a "
       "dict (and writes it into `out` when given).");
 
-#ifdef ADVSHIELD_HAVE_TORCH
   m.def(
       "run",
       [](const std::string& config, const std::string& out, int threads, bool force, const std::string& stop_after) {
@@ -576,6 +576,9 @@ PYBIND11_MODULE(advshield, m) {
         o.quiet = true;
         o.force = force;
         o.stop_after = stop_after;
+#ifdef ADVSHIELD_HAVE_TORCH
+        o.learners = TorchLearners();
+#endif
         {
           py::gil_scoped_release unlocked;
           RunPipeline(cfg, out, o);
@@ -587,5 +590,4 @@ PYBIND11_MODULE(advshield, m) {
       py::arg("config"), py::arg("out"), py::arg("threads") = -1, py::arg("force") = false, py::arg("stop_after") = "",
       "Runs (or resumes) the pipeline of a config file into `out`, as `advshield run`; returns metrics.json as a "
       "dict (None when stopped before the report).");
-#endif
 }

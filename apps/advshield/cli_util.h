@@ -10,6 +10,7 @@
 
 #include "advshield/envs/env.h"
 #include "advshield/eval/eval_json.h"
+#include "advshield/pipeline/pipeline.h"
 #include "advshield/policy/policy.h"
 #include "advshield/spec/spec.h"
 
@@ -31,8 +32,9 @@ std::unique_ptr<Env> MakeEnvFromFlags(const EnvFlags& flags);
 /// Parses the spec named by the flags against the env's variables.
 Spec MakeSpecFromFlags(const EnvFlags& flags, const EnvSpec& spec);
 
-/// The report writer the pipeline calls after writing metrics.json (docs/report.md).
-std::function<void(const std::string& dir, bool figures)> WriteReportHook();
+/// Pipeline options as `run` and `campaign` start from: the report writer the pipeline calls
+/// after writing metrics.json (docs/report.md) and this build's trainers (none without libtorch).
+PipelineOptions CliPipelineOptions();
 /// Prints the headline numbers of a run directory (its metrics.json) to stdout.
 void PrintRunSummary(const std::string& dir);
 

@@ -1,4 +1,5 @@
-// Shared by `run` and `report`: the report hook of the pipeline and the headline printout.
+// Shared by `run`, `campaign` and `report`: the pipeline options of the CLI (report hook,
+// trainers) and the headline printout.
 #include <fmt/format.h>
 
 #include <filesystem>
@@ -8,6 +9,9 @@
 #include "advshield/io/files.h"
 #include "advshield/report/report.h"
 #include "advshield/report/table.h"
+#ifdef ADVSHIELD_HAVE_TORCH
+#include "advshield/pipeline/torch_learners.h"
+#endif
 #include "cli_util.h"
 
 namespace advshield::cli {
@@ -21,14 +25,19 @@ std::string RateText(const nlohmann::json& r) {
 
 }  // namespace
 
-std::function<void(const std::string&, bool)> WriteReportHook() {
-  return [](const std::string& dir, bool figures) {
+PipelineOptions CliPipelineOptions() {
+  PipelineOptions o;
+  o.write_report = [](const std::string& dir, bool figures) {
     report::ReportOptions o;
     o.figures = figures;
     const report::RunReport r = report::WriteRunReport(dir, o);
     if (!r.figures.absent_reason.empty())
       fmt::print(stderr, "advshield: figures absent: {}\n", r.figures.absent_reason);
   };
+#ifdef ADVSHIELD_HAVE_TORCH
+  o.learners = TorchLearners();
+#endif
+  return o;
 }
 
 void PrintRunSummary(const std::string& dir) {

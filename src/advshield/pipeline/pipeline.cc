@@ -2,7 +2,6 @@
 
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
-#include <torch/version.h>
 #include <nlohmann/json.hpp>
 
 #include <chrono>
@@ -25,9 +24,6 @@
 #include "advshield/eval/evaluate.h"
 #include "advshield/io/files.h"
 #include "advshield/io/json_schema.h"
-#include "advshield/learn/detector_train.h"
-#include "advshield/learn/imitation.h"
-#include "advshield/learn/train.h"
 #include "advshield/shield/aux_env.h"
 #include "advshield/shield/detector.h"
 #include "advshield/shield/shield_policy.h"
@@ -83,6 +79,7 @@ class Pipeline {
       : cfg_(config), dir_(std::move(dir)), opt_(options) {}
 
   void Run() {
+    CheckLearnersFor(cfg_, opt_.learners, "the run config");
     EnsureWritableDirectory(dir_);
     Setup();
     const auto& stages = PipelineStages();
@@ -130,10 +127,11 @@ class Pipeline {
     manifest_["seed"] = cfg_.seed;
     manifest_["threads"] = cfg_.threads;
     manifest_["ranks"] = cluster::Size();  // MPI ranks of the last invocation (docs/cluster.md)
-    manifest_["versions"] = {{"advshield", ADVSHIELD_VERSION},
-                             {"mujoco", mj_versionString()},
-                             {"libtorch", TORCH_VERSION},
-                             {"compiler", fmt::format("gcc {}.{}.{}", __GNUC__, __GNUC_MINOR__, __GNUC_PATCHLEVEL__)}};
+    manifest_["versions"] = {
+        {"advshield", ADVSHIELD_VERSION},
+        {"mujoco", mj_versionString()},
+        {"libtorch", opt_.learners.libtorch_version.empty() ? "none" : opt_.learners.libtorch_version},
+        {"compiler", fmt::format("gcc {}.{}.{}", __GNUC__, __GNUC_MINOR__, __GNUC_PATCHLEVEL__)}};
     if (!manifest_.contains("stages")) manifest_["stages"] = json::object();
 
     for (const StageEntry& e : Table()) {
@@ -567,9 +565,7 @@ class Pipeline {
     fit.train_mlp = [&](const DetectorDataset& train, uint64_t seed, std::string& settings_json) {
       learn::DetectorTrainOptions o = D.mlp;
       o.seed = seed;
-      learn::DetectorTrainResult r = learn::TrainMlpDetector(train, o);
-      settings_json = learn::DetectorTrainSettingsJson(o, r);
-      return std::move(r.detector);
+      return opt_.learners.train_detector(train, o, settings_json);
     };
     DetectorMetrics m;
     std::unique_ptr<Detector> det = FitDetector(data, fit, "detector_data.h5", &m);
@@ -614,7 +610,7 @@ class Pipeline {
       progress.Tick(p.steps - shown);
       shown = p.steps;
     };
-    const learn::TrainResult r = learn::Train(*aux_env, hp, t);
+    const learn::TrainResult r = opt_.learners.train(*aux_env, hp, t);
     progress.Finish();
     const double last = r.curve.empty() ? std::nan("") : r.curve.back().mean_return;
     const json j = {{"algo", cfg_.aux.algo},
@@ -678,7 +674,7 @@ class Pipeline {
     Say(fmt::format("aux: DAgger from {} ({} rounds of {} steps)", teacher->Describe(), d.rounds, t.steps));
     Progress progress("aux DAgger collection", static_cast<int64_t>(d.rounds) * t.steps, !opt_.quiet);
     d.on_steps = [&progress](int64_t n) { progress.Tick(n); };
-    const learn::TrainResult r = learn::DistillDagger(aux_env, hp, t, d);
+    const learn::TrainResult r = opt_.learners.distill_dagger(aux_env, hp, t, d);
     progress.Finish();
     const json j = {{"algo", "dagger"},
                     {"teacher", cfg_.aux.teacher},
@@ -862,6 +858,27 @@ const std::vector<std::string>& PipelineStages() {
     return names;
   }();
   return stages;
+}
+
+void CheckLearnersFor(const RunConfig& config, const PipelineLearners& learners, const std::string& where) {
+  constexpr const char* kNoTorch = "this advshield is built without libtorch (-DADVSHIELD_WITH_TORCH=OFF)";
+  if (config.detector.kind == "mlp" && !learners.train_detector) {
+    ThrowInput(
+        "{}: 'detector.kind: mlp' trains a network, but {}; use 'detector.kind: forest', or a build with libtorch",
+        where, kNoTorch);
+  }
+  if (config.aux.policy.empty() && config.aux.algo == "dagger" && !learners.distill_dagger) {
+    ThrowInput(
+        "{}: 'aux.algo: dagger' trains a network, but {}; give the fallback itself with 'aux.policy' (lqr, "
+        "mpc, a policy file), or use a build with libtorch",
+        where, kNoTorch);
+  }
+  if (config.aux.policy.empty() && config.aux.algo != "dagger" && !learners.train) {
+    ThrowInput(
+        "{}: 'aux.algo: {}' trains the fallback, but {}; give the fallback itself with 'aux.policy' (lqr, "
+        "mpc, a policy file), or use a build with libtorch",
+        where, config.aux.algo, kNoTorch);
+  }
 }
 
 void RunPipeline(const RunConfig& config, const std::string& dir, const PipelineOptions& options) {

@@ -26,12 +26,11 @@ int RunRun(const RunFlags& f) {
   RunConfig cfg = LoadRunConfig(f.config);
   if (f.threads >= 0) cfg.threads = f.threads;
   const std::string dir = f.out.empty() ? (std::filesystem::path("runs") / cfg.name).string() : f.out;
-  PipelineOptions o;
+  PipelineOptions o = CliPipelineOptions();
   o.force = f.force;
   o.quiet = f.quiet;
   o.stop_after = f.stop_after;
   o.abort_aux_after_checkpoints = f.abort_aux;
-  o.write_report = WriteReportHook();
   RunPipeline(cfg, dir, o);
   // Rank 0 wrote the files and alone prints (core/cluster.h).
   if (cluster::IsRoot() && (f.stop_after.empty() || f.stop_after == "report")) PrintRunSummary(dir);

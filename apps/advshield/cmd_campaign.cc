@@ -42,10 +42,9 @@ int RunCampaignCommand(const CampaignFlags& f) {
   if (!f.out_root.empty()) campaign.out_root = f.out_root;
   const std::string table_dir =
       f.table.empty() ? (std::filesystem::path(campaign.out_root) / "campaign").string() : f.table;
-  PipelineOptions o;
+  PipelineOptions o = CliPipelineOptions();
   o.force = f.force;
   o.quiet = f.quiet;
-  o.write_report = WriteReportHook();
   const size_t n = campaign.configs.size();
   const auto runs = RunCampaign(
       campaign, o, f.threads, f.keep_going,
