@@ -33,16 +33,17 @@ if(ADVSHIELD_WERROR)
   add_compile_options(-Werror)
 endif()
 if(ADVSHIELD_NATIVE)
-  # With AVX-512 the BO engine's whole runs are about 25% faster (docs/benchmarks.md). GCC 12's
-  # own AVX-512 intrinsic headers raise false uninitialized-value warnings when Eigen inlines
-  # them (GCC PR 105593): -Wmaybe-uninitialized in Release builds, which is turned off for
-  # GCC < 13, and -Wuninitialized at -O2 with sanitizers, so builds other than Release (the
-  # sanitizer and debug builds, which check correctness rather than speed) keep AVX2.
+  # With AVX-512 the BO engine's whole runs are about 25% faster (docs/benchmarks.md). Every
+  # build type compiles the same SIMD path, so the sanitizer builds check the code Release runs.
+  # GCC 12's own AVX-512 intrinsic headers raise false uninitialized-value warnings when Eigen
+  # inlines them (GCC PR 105593): -Wmaybe-uninitialized in Release and -Wuninitialized at -O2
+  # with sanitizers. For GCC < 13 the first is off everywhere and the second in the non-Release
+  # builds; Release keeps -Wuninitialized, so a definite uninitialised use still fails there.
   add_compile_options(-march=native)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
     add_compile_options(-Wno-maybe-uninitialized)
     if(ADVSHIELD_SANITIZE OR ADVSHIELD_TSAN OR NOT CMAKE_BUILD_TYPE STREQUAL "Release")
-      add_compile_options(-mno-avx512f)
+      add_compile_options(-Wno-uninitialized)
     endif()
   endif()
 endif()

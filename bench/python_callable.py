@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """The cost of a Python victim: the same controller as a native policy, as a Python callable
 called once per observation, and as a batched callable called once per step for a block of
-64 episodes (docs/python.md). Prints env steps per second for each and the ratios.
+64 episodes (docs/python.md). Prints env steps per second for each and the ratios, then the
+wall time of a BO attack with each (the batched callable's searches run together).
 
     PYTHONPATH=build/python /usr/bin/python3 bench/python_callable.py [--threads 2]
 """
@@ -69,6 +70,28 @@ def main():
     print(f"{'hopper-ppo, native':44s} {native:12.0f} {1.0:10.2f}")
     print(f"{'hopper-ppo in numpy, per observation':44s} {per_obs:12.0f} {per_obs / native:10.3f}")
     print(f"{'hopper-ppo in numpy, batched':44s} {batched:12.0f} {batched / native:10.3f}")
+
+    # A BO attack (GP-EI, 20 calls on every 50th nominal state): the rollouts are a part of
+    # the cost only, the GP fits the rest.
+    print(f"{'BO attack':44s} {'seconds':>12s} {'vs native':>10s}")
+    for name, env, native_policy, one, many in [
+            ("car-platoon-4", advshield.make_env("car-platoon-4"), "lqr",
+             advshield.callable_policy(lambda x: np.clip(-K @ x, lo, hi),
+                                       advshield.make_env("car-platoon-4"), "lqr per observation"),
+             advshield.callable_policy(lambda X: np.clip(-X @ K.T, lo, hi),
+                                       advshield.make_env("car-platoon-4"), "lqr batched", batched=True)),
+            ("hopper-ppo", env, path,
+             advshield.callable_policy(lambda x: net(x[None, :])[0], env, "mlp per observation"),
+             advshield.callable_policy(net, env, "mlp batched", batched=True))]:
+        kw = dict(method="bo", eps=0.11 if name == "hopper-ppo" else 0.5, stride=50, seed=3, threads=args.threads,
+                  bo={"calls": 20, "initial": 8})
+        times = []
+        for policy in (advshield.load_policy(native_policy, env), one, many):
+            t0 = time.perf_counter()
+            advshield.attack(env, policy, **kw)
+            times.append(time.perf_counter() - t0)
+        for label, t in zip(("native", "Python, per observation", "Python, batched"), times):
+            print(f"{name + ', ' + label:44s} {t:12.2f} {times[0] / t:10.3f}")
 
 
 if __name__ == "__main__":

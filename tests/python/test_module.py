@@ -213,6 +213,16 @@ def test_a_python_callable_is_a_victim():
     for k in ("k", "robustness", "is_unsafe"):
         np.testing.assert_array_equal(builtin[k], in_blocks[k])
     assert max(calls) > 32 and len(calls) < sum(calls) / 10  # unsafe rollouts are replayed one by one
+    # The BO attack with a batched callable searches its attacked states together: one call
+    # per step for all of them, and the same attack set as the native policy's.
+    bo_kw = dict(method="bo", eps=0.5, stride=20, seed=5, bo={"calls": 12, "initial": 5})
+    native_bo = advshield.attack(env, lqr, threads=1, **bo_kw)
+    calls.clear()
+    batched_bo = advshield.attack(env, batched, threads=2, **bo_kw)
+    for k in ("k", "robustness", "is_unsafe"):
+        np.testing.assert_array_equal(native_bo[k], batched_bo[k])
+    searches = len(set(native_bo["k"].tolist()))
+    assert searches > 1 and 1 < max(calls) <= searches  # the searches of the block in one call
     r1 = advshield.rollouts(env, lqr, episodes=100, seed=2)
     r2 = advshield.rollouts(env, batched, episodes=100, seed=2, threads=2)
     for key in ("return", "min_robustness", "steps"):

@@ -8,6 +8,7 @@
 
 #include "../env_fixture.h"
 #include "advshield/attack/attack.h"
+#include "advshield/core/error.h"
 #include "advshield/envs/registry.h"
 #include "advshield/rollout/rollout.h"
 
@@ -27,7 +28,7 @@ class CountingBatchPolicy final : public Policy {
     inner_.Act(obs, action, ctx);
   }
   void ActBatch(const Mat& obs, Mat& actions, ActContext& ctx) const override {
-    batch_calls++;
+    if (++batch_calls == fail_at_batch) ThrowInput("the test policy fails at batch {}", fail_at_batch);
     if (std::this_thread::get_id() != owner_) called_off_thread = true;
     int64_t w = widest.load();
     while (obs.cols() > w && !widest.compare_exchange_weak(w, obs.cols())) {
@@ -40,6 +41,7 @@ class CountingBatchPolicy final : public Policy {
   }
   mutable std::atomic<int64_t> single_calls{0}, batch_calls{0}, widest{0};
   mutable std::atomic<bool> called_off_thread{false};
+  int64_t fail_at_batch = -1;  ///< ActBatch throws InputError at this call (1-based; -1 = never).
 
  private:
   std::thread::id owner_ = std::this_thread::get_id();
@@ -81,6 +83,24 @@ TEST(Lockstep, RolloutsEqualTheEpisodeByEpisodePathAtAnyThreadCount) {
   }
 }
 
+/// Every evaluation, perturbed start and recorded unsafe rollout of `got` equals `want`'s.
+void ExpectSameAttackSet(const AttackSet& got, const AttackSet& want) {
+  ASSERT_EQ(got.evals.size(), want.evals.size());
+  for (size_t i = 0; i < got.evals.size(); ++i) {
+    EXPECT_EQ(got.evals[i].k, want.evals[i].k) << i;
+    EXPECT_EQ(got.evals[i].delta, want.evals[i].delta) << i;
+    EXPECT_EQ(got.evals[i].robustness, want.evals[i].robustness) << i;
+    EXPECT_EQ(got.evals[i].start_unsafe, want.evals[i].start_unsafe) << i;
+    EXPECT_EQ(got.evals[i].steps, want.evals[i].steps) << i;
+    EXPECT_EQ(got.evals[i].ret, want.evals[i].ret) << i;
+  }
+  EXPECT_EQ(got.perturbed_states, want.perturbed_states);
+  EXPECT_EQ(got.perturbed_obs, want.perturbed_obs);
+  EXPECT_EQ(got.unsafe_offsets, want.unsafe_offsets);
+  EXPECT_EQ(got.unsafe_states, want.unsafe_states);
+  EXPECT_EQ(got.unsafe_obs, want.unsafe_obs);
+}
+
 TEST(Lockstep, TheRandomAttackGivesTheSameSetInBlocks) {
   const auto f = testing::MakeEnvFixture("car-platoon-4", "lqr");
   const NominalTrajectory nom = MakeNominal(*f.env, *f.policy, f.spec, 3);
@@ -98,18 +118,65 @@ TEST(Lockstep, TheRandomAttackGivesTheSameSetInBlocks) {
     const AttackSet got = RandomAttack(*f.env, batched, f.spec, nom, box, 300, o);
     EXPECT_GT(batched.widest, 1);
     EXPECT_FALSE(batched.called_off_thread);
-    ASSERT_EQ(got.evals.size(), want.evals.size());
-    for (size_t i = 0; i < got.evals.size(); ++i) {
-      EXPECT_EQ(got.evals[i].k, want.evals[i].k) << i;
-      EXPECT_EQ(got.evals[i].delta, want.evals[i].delta) << i;
-      EXPECT_EQ(got.evals[i].robustness, want.evals[i].robustness) << i;
-      EXPECT_EQ(got.evals[i].start_unsafe, want.evals[i].start_unsafe) << i;
-      EXPECT_EQ(got.evals[i].steps, want.evals[i].steps) << i;
-      EXPECT_EQ(got.evals[i].ret, want.evals[i].ret) << i;
+    ExpectSameAttackSet(got, want);
+  }
+}
+
+/// A small BO attack on car-platoon-4's LQR: every 25th nominal state, 10 calls.
+struct SmallBoAttack {
+  testing::EnvFixture f = testing::MakeEnvFixture("car-platoon-4", "lqr");
+  NominalTrajectory nom = MakeNominal(*f.env, *f.policy, f.spec, 3);
+  PerturbationBox box = MakeBox(f.env->Spec(), f.env->Spec().default_filter, 0.4);
+  bo::BoOptions bo = [] {
+    bo::BoOptions o;
+    o.n_calls = 10;
+    o.n_initial = 4;
+    o.n_candidates = 200;
+    return o;
+  }();
+  static constexpr int kStride = 25;
+  AttackSet Run(const Policy& policy, const AttackOptions& o) const {
+    return BoAttack(*f.env, policy, f.spec, nom, box, kStride, bo, o);
+  }
+};
+
+// The BO attack with a batching victim runs the searches of a block of attacked states
+// together (one policy call per step for all of them) and gives the one-by-one path's set.
+TEST(Lockstep, TheBoAttackSearchesABlockTogetherAndGivesTheSameSet) {
+  const SmallBoAttack a;
+  AttackOptions o;
+  o.seed = 7;
+  o.safe_start_only = true;
+  const CountingBatchPolicy plain(*a.f.policy, false);
+  const AttackSet want = a.Run(plain, o);
+  const int searches = (a.nom.Horizon() + SmallBoAttack::kStride - 1) / SmallBoAttack::kStride;
+  ASSERT_GT(want.UnsafeCount(), 0);
+  for (const int threads : {1, 2}) {
+    o.threads = threads;
+    const CountingBatchPolicy batched(*a.f.policy, true);
+    const AttackSet got = a.Run(batched, o);
+    EXPECT_GT(batched.widest, searches / 2) << "the searches' rollouts are stepped together";
+    EXPECT_LE(batched.widest, searches);
+    EXPECT_FALSE(batched.called_off_thread);
+    ExpectSameAttackSet(got, want);
+  }
+}
+
+// A batching victim that throws stops the BO attack with its error: the waiting searches are
+// released, none hangs.
+TEST(Lockstep, TheBoAttackStopsWithTheErrorOfAFailingBatchedVictim) {
+  const SmallBoAttack a;
+  for (const int64_t at : {1, 300}) {  // in the first round, and mid-search
+    AttackOptions o;
+    o.threads = 2;
+    CountingBatchPolicy failing(*a.f.policy, true);
+    failing.fail_at_batch = at;
+    try {
+      a.Run(failing, o);
+      ADD_FAILURE() << "no error";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("fails at batch"), std::string::npos) << e.what();
     }
-    EXPECT_EQ(got.perturbed_states, want.perturbed_states);
-    EXPECT_EQ(got.perturbed_obs, want.perturbed_obs);
-    EXPECT_EQ(got.unsafe_states, want.unsafe_states);
   }
 }
 

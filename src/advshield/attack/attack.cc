@@ -302,7 +302,9 @@ void PerturbationEvaluator::EvaluateInLockstep(std::span<const PerturbationStart
   for (size_t j = 0; j < n; ++j) {
     const PerturbationStart& s = starts[j];
     Env& env = *block_envs_[j];
+    if (s.trajectory) *s.trajectory = Trajectory{};
     if (!Prepare(env, block_work_[j], s.k, s.delta, s.perturbed_state, s.perturbed_obs, out[j], ro[j])) continue;
+    ro[j].record = s.trajectory != nullptr;
     ctx[j].rng.Seed(s.rng_seed);
     runs[j].emplace(env, spec_, ro[j], ctx[j], block_work_[j]);
     going.push_back(&*runs[j]);
@@ -310,7 +312,10 @@ void PerturbationEvaluator::EvaluateInLockstep(std::span<const PerturbationStart
   if (going.empty()) return;
   RunInLockstep(going, policy_, ctx[0], lockstep_, threads);
   for (size_t j = 0; j < n; ++j) {
-    if (runs[j]) FillEvaluation(runs[j]->Finish(), out[j]);
+    if (!runs[j]) continue;
+    EpisodeResult r = runs[j]->Finish();
+    FillEvaluation(r, out[j]);
+    if (starts[j].trajectory) *starts[j].trajectory = std::move(*r.trajectory);
   }
 }
 
@@ -365,6 +370,7 @@ AttackSet RandomAttack(const Env& env, const Policy& policy, const Spec& spec, c
   const auto obs_row = [&](int64_t i) {
     return std::span<double>(set.perturbed_obs.row(i).data(), static_cast<size_t>(set.perturbed_obs.cols()));
   };
+  std::vector<Trajectory> searched;  // the lockstep path's unsafe rollouts, per evaluation
   if (!policy.BatchesAcrossEpisodes()) {
     const cluster::SlotCodec codec{[&](int64_t i, ByteWriter& w) {
                                      SaveEvaluation(set.evals[static_cast<size_t>(i)], w);
@@ -393,30 +399,58 @@ AttackSet RandomAttack(const Env& env, const Policy& policy, const Spec& spec, c
     const int64_t block = kLockstepBlock * threads;
     Mat d(box.Dim(), block);
     std::vector<PerturbationStart> starts;
+    searched.resize(static_cast<size_t>(samples));
     for (int64_t first = 0; first < samples; first += block) {
       const int64_t count = std::min(block, samples - first);
       starts.resize(static_cast<size_t>(count));
       for (int64_t j = 0; j < count; ++j) {
         const std::span<double> dj(d.col(j).data(), static_cast<size_t>(box.Dim()));
         const int64_t i = first + j;
-        starts[static_cast<size_t>(j)] = {RandomStart(options.seed, i, T, box, dj), dj,
-                                          AttackEvalRngSeed(options.seed, i), state_row(i), obs_row(i)};
+        starts[static_cast<size_t>(j)] = {RandomStart(options.seed, i, T, box, dj),
+                                          dj,
+                                          AttackEvalRngSeed(options.seed, i),
+                                          state_row(i),
+                                          obs_row(i),
+                                          options.record_unsafe ? &searched[static_cast<size_t>(i)] : nullptr};
       }
       evaluators[0]->EvaluateInLockstep(
           starts,
           std::span<AttackEvaluation>(set.evals).subspan(static_cast<size_t>(first), static_cast<size_t>(count)),
           threads);
+      for (int64_t i = first; i < first + count; ++i) {  // only the unsafe rollouts are kept
+        if (!set.evals[static_cast<size_t>(i)].unsafe) searched[static_cast<size_t>(i)] = Trajectory{};
+      }
       if (options.on_progress) options.on_progress(count);
     }
   }
   for (const auto& e : set.evals) set.env_steps += e.steps;
-  RecordUnsafeRollouts(env, policy, spec, set);
+  RecordUnsafeRollouts(env, policy, spec, set, searched.empty() ? nullptr : &searched);
   set.wall_seconds = clock.WallSeconds();
   set.cpu_seconds = clock.CpuSeconds();
   return set;
 }
 
-void RecordUnsafeRollouts(const Env& env, const Policy& policy, const Spec& spec, AttackSet& set) {
+namespace {
+
+// Concatenates the unsafe evaluations' rollouts into set.unsafe_states/unsafe_obs with offsets.
+void AppendUnsafeRollouts(const std::vector<Trajectory>& rollouts, AttackSet& set) {
+  int64_t rows = 0;
+  for (const auto& t : rollouts) {
+    rows += t.states.rows();
+    set.unsafe_offsets.push_back(rows);
+  }
+  set.unsafe_states.resize(rows, set.unsafe_states.cols());
+  set.unsafe_obs.resize(rows, set.unsafe_obs.cols());
+  for (size_t r = 0; r < rollouts.size(); ++r) {
+    set.unsafe_states.middleRows(set.unsafe_offsets[r], rollouts[r].states.rows()) = rollouts[r].states;
+    set.unsafe_obs.middleRows(set.unsafe_offsets[r], rollouts[r].obs.rows()) = rollouts[r].obs;
+  }
+}
+
+}  // namespace
+
+void RecordUnsafeRollouts(const Env& env, const Policy& policy, const Spec& spec, AttackSet& set,
+                          std::vector<Trajectory>* searched) {
   const EnvSpec& es = env.Spec();
   const int64_t n = static_cast<int64_t>(set.evals.size());
   ADVSHIELD_CHECK(set.perturbed_states.rows() == n && set.perturbed_obs.rows() == n);
@@ -428,8 +462,17 @@ void RecordUnsafeRollouts(const Env& env, const Policy& policy, const Spec& spec
   for (int64_t i = 0; i < n; ++i) {
     if (set.evals[static_cast<size_t>(i)].unsafe) set.unsafe_eval.push_back(i);
   }
-  const int threads = ResolveThreads(set.options.threads);
   std::vector<Trajectory> rollouts(set.unsafe_eval.size());
+  if (searched) {  // recorded during the search (the lockstep paths)
+    ADVSHIELD_CHECK(static_cast<int64_t>(searched->size()) == n);
+    for (size_t r = 0; r < rollouts.size(); ++r) {
+      rollouts[r] = std::move((*searched)[static_cast<size_t>(set.unsafe_eval[r])]);
+    }
+    searched->clear();
+    AppendUnsafeRollouts(rollouts, set);
+    return;
+  }
+  const int threads = ResolveThreads(set.options.threads);
   auto evaluators = MakePerturbationEvaluators(threads, env, policy, spec, set.nominal, set.box, set.options);
   const cluster::SlotCodec codec{[&](int64_t r, ByteWriter& w) {
                                    w.PutMatrix(rollouts[static_cast<size_t>(r)].states);
@@ -450,17 +493,7 @@ void RecordUnsafeRollouts(const Env& env, const Policy& policy, const Spec& spec
                         "replay of an attack evaluation differs: the env or policy is not deterministic");
       },
       codec);
-  int64_t rows = 0;
-  for (const auto& t : rollouts) {
-    rows += t.states.rows();
-    set.unsafe_offsets.push_back(rows);
-  }
-  set.unsafe_states.resize(rows, es.StateDim());
-  set.unsafe_obs.resize(rows, es.ObsDim());
-  for (size_t r = 0; r < rollouts.size(); ++r) {
-    set.unsafe_states.middleRows(set.unsafe_offsets[r], rollouts[r].states.rows()) = rollouts[r].states;
-    set.unsafe_obs.middleRows(set.unsafe_offsets[r], rollouts[r].obs.rows()) = rollouts[r].obs;
-  }
+  AppendUnsafeRollouts(rollouts, set);
 }
 
 std::string AttackMetricsJson(const AttackSet& set) {

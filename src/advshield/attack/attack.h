@@ -143,12 +143,14 @@ struct AttackSet {
 
 /// Evaluates perturbations of nominal states for one worker (owns an env clone).
 /// One rollout to evaluate: from s_k moved by `delta`, the victim's stream seeded `rng_seed`;
-/// the start state and obs are written to the spans when they are non-empty.
+/// the start state and obs are written to the spans when they are non-empty, and the rollout is
+/// recorded into `trajectory` when it is non-null (empty for a start rejected as unsafe).
 struct PerturbationStart {
   int k = 0;
   std::span<const double> delta;
   uint64_t rng_seed = 0;
   std::span<double> perturbed_state, perturbed_obs;
+  Trajectory* trajectory = nullptr;
 };
 
 class PerturbationEvaluator {
@@ -213,8 +215,13 @@ AttackSet BoAttack(const Env& env, const Policy& policy, const Spec& spec, const
                    const AttackOptions& options);
 
 /// Fills the unsafe rollouts of `set` (when options.record_unsafe) by replaying its unsafe
-/// evaluations (deterministic; parallel). Used by every attack after its search.
-void RecordUnsafeRollouts(const Env& env, const Policy& policy, const Spec& spec, AttackSet& set);
+/// evaluations (deterministic; parallel). Used by every attack after its search. With
+/// `searched` (one entry per evaluation), the unsafe evaluations' rollouts recorded during the
+/// search are taken instead of replays: the lockstep paths do so, because a batched policy
+/// need not give a row the same action in a batch of 64 as alone (numpy's matrix products
+/// do not), so a one-by-one replay could differ from the search.
+void RecordUnsafeRollouts(const Env& env, const Policy& policy, const Spec& spec, AttackSet& set,
+                          std::vector<Trajectory>* searched = nullptr);
 
 /// Writes `set` to an HDF5 file atomically.
 void SaveAttackSet(const AttackSet& set, const std::string& path);
