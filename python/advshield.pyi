@@ -108,7 +108,7 @@ def attack(env: Env, policy: Policy, method: str = "random", eps: float = 0.0, e
            samples: int = 40000, stride: int = 1, seed: int = 0, threads: int = 1, out: str = "",
            bo: Dict[str, Any] = {}, filter: List[str] = [], nominal_draws: int = 100,
            spec: Optional[Spec] = None) -> Dict[str, Any]:
-    """A random, bo (GP-EI) or turbo attack, as `advshield attack`; counts and per-evaluation
+    """A random, bo (GP-EI), turbo or hesbo attack, as `advshield attack`; counts and per-evaluation
     arrays (k, robustness, is_unsafe); with `out` the attack set file attack_METHOD.h5."""
 def run(config: str, out: str, threads: int = -1, force: bool = False,
         stop_after: str = "") -> Optional[Dict[str, Any]]:

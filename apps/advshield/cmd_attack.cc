@@ -22,7 +22,7 @@ struct AttackFlags {
   EnvFlags env;
   std::string policy;
   AttackRequest request;
-  std::string method = "random";  ///< random, bo (GP-EI) or turbo (a BO attack with TuRBO).
+  std::string method = "random";  ///< random, bo (GP-EI), turbo or hesbo (a BO attack with TuRBO or HeSBO).
   std::string filter;
   double eps = 0.0;
   bool eps_from_initial_set = false;
@@ -94,7 +94,8 @@ RegisterCommand reg(
       auto f = std::make_shared<AttackFlags>();
       AddEnvFlags(app, f->env);
       app.add_option("--policy", f->policy, "Victim: a builtin, zero, random or a policy file")->required();
-      app.add_option("--method", f->method, "random, bo (GP-EI, the paper's) or turbo (trust-region BO)")
+      app.add_option("--method", f->method,
+                     "random, bo (GP-EI, the paper's), turbo (trust-region BO) or hesbo (GP-EI in a random embedding)")
           ->capture_default_str();
       app.add_option("--eps", f->eps, "L-inf radius of the perturbation box (> 0)");
       app.add_flag("--eps-from-initial-set", f->eps_from_initial_set,

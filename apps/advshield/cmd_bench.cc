@@ -67,14 +67,14 @@ int RunBenchBo(const BenchBoFlags& f) {
     for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
     ThrowInput("--function '{}' is not known; use one of {}", f.function, list);
   }
-  if (f.method != "bo" && f.method != "turbo" && f.method != "random") {
-    ThrowInput("--method '{}' is not known; use bo (GP-EI), turbo or random", f.method);
+  if (f.method != "bo" && f.method != "turbo" && f.method != "hesbo" && f.method != "random") {
+    ThrowInput("--method '{}' is not known; use bo (GP-EI), turbo, hesbo or random", f.method);
   }
   if (f.seeds < 1) ThrowInput("--seeds {} must be at least 1", f.seeds);
   bo::BoOptions o = f.bo;
   o.kernel = bo::ParseKernel(f.kernel);
   const bool random = f.method == "random";
-  if (f.method == "turbo") o.method = "turbo";
+  if (f.method == "turbo" || f.method == "hesbo") o.method = f.method;
   if (!random) {
     bo::CheckBoOptions(o, "flags", FlagSpelling(""));
   } else if (o.n_calls < 1) {
@@ -147,24 +147,24 @@ int RunBenchBo(const BenchBoFlags& f) {
   return 0;
 }
 
-RegisterBenchCommand reg_bo("bo", "Bayesian optimisation (or random search) on a test function over seeds",
-                            [](CLI::App& app) -> std::function<int()> {
-                              auto f = std::make_shared<BenchBoFlags>();
-                              std::string names;
-                              for (const auto& n : bo::TestFunctionNames()) names += (names.empty() ? "" : ", ") + n;
-                              app.add_option("--function", f->function, "Test function (" + names + ")")->required();
-                              app.add_option("--seeds", f->seeds, "Number of seeds (runs)")->capture_default_str();
-                              app.add_option("--seed-base", f->seed_base,
-                                             "First seed; runs use seed-base .. seed-base + seeds - 1")
-                                  ->capture_default_str();
-                              app.add_option("--method", f->method,
-                                             "bo (GP-EI, the paper's), turbo (trust-region BO) or random")
-                                  ->capture_default_str();
-                              AddSchemaFlags(app, f->bo, "", "", {"method"});
-                              app.add_option("--kernel", f->kernel, "matern52, matern32 or rbf")->capture_default_str();
-                              app.add_flag("--json", f->json, "Write JSON to stdout");
-                              return [f] { return RunBenchBo(*f); };
-                            });
+RegisterBenchCommand reg_bo(
+    "bo", "Bayesian optimisation (or random search) on a test function over seeds",
+    [](CLI::App& app) -> std::function<int()> {
+      auto f = std::make_shared<BenchBoFlags>();
+      std::string names;
+      for (const auto& n : bo::TestFunctionNames()) names += (names.empty() ? "" : ", ") + n;
+      app.add_option("--function", f->function, "Test function (" + names + ")")->required();
+      app.add_option("--seeds", f->seeds, "Number of seeds (runs)")->capture_default_str();
+      app.add_option("--seed-base", f->seed_base, "First seed; runs use seed-base .. seed-base + seeds - 1")
+          ->capture_default_str();
+      app.add_option("--method", f->method,
+                     "bo (GP-EI, the paper's), turbo (trust-region BO), hesbo (GP-EI in a random embedding) or random")
+          ->capture_default_str();
+      AddSchemaFlags(app, f->bo, "", "", {"method"});
+      app.add_option("--kernel", f->kernel, "matern52, matern32 or rbf")->capture_default_str();
+      app.add_flag("--json", f->json, "Write JSON to stdout");
+      return [f] { return RunBenchBo(*f); };
+    });
 
 }  // namespace
 }  // namespace advshield::cli

@@ -187,7 +187,7 @@ TEST(Minimize, RejectsBadOptionsNamingTheValue) {
   ExpectInputError([&] { MinimizeRandom(f, low, high, 0, 0); }, "n_calls 0");
   o = {};
   o.method = "tpe";
-  ExpectInputError(run(o, low, high), "'method' must be one of gp-ei, turbo, got tpe");
+  ExpectInputError(run(o, low, high), "'method' must be one of gp-ei, turbo, hesbo, got tpe");
   o = {};
   o.turbo_length_min = 1.0;
   ExpectInputError(run(o, low, high), "must satisfy min < init <= max");
@@ -290,6 +290,56 @@ TEST(Turbo, ShrinksOntoTheMinimumOfABowlAndRestartsWhenItCollapses) {
   for (int i = 31; i < 34; ++i) spread = std::max(spread, (flat.evaluations[i].x - centre).cwiseAbs().maxCoeff());
   EXPECT_GT(spread, 0.1);
   EXPECT_EQ(calls, 34);
+}
+
+/// HeSBO with an e-dim embedding, 15 calls (5 initial) and `candidates` EI candidates.
+BoOptions HesboOptions(int e, int candidates) {
+  BoOptions o;
+  o.method = "hesbo";
+  o.embedding_dims = e;
+  o.n_calls = 15;
+  o.n_initial = 5;
+  o.n_candidates = candidates;
+  return o;
+}
+
+TEST(Hesbo, EveryPointLiesOnTheEmbeddingAndARunIsDeterministic) {
+  // 12 box dims into e = 3: each normalised coordinate is +-(its bucket's embedding value).
+  const Vec low = Vec::LinSpaced(12, -2.0, 0.0), high = Vec::LinSpaced(12, 1.0, 5.0);
+  const BoOptions o = HesboOptions(3, 500);
+  const auto f = [](std::span<const double> x) { return std::sin(x[0]) + x[5] * x[5] - x[11]; };
+  const BoResult a = Minimize(f, low, high, o, 4);
+  const BoResult b = Minimize(f, low, high, o, 4);
+  const HashingEmbedding h = HashingEmbedding::Draw(12, 3, 4);
+  ASSERT_EQ(h.bucket.size(), 12u);
+  ASSERT_EQ(a.evaluations.size(), 15u);
+  for (size_t i = 0; i < a.evaluations.size(); ++i) {
+    const Vec& x = a.evaluations[i].x;
+    EXPECT_EQ(x, b.evaluations[i].x) << i;
+    EXPECT_EQ(a.evaluations[i].y, f(std::span<const double>(x.data(), 12))) << i;
+    Vec y = Vec::Constant(3, std::nan(""));  // the embedding point, read off the first dim of each bucket
+    for (int j = 0; j < 12; ++j) {
+      const double u = (x[j] - 0.5 * (low[j] + high[j])) / (0.5 * (high[j] - low[j]));
+      EXPECT_LE(std::abs(u), 1.0 + 1e-12);
+      const int k = h.bucket[static_cast<size_t>(j)];
+      if (std::isnan(y[k])) y[k] = u * h.sign[static_cast<size_t>(j)];
+      EXPECT_NEAR(u, h.sign[static_cast<size_t>(j)] * y[k], 1e-12) << i << " dim " << j;
+    }
+  }
+  EXPECT_EQ(EmbeddingDims(BoOptions{}, 44), 9);  // the default: 20% of the dims
+  EXPECT_EQ(EmbeddingDims(BoOptions{}, 2), 1);
+}
+
+TEST(Hesbo, FindsTheMinimumOfOneActiveDimOfTwentyThroughAOneDimEmbedding) {
+  // f depends on x_0 alone; a 1-d embedding is a line through the box whose first coordinate
+  // sweeps [-1, 1], so 1-d GP-EI along it reaches the minimum within 15 calls.
+  const auto f = [](std::span<const double> x) { return (x[0] - 0.3) * (x[0] - 0.3); };
+  const Vec low = Vec::Constant(20, -1.0), high = Vec::Constant(20, 1.0);
+  const BoOptions o = HesboOptions(1, 1000);
+  for (const uint64_t seed : {1, 2, 3}) {
+    const BoResult r = Minimize(f, low, high, o, seed);
+    EXPECT_LT(r.evaluations[r.best].y, 1e-3) << seed;
+  }
 }
 
 }  // namespace

@@ -54,7 +54,7 @@ TEST(AttackCli, BadInputIsRejectedWithExitCode2) {
       {"attack --env pendulum --policy lqr --eps 0.1 --eps-from-initial-set --seed 1" + out, "exactly one of"},
       {"attack --env pendulum --policy lqr --eps 0.1 --filter x0,x7 --seed 1" + out, "unknown attack dim 'x7'"},
       {"attack --env pendulum --policy lqr --eps 0.1 --method magic --seed 1" + out,
-       "--method 'magic' is not known; use random, bo or turbo"},
+       "--method 'magic' is not known; use random, bo, turbo or hesbo"},
       {"attack --env pendulum --policy lqr --eps 0.1 --method bo --calls 5 --initial 10 --seed 1" + out,
        "'--calls' (5) is below '--initial' (10)"},
       {"attack --env pendulum --policy lqr --eps 0.1 --samples 0 --seed 1" + out, "--samples 0"},

@@ -55,7 +55,7 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   EXPECT_EQ(ErrorOf(base), "");
   EXPECT_EQ(ErrorOf(base + "aux: {policy: lqr}\n"), "");
   EXPECT_EQ(ErrorOf(base + "bo: {method: turbo}\n"), "");
-  EXPECT_NE(ErrorOf(base + "bo: {method: tpe}\n").find("'method' must be one of gp-ei, turbo, got tpe"),
+  EXPECT_NE(ErrorOf(base + "bo: {method: tpe}\n").find("'method' must be one of gp-ei, turbo, hesbo, got tpe"),
             std::string::npos);
   EXPECT_NE(ErrorOf(base + "bo: {turbo_length_init: 2}\n").find("min < init <= max"), std::string::npos);
   EXPECT_EQ(ErrorOf(base + "aux: {algo: ddpg, init: x.policy}\n"), "");    // off-policy actors warm-start too

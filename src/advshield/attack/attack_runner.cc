@@ -15,11 +15,11 @@ PerturbationBox AttackBox(const EnvSpec& spec, const Names& filter, double eps, 
 }
 
 void SetAttackMethod(AttackRequest& request, const std::string& method, const schema::NameOf& name_of) {
-  if (method != "random" && method != "bo" && method != "turbo") {
-    ThrowInput("{} '{}' is not known; use random, bo or turbo", name_of("method"), method);
+  if (method != "random" && method != "bo" && method != "turbo" && method != "hesbo") {
+    ThrowInput("{} '{}' is not known; use random, bo, turbo or hesbo", name_of("method"), method);
   }
-  request.method = method == "turbo" ? "bo" : method;
-  if (method == "turbo") request.bo.method = "turbo";
+  request.method = method == "random" ? "random" : "bo";
+  if (method == "turbo" || method == "hesbo") request.bo.method = method;
 }
 
 void ValidateAttackRequest(const AttackRequest& r, const EnvSpec& spec) {

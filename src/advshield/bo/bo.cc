@@ -125,9 +125,65 @@ void ValidateOptions(const Vec& low, const Vec& high, const BoOptions& o) {
   CheckBoOptions(o, "bo settings");
 }
 
+HashingEmbedding HashingEmbedding::Draw(int dims, int e, uint64_t seed) {
+  ADVSHIELD_CHECK(dims >= 1 && e >= 1);
+  Rng rng(StreamSeed(seed, 2));
+  HashingEmbedding h;
+  for (int i = 0; i < dims; ++i) {
+    h.bucket.push_back(static_cast<int>(rng.Below(static_cast<uint64_t>(e))));
+    h.sign.push_back(rng.Below(2) == 0 ? 1.0 : -1.0);
+  }
+  return h;
+}
+
+void HashingEmbedding::Map(const Vec& low, const Vec& high, std::span<const double> y, std::span<double> x) const {
+  for (size_t i = 0; i < bucket.size(); ++i) {
+    const double centre = 0.5 * (low[static_cast<Eigen::Index>(i)] + high[static_cast<Eigen::Index>(i)]);
+    const double half = 0.5 * (high[static_cast<Eigen::Index>(i)] - low[static_cast<Eigen::Index>(i)]);
+    x[i] = centre + sign[i] * y[static_cast<size_t>(bucket[i])] * half;
+  }
+}
+
+int EmbeddingDims(const BoOptions& o, int dims) {
+  if (o.embedding_dims > 0) return std::min(o.embedding_dims, dims);
+  return std::max(1, static_cast<int>(std::lround(0.2 * dims)));
+}
+
+namespace {
+
+// HeSBO: GP-EI over [-1,1]^e on f composed with the embedding; the result in box points.
+BoResult MinimizeInEmbedding(const Objective& f, const Vec& low, const Vec& high, const BoOptions& o, uint64_t seed,
+                             const Callback& callback) {
+  const int d = static_cast<int>(low.size());
+  const int e = EmbeddingDims(o, d);
+  const HashingEmbedding h = HashingEmbedding::Draw(d, e, seed);
+  BoOptions inner = o;
+  inner.method = "gp-ei";
+  Vec x(d);
+  const Objective g = [&](std::span<const double> y) {
+    h.Map(low, high, y, std::span<double>(x.data(), static_cast<size_t>(d)));
+    return f(std::span<const double>(x.data(), static_cast<size_t>(d)));
+  };
+  BoResult result;
+  const Callback record = [&](const Evaluation& ev, int) {  // the box point of every evaluation
+    Vec xi(d);
+    h.Map(low, high, std::span<const double>(ev.x.data(), static_cast<size_t>(e)),
+          std::span<double>(xi.data(), static_cast<size_t>(d)));
+    return Record(&result, xi, ev.y, callback);
+  };
+  const BoResult in_embedding = Minimize(g, Vec::Constant(e, -1.0), Vec::Constant(e, 1.0), inner, seed, record);
+  result.cpu_seconds = in_embedding.cpu_seconds;
+  result.likelihood_evaluations = in_embedding.likelihood_evaluations;
+  result.acquisition_evaluations = in_embedding.acquisition_evaluations;
+  return result;
+}
+
+}  // namespace
+
 BoResult Minimize(const Objective& f, const Vec& low, const Vec& high, const BoOptions& o, uint64_t seed,
                   const Callback& callback) {
   ValidateOptions(low, high, o);
+  if (o.method == "hesbo") return MinimizeInEmbedding(f, low, high, o, seed, callback);
   const double cpu_start = ThreadCpuSeconds();
   const int d = static_cast<int>(low.size());
   const Vec span = high - low;

@@ -18,9 +18,10 @@ namespace advshield::bo {
 /// Settings of Minimize. The defaults are scikit-optimize gp_minimize with acq_func="EI" (the
 /// paper's setting); every field marked "improvement" is off by default.
 struct BoOptions {
-  /// The optimiser: "gp-ei" (the paper's: one GP over the whole box, EI over the whole box) or
+  /// The optimiser: "gp-ei" (the paper's: one GP over the whole box, EI over the whole box),
   /// "turbo" (TuRBO-1: the GP of the current restart's points and EI inside a trust region around
-  /// its best point that grows on success and shrinks on failure; docs/bo.md).
+  /// its best point that grows on success and shrinks on failure) or "hesbo" (GP-EI in a random
+  /// hashing embedding of embedding_dims dims; docs/bo.md).
   std::string method = "gp-ei";
   int n_calls = 40;                   ///< Total evaluations of the objective.
   int n_initial = 10;                 ///< Uniform random points evaluated first (>= 1, <= n_calls).
@@ -49,7 +50,26 @@ struct BoOptions {
   int turbo_success_tolerance = 3;      ///< Consecutive successes that double the side.
   int turbo_failure_tolerance = 0;      ///< Consecutive failures that halve it; 0 = max(4, d).
   double turbo_perturb_dims = 20;       ///< Expected coordinates a candidate moves from the centre (of d).
+
+  // ---- HeSBO (method "hesbo"; Nayebi et al. 2019) ----
+  /// Dims of the embedding; 0 = 20% of the box's dims (at least 1), as the forest's top 20%.
+  int embedding_dims = 0;
 };
+
+/// HeSBO's embedding of [-1,1]^e into the box: box dim i follows embedding coordinate bucket[i]
+/// with sign sign[i], x_i = centre_i + sign_i y_bucket_i half-width_i, so every y in [-1,1]^e maps
+/// into the box. Drawn from StreamSeed(seed, 2): each bucket uniform in [0, e), each sign +-1.
+struct HashingEmbedding {
+  std::vector<int> bucket;
+  std::vector<double> sign;
+  /// The embedding of `dims` box dims into `e` (1 <= e) for a seed.
+  static HashingEmbedding Draw(int dims, int e, uint64_t seed);
+  /// Writes the box point of y (size e) into x (size dims).
+  void Map(const Vec& low, const Vec& high, std::span<const double> y, std::span<double> x) const;
+};
+
+/// The embedding's dims for a box of `dims` dims under `options` (embedding_dims, or its default).
+int EmbeddingDims(const BoOptions& options, int dims);
 
 /// TuRBO-1's trust region in [0,1]^d: its side, its success and failure counts, and the
 /// rule that changes them. A success is a value below the region's best by more than
@@ -84,8 +104,8 @@ class TrustRegion {
 /// defaults), so a GP-EI run keeps the key it had before.
 template <class V>
 void VisitFields(V& v, BoOptions& o) {
-  v("method", o.method, "optimiser: gp-ei (the paper's) or turbo (trust-region BO, docs/bo.md)",
-    schema::OneOf({"gp-ei", "turbo"}).UnkeyedAt("gp-ei"));
+  v("method", o.method, "optimiser: gp-ei (the paper's), turbo (trust-region BO) or hesbo (embedding, docs/bo.md)",
+    schema::OneOf({"gp-ei", "turbo", "hesbo"}).UnkeyedAt("gp-ei"));
   v("calls", o.n_calls, "evaluations of the objective per run (per attacked state)", schema::AtLeast(1));
   v("initial", o.n_initial, "uniform random points evaluated first (<= calls)", schema::AtLeast(1));
   v("xi", o.xi, "EI exploration margin, objective units", schema::AtLeast(0));
@@ -111,6 +131,8 @@ void VisitFields(V& v, BoOptions& o) {
     "turbo: consecutive failures that halve the side (0 = max(4, dims))", schema::AtLeast(0).UnkeyedAt("0"));
   v("turbo_perturb_dims", o.turbo_perturb_dims, "turbo: expected coordinates a candidate moves from the centre",
     schema::Above(0).UnkeyedAt("20"));
+  v("embedding_dims", o.embedding_dims, "hesbo: dims of the random embedding (0 = 20% of the box's dims)",
+    schema::AtLeast(0).UnkeyedAt("0"));
 }
 
 /// Checks every rule of the schema and initial <= calls; InputError "`where`: 'NAME' ..." with
@@ -148,7 +170,9 @@ void ValidateOptions(const Vec& low, const Vec& high, const BoOptions& options);
 /// last restart and EI inside the trust region (TrustRegion) centred at their best point, its
 /// sides scaled by the GP's length scales (weights l_j / geometric mean, so the volume is
 /// side^d) and clipped to the box; a collapsed region restarts with n_initial new uniform points
-/// (the calls spent count), and the result keeps every evaluation.
+/// (the calls spent count), and the result keeps every evaluation. With method "hesbo", GP-EI
+/// over [-1,1]^e (e = EmbeddingDims) of f composed with a HashingEmbedding; the result holds the
+/// box points.
 /// Deterministic for a seed (independent streams for the points/candidates and for the fixed
 /// likelihood restarts). Non-finite values are kept as returned in the result; the GP sees NaN and
 /// +inf as the largest finite value observed so far, -inf as the smallest (0 if none is finite),
