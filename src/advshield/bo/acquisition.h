@@ -1,5 +1,5 @@
 // Expected improvement and its optimisation over [0,1]^d, as skopt's gp_minimize with
-// acq_func="EI", acq_optimizer="lbfgs" does it (bo-skopt-reference.md S5).
+// acq_func="EI", acq_optimizer="lbfgs" does it (docs/bo.md "Algorithm").
 #pragma once
 
 #include <span>

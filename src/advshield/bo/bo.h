@@ -1,5 +1,5 @@
 // Bayesian optimisation of a black-box function over a box: scikit-optimize's
-// gp_minimize(acq_func="EI") reproduced (bo-skopt-reference.md), plus opt-in improvements.
+// gp_minimize(acq_func="EI") reproduced (docs/bo.md), plus opt-in improvements.
 // See docs/bo.md for the algorithm, the defaults and the differences from skopt.
 #pragma once
 

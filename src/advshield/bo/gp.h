@@ -1,4 +1,4 @@
-// Gaussian-process regression as scikit-optimize's gp_minimize uses it (bo-skopt-reference.md S4):
+// Gaussian-process regression as scikit-optimize's gp_minimize uses it (docs/bo.md "Algorithm"):
 // an ARD stationary kernel times a constant amplitude, plus white noise, on inputs in [0,1]^d,
 // with y standardised and hyper-parameters fitted by type-II maximum likelihood over their logs.
 #pragma once
