@@ -129,6 +129,9 @@ TEST(MujocoRobotFile, BadFilesAreRefusedNamingTheFileTheKeyAndTheFix) {
       {base + spec + "frame_skip: 0\n", "'frame_skip' must be >= 1"},
       {base + spec + "attack_filter: [qpos:knee]\n", "attack filter dim 'qpos:knee' is not an attack dim"},
       {"kind: robot\n", "'kind' is 'robot'; a robot file starts with 'kind: mujoco'"},
+      // found by robot_fuzz (session 14): a non-scalar spec text escaped as a yaml-cpp exception
+      {base + spec + "specs: {upright: [1, 2]}\n", "'specs: upright' must be a plain value"},
+      {base + spec + "specs: {? {a: 1} : \"z > 1\"}\n", "every name in 'specs' must be a plain value"},
   };
   for (const auto& [yaml, message] : cases) {
     const std::string e = ErrorOf(yaml);

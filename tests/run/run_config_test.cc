@@ -79,6 +79,13 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   EXPECT_NE(ErrorOf(base + "aux: {algo: ppo, policy: lqr, init: x.policy}\n").find("drop"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {algo: bc}\n").find("'algo' must be"), std::string::npos);
   EXPECT_EQ(ErrorOf(base + "aux: {algo: ppo, init: x.policy}\n"), "");
+  // Found by config_fuzz (session 14): a mapping as a key, or as an env option's value,
+  // escaped as a yaml-cpp exception.
+  EXPECT_NE(ErrorOf(base + "aux:\n  ? algo: dagger\n  : x\n").find("every key must be a plain value"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(base + "env_options: {variant: [1]}\n").find("'env_options: variant' must be a plain value"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(base + "aux: {hyper: {? [1] : 2}}\n").find("every key must be a plain value"), std::string::npos);
 }
 
 TEST(RunConfig, EffectiveConfigRoundTripsAndResolvesPathsAgainstTheFile) {

@@ -93,10 +93,15 @@ StrictMap StrictMap::Map(const std::string& key) { return StrictMap(Take(key), w
 
 YAML::Node StrictMap::Raw(const std::string& key) { return Take(key); }
 
+std::string ScalarText(const YAML::Node& node, const std::string& where, const std::string& what) {
+  if (!node.IsScalar()) ThrowInput("{}: {} must be a plain value, not a list or mapping", where, what);
+  return node.as<std::string>();
+}
+
 void StrictMap::Finish() const {
   if (!node_ || !node_.IsMap()) return;
   for (const auto& kv : node_) {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = ScalarText(kv.first, where_, "every key");
     if (!read_.count(key)) {
       std::string accepted;
       for (const auto& k : read_) accepted += (accepted.empty() ? "" : ", ") + k;

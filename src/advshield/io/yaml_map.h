@@ -42,4 +42,8 @@ class StrictMap {
 /// Parses YAML text; InputError naming `where` and the line on a syntax error.
 YAML::Node ParseYaml(const std::string& text, const std::string& where);
 
+/// The text of a scalar node (a mapping's key or value); InputError "`where`: `what` must be a
+/// plain value, not a list or mapping" otherwise (YAML allows `? {a: 1}: x` as a key).
+std::string ScalarText(const YAML::Node& node, const std::string& where, const std::string& what);
+
 }  // namespace advshield

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "advshield/core/error.h"
+#include "advshield/io/yaml_map.h"
 #include "advshield/learn/train.h"
 
 namespace advshield::learn {
@@ -247,7 +248,7 @@ HyperParams ParseHyperParams(const std::string& algo, const std::string& yaml_te
   if (!root.IsMap()) ThrowInput("{}: expected a mapping of hyper-parameters (key: value)", where);
   const auto fields = FieldsFor(algo);
   for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = ScalarText(kv.first, where, "every key");
     auto it = std::find_if(fields.begin(), fields.end(), [&](const Field& f) { return f.key == key; });
     if (it == fields.end()) {
       std::string accepted;

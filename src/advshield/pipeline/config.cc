@@ -81,7 +81,10 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     const YAML::Node opts = m.Raw("env_options");
     if (opts && !opts.IsNull()) {
       Check(opts.IsMap(), where, "'env_options' must be a mapping, e.g. {variant: vrl}");
-      for (const auto& kv : opts) c.env_options[kv.first.as<std::string>()] = kv.second.as<std::string>();
+      for (const auto& kv : opts) {
+        const std::string key = ScalarText(kv.first, where, "every key of 'env_options'");
+        c.env_options[key] = ScalarText(kv.second, where, "'env_options: " + key + "'");
+      }
     }
   }
   c.victim = m.String("victim", "");

@@ -141,7 +141,10 @@ std::unique_ptr<Env> ParseMujocoRobot(const std::string& text, const std::string
     const YAML::Node specs = m.Raw("specs");
     if (specs && !specs.IsNull()) {
       if (!specs.IsMap()) Fail(where, "specs", "must map names to spec texts, e.g. {upright: \"abs(pitch) < 0.5\"}");
-      for (const auto& kv : specs) r.specs[kv.first.as<std::string>()] = kv.second.as<std::string>();
+      for (const auto& kv : specs) {
+        const std::string name = ScalarText(kv.first, where, "every name in 'specs'");
+        r.specs[name] = ScalarText(kv.second, where, "'specs: " + name + "'");
+      }
     }
   }
   r.attack_filter = m.Strings("attack_filter", {});
