@@ -132,6 +132,9 @@ TEST(MujocoRobotFile, BadFilesAreRefusedNamingTheFileTheKeyAndTheFix) {
       // found by robot_fuzz (session 14): a non-scalar spec text escaped as a yaml-cpp exception
       {base + spec + "specs: {upright: [1, 2]}\n", "'specs: upright' must be a plain value"},
       {base + spec + "specs: {? {a: 1} : \"z > 1\"}\n", "every name in 'specs' must be a plain value"},
+      // and a model name the file system refuses (too long) escaped as a filesystem_error
+      {"kind: mujoco\nname: r\nmodel: " + std::string(5000, 'x') + ".xml\nobservation: [{block: qpos}]\n" + spec,
+       "which does not exist"},
   };
   for (const auto& [yaml, message] : cases) {
     const std::string e = ErrorOf(yaml);

@@ -86,6 +86,9 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   EXPECT_NE(ErrorOf(base + "env_options: {variant: [1]}\n").find("'env_options: variant' must be a plain value"),
             std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {hyper: {? [1] : 2}}\n").find("every key must be a plain value"), std::string::npos);
+  // A carriage return inside a quoted value did not survive the effective config's reload.
+  EXPECT_NE(ErrorOf("env: pendulum\nvictim: \"lqr\\r\"\n").find("'victim' holds a control character (byte 0x0d)"),
+            std::string::npos);
 }
 
 TEST(RunConfig, EffectiveConfigRoundTripsAndResolvesPathsAgainstTheFile) {

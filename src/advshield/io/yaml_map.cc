@@ -22,7 +22,16 @@ std::string StrictMap::String(const std::string& key, const std::string& fallbac
   const YAML::Node n = Take(key);
   if (!n || n.IsNull()) return fallback;
   if (!n.IsScalar()) ThrowInput("{}: '{}' must be a string", where_, key);
-  return n.as<std::string>();
+  std::string s = n.as<std::string>();
+  // A control character (a carriage return, say) does not survive the effective config's
+  // round trip and names no file, env or policy (found by config_fuzz).
+  for (const char c : s) {
+    const auto u = static_cast<unsigned char>(c);
+    if ((u < 0x20 && c != '\n' && c != '\t') || u == 0x7f) {
+      ThrowInput("{}: '{}' holds a control character (byte 0x{:02x}); remove it", where_, key, u);
+    }
+  }
+  return s;
 }
 
 double StrictMap::Double(const std::string& key, double fallback) {

@@ -86,7 +86,8 @@ std::unique_ptr<Env> ParseMujocoRobot(const std::string& text, const std::string
   const std::string model = m.String("model", "");
   if (model.empty()) Fail(where, "model", "is required: the MJCF file (relative to this file)");
   const std::string model_path = (fs::path(dir) / model).lexically_normal().string();
-  if (!fs::exists(model_path)) Fail(where, "model", fmt::format("names '{}', which does not exist", model_path));
+  std::error_code ec;  // a name the file system refuses (too long, say) does not exist either
+  if (!fs::exists(model_path, ec)) Fail(where, "model", fmt::format("names '{}', which does not exist", model_path));
   const int64_t frame_skip = m.Int("frame_skip", 1);
   if (frame_skip < 1) Fail(where, "frame_skip", "must be >= 1 (simulator steps per env step)");
   r.frame_skip = static_cast<int>(frame_skip);
