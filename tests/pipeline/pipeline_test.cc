@@ -1,5 +1,5 @@
 // The pipeline: a quick pendulum run end to end, its skip-on-rerun, and a killed run that
-// resumes to the same numbers (the run config's loader is tested in tests/config/).
+// resumes to the same numbers (the run config's loader is tested in tests/run/).
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
