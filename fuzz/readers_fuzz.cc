@@ -75,6 +75,21 @@ std::string Slurp(const fs::path& p) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
+// A two-layer network over the pendulum's 2 observations (normalised with mean 0, var 1):
+// `hidden` activation, then an identity output layer.
+MlpPolicyData SeedNet(std::vector<MatF> weights, std::vector<VecF> biases, Activation hidden, const std::string& env) {
+  MlpPolicyData p;
+  p.weights = std::move(weights);
+  p.biases = std::move(biases);
+  p.activations = {hidden, Activation::kIdentity};
+  p.normalize_obs = true;
+  p.obs_mean = Vec::Zero(2);
+  p.obs_var = Vec::Ones(2);
+  p.env = env;
+  p.algorithm = "manual";
+  return p;
+}
+
 // Valid files of every kind, written by the library's own writers on the pendulum env.
 const Seeds& GetSeeds() {
   static const Seeds seeds = [] {
@@ -91,18 +106,11 @@ const Seeds& GetSeeds() {
     s.env = MakeEnv("pendulum");
     const EnvSpec& es = s.env->Spec();
 
-    MlpPolicyData p;
-    p.weights = {MatF::Constant(4, 2, 0.25F), MatF::Constant(1, 4, -0.5F)};
-    p.biases = {VecF::Zero(4), VecF::Constant(1, 0.1F)};
-    p.activations = {Activation::kTanh, Activation::kIdentity};
-    p.normalize_obs = true;
-    p.obs_mean = Vec::Zero(2);
-    p.obs_var = Vec::Ones(2);
+    MlpPolicyData p = SeedNet({MatF::Constant(4, 2, 0.25F), MatF::Constant(1, 4, -0.5F)},
+                              {VecF::Zero(4), VecF::Constant(1, 0.1F)}, Activation::kTanh, es.name);
     p.squash = OutputSquash::kTanh;
     p.action_low = es.action_bounds.low;
     p.action_high = es.action_bounds.high;
-    p.env = es.name;
-    p.algorithm = "manual";
     const fs::path policy = s.dir / "seed.policy";
     SaveMlpPolicy(policy.string(), p);
 
@@ -132,18 +140,11 @@ const Seeds& GetSeeds() {
     SaveDetector(*FitForestDetector(data, fo, 5), detector.string());
 
     // An MLP detector: 2 inputs, one hidden layer, 2 logits (safe, unsafe), no squash.
-    MlpPolicyData net;
-    net.weights = {MatF::Constant(3, 2, 0.5F), MatF::Constant(2, 3, -0.25F)};
-    net.biases = {VecF::Zero(3), VecF::Constant(2, 0.05F)};
-    net.activations = {Activation::kRelu, Activation::kIdentity};
-    net.normalize_obs = true;
-    net.obs_mean = Vec::Zero(2);
-    net.obs_var = Vec::Ones(2);
+    MlpPolicyData net = SeedNet({MatF::Constant(3, 2, 0.5F), MatF::Constant(2, 3, -0.25F)},
+                                {VecF::Zero(3), VecF::Constant(2, 0.05F)}, Activation::kRelu, es.name);
     net.squash = OutputSquash::kNone;
     net.action_low = Vec::Constant(2, -1.0);
     net.action_high = Vec::Constant(2, 1.0);
-    net.env = es.name;
-    net.algorithm = "manual";
     auto mlp = MakeMlpDetector(std::move(net));
     mlp->env = es.name;
     mlp->obs_names = es.obs_names;

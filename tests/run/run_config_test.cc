@@ -89,6 +89,9 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   // A carriage return inside a quoted value did not survive the effective config's reload.
   EXPECT_NE(ErrorOf("env: pendulum\nvictim: \"lqr\\r\"\n").find("'victim' holds a control character (byte 0x0d)"),
             std::string::npos);
+  EXPECT_NE(ErrorOf(base + "features: {fractions: [0.2]}\nattack: {filter: [\"x0\\r\"]}\n")
+                .find("'filter' holds a control character (byte 0x0d)"),
+            std::string::npos);  // lists of strings too
 }
 
 TEST(RunConfig, EffectiveConfigRoundTripsAndResolvesPathsAgainstTheFile) {

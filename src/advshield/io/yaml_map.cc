@@ -22,16 +22,7 @@ std::string StrictMap::String(const std::string& key, const std::string& fallbac
   const YAML::Node n = Take(key);
   if (!n || n.IsNull()) return fallback;
   if (!n.IsScalar()) ThrowInput("{}: '{}' must be a string", where_, key);
-  std::string s = n.as<std::string>();
-  // A control character (a carriage return, say) does not survive the effective config's
-  // round trip and names no file, env or policy (found by config_fuzz).
-  for (const char c : s) {
-    const auto u = static_cast<unsigned char>(c);
-    if ((u < 0x20 && c != '\n' && c != '\t') || u == 0x7f) {
-      ThrowInput("{}: '{}' holds a control character (byte 0x{:02x}); remove it", where_, key, u);
-    }
-  }
-  return s;
+  return ScalarText(n, where_, "'" + key + "'");
 }
 
 double StrictMap::Double(const std::string& key, double fallback) {
@@ -75,7 +66,7 @@ std::vector<std::string> StrictMap::Strings(const std::string& key, const std::v
   std::vector<std::string> out;
   for (const auto& item : n) {
     if (!item.IsScalar()) ThrowInput("{}: '{}' must be a list of strings", where_, key);
-    out.push_back(item.as<std::string>());
+    out.push_back(ScalarText(item, where_, "'" + key + "'"));
   }
   return out;
 }
@@ -104,7 +95,16 @@ YAML::Node StrictMap::Raw(const std::string& key) { return Take(key); }
 
 std::string ScalarText(const YAML::Node& node, const std::string& where, const std::string& what) {
   if (!node.IsScalar()) ThrowInput("{}: {} must be a plain value, not a list or mapping", where, what);
-  return node.as<std::string>();
+  std::string s = node.as<std::string>();
+  // A control character (a carriage return, say) does not survive the effective config's
+  // round trip and names no file, env or policy (found by config_fuzz).
+  for (const char c : s) {
+    const auto u = static_cast<unsigned char>(c);
+    if ((u < 0x20 && c != '\n' && c != '\t') || u == 0x7f) {
+      ThrowInput("{}: {} holds a control character (byte 0x{:02x}); remove it", where, what, u);
+    }
+  }
+  return s;
 }
 
 void StrictMap::Finish() const {
