@@ -92,48 +92,117 @@ endif()
 # executable or through this compiled-in source path, never through environment variables.
 set(ADVSHIELD_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data")
 
-# ---- core library: everything except libtorch ------------------------------------------
-file(GLOB_RECURSE ADVSHIELD_SOURCES CONFIGURE_DEPENDS src/advshield/*.cc)
-# learn/ is libtorch's (library advshield_learn), except the trainers' hyper-parameter schema;
-# the pipeline is in the core library and gets the trainers through PipelineLearners
-# (pipeline/torch_learners.cc, in advshield_learn), so builds without libtorch (the sanitizer
-# and fuzz builds among them) load configs and run forest/LQR pipelines.
-set(ADVSHIELD_TORCH_FREE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/advshield/learn/hyper.cc)
-set(ADVSHIELD_TORCH_ONLY_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/advshield/pipeline/torch_learners.cc)
-list(FILTER ADVSHIELD_SOURCES EXCLUDE REGEX ".*/src/advshield/learn/.*")
-list(REMOVE_ITEM ADVSHIELD_SOURCES ${ADVSHIELD_TORCH_ONLY_SOURCES})
-list(APPEND ADVSHIELD_SOURCES ${ADVSHIELD_TORCH_FREE_SOURCES})
-add_library(advshield STATIC ${ADVSHIELD_SOURCES})
-target_include_directories(advshield PUBLIC src)
-target_compile_definitions(advshield PUBLIC ADVSHIELD_DATA_DIR="${ADVSHIELD_DATA_DIR}"
-                                            ADVSHIELD_VERSION="${PROJECT_VERSION}")
-target_link_libraries(advshield PUBLIC Eigen3::Eigen TBB::tbb NLopt::nlopt ${HDF5_C_LIBRARIES}
+# ---- the library: one static library per module (docs/architecture.md "Module graph") ----
+# Every module links only the modules it declares below (DEPS, lowest layers first), and the
+# declared graph is the one place the layering is written: configure writes it, with each
+# module's sources, headers and archive, to advshield-modules.json in the build tree, and the
+# tests Layers.* (scripts/check_layers.py) fail on an include or a linked symbol that reaches a
+# module not declared below it, or on a cycle. A new edge is a decision: add it here.
+# libtorch is confined to the module `learn` (target advshield_learn); the trainers' options
+# and hyper-parameter schema (`learn_options`) and the pipeline are in the core, which reaches
+# the trainers only through PipelineLearners (pipeline/torch_learners.cc, compiled into
+# `learn`), so builds without libtorch (the sanitizer and fuzz builds among them) load configs
+# and run forest/LQR pipelines.
+add_library(advshield_base INTERFACE)
+target_include_directories(advshield_base INTERFACE src)
+target_compile_definitions(advshield_base INTERFACE ADVSHIELD_DATA_DIR="${ADVSHIELD_DATA_DIR}"
+                                                    ADVSHIELD_VERSION="${PROJECT_VERSION}")
+target_link_libraries(advshield_base INTERFACE Eigen3::Eigen TBB::tbb NLopt::nlopt ${HDF5_C_LIBRARIES}
                       yaml-cpp nlohmann_json::nlohmann_json fmt::fmt mujoco::mujoco Boost::boost
                       Threads::Threads ${GLPK_LIBRARY})
-target_include_directories(advshield SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS} ${GLPK_INCLUDE_DIR})
+target_include_directories(advshield_base SYSTEM INTERFACE ${HDF5_C_INCLUDE_DIRS} ${GLPK_INCLUDE_DIR})
+
+set(ADVSHIELD_SRC ${CMAKE_CURRENT_SOURCE_DIR}/src/advshield)
+set(ADVSHIELD_MODULE_JSON "")
+set(ADVSHIELD_CORE_MODULES "")
+# advshield_module(NAME [TORCH] [DIR d] [SOURCES ...] [HEADERS ...] [EXCLUDE ...] [DEPS ...]):
+# the static library advshield_NAME from src/advshield/<DIR or NAME>/ (recursively) plus
+# SOURCES and HEADERS (paths under src/advshield), minus EXCLUDE.
+function(advshield_module name)
+  cmake_parse_arguments(M "TORCH" "DIR" "SOURCES;HEADERS;EXCLUDE;DEPS" ${ARGN})
+  set(sources "")
+  set(headers "")
+  if(NOT M_DIR AND NOT M_SOURCES)
+    set(M_DIR ${name})
+  endif()
+  if(M_DIR)
+    file(GLOB_RECURSE sources CONFIGURE_DEPENDS ${ADVSHIELD_SRC}/${M_DIR}/*.cc)
+    file(GLOB_RECURSE headers CONFIGURE_DEPENDS ${ADVSHIELD_SRC}/${M_DIR}/*.h)
+  endif()
+  foreach(f ${M_SOURCES})
+    list(APPEND sources ${ADVSHIELD_SRC}/${f})
+  endforeach()
+  foreach(f ${M_HEADERS})
+    list(APPEND headers ${ADVSHIELD_SRC}/${f})
+  endforeach()
+  foreach(f ${M_EXCLUDE})
+    list(REMOVE_ITEM sources ${ADVSHIELD_SRC}/${f})
+    list(REMOVE_ITEM headers ${ADVSHIELD_SRC}/${f})
+  endforeach()
+  add_library(advshield_${name} STATIC ${sources})
+  target_link_libraries(advshield_${name} PUBLIC advshield_base)
+  foreach(dep ${M_DEPS})
+    target_link_libraries(advshield_${name} PUBLIC advshield_${dep})
+  endforeach()
+  set(files "")
+  foreach(f ${sources} ${headers})
+    file(RELATIVE_PATH rel ${CMAKE_CURRENT_SOURCE_DIR} ${f})
+    list(APPEND files "\"${rel}\"")
+  endforeach()
+  set(deps "")
+  foreach(dep ${M_DEPS})
+    list(APPEND deps "\"${dep}\"")
+  endforeach()
+  list(JOIN files ", " files)
+  list(JOIN deps ", " deps)
+  set(ADVSHIELD_MODULE_JSON "${ADVSHIELD_MODULE_JSON}  \"${name}\": {\"deps\": [${deps}], \"archive\": \"$<TARGET_FILE:advshield_${name}>\", \"files\": [${files}]},\n" PARENT_SCOPE)
+  if(NOT M_TORCH)
+    set(ADVSHIELD_CORE_MODULES ${ADVSHIELD_CORE_MODULES} advshield_${name} PARENT_SCOPE)
+  endif()
+endfunction()
+
+advshield_module(core)
+advshield_module(io DEPS core)
+advshield_module(spec DEPS core)
+advshield_module(bo DEPS core)
+advshield_module(forest DEPS io)
+advshield_module(report DEPS io)
+advshield_module(envs DEPS io spec)
+advshield_module(policy DEPS envs)
+advshield_module(rollout DEPS policy)
+advshield_module(attack DEPS bo forest rollout)
+advshield_module(shield DEPS attack)
+advshield_module(eval DEPS shield)
+advshield_module(ceiling DEPS eval)
+advshield_module(fallback DEPS ceiling)
+# The trainers' interface (options, schema, the functions PipelineLearners points at).
+advshield_module(learn_options SOURCES learn/hyper.cc HEADERS learn/train.h learn/imitation.h learn/detector_train.h
+                 DEPS shield)
+advshield_module(pipeline EXCLUDE pipeline/torch_learners.cc pipeline/torch_learners.h DEPS fallback learn_options)
 # MPI (Debian libopenmpi-dev): on when found; only core/cluster.cc sees it.
 if(ADVSHIELD_MPI)
   find_package(MPI COMPONENTS C)
   if(MPI_C_FOUND)
-    target_link_libraries(advshield PRIVATE MPI::MPI_C)
-    target_compile_definitions(advshield PRIVATE ADVSHIELD_HAVE_MPI=1)
+    target_link_libraries(advshield_core PRIVATE MPI::MPI_C)
+    target_compile_definitions(advshield_core PRIVATE ADVSHIELD_HAVE_MPI=1)
     find_program(ADVSHIELD_MPIEXEC NAMES mpirun mpiexec)
   else()
     message(STATUS "MPI not found: advshield runs on one machine only (install libopenmpi-dev for MPI)")
   endif()
 endif()
+# `advshield`: the whole core library, what the CLI, tests, benchmarks and the module link.
+add_library(advshield INTERFACE)
+target_link_libraries(advshield INTERFACE ${ADVSHIELD_CORE_MODULES})
 
-# ---- learning library (libtorch) ----------------------------------------------------------
+# ---- learning module (libtorch) -----------------------------------------------------------
 if(ADVSHIELD_WITH_TORCH)
-  file(GLOB_RECURSE ADVSHIELD_LEARN_SOURCES CONFIGURE_DEPENDS src/advshield/learn/*.cc)
-  list(REMOVE_ITEM ADVSHIELD_LEARN_SOURCES ${ADVSHIELD_TORCH_FREE_SOURCES})
-  list(APPEND ADVSHIELD_LEARN_SOURCES ${ADVSHIELD_TORCH_ONLY_SOURCES})
-  if(ADVSHIELD_LEARN_SOURCES)
-    add_library(advshield_learn STATIC ${ADVSHIELD_LEARN_SOURCES})
-    target_link_libraries(advshield_learn PUBLIC advshield ${TORCH_LIBRARIES})
-    target_compile_definitions(advshield_learn PUBLIC ADVSHIELD_HAVE_TORCH=1)
-  endif()
+  advshield_module(learn TORCH DIR learn SOURCES pipeline/torch_learners.cc HEADERS pipeline/torch_learners.h
+                   EXCLUDE learn/hyper.cc learn/train.h learn/imitation.h learn/detector_train.h DEPS pipeline)
+  target_link_libraries(advshield_learn PUBLIC ${TORCH_LIBRARIES})
+  target_compile_definitions(advshield_learn PUBLIC ADVSHIELD_HAVE_TORCH=1)
 endif()
+string(REGEX REPLACE ",\n$" "\n" ADVSHIELD_MODULE_JSON "${ADVSHIELD_MODULE_JSON}")
+file(GENERATE OUTPUT ${CMAKE_BINARY_DIR}/advshield-modules.json CONTENT "{\n${ADVSHIELD_MODULE_JSON}}\n")
 
 # ---- command-line program ------------------------------------------------------------------
 file(GLOB ADVSHIELD_APP_SOURCES CONFIGURE_DEPENDS apps/advshield/*.cc)
@@ -194,10 +263,16 @@ file(MAKE_DIRECTORY ${ADVSHIELD_TEST_TMP})
 set(ADVSHIELD_TEST_ENV "TMPDIR=${ADVSHIELD_TEST_TMP}" "TEST_TMPDIR=${ADVSHIELD_TEST_TMP}/")
 gtest_discover_tests(advshield_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS core
                      ENVIRONMENT "${ADVSHIELD_TEST_ENV}")
-# The library's layering (docs/architecture.md "Module graph"): no module includes one above it.
+# The library's layering (docs/architecture.md "Module graph"), as declared by advshield_module
+# above: no module includes a header of, or links a symbol of, a module not below it.
 add_test(NAME Layers.NoModuleIncludesAModuleAboveIt
-         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layers.py ${CMAKE_CURRENT_SOURCE_DIR})
-set_tests_properties(Layers.NoModuleIncludesAModuleAboveIt PROPERTIES LABELS core ENVIRONMENT "${ADVSHIELD_TEST_ENV}")
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layers.py includes ${CMAKE_CURRENT_SOURCE_DIR}
+                 ${CMAKE_BINARY_DIR}/advshield-modules.json)
+add_test(NAME Layers.NoModuleLinksASymbolOfAModuleAboveIt
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layers.py symbols
+                 ${CMAKE_BINARY_DIR}/advshield-modules.json)
+set_tests_properties(Layers.NoModuleIncludesAModuleAboveIt Layers.NoModuleLinksASymbolOfAModuleAboveIt
+                     PROPERTIES LABELS core ENVIRONMENT "${ADVSHIELD_TEST_ENV}")
 
 if(TARGET advshield_learn)
   file(GLOB_RECURSE ADVSHIELD_LEARN_TEST_SOURCES CONFIGURE_DEPENDS tests/learn/*_test.cc tests/pipeline/*_test.cc)
@@ -280,7 +355,9 @@ if(ADVSHIELD_FUZZ)
   endforeach()
   # The file readers' and system files' targets reach much of the library: they link the whole
   # (instrumented) one.
-  target_compile_options(advshield PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined)
+  foreach(module ${ADVSHIELD_CORE_MODULES})
+    target_compile_options(${module} PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined)
+  endforeach()
   foreach(target readers system robot config)
     add_executable(${target}_fuzz fuzz/${target}_fuzz.cc)
     target_compile_definitions(${target}_fuzz PRIVATE ADVSHIELD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
