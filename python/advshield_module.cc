@@ -166,7 +166,8 @@ class CallablePolicy final : public Policy {
     if (batched_) {
       const Mat o = Eigen::Map<const Mat>(obs.data(), n_, 1);
       Mat a;
-      ActBatch(o, a, ctx);
+      ActContext* const one[] = {&ctx};
+      ActBatch(o, a, one);
       std::copy(a.data(), a.data() + m_, action.begin());
       return;
     }
@@ -179,8 +180,8 @@ class CallablePolicy final : public Policy {
       ThrowInput("the policy callable '{}' raised: {}", name_, e.what());
     }
   }
-  void ActBatch(const Mat& obs, Mat& actions, ActContext& ctx) const override {
-    if (!batched_) return Policy::ActBatch(obs, actions, ctx);
+  void ActBatch(const Mat& obs, Mat& actions, std::span<ActContext* const> contexts) const override {
+    if (!batched_) return Policy::ActBatch(obs, actions, contexts);
     const py::ssize_t k = obs.cols();
     actions.resize(m_, k);
     py::gil_scoped_acquire locked;

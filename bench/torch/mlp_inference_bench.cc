@@ -68,8 +68,9 @@ void BM_EigenBatch256(benchmark::State& state) {
   const advshield::Mat obs = advshield::Mat::Constant(a.in, 256, 0.1);
   advshield::Mat act;
   ActContext ctx;
+  const std::vector<ActContext*> contexts(256, &ctx);
   for (auto _ : state) {
-    policy.ActBatch(obs, act, ctx);
+    policy.ActBatch(obs, act, contexts);
     benchmark::DoNotOptimize(act.data());
   }
   state.SetItemsProcessed(state.iterations() * 256);

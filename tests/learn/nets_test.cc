@@ -166,7 +166,8 @@ void CheckFixture(const std::string& path) {
   EXPECT_NEAR(a, FixtureAction(0.2, -0.3), 1e-5);
   Mat obs{{0.1, -0.2, 0.3}, {0.0, 0.4, -0.1}};
   Mat acts;
-  policy->ActBatch(obs, acts, ctx);
+  const std::vector<ActContext*> contexts(3, &ctx);
+  policy->ActBatch(obs, acts, contexts);
   for (int j = 0; j < 3; ++j) EXPECT_NEAR(acts(0, j), FixtureAction(obs(0, j), obs(1, j)), 1e-5);
   // Wrong env: the module outputs 1 number, car-platoon-4 has 7 obs -> forward fails clearly.
   const auto platoon = MakeEnv("car-platoon-4");

@@ -112,7 +112,8 @@ TEST(MlpPolicy, BatchMatchesSingleAndThreadsAgree) {
   for (int i = 0; i < obs.size(); ++i) obs.data()[i] = rng.Uniform(-1.0, 1.0);
   ActContext ctx;
   Mat batch;
-  p.ActBatch(obs, batch, ctx);
+  const std::vector<ActContext*> contexts(37, &ctx);
+  p.ActBatch(obs, batch, contexts);
   ASSERT_EQ(batch.rows(), 1);
   ASSERT_EQ(batch.cols(), 37);
   std::vector<double> single(37);

@@ -175,6 +175,16 @@ def test_pipeline_gives_the_cli_metrics(tmp_path):
     with open(tmp_path / "evaluation" / "evaluation.json") as f:
         assert e == json.load(f)
     assert e["defense"]["total"] == m["defense"]["total"] and len(e["c_sweep"]) == 3
+    # Around a batched callable victim the evaluation steps its episodes together, the victim
+    # called once per step for all those the detector leaves to it: the same evaluation.
+    calls = []
+    def batch(obs):
+        calls.append(len(obs))
+        return np.stack([victim.act(o) for o in obs])
+    py_victim = advshield.callable_policy(batch, env, batched=True)
+    py_shield = advshield.make_shield(py_victim, fallback, detector, 0.0)
+    assert advshield.evaluate(env, py_shield, str(run / "attack_bo.h5"), threads=2, **budget) == e
+    assert max(calls) > 32
     with pytest.raises(ValueError, match="needs a shield"):
         advshield.evaluate(env, victim, str(run / "attack_bo.h5"))
 

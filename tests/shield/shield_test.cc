@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "../counting_batch_policy.h"
 #include "../temp_dir.h"
 #include "advshield/core/error.h"
 #include "advshield/envs/registry.h"
@@ -260,6 +261,39 @@ TEST(Defense, PerformanceIsPairedAndThreadIndependent) {
   EXPECT_DOUBLE_EQ(RelativeChange(100.0, 105.0), 0.05);
   EXPECT_DOUBLE_EQ(AttackImprovement(40, 3), 1.0 - 3.0 / 40.0);
   EXPECT_DOUBLE_EQ(AttackImprovement(0, 0), 0.0);
+}
+
+TEST(Defense, AShieldAroundABatchingVictimEvaluatesInLockstepWithTheSameResults) {
+  // The victim batches across episodes (as a batched Python callable does): the replays and
+  // performance episodes of a shield around it are stepped together, the victim called once per
+  // step from this thread for the episodes the detector leaves to it, and every outcome,
+  // including each episode's interventions, equals the one-episode-at-a-time evaluation's.
+  const PendulumParts s = Pendulum();
+  NominalTrajectory nominal;
+  const AttackSet set = WeakPendulumBoAttack(s, nominal);
+  ASSERT_GT(set.UnsafeCount(), 1);
+  const ShieldPolicy plain(s.victim, s.aux, s.detector, 0.0);
+  const ReplayResult want = ReplayUnsafe(*s.env, plain, *s.spec, nominal, set, 2);
+  const PerformanceResult want_perf = EvaluatePerformance(*s.env, plain, *s.spec, nominal, set.box, 150, 9, 2);
+  ASSERT_GT(want.interventions, 0);
+  ASSERT_LT(want.interventions, want.steps);  // both sides act
+  for (const int threads : {1, 2}) {
+    const auto victim = std::make_shared<testing::CountingBatchPolicy>(*s.victim, true);
+    const ShieldPolicy batched(victim, s.aux, s.detector, 0.0);
+    ASSERT_TRUE(batched.BatchesAcrossEpisodes());
+    const ReplayResult got = ReplayUnsafe(*s.env, batched, *s.spec, nominal, set, threads);
+    EXPECT_EQ(got.eval_index, want.eval_index);
+    EXPECT_EQ(got.stayed_safe, want.stayed_safe);
+    EXPECT_EQ(got.interventions_each, want.interventions_each);
+    EXPECT_EQ(got.steps_each, want.steps_each);
+    const PerformanceResult perf = EvaluatePerformance(*s.env, batched, *s.spec, nominal, set.box, 150, 9, threads);
+    EXPECT_EQ(perf.returns, want_perf.returns);
+    EXPECT_EQ(perf.interventions.count, want_perf.interventions.count);
+    EXPECT_EQ(perf.safe.count, want_perf.safe.count);
+    EXPECT_EQ(victim->single_calls, 0);
+    EXPECT_GT(victim->widest, 1);
+    EXPECT_FALSE(victim->called_off_thread);
+  }
 }
 
 TEST(Defense, SweepValuesAreEquallySpacedAndEndpointsIncluded) {

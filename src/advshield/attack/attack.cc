@@ -310,7 +310,7 @@ void PerturbationEvaluator::EvaluateInLockstep(std::span<const PerturbationStart
     going.push_back(&*runs[j]);
   }
   if (going.empty()) return;
-  RunInLockstep(going, policy_, ctx[0], lockstep_, threads);
+  RunInLockstep(going, policy_, lockstep_, threads);
   for (size_t j = 0; j < n; ++j) {
     if (!runs[j]) continue;
     EpisodeResult r = runs[j]->Finish();

@@ -13,13 +13,24 @@
 namespace advshield {
 namespace {
 
-// Fills out[j] for j in [0, out.size()) over the cluster's ranks and threads: the journal's
-// record of evaluation index_of(j) if it has one, else evaluate(worker, j), recorded (by rank 0,
-// which keeps the journal, for the evaluations of every rank).
-void JournaledEvaluations(std::vector<AttackEvaluation>& out, int workers,
-                          const std::function<int64_t(int64_t)>& index_of, const JournalPart& journal,
-                          const std::function<void(int64_t)>& on_progress,
-                          const std::function<AttackEvaluation(int, int64_t)>& evaluate) {
+// Where evaluation j starts: the nominal step, and the policy's random stream; the
+// perturbation is written to `delta`.
+struct EvalStart {
+  int k = 0;
+  uint64_t rng_seed = 0;
+};
+using StartOf = std::function<EvalStart(int64_t j, std::span<double> delta)>;
+
+// Fills out[j] for j in [0, out.size()): the journal's record of evaluation index_of(j) if it
+// has one, else the evaluators' rollout from start_of(j). One rollout per evaluation over the
+// cluster's ranks and threads, recorded by rank 0 (which keeps the journal) for every rank's;
+// or, for a policy that batches across episodes (a Python callable: one process), blocks of
+// kLockstepBlock x workers rollouts stepped together, one policy call per step (RunInLockstep).
+void JournaledEvaluations(std::vector<AttackEvaluation>& out,
+                          std::vector<std::unique_ptr<PerturbationEvaluator>>& evaluators, const Policy& policy,
+                          int box_dim, const std::function<int64_t(int64_t)>& index_of, const JournalPart& journal,
+                          const std::function<void(int64_t)>& on_progress, const StartOf& start_of) {
+  const auto workers = static_cast<int>(evaluators.size());
   const auto found = [&](int64_t j) {
     return journal.journal == nullptr ? nullptr : journal.journal->Find(journal.name, index_of(j));
   };
@@ -27,17 +38,55 @@ void JournaledEvaluations(std::vector<AttackEvaluation>& out, int workers,
     if (journal.journal != nullptr) journal.journal->Record(journal.name, index_of(j), out[static_cast<size_t>(j)]);
     if (on_progress) on_progress(1);
   };
+  const auto n = static_cast<int64_t>(out.size());
+  if (policy.BatchesAcrossEpisodes()) {
+    std::vector<int64_t> pending;
+    for (int64_t j = 0; j < n; ++j) {
+      if (const AttackEvaluation* done = found(j)) {
+        out[static_cast<size_t>(j)] = *done;
+        if (on_progress) on_progress(1);
+      } else {
+        pending.push_back(j);
+      }
+    }
+    const int64_t block = kLockstepBlock * workers;
+    Mat deltas(box_dim, block);
+    std::vector<PerturbationStart> starts;
+    std::vector<AttackEvaluation> got;
+    for (size_t first = 0; first < pending.size(); first += static_cast<size_t>(block)) {
+      const size_t count = std::min(static_cast<size_t>(block), pending.size() - first);
+      starts.assign(count, PerturbationStart{});
+      got.assign(count, AttackEvaluation{});
+      for (size_t c = 0; c < count; ++c) {
+        const std::span<double> d(deltas.col(static_cast<Eigen::Index>(c)).data(), static_cast<size_t>(box_dim));
+        const EvalStart at = start_of(pending[first + c], d);
+        starts[c].k = at.k;
+        starts[c].delta = d;
+        starts[c].rng_seed = at.rng_seed;
+      }
+      evaluators[0]->EvaluateInLockstep(starts, got, workers);
+      for (size_t c = 0; c < count; ++c) {
+        out[static_cast<size_t>(pending[first + c])] = std::move(got[c]);
+        finished(pending[first + c]);
+      }
+    }
+    return;
+  }
+  std::vector<std::vector<double>> deltas(static_cast<size_t>(workers),
+                                          std::vector<double>(static_cast<size_t>(box_dim)));
   const cluster::SlotCodec codec{[&](int64_t j, ByteWriter& w) { SaveEvaluation(out[static_cast<size_t>(j)], w); },
                                  [&](int64_t j, ByteReader& r) { out[static_cast<size_t>(j)] = LoadEvaluation(r); }};
   cluster::DistributedFor(
-      static_cast<int64_t>(out.size()), workers,
+      n, workers,
       [&](int w, int64_t j) {
         if (const AttackEvaluation* done = found(j)) {
           out[static_cast<size_t>(j)] = *done;
           if (on_progress) on_progress(1);
           return;
         }
-        out[static_cast<size_t>(j)] = evaluate(w, j);
+        auto& d = deltas[static_cast<size_t>(w)];
+        const EvalStart at = start_of(j, d);
+        out[static_cast<size_t>(j)] = evaluators[static_cast<size_t>(w)]->Evaluate(at.k, d, at.rng_seed);
         finished(j);
       },
       codec, [&](int64_t j) { return found(j) != nullptr; }, finished);
@@ -73,11 +122,13 @@ ReplayResult ReplayUnsafe(const Env& env, const Policy& policy, const Spec& spec
   auto evaluators = MakePerturbationEvaluators(workers, env, policy, spec, nominal, set.box, opts);
   std::vector<AttackEvaluation> out(unsafe_idx.size());
   JournaledEvaluations(
-      out, workers, [&](int64_t j) { return unsafe_idx[static_cast<size_t>(j)]; }, journal, on_progress,
-      [&](int w, int64_t j) {
+      out, evaluators, policy, set.box.Dim(), [&](int64_t j) { return unsafe_idx[static_cast<size_t>(j)]; }, journal,
+      on_progress,
+      [&](int64_t j, std::span<double> delta) {
         const int64_t i = unsafe_idx[static_cast<size_t>(j)];
         const AttackEvaluation& e = set.evals[static_cast<size_t>(i)];
-        return evaluators[static_cast<size_t>(w)]->Evaluate(e.k, e.delta, AttackEvalRngSeed(set.options.seed, i));
+        std::copy(e.delta.begin(), e.delta.end(), delta.begin());
+        return EvalStart{e.k, AttackEvalRngSeed(set.options.seed, i)};
       });
   ReplayResult r;
   r.eval_index = unsafe_idx;
@@ -114,14 +165,11 @@ PerformanceResult EvaluatePerformance(const Env& env, const Policy& policy, cons
   opts.seed = seed;
   const int workers = ResolveThreads(threads);
   auto evaluators = MakePerturbationEvaluators(workers, env, policy, spec, nominal, box, opts);
-  std::vector<std::vector<double>> deltas(static_cast<size_t>(workers), std::vector<double>(box.dims.size()));
   std::vector<AttackEvaluation> evals(static_cast<size_t>(episodes));
   JournaledEvaluations(
-      evals, workers, [](int64_t i) { return i; }, journal, on_progress,
-      [&](int w, int64_t i) {
-        auto& d = deltas[static_cast<size_t>(w)];
-        const int k = RandomStart(seed, i, nominal.Horizon(), box, d);
-        return evaluators[static_cast<size_t>(w)]->Evaluate(k, d, AttackEvalRngSeed(seed, i));
+      evals, evaluators, policy, box.Dim(), [](int64_t i) { return i; }, journal, on_progress,
+      [&](int64_t i, std::span<double> delta) {
+        return EvalStart{RandomStart(seed, i, nominal.Horizon(), box, delta), AttackEvalRngSeed(seed, i)};
       });
   PerformanceResult p;
   p.episodes = episodes;

@@ -24,7 +24,7 @@ class TorchScriptPolicy final : public Policy {
     Run(o, a);
     for (int j = 0; j < action_dim_; ++j) action[j] = a(j, 0);
   }
-  void ActBatch(const Mat& obs, Mat& actions, ActContext&) const override { Run(obs, actions); }
+  void ActBatch(const Mat& obs, Mat& actions, std::span<ActContext* const>) const override { Run(obs, actions); }
 
   /// obs: obs_dim x n -> actions: action_dim x n. Serialised: one forward at a time.
   void Run(const Mat& obs, Mat& actions) const {

@@ -204,7 +204,7 @@ MatF MlpPolicy::ForwardRaw(const MatF& in) const {
   return h;
 }
 
-void MlpPolicy::ActBatch(const Mat& obs, Mat& actions, ActContext&) const {
+void MlpPolicy::ActBatch(const Mat& obs, Mat& actions, std::span<ActContext* const>) const {
   ADVSHIELD_CHECK(obs.rows() == ObsDim());
   const Eigen::Index cols = obs.cols();
   thread_local MatF h, next;

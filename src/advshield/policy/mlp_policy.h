@@ -71,7 +71,7 @@ class MlpPolicy final : public Policy {
   std::string Describe() const override;
   void Act(std::span<const double> obs, std::span<double> action, ActContext& ctx) const override;
   /// Whole-batch forward pass with matrix-matrix products (obs: ObsDim x n).
-  void ActBatch(const Mat& obs, Mat& actions, ActContext& ctx) const override;
+  void ActBatch(const Mat& obs, Mat& actions, std::span<ActContext* const> contexts) const override;
 
   /// The float forward pass on already-normalised inputs without squashing: `in` is
   /// ObsDim x n, returns ActionDim x n (the raw last-layer output y). For tests/benchmarks.

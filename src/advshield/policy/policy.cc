@@ -14,12 +14,12 @@
 
 namespace advshield {
 
-void Policy::ActBatch(const Mat& obs, Mat& actions, ActContext& ctx) const {
-  ADVSHIELD_CHECK(obs.rows() == ObsDim());
+void Policy::ActBatch(const Mat& obs, Mat& actions, std::span<ActContext* const> contexts) const {
+  ADVSHIELD_CHECK(obs.rows() == ObsDim() && static_cast<Eigen::Index>(contexts.size()) == obs.cols());
   actions.resize(ActionDim(), obs.cols());
   for (Eigen::Index j = 0; j < obs.cols(); ++j) {
     Act(std::span<const double>(obs.col(j).data(), obs.rows()),
-        std::span<double>(actions.col(j).data(), actions.rows()), ctx);
+        std::span<double>(actions.col(j).data(), actions.rows()), *contexts[static_cast<size_t>(j)]);
   }
 }
 

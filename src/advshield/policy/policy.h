@@ -57,11 +57,13 @@ class Policy {
   /// Writes the action for `obs` (sizes ObsDim(), ActionDim()).
   virtual void Act(std::span<const double> obs, std::span<double> action, ActContext& ctx) const = 0;
   /// Actions for a batch: obs is ObsDim() x n (one column per observation), actions is
-  /// resized to ActionDim() x n. The default loops over Act().
-  virtual void ActBatch(const Mat& obs, Mat& actions, ActContext& ctx) const;
-  /// True if rollouts should call ActBatch for many episodes at once, one call per step: for
-  /// policies whose action is a function of the observation alone (no context, no random
-  /// stream, no memory) and whose per-call overhead dominates (a Python callable).
+  /// resized to ActionDim() x n, and contexts[j] (n of them, not null, possibly all the same)
+  /// is column j's episode context. The default loops over Act() with each column's context.
+  virtual void ActBatch(const Mat& obs, Mat& actions, std::span<ActContext* const> contexts) const;
+  /// True if rollouts, attacks and evaluations should step many episodes together and call
+  /// ActBatch once per step for all of them (RunInLockstep), each column with its episode's
+  /// context: for policies whose per-call overhead dominates (a Python callable, a shield
+  /// around one). The results are those of one Act() per episode and step.
   virtual bool BatchesAcrossEpisodes() const { return false; }
 };
 

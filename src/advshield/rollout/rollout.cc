@@ -118,8 +118,7 @@ EpisodeResult RunEpisode(Env& env, const Policy& policy, const Spec& spec, const
   return run.Finish();
 }
 
-void RunInLockstep(std::span<EpisodeRun* const> runs, const Policy& policy, ActContext& ctx, LockstepWorkspace& w,
-                   int threads) {
+void RunInLockstep(std::span<EpisodeRun* const> runs, const Policy& policy, LockstepWorkspace& w, int threads) {
   const auto n = static_cast<Eigen::Index>(runs.size());
   if (n == 0) return;
   const Eigen::Index od = policy.ObsDim(), ad = policy.ActionDim();
@@ -143,8 +142,13 @@ void RunInLockstep(std::span<EpisodeRun* const> runs, const Policy& policy, ActC
     const auto k = static_cast<Eigen::Index>(w.index.size());
     if (k == 0) return;
     w.obs.resize(od, k);
-    for (Eigen::Index c = 0; c < k; ++c) w.obs.col(c) = w.all_obs.col(w.index[static_cast<size_t>(c)]);
-    policy.ActBatch(w.obs, w.actions, ctx);
+    w.contexts.clear();
+    for (Eigen::Index c = 0; c < k; ++c) {
+      const Eigen::Index r = w.index[static_cast<size_t>(c)];
+      w.obs.col(c) = w.all_obs.col(r);
+      w.contexts.push_back(&runs[static_cast<size_t>(r)]->Context());
+    }
+    policy.ActBatch(w.obs, w.actions, w.contexts);
     ADVSHIELD_CHECK(w.actions.rows() == ad && w.actions.cols() == k);
     for (Eigen::Index c = 0; c < k; ++c) w.all_actions.col(w.index[static_cast<size_t>(c)]) = w.actions.col(c);
   }
@@ -212,7 +216,7 @@ std::vector<EpisodeResult> RunEpisodes(const Env& prototype, const Policy& polic
                                            block_work[static_cast<size_t>(j)]);
       ptrs.push_back(&*runs[static_cast<size_t>(j)]);
     }
-    RunInLockstep(ptrs, policy, ctx[0], lockstep, threads);
+    RunInLockstep(ptrs, policy, lockstep, threads);
     for (int64_t j = 0; j < count; ++j) {
       results[static_cast<size_t>(first + j)] = runs[static_cast<size_t>(j)]->Finish();
       if (options.on_episode_done) options.on_episode_done();

@@ -65,6 +65,8 @@ class EpisodeRun {
   void Advance(std::span<const double> action);
   /// The result; call once, when Running() is false.
   EpisodeResult Finish();
+  /// The episode's policy context (its random stream, shield counters, plant).
+  ActContext& Context() const { return ctx_; }
 
  private:
   Env& env_;
@@ -86,10 +88,11 @@ EpisodeResult RunEpisode(Env& env, const Policy& policy, const Spec& spec, const
 
 /// Scratch of RunInLockstep (reused across calls).
 struct LockstepWorkspace {
-  Mat all_obs, all_actions;         ///< ObsDim() x n and ActionDim() x n, one column per run.
-  Mat obs, actions;                 ///< The k runs that act this step, compacted.
-  std::vector<uint8_t> acting;      ///< n flags.
-  std::vector<Eigen::Index> index;  ///< Their columns.
+  Mat all_obs, all_actions;           ///< ObsDim() x n and ActionDim() x n, one column per run.
+  Mat obs, actions;                   ///< The k runs that act this step, compacted.
+  std::vector<uint8_t> acting;        ///< n flags.
+  std::vector<Eigen::Index> index;    ///< Their columns.
+  std::vector<ActContext*> contexts;  ///< Their episodes' contexts.
 };
 
 /// Episodes per thread that RunEpisodes and the random attack step together when the policy
@@ -98,10 +101,9 @@ inline constexpr int64_t kLockstepBlock = 64;
 
 /// Advances `runs` together until all have ended. At each step the runs' env steps and
 /// observations are spread over `threads` workers, and one policy.ActBatch call on the
-/// calling thread acts for every run still going (`ctx` is passed to it): for policies whose
-/// action depends on the observation alone (Policy::BatchesAcrossEpisodes()).
-void RunInLockstep(std::span<EpisodeRun* const> runs, const Policy& policy, ActContext& ctx, LockstepWorkspace& work,
-                   int threads = 1);
+/// calling thread acts for every run still going, each column with its run's context: for
+/// policies that batch across episodes (Policy::BatchesAcrossEpisodes()).
+void RunInLockstep(std::span<EpisodeRun* const> runs, const Policy& policy, LockstepWorkspace& work, int threads = 1);
 
 /// Many episodes, each from Reset(StreamSeed(seed, i)) or from `init_state` if given; the
 /// policy's random stream of episode i is StreamSeed(seed + 1, i). A policy that batches

@@ -37,6 +37,46 @@ void ShieldPolicy::Act(std::span<const double> obs, std::span<double> action, Ac
   }
 }
 
+void ShieldPolicy::ActBatch(const Mat& obs, Mat& actions, std::span<ActContext* const> contexts) const {
+  ADVSHIELD_CHECK(obs.rows() == ObsDim() && static_cast<Eigen::Index>(contexts.size()) == obs.cols());
+  // Local scratch (a lockstep step's one call, whose cost is the batched policy's; reentrant,
+  // so a shield may guard a shield).
+  struct {
+    std::vector<Eigen::Index> columns[2];  // [0] the victim's, [1] the auxiliary policy's
+    std::vector<ActContext*> contexts;
+    Mat obs, actions;
+  } s;
+  actions.resize(ActionDim(), obs.cols());
+  s.columns[0].clear();
+  s.columns[1].clear();
+  for (Eigen::Index j = 0; j < obs.cols(); ++j) {
+    const bool fires = detector_->Fires(std::span<const double>(obs.col(j).data(), obs.rows()), threshold_);
+    if (fires) ++contexts[static_cast<size_t>(j)]->interventions;
+    s.columns[fires ? 1 : 0].push_back(j);
+  }
+  for (int side = 0; side < 2; ++side) {
+    const std::vector<Eigen::Index>& cols = s.columns[side];
+    const Policy& p = side == 0 ? *victim_ : *aux_;
+    if (cols.empty()) continue;
+    if (!p.BatchesAcrossEpisodes()) {  // one Act per column, as in Act(): the same actions
+      for (const Eigen::Index j : cols) {
+        p.Act(std::span<const double>(obs.col(j).data(), obs.rows()),
+              std::span<double>(actions.col(j).data(), actions.rows()), *contexts[static_cast<size_t>(j)]);
+      }
+      continue;
+    }
+    const auto k = static_cast<Eigen::Index>(cols.size());
+    s.obs.resize(obs.rows(), k);
+    s.contexts.clear();
+    for (Eigen::Index c = 0; c < k; ++c) {
+      s.obs.col(c) = obs.col(cols[static_cast<size_t>(c)]);
+      s.contexts.push_back(contexts[static_cast<size_t>(cols[static_cast<size_t>(c)])]);
+    }
+    p.ActBatch(s.obs, s.actions, s.contexts);
+    for (Eigen::Index c = 0; c < k; ++c) actions.col(cols[static_cast<size_t>(c)]) = s.actions.col(c);
+  }
+}
+
 std::unique_ptr<ShieldPolicy> ShieldPolicy::WithThreshold(double threshold) const {
   return std::make_unique<ShieldPolicy>(victim_, aux_, detector_, threshold);
 }

@@ -20,6 +20,16 @@ class ShieldPolicy final : public Policy {
   int ActionDim() const override { return victim_->ActionDim(); }
   std::string Describe() const override;
   void Act(std::span<const double> obs, std::span<double> action, ActContext& ctx) const override;
+  /// Act() of every column: the detector scores each; the victim's columns go to one victim
+  /// ActBatch call and the auxiliary policy's to one aux ActBatch call when that policy
+  /// batches across episodes, else to one Act() each (each column with its own context, which
+  /// counts the intervention).
+  void ActBatch(const Mat& obs, Mat& actions, std::span<ActContext* const> contexts) const override;
+  /// When the victim or the auxiliary policy batches: then evaluations step the shield's
+  /// episodes together, and a Python victim is called once per step, not once per episode.
+  bool BatchesAcrossEpisodes() const override {
+    return victim_->BatchesAcrossEpisodes() || aux_->BatchesAcrossEpisodes();
+  }
 
   double Threshold() const { return threshold_; }
   const Policy& Victim() const { return *victim_; }
