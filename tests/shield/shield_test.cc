@@ -294,6 +294,29 @@ TEST(Defense, AShieldAroundABatchingVictimEvaluatesInLockstepWithTheSameResults)
     EXPECT_GT(victim->widest, 1);
     EXPECT_FALSE(victim->called_off_thread);
   }
+  // Journalled in lockstep: a replay cut after two records resumes with the same outcomes and
+  // redoes only the rest.
+  const auto victim = std::make_shared<testing::CountingBatchPolicy>(*s.victim, true);
+  const ShieldPolicy batched(victim, s.aux, s.detector, 0.0);
+  const testing::ScopedTempDir dir("lockstep-journal");
+  const std::string path = dir.File("evaluate.journal");
+  {
+    EvalJournal j(path, "key");
+    EXPECT_EQ(ReplayUnsafe(*s.env, batched, *s.spec, nominal, set, 2, {}, nullptr, {&j, "defense"}).stayed_safe,
+              want.stayed_safe);
+  }
+  const std::vector<std::string> full = Lines(path);
+  ASSERT_EQ(static_cast<int64_t>(full.size()), 1 + set.UnsafeCount());
+  {
+    std::ofstream cut(path, std::ios::trunc);
+    cut << full[0] << "\n" << full[1] << "\n" << full[2] << "\n";
+  }
+  EvalJournal j(path, "key");
+  EXPECT_EQ(j.Loaded(), 2);
+  const ReplayResult resumed = ReplayUnsafe(*s.env, batched, *s.spec, nominal, set, 2, {}, nullptr, {&j, "defense"});
+  EXPECT_EQ(resumed.stayed_safe, want.stayed_safe);
+  EXPECT_EQ(resumed.interventions_each, want.interventions_each);
+  EXPECT_EQ(static_cast<int64_t>(Lines(path).size()), 1 + set.UnsafeCount());
 }
 
 TEST(Defense, SweepValuesAreEquallySpacedAndEndpointsIncluded) {
