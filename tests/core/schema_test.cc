@@ -170,6 +170,15 @@ TEST(Schema, ListsRoundTripAndCheckEveryEntry) {
             "test.yaml: section: 'learning_rates' must be a non-empty list with every entry > 0, got [0.1, -1]");
   EXPECT_EQ(ErrorOf([] { Load<learn::DetectorTrainOptions>("{batch_sizes: [64, 1.5]}", ""); }),
             "test.yaml: section: 'batch_sizes' must hold integers, got 1.5");
+  // An entry beyond the element type's range is an error, not a wrapped (undefined) conversion
+  // (found by config_fuzz: hidden: [6444444444, 64]).
+  EXPECT_EQ(ErrorOf([] { Load<learn::DetectorTrainOptions>("{hidden: [6444444444, 64]}", ""); }),
+            "test.yaml: section: 'hidden' must hold integers between -2147483648 and 2147483647, got 6444444444");
+}
+
+TEST(Schema, AnIntegerBeyondItsFieldsRangeIsAnErrorNotWrapped) {
+  EXPECT_EQ(ErrorOf([] { Load<learn::DetectorTrainOptions>("{max_epochs: 4294967297}", ""); }),
+            "test.yaml: section: 'max_epochs' must be an integer between -2147483648 and 2147483647, got 4294967297");
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <string>
 
 #include "advshield/core/error.h"
@@ -32,12 +33,22 @@ void ReadYaml(StrictMap& map, Options& options, const std::string& prefix = "") 
       for (double x : xs) {
         if (x != std::floor(x) || std::abs(x) > 1e15)
           ThrowInput("{}: '{}' must hold integers, got {}", map.Where(), key, x);
+        // In E's range: a larger number would not convert (undefined behaviour, found by config_fuzz).
+        if (x < static_cast<double>(std::numeric_limits<E>::min()) ||
+            x > static_cast<double>(std::numeric_limits<E>::max()))
+          ThrowInput("{}: '{}' must hold integers between {} and {}, got {}", map.Where(), key,
+                     std::numeric_limits<E>::min(), std::numeric_limits<E>::max(), x);
         value.push_back(static_cast<E>(x));
       }
     } else if constexpr (std::is_same_v<T, bool>) {
       value = map.Bool(key, value);
     } else if constexpr (std::is_integral_v<T>) {
-      value = static_cast<T>(map.Int(key, static_cast<int64_t>(value)));
+      const int64_t x = map.Int(key, static_cast<int64_t>(value));
+      if (x < static_cast<int64_t>(std::numeric_limits<T>::min()) ||
+          (x > 0 && static_cast<uint64_t>(x) > static_cast<uint64_t>(std::numeric_limits<T>::max())))  // not wrapped
+        ThrowInput("{}: '{}' must be an integer between {} and {}, got {}", map.Where(), key,
+                   std::numeric_limits<T>::min(), std::numeric_limits<T>::max(), x);
+      value = static_cast<T>(x);
     } else if constexpr (std::is_floating_point_v<T>) {
       value = map.Double(key, value);
     } else {
