@@ -27,6 +27,16 @@ std::string ErrorOf(const std::string& yaml) {
   return "";
 }
 
+TEST(RunConfig, APathTheFileSystemRefusesIsAnInputErrorNamingIt) {
+  // A component longer than the file system allows: weakly_canonical fails (found by
+  // config_fuzz, where the filesystem_error escaped).
+  const std::string name(300, 'a');
+  const std::string victim = ErrorOf("env: pendulum\nvictim: " + name + ".policy\n");
+  EXPECT_NE(victim.find("the policy '" + name + ".policy' is not a usable path"), std::string::npos) << victim;
+  const std::string system = ErrorOf("env: " + name + ".yaml\nvictim: lqr\n");
+  EXPECT_NE(system.find("the system file '" + name + ".yaml' is not a usable path"), std::string::npos) << system;
+}
+
 TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   const std::string base = "env: pendulum\nvictim: lqr\n";
   EXPECT_NE(ErrorOf(base + "detecter: {}\n").find("unknown key 'detecter'"), std::string::npos);

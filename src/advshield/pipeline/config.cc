@@ -22,14 +22,24 @@ bool LooksLikePath(const std::string& arg) {
   return arg.find('/') != std::string::npos || arg.ends_with(".policy") || arg.ends_with(".pt");
 }
 
-std::string Resolve(const std::string& arg, const std::string& dir) {
+/// `path` (relative to `dir` unless absolute) with symlinks, "." and ".." resolved; a path the
+/// file system refuses (too long, a component that is not a directory) is an InputError
+/// naming `what`, not an escaping filesystem_error (found by config_fuzz).
+std::string CanonicalPath(const std::string& path, const std::string& dir, const std::string& where, const char* what) {
+  fs::path p(path);
+  if (p.is_relative()) p = fs::path(dir) / p;
+  std::error_code ec;
+  const fs::path real = fs::weakly_canonical(p, ec);
+  if (ec) ThrowInput("{}: {} '{}' is not a usable path ({}); give an existing file", where, what, path, ec.message());
+  return real.string();
+}
+
+std::string Resolve(const std::string& arg, const std::string& dir, const std::string& where) {
   // "F*P" keeps its factor and resolves P.
   const auto star = arg.find('*');
-  if (star != std::string::npos) return arg.substr(0, star + 1) + Resolve(arg.substr(star + 1), dir);
+  if (star != std::string::npos) return arg.substr(0, star + 1) + Resolve(arg.substr(star + 1), dir, where);
   if (!LooksLikePath(arg)) return arg;
-  fs::path p(arg);
-  if (p.is_relative()) p = fs::path(dir) / p;
-  return fs::weakly_canonical(p).string();
+  return CanonicalPath(arg, dir, where, "the policy");
 }
 
 std::string YamlOfNode(const YAML::Node& n) {
@@ -71,10 +81,8 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
   c.env = m.String("env", "");
   Check(!c.env.empty(), where, "'env' is required (an env name from `advshield envs`, or a system file *.yaml)");
   if (IsSystemFile(c.env)) {  // a system file is resolved against the config's directory, like the victim
-    fs::path p(c.env);
-    if (p.is_relative()) p = fs::path(dir) / p;
-    c.env = fs::weakly_canonical(p).string();
-    if (c.name.empty()) c.name = p.stem().string();
+    if (c.name.empty()) c.name = fs::path(c.env).stem().string();
+    c.env = CanonicalPath(c.env, dir, where, "the system file");
   }
   if (c.name.empty()) c.name = c.env;
   {
@@ -89,7 +97,7 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
   }
   c.victim = m.String("victim", "");
   Check(!c.victim.empty(), where, "'victim' is required (a .policy/.pt file or a builtin such as lqr)");
-  c.victim = Resolve(c.victim, dir);
+  c.victim = Resolve(c.victim, dir, where);
   c.spec = m.String("spec", c.spec);
   c.delta = m.Double("delta", c.delta);
   c.semantics = m.String("semantics", c.semantics);
@@ -127,11 +135,11 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     StrictMap a = m.Map("aux");
     auto& A = c.aux;
     schema::ReadYaml(a, A);
-    if (!A.policy.empty()) A.policy = Resolve(A.policy, dir);
-    if (A.teacher != "mpc") A.teacher = Resolve(A.teacher, dir);
+    if (!A.policy.empty()) A.policy = Resolve(A.policy, dir, where);
+    if (A.teacher != "mpc") A.teacher = Resolve(A.teacher, dir, where);
     schema::ReadYaml(a, A.mpc, "mpc_");
     if (!A.init.empty()) {
-      A.init = Resolve(A.init, dir);
+      A.init = Resolve(A.init, dir, where);
       Check(A.policy.empty(), a.Where(), "'init' starts a trained aux policy; drop it or drop 'policy'");
     }
     const YAML::Node hyper = a.Raw("hyper");
