@@ -6,8 +6,8 @@ set -euo pipefail
 PACKAGES=(
   # toolchain
   build-essential cmake ninja-build pkg-config git
-  # style check of the C++ sources, and clang with libFuzzer for the fuzz targets (scripts/test.sh)
-  clang-format-14 clang-14 libclang-rt-14-dev
+  # style and lint checks of the C++ sources, and clang with libFuzzer for the fuzz targets (scripts/test.sh)
+  clang-format-14 clang-tidy-14 clang-14 libclang-rt-14-dev
   # numerics and parallelism
   libeigen3-dev libnlopt-cxx-dev libnlopt-dev libtbb-dev libopenblas-dev libopenblas0-openmp
   # simulators (libqhull-dev: Debian's MuJoCo CMake config needs its include dir)

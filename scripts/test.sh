@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs dependencies, checks the C++ style (.clang-format), builds (Release, warnings as
-# errors) and runs the whole test suite through CTest; then the sanitizer builds of the
+# errors) and runs the whole test suite through CTest; then the lint (.clang-tidy,
+# scripts/tidy.sh) of the core library and the sanitizer builds of the
 # non-libtorch targets: address + undefined (the whole suite) and thread (the tests that run
 # work on several threads: the tsan preset's list); then a short run of every fuzz target.
 # Usage: scripts/test.sh [--no-sanitize]
@@ -16,6 +17,8 @@ cmake --build --preset release -j "$jobs"
 ctest --preset release -j "$jobs"
 if [ "${1:-}" != "--no-sanitize" ]; then
   cmake --preset asan
+  # Lint (.clang-tidy) of the core library, with the asan build's compile commands (no libtorch).
+  bash scripts/tidy.sh build-asan "$jobs"
   cmake --build --preset asan -j "$jobs"
   ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs"
   cmake --preset tsan

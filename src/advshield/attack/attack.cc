@@ -338,6 +338,7 @@ std::vector<std::unique_ptr<PerturbationEvaluator>> MakePerturbationEvaluators(i
                                                                                const PerturbationBox& box,
                                                                                const AttackOptions& options) {
   std::vector<std::unique_ptr<PerturbationEvaluator>> ev;
+  ev.reserve(static_cast<size_t>(threads));
   for (int w = 0; w < threads; ++w) {
     ev.push_back(std::make_unique<PerturbationEvaluator>(env, policy, spec, nominal, box, options));
   }

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include "advshield/core/cluster.h"
@@ -45,7 +46,7 @@ void Progress::Draw(int64_t done, bool final) {
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   const double frac = total_ > 0 ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
   constexpr int kWidth = 30;
-  const int filled = static_cast<int>(frac * kWidth + 0.5);
+  const auto filled = static_cast<int>(std::lround(frac * kWidth));
   char bar[kWidth + 1];
   for (int i = 0; i < kWidth; ++i) bar[i] = i < filled ? '#' : '.';
   bar[kWidth] = '\0';

@@ -633,7 +633,7 @@ class Pipeline {
   /// very stage key (a changed config starts afresh); returns the key file to remove at the end.
   std::string UseAuxCheckpoint(learn::TrainOptions& t) const {
     t.checkpoint = Path("aux.ckpt");
-    const std::string key_file = Path("aux.ckpt.key");
+    std::string key_file = Path("aux.ckpt.key");
     t.resume = fs::exists(t.checkpoint) && fs::exists(key_file) && ReadFile(key_file) == keys_.at("aux");
     WriteFileAtomic(key_file, keys_.at("aux"));
     if (t.resume) Say(fmt::format("aux: resuming from {}", t.checkpoint));
@@ -660,7 +660,7 @@ class Pipeline {
     const double c = cfg_.detector.threshold;
     learn::DaggerOptions d;
     d.rounds = cfg_.aux.dagger_rounds;
-    d.driver = [&](std::shared_ptr<const Policy> student) -> std::shared_ptr<const Policy> {
+    d.driver = [&](const std::shared_ptr<const Policy>& student) -> std::shared_ptr<const Policy> {
       return std::make_shared<ShieldPolicy>(victim_, student ? student : teacher, detector, c);
     };
     d.label_here = [&](std::span<const double> obs) { return detector->Fires(obs, c); };

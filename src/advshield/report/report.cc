@@ -36,7 +36,7 @@ std::string AccuracyCell(const std::optional<double>& accuracy, const std::optio
   return FormatPercent(*accuracy);
 }
 
-std::string Escape(std::string s) {
+std::string Escape(const std::string& s) {
   std::string out;
   for (char c : s) {
     if (c == '|') out += '\\';

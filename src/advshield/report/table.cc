@@ -103,7 +103,7 @@ std::string VictimName(const std::string& victim) {
 }
 
 std::string BenchmarkName(const std::string& env, const std::string& victim) {
-  const std::string name = VictimName(victim);
+  std::string name = VictimName(victim);
   if (env.empty()) return name;
   if (name.empty()) return env;
   if (name.rfind(env + "-", 0) == 0) return name;

@@ -85,7 +85,7 @@ class SystemReader {
 
   /// A list of `size` identifiers (names the spec can use), or `fallback` when absent.
   Names NameList(const std::string& key, size_t size, const Names& fallback) {
-    const Names names = map_.Strings(key, fallback);
+    Names names = map_.Strings(key, fallback);
     if (names.size() != size) Fail(key, fmt::format("has {} names; it needs {}", names.size(), size));
     std::set<std::string> seen;
     for (const auto& s : names) {
