@@ -51,6 +51,10 @@ double Solve(glp_prob* lp, bool exact) {
   glp_smcp parm;
   glp_init_smcp(&parm);
   parm.msg_lev = GLP_MSG_OFF;
+  // A deterministic bound on the pivots: far above what a well-posed recovery LP takes (a few
+  // times its size), it stops a badly scaled one (system_fuzz found a system whose simplex ran
+  // for minutes) with the error below instead of a hang.
+  parm.it_lim = 50 * (glp_get_num_rows(lp) + glp_get_num_cols(lp)) + 10000;
   int rc = 0;
   if (exact) {
     rc = glp_exact(lp, &parm);
@@ -62,6 +66,12 @@ double Solve(glp_prob* lp, bool exact) {
       glp_std_basis(lp);
       rc = glp_simplex(lp, &parm);
     }
+  }
+  if (rc == GLP_EITLIM) {
+    ThrowInput(
+        "recovery LP: GLPK's simplex did not finish in {} pivots; the model is probably badly scaled (entries "
+        "of very different magnitudes)",
+        parm.it_lim);
   }
   if (rc != 0) ThrowInput("recovery LP: GLPK's simplex failed (code {}); the model may be badly scaled", rc);
   const int status = glp_get_status(lp);
