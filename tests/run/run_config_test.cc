@@ -35,6 +35,9 @@ TEST(RunConfig, APathTheFileSystemRefusesIsAnInputErrorNamingIt) {
   EXPECT_NE(victim.find("the policy '" + name + ".policy' is not a usable path"), std::string::npos) << victim;
   const std::string system = ErrorOf("env: " + name + ".yaml\nvictim: lqr\n");
   EXPECT_NE(system.find("the system file '" + name + ".yaml' is not a usable path"), std::string::npos) << system;
+  // Also where canonicalisation would not probe the long name (a missing directory before it).
+  const std::string hidden = ErrorOf("env: pendulum\nvictim: 0.35*/missing/../" + name + ".policy\n");
+  EXPECT_NE(hidden.find("is not a usable path"), std::string::npos) << hidden;
 }
 
 TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {

@@ -28,6 +28,15 @@ bool LooksLikePath(const std::string& arg) {
 std::string CanonicalPath(const std::string& path, const std::string& dir, const std::string& where, const char* what) {
   fs::path p(path);
   if (p.is_relative()) p = fs::path(dir) / p;
+  // Names the file system cannot hold are refused here, whether or not canonicalisation would
+  // probe them: "/missing/../<300 bytes>" would canonicalise (the missing prefix stops the
+  // probing) to a path that then fails to reload (found by config_fuzz).
+  for (const fs::path& part : p) {
+    if (part.native().size() > 255 || p.native().size() > 4095) {
+      ThrowInput("{}: {} '{}' is not a usable path (a name over 255 bytes or a path over 4095); give an existing file",
+                 where, what, path);
+    }
+  }
   std::error_code ec;
   const fs::path real = fs::weakly_canonical(p, ec);
   if (ec) ThrowInput("{}: {} '{}' is not a usable path ({}); give an existing file", where, what, path, ec.message());
