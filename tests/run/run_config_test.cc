@@ -105,6 +105,14 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   EXPECT_NE(ErrorOf(base + "features: {fractions: [0.2]}\nattack: {filter: [\"x0\\r\"]}\n")
                 .find("'filter' holds a control character (byte 0x0d)"),
             std::string::npos);  // lists of strings too
+  // Nor did bytes that are not UTF-8 (YAML's emitter replaces them), found by config_fuzz;
+  // UTF-8 text itself is fine.
+  EXPECT_NE(ErrorOf("env: pendulum\nvictim: \"a\xa3"
+                    "b.policy\"\n")
+                .find("'victim' is not UTF-8 text (byte 0xa3 at offset 1)"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("env: pendulum\nvictim: lqr\nname: \"x\xe2\x82\"\n").find("is not UTF-8 text"), std::string::npos);
+  EXPECT_EQ(ErrorOf("env: pendulum\nvictim: lqr\nname: \"caf\xc3\xa9 \xe2\x82\xac\"\n"), "");
 }
 
 TEST(RunConfig, EffectiveConfigRoundTripsAndResolvesPathsAgainstTheFile) {

@@ -93,6 +93,43 @@ StrictMap StrictMap::Map(const std::string& key) { return StrictMap(Take(key), w
 
 YAML::Node StrictMap::Raw(const std::string& key) { return Take(key); }
 
+namespace {
+
+/// Offset of the first byte of `s` that is not part of a well-formed UTF-8 sequence (shortest
+/// form, no surrogates, at most U+10FFFF), or npos.
+size_t FirstInvalidUtf8(const std::string& s) {
+  size_t i = 0;
+  while (i < s.size()) {
+    const auto b = static_cast<unsigned char>(s[i]);
+    int extra = 0;
+    uint32_t cp = 0;
+    if (b < 0x80) {
+      ++i;
+      continue;
+    } else if ((b & 0xe0) == 0xc0) {
+      extra = 1, cp = b & 0x1f;
+    } else if ((b & 0xf0) == 0xe0) {
+      extra = 2, cp = b & 0x0f;
+    } else if ((b & 0xf8) == 0xf0) {
+      extra = 3, cp = b & 0x07;
+    } else {
+      return i;
+    }
+    if (i + static_cast<size_t>(extra) >= s.size()) return i;  // cut short
+    for (int k = 1; k <= extra; ++k) {
+      const auto c = static_cast<unsigned char>(s[i + static_cast<size_t>(k)]);
+      if ((c & 0xc0) != 0x80) return i;
+      cp = (cp << 6) | (c & 0x3f);
+    }
+    static constexpr uint32_t kMin[] = {0, 0x80, 0x800, 0x10000};
+    if (cp < kMin[extra] || cp > 0x10ffff || (cp >= 0xd800 && cp <= 0xdfff)) return i;
+    i += static_cast<size_t>(extra) + 1;
+  }
+  return std::string::npos;
+}
+
+}  // namespace
+
 std::string ScalarText(const YAML::Node& node, const std::string& where, const std::string& what) {
   if (!node.IsScalar()) ThrowInput("{}: {} must be a plain value, not a list or mapping", where, what);
   std::string s = node.as<std::string>();
@@ -103,6 +140,11 @@ std::string ScalarText(const YAML::Node& node, const std::string& where, const s
     if ((u < 0x20 && c != '\n' && c != '\t') || u == 0x7f) {
       ThrowInput("{}: {} holds a control character (byte 0x{:02x}); remove it", where, what, u);
     }
+  }
+  // Nor does text that is not UTF-8: YAML's emitter replaces such bytes (found by config_fuzz).
+  if (const size_t bad = FirstInvalidUtf8(s); bad != std::string::npos) {
+    ThrowInput("{}: {} is not UTF-8 text (byte 0x{:02x} at offset {}); save the file as UTF-8", where, what,
+               static_cast<unsigned char>(s[bad]), bad);
   }
   return s;
 }
