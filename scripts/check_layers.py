@@ -138,7 +138,8 @@ def check_symbols(modules_json):
     if problems:
         return problems, len(modules)
     reach = below(graph)
-    table = {m: symbols(v["archive"]) for m, v in modules.items()}
+    # A module with no archive is declared but not built (learn/ without libtorch).
+    table = {m: symbols(v["archive"]) for m, v in modules.items() if v["archive"]}
     definers = {}
     for m, (defined, _) in table.items():
         for s in defined:
