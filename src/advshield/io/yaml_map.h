@@ -44,7 +44,7 @@ YAML::Node ParseYaml(const std::string& text, const std::string& where);
 
 /// The text of a scalar node (a mapping's key or value); InputError "`where`: `what` must be a
 /// plain value, not a list or mapping" otherwise (YAML allows `? {a: 1}: x` as a key), and
-/// when the text holds a control character other than newline and tab.
+/// when the text holds a control character other than newline and tab or is not UTF-8.
 std::string ScalarText(const YAML::Node& node, const std::string& where, const std::string& what);
 
 }  // namespace advshield

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <functional>
 
@@ -31,11 +32,11 @@ std::string CanonicalPath(const std::string& path, const std::string& dir, const
   // Names the file system cannot hold are refused here, whether or not canonicalisation would
   // probe them: "/missing/../<300 bytes>" would canonicalise (the missing prefix stops the
   // probing) to a path that then fails to reload (found by config_fuzz).
-  for (const fs::path& part : p) {
-    if (part.native().size() > 255 || p.native().size() > 4095) {
-      ThrowInput("{}: {} '{}' is not a usable path (a name over 255 bytes or a path over 4095); give an existing file",
-                 where, what, path);
-    }
+  const bool fits = p.native().size() <= 4095 &&
+                    std::all_of(p.begin(), p.end(), [](const fs::path& part) { return part.native().size() <= 255; });
+  if (!fits) {
+    ThrowInput("{}: {} '{}' is not a usable path (a name over 255 bytes or a path over 4095); give an existing file",
+               where, what, path);
   }
   std::error_code ec;
   const fs::path real = fs::weakly_canonical(p, ec);

@@ -39,23 +39,19 @@ void ShieldPolicy::Act(std::span<const double> obs, std::span<double> action, Ac
 
 void ShieldPolicy::ActBatch(const Mat& obs, Mat& actions, std::span<ActContext* const> contexts) const {
   ADVSHIELD_CHECK(obs.rows() == ObsDim() && static_cast<Eigen::Index>(contexts.size()) == obs.cols());
-  // Local scratch (a lockstep step's one call, whose cost is the batched policy's; reentrant,
-  // so a shield may guard a shield).
-  struct {
-    std::vector<Eigen::Index> columns[2];  // [0] the victim's, [1] the auxiliary policy's
-    std::vector<ActContext*> contexts;
-    Mat obs, actions;
-  } s;
+  // Local scratch: one call per lockstep step, whose cost is the batched policy's; reentrant,
+  // so a shield may guard a shield.
+  std::vector<Eigen::Index> columns[2];  // [0] the victim's, [1] the auxiliary policy's
+  std::vector<ActContext*> part_contexts;
+  Mat part_obs, part_actions;
   actions.resize(ActionDim(), obs.cols());
-  s.columns[0].clear();
-  s.columns[1].clear();
   for (Eigen::Index j = 0; j < obs.cols(); ++j) {
     const bool fires = detector_->Fires(std::span<const double>(obs.col(j).data(), obs.rows()), threshold_);
     if (fires) ++contexts[static_cast<size_t>(j)]->interventions;
-    s.columns[fires ? 1 : 0].push_back(j);
+    columns[fires ? 1 : 0].push_back(j);
   }
   for (int side = 0; side < 2; ++side) {
-    const std::vector<Eigen::Index>& cols = s.columns[side];
+    const std::vector<Eigen::Index>& cols = columns[side];
     const Policy& p = side == 0 ? *victim_ : *aux_;
     if (cols.empty()) continue;
     if (!p.BatchesAcrossEpisodes()) {  // one Act per column, as in Act(): the same actions
@@ -66,14 +62,14 @@ void ShieldPolicy::ActBatch(const Mat& obs, Mat& actions, std::span<ActContext* 
       continue;
     }
     const auto k = static_cast<Eigen::Index>(cols.size());
-    s.obs.resize(obs.rows(), k);
-    s.contexts.clear();
+    part_obs.resize(obs.rows(), k);
+    part_contexts.clear();
     for (Eigen::Index c = 0; c < k; ++c) {
-      s.obs.col(c) = obs.col(cols[static_cast<size_t>(c)]);
-      s.contexts.push_back(contexts[static_cast<size_t>(cols[static_cast<size_t>(c)])]);
+      part_obs.col(c) = obs.col(cols[static_cast<size_t>(c)]);
+      part_contexts.push_back(contexts[static_cast<size_t>(cols[static_cast<size_t>(c)])]);
     }
-    p.ActBatch(s.obs, s.actions, s.contexts);
-    for (Eigen::Index c = 0; c < k; ++c) actions.col(cols[static_cast<size_t>(c)]) = s.actions.col(c);
+    p.ActBatch(part_obs, part_actions, part_contexts);
+    for (Eigen::Index c = 0; c < k; ++c) actions.col(cols[static_cast<size_t>(c)]) = part_actions.col(c);
   }
 }
 
