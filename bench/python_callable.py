@@ -2,13 +2,15 @@
 """The cost of a Python victim: the same controller as a native policy, as a Python callable
 called once per observation, and as a batched callable called once per step for a block of
 64 episodes (docs/python.md). Prints env steps per second for each and the ratios, then the
-wall time of a BO attack with each (the batched callable's searches run together).
+wall time of a BO attack with each (the batched callable's searches run together), then of
+the sampling ceiling of hopper-ppo's attack (the candidates of each iteration run together).
 
     PYTHONPATH=build/python /usr/bin/python3 bench/python_callable.py [--threads 2]
 """
 import argparse
 import os
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -93,6 +95,25 @@ def main():
         for label, t in zip(("native", "Python, per observation", "Python, batched"), times):
             print(f"{name + ', ' + label:44s} {t:12.2f} {times[0] / t:10.3f}")
 
+    # The sampling ceiling (32 x 5 candidates per state, at most) of 20 unsafe states of a
+    # hopper-ppo BO attack. The numpy network (float64) flies another nominal trajectory than
+    # the native one (float32), so each has its own attack set: the native ceiling is a
+    # reference, the two Python rows share a set.
+    print(f"{'ceiling, 20 states':44s} {'seconds':>12s} {'vs native':>10s}")
+    one = advshield.callable_policy(lambda x: net(x[None, :])[0], env, "mlp per observation")
+    many = advshield.callable_policy(net, env, "mlp batched", batched=True)
+    times = []
+    for policy, maker in ((advshield.load_policy(path, env), None), (one, one), (many, one)):
+        with tempfile.TemporaryDirectory() as tmp:
+            advshield.attack(env, maker or policy, method="bo", eps=0.11, stride=50, seed=3, threads=args.threads,
+                             bo={"calls": 20, "initial": 8}, out=tmp)
+            t0 = time.perf_counter()
+            c = advshield.ceiling(env, policy, os.path.join(tmp, "attack_bo.h5"), method="sampling",
+                                  max_states=20, seed=1, threads=args.threads)
+            times.append(time.perf_counter() - t0)
+            print(f"{'  ' + policy.describe():44s} recoverable {c['recoverable']}/{c['tested']}")
+    for label, t in zip(("native (its own attack set)", "Python, per observation", "Python, batched"), times):
+        print(f"{'hopper-ppo, ' + label:44s} {t:12.2f} {times[0] / t:10.3f}")
 
 if __name__ == "__main__":
     main()

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "../counting_batch_policy.h"
 #include "../env_fixture.h"
 #include "advshield/core/error.h"
 #include "advshield/rollout/rollout.h"
@@ -107,6 +108,64 @@ TEST(OffsetSearch, AnOffsetPriceFindsASmallerSafeCorrectionThanTheFirstOne) {
   EXPECT_EQ(c.steps, window);
   priced.offset_weight = 0.2;
   EXPECT_THROW(CheckSamplingOptions(priced, "test"), InputError);
+}
+
+void ExpectSameOutcome(const OffsetSearch::Outcome& a, const OffsetSearch::Outcome& b) {
+  EXPECT_EQ(a.stopped, b.stopped);
+  EXPECT_EQ(a.robustness, b.robustness);
+  EXPECT_EQ(a.best_score, b.best_score);
+  EXPECT_EQ(a.actions, b.actions);
+  EXPECT_EQ(a.offsets, b.offsets);
+  EXPECT_EQ(a.steps, b.steps);
+}
+
+// A base that batches (a batched Python callable) has each iteration's candidates stepped
+// together in groups of 8, one call per step, with the outcome of one candidate at a time.
+TEST(OffsetSearch, ABatchingBaseGetsOneCallPerStepForEachGroupOfCandidatesWithTheSameOutcome) {
+  WeakPendulum p;
+  const int window = 60;
+  testing::CountingBatchPolicy batching(*p.weak, true);
+  for (const double price : {0.0, 0.1}) {
+    SamplingOptions o = WeakPendulum::Options();
+    o.offset_weight = price;
+    OffsetSearch one(*p.f.env, p.f.spec, {p.weak.get()}, o);
+    OffsetSearch together(*p.f.env, p.f.spec, {&batching}, o);
+    const OffsetSearch::Outcome a = one.Run(p.start, window, 1, 2, 0.05, 0.05);
+    const OffsetSearch::Outcome& b = together.Run(p.start, window, 1, 2, 0.05, 0.05);
+    SCOPED_TRACE(price);
+    ExpectSameOutcome(a, b);
+    const Vec warm = a.offsets;
+    const OffsetSearch::Outcome aw = one.Run(p.start, window, 7, 3, 0.05, 0.05, &warm);
+    ExpectSameOutcome(aw, together.Run(p.start, window, 7, 3, 0.05, 0.05, &warm));
+  }
+  EXPECT_EQ(batching.single_calls, 0);
+  EXPECT_EQ(batching.widest, 8) << "16 candidates are stepped in two groups of 8";
+  // One call per step of the longest candidate of each group: at most window per group, for
+  // 4 searches of 4 iterations of 2 groups.
+  EXPECT_LE(batching.batch_calls, 4 * WeakPendulum::Options().iterations * 2 * window);
+}
+
+// The same on the MuJoCo hopper: every candidate's env clone restores the exact start.
+TEST(OffsetSearch, ABatchingBaseOnTheHopperGivesTheSameOutcome) {
+  const auto f = testing::MakeEnvFixture("hopper", "zero");
+  const std::unique_ptr<Policy> zero = ResolvePolicy("zero", *f.env);
+  testing::CountingBatchPolicy batching(*zero, true);
+  auto env = f.env->Clone();
+  env->Reset(5);
+  SimState start;
+  env->Save(start);
+  SamplingOptions o;
+  o.samples = 6;
+  o.iterations = 2;
+  o.elites = 2;
+  o.plan_steps = 30;
+  OffsetSearch one(*f.env, f.spec, {zero.get()}, o);
+  OffsetSearch together(*f.env, f.spec, {&batching}, o);
+  // A stop threshold above any robustness, so that every candidate runs.
+  const OffsetSearch::Outcome a = one.Run(start, 80, 3, 4, 1e9);
+  ExpectSameOutcome(a, together.Run(start, 80, 3, 4, 1e9));
+  EXPECT_LT(a.steps, int64_t{6} * 2 * 80) << "some candidates fall before the window's end, so the batch shrinks";
+  EXPECT_EQ(batching.widest, 6);
 }
 
 }  // namespace

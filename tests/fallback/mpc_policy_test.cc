@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "../counting_batch_policy.h"
 #include "../env_fixture.h"
 #include "advshield/ceiling/ceiling.h"
 #include "advshield/ceiling/linear_recovery.h"
@@ -171,6 +172,31 @@ TEST(SamplingMpc, SameSeedSameEpisodesAtAnyThreadCount) {
     EXPECT_EQ(one[i].ret, two[i].ret);
     EXPECT_EQ(one[i].min_robustness, two[i].min_robustness);
   }
+}
+
+// Around a base that batches (a batched Python callable), each step's plan search steps its
+// candidates together: the same episodes as around the base itself.
+TEST(SamplingMpc, AroundABatchingBaseTheSameEpisodes) {
+  const auto f = testing::MakeEnvFixture("pendulum", "lqr");
+  const std::unique_ptr<Policy> weak = ResolvePolicy("0.3*lqr", *f.env);
+  const auto batching = std::make_shared<testing::CountingBatchPolicy>(*weak, true);
+  const std::shared_ptr<const Policy> plain(weak.get(), [](const Policy*) {});
+  BatchOptions b;
+  b.episodes = 3;
+  b.seed = 5;
+  b.rollout.steps = 40;
+  b.init_state = std::vector<double>{0.4, 0.4};
+  const auto native = RunEpisodes(*f.env, *MakeSamplingMpcPolicy(*f.env, f.spec, plain, PendulumSampling()), f.spec, b);
+  const auto batched =
+      RunEpisodes(*f.env, *MakeSamplingMpcPolicy(*f.env, f.spec, batching, PendulumSampling()), f.spec, b);
+  ASSERT_EQ(native.size(), batched.size());
+  for (size_t i = 0; i < native.size(); ++i) {
+    EXPECT_TRUE(native[i].safe);
+    EXPECT_EQ(native[i].ret, batched[i].ret);
+    EXPECT_EQ(native[i].min_robustness, batched[i].min_robustness);
+  }
+  EXPECT_GT(batching->batch_calls, 0);
+  EXPECT_EQ(batching->single_calls, 0);
 }
 
 TEST(SamplingMpc, WarmStartKeepsTheLastPlanInTheEpisodesContext) {

@@ -246,6 +246,29 @@ def test_a_python_callable_is_a_victim():
         advshield.rollouts(env, advshield.callable_policy(broken, env), episodes=2)
 
 
+def test_the_ceiling_batches_a_batched_victim(tmp_path):
+    """The ceiling's sampling search steps the candidates of an iteration together with a
+    batched callable victim: one call per step for all of them, the same labels and margins."""
+    env = advshield.make_env("pendulum")
+    weak = advshield.load_policy("0.3*lqr", env)
+    advshield.attack(env, weak, method="bo", eps=0.5, stride=20, seed=5, bo={"calls": 12, "initial": 5},
+                     out=str(tmp_path))
+    calls = []
+    def batch(obs):
+        calls.append(len(obs))
+        return np.stack([weak.act(o) for o in obs])
+    batched = advshield.callable_policy(batch, env, batched=True)
+    kw = dict(method="sampling", threads=2, options={"samples": 8, "iterations": 2, "elites": 2})
+    attack = str(tmp_path / "attack_bo.h5")
+    native = advshield.ceiling(env, weak, attack, **kw)
+    ours = advshield.ceiling(env, batched, attack, **kw)
+    assert native["tested"] > 1 and 0 < native["recoverable"]
+    for k in ("eval_index", "k", "margin"):
+        np.testing.assert_array_equal(native[k], ours[k])
+    assert native["label"] == ours["label"]
+    assert max(calls) == 8  # the eight candidates of an iteration in one call
+
+
 def test_the_stubs_declare_the_module():
     """python/advshield.pyi (copied beside the module) names every public function, class and
     member of the module, with the module's parameter names in order."""

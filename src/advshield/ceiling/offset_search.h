@@ -80,7 +80,10 @@ class OffsetSearch {
   /// first base controller: its first iteration tries the base itself, then `warm`, then
   /// samples around `warm` (docs/fallbacks.md "Warm start").
   /// The result lives in the search and is overwritten by the next Run (no allocation once
-  /// the sizes are set).
+  /// the sizes are set). A base that batches across episodes (a batched Python callable)
+  /// gets one ActBatch per step for each group of 8 candidates of an iteration, each on its
+  /// own env clone; the outcome is the same as one candidate at a time, `steps` included (it counts
+  /// the candidates up to the stopping one, though later ones ran alongside until it ended).
   const Outcome& Run(const SimState& start, int window, uint64_t seed, uint64_t policy_seed, double stop_above,
                      double robustness_cap = std::numeric_limits<double>::infinity(), const Vec* warm = nullptr);
 
@@ -89,20 +92,48 @@ class OffsetSearch {
   void StepFirstAction(const SimState& start, SimState& next);
 
  private:
-  double Rollout(const SimState& start, int window, const Policy& base, const Vec& theta, int plan, int knots,
-                 uint64_t policy_seed, double cap, RowMat& record, int64_t& steps, double& robustness);
+  // One candidate's rollout, advanced a step at a time so that the candidates of an
+  // iteration can be stepped together when the base controller batches across episodes.
+  struct Candidate {
+    Env* env = nullptr;
+    ActContext ctx;
+    double robustness = 0.0;  // min robustness so far
+    int survived = 0;         // steps it stayed safe (window + 1 if it never violates)
+    int t = 0;                // next step
+    int64_t steps = 0;        // env steps simulated
+    bool running = false;
+  };
+  void Begin(Candidate& k, const SimState& start, int window, uint64_t policy_seed);
+  // Adds candidate c's offsets to the base's `action` (its step's), records, steps the env.
+  void Advance(int c, std::span<double> action, int window, int plan, int knots);
+  // Its score: the steps it stayed safe plus 0.49 x its min robustness capped at `cap`.
+  double Score(const Candidate& k, double cap) const;
+  // Candidate c alone, on env_ (the path of a base that does not batch).
+  void RolloutOne(int c, const SimState& start, int window, const Policy& base, int plan, int knots,
+                  uint64_t policy_seed);
+  // True when ended candidate c stops the search (Run's rule).
+  bool Stops(int c, double stop_above) const;
+  // Candidates first..first+count-1 together, each on its own env clone, one ActBatch per
+  // step; the candidates after the first one that stops the search are cut once it has ended.
+  void RolloutTogether(int first, int count, const SimState& start, int window, const Policy& base, int plan, int knots,
+                       uint64_t policy_seed, double stop_above);
 
   std::unique_ptr<Env> env_;
+  std::vector<std::unique_ptr<Env>> clones_;  // one per candidate, made when a base batches
   const Spec& spec_;
   std::vector<const Policy*> bases_;
   SamplingOptions opt_;
   RolloutWorkspace work_;
   Vec low_, high_, half_;
   std::vector<Vec> thetas_;
+  std::vector<Candidate> candidates_;
+  std::vector<RowMat> records_;  // each candidate's applied actions (window x ActionDim)
+  Mat batch_obs_, batch_actions_;
+  std::vector<ActContext*> batch_contexts_;
+  std::vector<int> batch_index_;
   Vec mean_, sd_, var_;
   std::vector<double> scores_;
   std::vector<int> order_;
-  RowMat scratch_;
   Outcome out_;
 };
 
