@@ -2,8 +2,9 @@
 """The cost of a Python victim: the same controller as a native policy, as a Python callable
 called once per observation, and as a batched callable called once per step for a block of
 64 episodes (docs/python.md). Prints env steps per second for each and the ratios, then the
-wall time of a BO attack with each (the batched callable's searches run together), then of
-the sampling ceiling of hopper-ppo's attack (the candidates of each iteration run together).
+wall time of a BO attack with each (the batched callable's searches run together), of the
+sampling ceiling of hopper-ppo's attack (the candidates of each iteration run together), and
+of a shield's evaluation around each (the replays and episodes run in lockstep blocks).
 
     PYTHONPATH=build/python /usr/bin/python3 bench/python_callable.py [--threads 2]
 """
@@ -114,6 +115,40 @@ def main():
             print(f"{'  ' + policy.describe():44s} recoverable {c['recoverable']}/{c['tested']}")
     for label, t in zip(("native (its own attack set)", "Python, per observation", "Python, batched"), times):
         print(f"{'hopper-ppo, ' + label:44s} {t:12.2f} {times[0] / t:10.3f}")
+
+    # A shield's evaluation (replays of the unsafe BO states and 50 paired episodes): a forest
+    # detector from a short pipeline on the native victim, the zoo's SAC victim as the fallback.
+    print(f"{'shield evaluation':44s} {'seconds':>12s} {'vs native':>10s}")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    sac = advshield.load_policy(os.path.join(root, "zoo", "hopper-sac", "hopper-sac.policy"), env)
+    with tempfile.TemporaryDirectory() as tmp:
+        config = os.path.join(tmp, "detector.yaml")
+        with open(config, "w") as f:
+            f.write(f"""name: bench-python-shield
+env: hopper
+victim: {os.path.join(root, path)}
+attack: {{eps: 0.11}}
+random: {{enabled: false}}
+bo: {{stride: 50, calls: 20, initial: 8}}
+ceiling: {{enabled: false}}
+features: {{enabled: false}}
+detector: {{kind: forest, data: [bo]}}
+""")
+        advshield.run(config, os.path.join(tmp, "run"), threads=args.threads, stop_after="detector")
+        detector = advshield.load_detector(os.path.join(tmp, "run", "detector.det"), env)
+        advshield.attack(env, one, method="bo", eps=0.11, stride=50, seed=3, threads=args.threads,
+                         bo={"calls": 20, "initial": 8}, out=os.path.join(tmp, "numpy"))
+        times = []
+        for victim, attack in ((advshield.load_policy(path, env), os.path.join(tmp, "run", "attack_bo.h5")),
+                               (one, os.path.join(tmp, "numpy", "attack_bo.h5")),
+                               (many, os.path.join(tmp, "numpy", "attack_bo.h5"))):
+            shield = advshield.make_shield(victim, sac, detector)
+            t0 = time.perf_counter()
+            e = advshield.evaluate(env, shield, attack, episodes=50, c_sweep=0, threads=args.threads)
+            times.append(time.perf_counter() - t0)
+            print(f"{'  ' + victim.describe():44s} defense {e['defense']['count']}/{e['defense']['total']}")
+    for label, t in zip(("native (its own attack set)", "Python, per observation", "Python, batched"), times):
+        print(f"{'hopper-ppo shield, ' + label:44s} {t:12.2f} {times[0] / t:10.3f}")
 
 if __name__ == "__main__":
     main()

@@ -121,6 +121,9 @@ def ceiling(env: Env, policy: Policy, attack: str, method: str = "auto", max_sta
     numbers and per-state arrays (eval_index, k, label, margin); with `out` the files."""
 def load_detector(path: str, env: Env) -> Detector:
     """A detector file (a run's detector.det, or `advshield detector train`)."""
+def make_mpc(env: Env, victim: Policy, spec: Optional[Spec] = None, options: Dict[str, Any] = {}) -> Policy:
+    """The MPC fallback: linear (an LP per step) on a linear env with an affine spec, else the
+    sampling MPC correcting `victim`; `options` are the aux.mpc_NAME settings without the prefix."""
 def make_shield(victim: Policy, fallback: Policy, detector: Detector, c: float = 0.0) -> Policy:
     """The shield as a Policy: the fallback acts where detector.fires(obs, c), the victim
     elsewhere."""

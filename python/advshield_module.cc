@@ -17,6 +17,7 @@
 #include "advshield/envs/registry.h"
 #include "advshield/eval/eval_json.h"
 #include "advshield/eval/evaluate.h"
+#include "advshield/fallback/mpc_policy.h"
 #include "advshield/io/files.h"
 #include "advshield/io/yaml_map.h"
 #include "advshield/io/yaml_schema.h"
@@ -526,6 +527,23 @@ PYBIND11_MODULE(advshield, m) {
         return LoadDetector(path, &e.Spec());
       },
       py::arg("path"), py::arg("env"), "A detector file (detector.det of a run, or `advshield detector train`).");
+  m.def(
+      "make_mpc",
+      [](const PyEnv& e, std::shared_ptr<Policy> victim, const PySpec* spec, const py::dict& options) {
+        std::optional<PySpec> holder;
+        const Spec& sp = SpecOrDefault(e, spec, holder);
+        MpcOptions o;
+        StrictMap map(DictToYaml(options), "mpc options");
+        schema::ReadYaml(map, o);
+        map.Finish();
+        CheckPolicyFits(*victim, e.Spec(), victim->Describe());
+        return std::shared_ptr<Policy>(ResolveFallbackPolicy("mpc", *e.env, sp, o, std::move(victim)));
+      },
+      py::arg("env"), py::arg("victim"), py::arg("spec") = nullptr, py::arg("options") = py::dict(),
+      "The MPC fallback of `env` for `spec` (default: the env's): the linear MPC on a linear env with an affine "
+      "spec, else the sampling MPC correcting `victim` (docs/fallbacks.md). `options` are the aux.mpc_NAME "
+      "settings without the prefix (horizon, samples, plan_steps, ...). A Policy for make_shield, rollouts and "
+      "attacks; it acts only inside them.");
   m.def(
       "make_shield",
       [](std::shared_ptr<Policy> victim, std::shared_ptr<Policy> fallback, std::shared_ptr<Detector> detector,

@@ -268,6 +268,23 @@ def test_the_ceiling_batches_a_batched_victim(tmp_path):
     assert native["label"] == ours["label"]
     assert max(calls) == 8  # the eight candidates of an iteration in one call
 
+    # The sampling MPC around the batched victim plans in the same batches: the same episodes
+    # as around the native one (the linear MPC is the default on the pendulum, so the sampling
+    # one is asked for through a spec that is not affine).
+    spec = advshield.make_spec(env, "x0 * x0 < 0.25")
+    mpc_kw = dict(spec=spec, options={"horizon": 30, "samples": 8, "iterations": 2, "elites": 2})
+    native_mpc = advshield.make_mpc(env, weak, **mpc_kw)
+    ours_mpc = advshield.make_mpc(env, batched, **mpc_kw)
+    assert "sampling" in native_mpc.describe()
+    calls.clear()
+    r1 = advshield.rollouts(env, native_mpc, episodes=3, seed=2, steps=40)
+    r2 = advshield.rollouts(env, ours_mpc, episodes=3, seed=2, steps=40)
+    for key in ("return", "min_robustness", "steps"):
+        np.testing.assert_array_equal(r1[key], r2[key])
+    assert max(calls) == 8
+    with pytest.raises(ValueError, match="horizonz"):
+        advshield.make_mpc(env, weak, options={"horizonz": 3})
+
 
 def test_the_stubs_declare_the_module():
     """python/advshield.pyi (copied beside the module) names every public function, class and
