@@ -31,6 +31,8 @@ def load(run):
         window = f["window"][:]
         rows = f["certificates/offsets"][:].astype(np.int64)
         actions = f["certificates/actions"][:]
+        # Files since session 16 store each certificate's plan; older ones have it recovered.
+        plans = f["certificates/plans"][:] if "plans" in f["certificates"] else None
         spec = f.attrs["spec"]
         spec = spec.decode() if isinstance(spec, bytes) else spec
         env_name = f.attrs["env"]
@@ -41,7 +43,7 @@ def load(run):
     certified = [i for i in range(len(label)) if rows[i + 1] > rows[i]]
     return settings, spec, env_name, [
         dict(eval_index=int(index[i]), window=int(window[i]), start=starts[index[i]], obs=obs[index[i]],
-             actions=actions[rows[i]:rows[i + 1]]) for i in certified]
+             actions=actions[rows[i]:rows[i + 1]], plan=None if plans is None else plans[i]) for i in certified]
 
 
 def offsets_of(env, victim, state, knots, plan, low, high):
@@ -104,7 +106,8 @@ def main():
     n = len(states)
     if n < 3:
         sys.exit(f"{args.run}: only {n} certified states")
-    thetas = np.array([offsets_of(env, victim, s, knots, plan, low, high) for s in states])
+    thetas = np.array([s["plan"].reshape(knots, -1) if s["plan"] is not None
+                       else offsets_of(env, victim, s, knots, plan, low, high) for s in states])
     own = sum(fly(env, victim, spec, s, thetas[i], plan, low, high) for i, s in enumerate(states))
     none = sum(fly(env, victim, spec, s, np.zeros_like(thetas[i]), plan, low, high) for i, s in enumerate(states))
     X = np.array([s["obs"] for s in states])
@@ -112,7 +115,8 @@ def main():
     D = np.linalg.norm(Z[:, None, :] - Z[None, :, :], axis=2)
     np.fill_diagonal(D, np.inf)
     print(f"{n} certified states of {args.run}; offsets: {knots} knots over {plan} steps")
-    print(f"  own recovered offsets keep {own}/{n} safe (the recovery's check); no offsets keep {none}/{n}")
+    source = "stored" if states[0]["plan"] is not None else "recovered"
+    print(f"  own {source} offsets keep {own}/{n} safe; no offsets keep {none}/{n}")
     rank = np.argsort(D, axis=1)
     for k in args.neighbours:
         nearest = sum(fly(env, victim, spec, s, thetas[rank[i, 0]], plan, low, high) for i, s in enumerate(states))

@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cstdio>
 
 #include "../env_fixture.h"
@@ -219,6 +220,39 @@ TEST(Ceiling, SamplingIsSoundAgainstTheExactLabelsAndReplaysBitForBit) {
     EXPECT_EQ(
         ReplayCertificate(*a.f.env, a.f.spec, a.nominal, a.set, sampled.states[s].eval_index, sampled.certificates[s]),
         sampled.states[s].margin);
+    // Its plan is what made it: the victim's closed-loop actions plus the plan's offsets
+    // (4 knots of 5 steps over the first 20), clipped, give the certificate's actions exactly.
+    ASSERT_EQ(sampled.states[s].plan_base, 0);
+    const Vec& plan = sampled.plans[s];
+    const RowMat& cert = sampled.certificates[s];
+    const int m = a.f.env->Spec().ActionDim();
+    ASSERT_EQ(plan.size(), 4 * m);
+    auto env = a.f.env->Clone();
+    const RowMat& starts = a.set.perturbed_states;
+    env->SetState(
+        std::span<const double>(starts.row(sampled.states[s].eval_index).data(), static_cast<size_t>(starts.cols())));
+    std::vector<double> obs(static_cast<size_t>(env->Spec().ObsDim())), act(static_cast<size_t>(m));
+    const Box& bounds = env->Spec().action_bounds;
+    for (Eigen::Index t = 0; t < cert.rows(); ++t) {
+      env->Observe(obs);
+      ActContext ctx;
+      a.f.policy->Act(obs, act, ctx);
+      for (int j = 0; j < m; ++j) {
+        double u = act[static_cast<size_t>(j)];
+        if (t < 20) u = std::clamp(u + plan[static_cast<Eigen::Index>(t / 5 * m + j)], bounds.low[j], bounds.high[j]);
+        ASSERT_EQ(u, cert(t, j)) << "state " << s << " step " << t;
+        act[static_cast<size_t>(j)] = u;
+      }
+      env->Step(act);
+    }
+  }
+  // Plans and their bases survive the file.
+  testing::ScopedTempDir dir("ceiling_plans");
+  SaveCeiling(sampled, dir.File("c.h5"));
+  const CeilingResult back = LoadCeiling(dir.File("c.h5"));
+  for (size_t s = 0; s < sampled.states.size(); ++s) {
+    EXPECT_EQ(back.plans[s], sampled.plans[s]);
+    EXPECT_EQ(back.states[s].plan_base, sampled.states[s].plan_base);
   }
 }
 

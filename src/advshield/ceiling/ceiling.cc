@@ -146,6 +146,7 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
   if (chosen.empty()) ThrowInput("ceiling: the attack set has no unsafe state to test");
   result.states.resize(chosen.size());
   result.certificates.resize(chosen.size());
+  result.plans.resize(chosen.size());
 
   const int workers = ResolveThreads(options.threads);
   std::vector<const Policy*> bases = {&victim};
@@ -160,10 +161,12 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
   const cluster::SlotCodec codec{[&](int64_t j, ByteWriter& wr) {
                                    wr.Put(result.states[static_cast<size_t>(j)]);
                                    wr.PutMatrix(result.certificates[static_cast<size_t>(j)]);
+                                   wr.PutMatrix(result.plans[static_cast<size_t>(j)]);
                                  },
                                  [&](int64_t j, ByteReader& rd) {
                                    result.states[static_cast<size_t>(j)] = rd.Get<CeilingState>();
                                    rd.GetMatrix(result.certificates[static_cast<size_t>(j)]);
+                                   rd.GetMatrix(result.plans[static_cast<size_t>(j)]);
                                  }};
   const auto test_state = [&](int w, int64_t j) {
     const int64_t i = chosen[static_cast<size_t>(j)];
@@ -194,7 +197,11 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
       st.label = o.stopped ? RecoveryLabel::kRecoverable : RecoveryLabel::kUnknown;
       st.margin = o.robustness;
       st.work = o.steps;
-      if (o.stopped) cert = o.actions;
+      if (o.stopped) {
+        cert = o.actions;
+        result.plans[static_cast<size_t>(j)] = o.offsets;
+        st.plan_base = o.base;
+      }
     }
     st.replay_robustness = cert.rows() > 0 ? ReplayCertificate(env, spec, nominal, set, i, cert)
                                            : std::numeric_limits<double>::quiet_NaN();

@@ -64,6 +64,8 @@ struct CeilingState {
   double replay_robustness = 0.0;
   bool exact_checked = false;  ///< LP sign confirmed by the exact rational simplex.
   int64_t work = 0;            ///< LP solves (lp) or env steps simulated (sampling).
+  /// Sampling: index into settings["bases"] of the certificate's base controller (-1: none).
+  int plan_base = -1;
 };
 
 /// The ceiling of one attack set.
@@ -74,6 +76,9 @@ struct CeilingResult {
   int window_option = -1;            ///< The window asked for (-1 = the attack's).
   std::vector<CeilingState> states;  ///< In increasing eval_index.
   std::vector<RowMat> certificates;  ///< Per state: window x ActionDim actions, or empty.
+  /// Sampling, per state: the certificate's plan, the offsets (knots x ActionDim, knot-major)
+  /// that its base controller flew with (docs/ceiling.md), or empty.
+  std::vector<Vec> plans;
   double wall_seconds = 0.0;
   nlohmann::json settings = nlohmann::json::object();  ///< Method settings.
 

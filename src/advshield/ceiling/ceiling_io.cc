@@ -1,7 +1,9 @@
 // HDF5 storage of a CeilingResult (schema in docs/ceiling.md).
 #include "advshield/ceiling/ceiling.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include "advshield/core/error.h"
 #include "advshield/io/hdf5.h"
 
@@ -30,7 +32,12 @@ void SaveCeiling(const CeilingResult& r, const std::string& path) {
     std::vector<int32_t> index, k, window;
     std::vector<uint8_t> label, exact;
     std::vector<double> margin, replay, work, offsets{0.0}, actions;
+    std::vector<int32_t> plan_base;
     int64_t cols = 0;
+    // Plans: one row per state, NaN where the state has none.
+    size_t plan_size = 0;
+    for (const Vec& p : r.plans) plan_size = std::max(plan_size, static_cast<size_t>(p.size()));
+    std::vector<double> plans;
     for (size_t s = 0; s < r.states.size(); ++s) {
       const CeilingState& st = r.states[s];
       index.push_back(static_cast<int32_t>(st.eval_index));
@@ -45,6 +52,12 @@ void SaveCeiling(const CeilingResult& r, const std::string& path) {
       if (c.rows() > 0) cols = c.cols();
       actions.insert(actions.end(), c.data(), c.data() + c.size());
       offsets.push_back(offsets.back() + static_cast<double>(c.rows()));
+      plan_base.push_back(st.plan_base);
+      const Vec* p = s < r.plans.size() && r.plans[s].size() > 0 ? &r.plans[s] : nullptr;
+      ADVSHIELD_CHECK(p == nullptr || static_cast<size_t>(p->size()) == plan_size);
+      for (size_t d = 0; d < plan_size; ++d) {
+        plans.push_back(p != nullptr ? (*p)[static_cast<Eigen::Index>(d)] : std::numeric_limits<double>::quiet_NaN());
+      }
     }
     f.Write("eval_index", index, {n});
     f.Write("k", k, {n});
@@ -59,6 +72,10 @@ void SaveCeiling(const CeilingResult& r, const std::string& path) {
     g.SetAttr("action_dim", cols);
     const auto rows = static_cast<uint64_t>(offsets.back());
     g.Write("actions", actions, {rows, static_cast<uint64_t>(cols)});
+    if (plan_size > 0) {
+      g.Write("plans", plans, {n, static_cast<uint64_t>(plan_size)});
+      g.Write("plan_base", plan_base, {n});
+    }
   });
 }
 
@@ -130,6 +147,25 @@ CeilingResult LoadCeiling(const std::string& path) {
     RowMat c(b - a, cols);
     std::copy(actions.begin() + a * cols, actions.begin() + b * cols, c.data());
     r.certificates.push_back(std::move(c));
+  }
+  r.plans.resize(n);
+  if (g.Has("plans")) {
+    std::vector<uint64_t> plan_dims;
+    const auto plans = g.ReadDoubles("plans", &plan_dims);
+    const auto plan_base = g.ReadInts("plan_base");
+    if (plan_dims.size() != 2 || plan_dims[0] != n || plan_base.size() != n) {
+      ThrowInput("'{}': certificates/plans and plan_base must have a row per state ({})", path, n);
+    }
+    const auto size = static_cast<Eigen::Index>(plan_dims[1]);
+    for (size_t s = 0; s < n; ++s) {
+      const double* row = plans.data() + s * plan_dims[1];
+      if (std::isnan(row[0])) continue;
+      if (plan_base[s] < 0 || r.certificates[s].rows() == 0) {
+        ThrowInput("'{}': state {} has a plan but no certificate or base", path, s);
+      }
+      r.plans[s] = Eigen::Map<const Vec>(row, size);
+      r.states[s].plan_base = static_cast<int>(plan_base[s]);
+    }
   }
   return r;
 }

@@ -65,17 +65,19 @@ const OffsetSearch::Outcome& OffsetSearch::Run(const SimState& start, int window
   out.robustness = out.best_score = -kInf;
   out.steps = 0;
   out.offsets.setZero(dim);
+  out.base = 0;
   out.actions.resize(window, m);
   for (RowMat& r : records_) r.resize(window, m);
   thetas_.resize(static_cast<size_t>(opt_.samples));
   for (Vec& th : thetas_) th.setZero(dim);
-  auto keep = [&](double score, int c) {
+  auto keep = [&](double score, int c, size_t base) {
     // The candidate's rows after its last simulated step were not reached.
     const auto ran = static_cast<Eigen::Index>(std::min<int64_t>(candidates_[static_cast<size_t>(c)].steps, window));
     out.actions.topRows(ran) = records_[static_cast<size_t>(c)].topRows(ran);
     out.actions.bottomRows(window - ran).setZero();
     out.offsets = thetas_[static_cast<size_t>(c)];
     out.best_score = score;
+    out.base = static_cast<int>(base);
   };
   for (size_t b = 0; b < bases_.size(); ++b) {
     const Policy* base = bases_[b];
@@ -133,12 +135,12 @@ const OffsetSearch::Outcome& OffsetSearch::Run(const SimState& start, int window
         scores_[static_cast<size_t>(c)] = score;
         out.robustness = std::max(out.robustness, rob);
         if (Stops(c, stop_above)) {
-          keep(score, c);
+          keep(score, c, b);
           out.stopped = true;
           out.robustness = rob;
           return out;
         }
-        if (score > out.best_score) keep(score, c);
+        if (score > out.best_score) keep(score, c, b);
       }
       for (int c = 0; c < opt_.samples; ++c) order_[static_cast<size_t>(c)] = c;
       std::sort(order_.begin(), order_.end(), [&](int a, int b) {

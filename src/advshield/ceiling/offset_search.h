@@ -67,6 +67,7 @@ class OffsetSearch {
     double best_score = -std::numeric_limits<double>::infinity();  ///< Score of `actions`.
     RowMat actions;     ///< Actions (window x ActionDim) of the best-scored (or stopping) candidate.
     Vec offsets;        ///< That candidate's offsets (knots x ActionDim, knot-major).
+    int base = 0;       ///< Index into the bases of that candidate's base controller.
     int64_t steps = 0;  ///< Env steps simulated.
   };
 
