@@ -89,6 +89,9 @@ def main():
     ap.add_argument("run")
     ap.add_argument("--victim", default="", help="the victim's policy file (default: the run's config.yaml)")
     ap.add_argument("--neighbours", type=int, nargs="+", default=[1, 5, 10, 20])
+    ap.add_argument("--test", type=int, default=0,
+                    help="fly a seeded sample of this many certified states (0 = all); every other state's plan "
+                         "stays in the library")
     ap.add_argument("--lookahead", type=int, default=250,
                     help="steps a library fallback simulates to choose among the neighbours' plans")
     args = ap.parse_args()
@@ -108,38 +111,42 @@ def main():
         sys.exit(f"{args.run}: only {n} certified states")
     thetas = np.array([s["plan"].reshape(knots, -1) if s["plan"] is not None
                        else offsets_of(env, victim, s, knots, plan, low, high) for s in states])
-    own = sum(fly(env, victim, spec, s, thetas[i], plan, low, high) for i, s in enumerate(states))
-    none = sum(fly(env, victim, spec, s, np.zeros_like(thetas[i]), plan, low, high) for i, s in enumerate(states))
+    test = list(range(n))
+    if 0 < args.test < n:
+        test = sorted(np.random.default_rng(0).choice(n, args.test, replace=False).tolist())
+    t = len(test)
+    cases = [(i, states[i]) for i in test]
+    own = sum(fly(env, victim, spec, s, thetas[i], plan, low, high) for i, s in cases)
+    none = sum(fly(env, victim, spec, s, np.zeros_like(thetas[i]), plan, low, high) for i, s in cases)
     X = np.array([s["obs"] for s in states])
     Z = (X - X.mean(0)) / (X.std(0) + 1e-9)
-    D = np.linalg.norm(Z[:, None, :] - Z[None, :, :], axis=2)
-    np.fill_diagonal(D, np.inf)
-    print(f"{n} certified states of {args.run}; offsets: {knots} knots over {plan} steps")
+    D = np.linalg.norm(Z[test][:, None, :] - Z[None, :, :], axis=2)  # t x n
+    D[np.arange(t), test] = np.inf  # leave each flown state out of its own library
+    print(f"{n} certified states of {args.run} (flying {t} of them); offsets: {knots} knots over {plan} steps")
     source = "stored" if states[0]["plan"] is not None else "recovered"
-    print(f"  own {source} offsets keep {own}/{n} safe; no offsets keep {none}/{n}")
+    print(f"  own {source} offsets keep {own}/{t} safe; no offsets keep {none}/{t}")
     rank = np.argsort(D, axis=1)
     for k in args.neighbours:
-        nearest = sum(fly(env, victim, spec, s, thetas[rank[i, 0]], plan, low, high) for i, s in enumerate(states))
-        mean_k = sum(fly(env, victim, spec, s, thetas[rank[i, :k]].mean(0), plan, low, high)
-                     for i, s in enumerate(states))
-        any_k = sum(any(fly(env, victim, spec, s, thetas[j], plan, low, high) for j in rank[i, :k])
-                    for i, s in enumerate(states))
+        nearest = sum(fly(env, victim, spec, s, thetas[rank[r, 0]], plan, low, high) for r, (i, s) in enumerate(cases))
+        mean_k = sum(fly(env, victim, spec, s, thetas[rank[r, :k]].mean(0), plan, low, high)
+                     for r, (i, s) in enumerate(cases))
+        any_k = sum(any(fly(env, victim, spec, s, thetas[j], plan, low, high) for j in rank[r, :k])
+                    for r, (i, s) in enumerate(cases))
+
         # A library fallback: the first of the k nearest plans that holds over the lookahead.
-        def chosen(i, s):
-            for j in rank[i, :k]:
+        def chosen(r, s):
+            for j in rank[r, :k]:
                 if fly(env, victim, spec, s, thetas[j], plan, low, high, args.lookahead):
                     return fly(env, victim, spec, s, thetas[j], plan, low, high)
             return False
-        library = sum(chosen(i, s) for i, s in enumerate(states))
-        print(f"  k = {k}: nearest neighbour's offsets keep {nearest}/{n}; mean of the {k} nearest {mean_k}/{n};"
-              f" any of the {k} nearest {any_k}/{n}; the first of them to hold {args.lookahead} steps {library}/{n}")
-    glob = sum(fly(env, victim, spec, s, np.delete(thetas, i, 0).mean(0), plan, low, high)
-               for i, s in enumerate(states))
-    print(f"  the mean offsets of all the others keep {glob}/{n}")
+        library = sum(chosen(r, s) for r, (i, s) in enumerate(cases))
+        print(f"  k = {k}: nearest neighbour's offsets keep {nearest}/{t}; mean of the {k} nearest {mean_k}/{t};"
+              f" any of the {k} nearest {any_k}/{t}; the first of them to hold {args.lookahead} steps {library}/{t}")
+    glob = sum(fly(env, victim, spec, s, np.delete(thetas, i, 0).mean(0), plan, low, high) for i, s in cases)
+    print(f"  the mean offsets of all the others keep {glob}/{t}")
     d1 = D.min(1)
     print(f"  nearest-neighbour distance (standardised obs): median {np.median(d1):.2f}, "
           f"the states' spread {np.median(D[np.isfinite(D)]):.2f}")
-
 
 if __name__ == "__main__":
     main()

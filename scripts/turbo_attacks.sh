@@ -1,14 +1,15 @@
 #!/bin/bash
 # GP-EI against TuRBO-1 as the BO attack's optimiser (docs/bo.md "TuRBO-1"): the two-stage
 # attack (all filtered dims, then the forest's top 20%) on each victim, same seed, same budget
-# (every 10th nominal state, 40 calls). Rates: scripts/turbo_attacks.sh --table.
+# (every 10th nominal state, or the victim's own stride, 40 calls). Rates:
+# scripts/turbo_attacks.sh --table.
 # usage: scripts/turbo_attacks.sh [--table]   (from the repo root; BIN= picks the binary)
 set -euo pipefail
 BIN=${BIN:-build/bin/advshield}
 OUT=runs/turbo-attacks
-# name env eps policy
+# name:env:eps[:stride] (the Humanoid's 1000-step rollouts cost 5x Hopper's: every 25th state)
 VICTIMS="hopper-ppo:hopper:0.11 hopper-sac:hopper:0.11 hopper-td3:hopper:0.11
-half-cheetah-sac:half-cheetah:0.02 half-cheetah-td3:half-cheetah:0.02"
+half-cheetah-sac:half-cheetah:0.02 half-cheetah-td3:half-cheetah:0.02 humanoid-sac:humanoid:0.001:25"
 if [ "${1:-}" = "--table" ]; then
   /usr/bin/python3 - "$OUT" $VICTIMS <<'PY'
 import json, sys
@@ -19,7 +20,7 @@ def cell(m):
     lo, hi = m["rate_ci95"]
     return f"{100 * m['rate']:.2f}% ({m['unsafe']}/{m['evaluations']}) [{100 * lo:.2f}%, {100 * hi:.2f}%]"
 for v in victims:
-    name, env, eps = v.split(":")
+    name, env, eps = v.split(":")[:3]
     try:
         ms = {k: json.load(open(f"{out}/{name}-{k}/metrics.json")) for k in ("bo", "turbo")}
     except FileNotFoundError:
@@ -32,12 +33,12 @@ PY
 fi
 mkdir -p "$OUT"
 for v in $VICTIMS; do
-  IFS=: read -r name env eps <<< "$v"
+  IFS=: read -r name env eps stride <<< "$v"
   for m in bo turbo; do
     [ -f "$OUT/$name-$m/metrics.json" ] && continue
     echo "== $name $m"
     $BIN attack --env "$env" --env-opt health=paper --policy "zoo/$name/$name.policy" --method "$m" --eps "$eps" \
-      --stride 10 --features top-pct:20 --seed 0 --threads 1 --quiet --out "$OUT/$name-$m.tmp" | tail -3
+      --stride "${stride:-10}" --features top-pct:20 --seed 0 --threads 1 --quiet --out "$OUT/$name-$m.tmp" | tail -3
     mv "$OUT/$name-$m.tmp" "$OUT/$name-$m"
   done
 done

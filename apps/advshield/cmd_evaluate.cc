@@ -83,8 +83,9 @@ RegisterCommand reg(
       app.add_option("--policy", f->victim, "Victim policy (as in `attack`)")->required();
       app.add_option(
              "--aux", f->aux,
-             "Auxiliary policy: a .policy file, a builtin (lqr) or mpc (linear MPC on linear envs, else sampling MPC "
-             "around the victim)")
+             "Auxiliary policy: a .policy file, a builtin (lqr), mpc (linear MPC on linear envs, else sampling MPC "
+             "around the victim), or a sampling ceiling's ceiling.h5 (its plans as a library around the victim: "
+             "--mpc-samples plans tried, --mpc-horizon steps of look-ahead)")
           ->required();
       AddSchemaFlags(app, f->mpc, "mpc-", "");
       app.add_option("--detector", f->detector, "Detector file (docs/detector.md)")->required();

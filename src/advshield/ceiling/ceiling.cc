@@ -210,6 +210,10 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
   cluster::DistributedFor(static_cast<int64_t>(chosen.size()), workers, test_state, codec, nullptr, [&](int64_t) {
     if (options.on_progress) options.on_progress(1);
   });
+  result.obs.resize(static_cast<Eigen::Index>(chosen.size()), set.perturbed_obs.cols());
+  for (size_t j = 0; j < chosen.size(); ++j) {
+    result.obs.row(static_cast<Eigen::Index>(j)) = set.perturbed_obs.row(chosen[j]);
+  }
   if (method == "sampling") {
     result.settings = schema::ToJson(so);
     result.settings["bases"] = fallback != nullptr ? nlohmann::json({victim.Describe(), fallback->Describe()})

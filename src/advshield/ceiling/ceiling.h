@@ -79,6 +79,8 @@ struct CeilingResult {
   /// Sampling, per state: the certificate's plan, the offsets (knots x ActionDim, knot-major)
   /// that its base controller flew with (docs/ceiling.md), or empty.
   std::vector<Vec> plans;
+  /// Per state (row): the perturbed observation the window starts from (tested x ObsDim).
+  RowMat obs;
   double wall_seconds = 0.0;
   nlohmann::json settings = nlohmann::json::object();  ///< Method settings.
 

@@ -67,6 +67,10 @@ void SaveCeiling(const CeilingResult& r, const std::string& path) {
     f.Write("margin", margin, {n});
     f.Write("replay_robustness", replay, {n});
     f.Write("work", work, {n});
+    if (r.obs.rows() == static_cast<Eigen::Index>(n) && r.obs.cols() > 0) {
+      f.Write("obs", std::vector<double>(r.obs.data(), r.obs.data() + r.obs.size()),
+              {n, static_cast<uint64_t>(r.obs.cols())});
+    }
     const h5::Node g = f.CreateGroup("certificates");
     g.Write("offsets", offsets, {n + 1});
     g.SetAttr("action_dim", cols);
@@ -147,6 +151,12 @@ CeilingResult LoadCeiling(const std::string& path) {
     RowMat c(b - a, cols);
     std::copy(actions.begin() + a * cols, actions.begin() + b * cols, c.data());
     r.certificates.push_back(std::move(c));
+  }
+  if (f.Has("obs")) {
+    std::vector<uint64_t> obs_dims;
+    const auto obs = f.ReadDoubles("obs", &obs_dims);
+    if (obs_dims.size() != 2 || obs_dims[0] != n) ThrowInput("'{}': obs must have a row per state ({})", path, n);
+    r.obs = Eigen::Map<const RowMat>(obs.data(), static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(obs_dims[1]));
   }
   r.plans.resize(n);
   if (g.Has("plans")) {

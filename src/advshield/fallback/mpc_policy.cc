@@ -3,15 +3,16 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <mutex>
+#include <filesystem>
 #include <typeindex>
-#include <typeinfo>
 #include <vector>
 
 #include "advshield/ceiling/linear_recovery.h"
 #include "advshield/ceiling/offset_search.h"
 #include "advshield/core/error.h"
 #include "advshield/envs/classic/linear_env.h"
+#include "advshield/fallback/plan_library.h"
+#include "advshield/fallback/plant_workers.h"
 #include "advshield/io/json_schema.h"
 
 namespace advshield {
@@ -138,30 +139,16 @@ class SamplingMpcPolicy final : public Policy {
   // One worker per concurrent caller and plant type, reused (no allocation once every thread
   // has one).
   std::unique_ptr<Worker> Take(const Env& plant) const {
-    {
-      const std::lock_guard<std::mutex> lock(mutex_);
-      for (auto it = free_.begin(); it != free_.end(); ++it) {
-        if ((*it)->plant_type == std::type_index(typeid(plant))) {
-          std::unique_ptr<Worker> w = std::move(*it);
-          free_.erase(it);
-          return w;
-        }
-      }
-    }
-    return std::make_unique<Worker>(plant, spec_, base_.get(), search_);
+    return workers_.Take(plant, [&](const Env& p) { return std::make_unique<Worker>(p, spec_, base_.get(), search_); });
   }
-  void Give(std::unique_ptr<Worker> w) const {
-    const std::lock_guard<std::mutex> lock(mutex_);
-    free_.push_back(std::move(w));
-  }
+  void Give(std::unique_ptr<Worker> w) const { workers_.Give(std::move(w)); }
 
   std::string env_name_;  // the env it plans for (workers clone the plant itself)
   Spec spec_;
   std::shared_ptr<const Policy> base_;
   MpcOptions opt_;
   SamplingOptions search_;
-  mutable std::mutex mutex_;
-  mutable std::vector<std::unique_ptr<Worker>> free_;
+  PlantWorkers<Worker> workers_;
 };
 
 void CheckMpcOptions(const MpcOptions& o) { schema::Validate(o, "mpc settings"); }
@@ -201,6 +188,14 @@ nlohmann::json MpcSettingsJson(const MpcOptions& o, bool linear) {
 
 std::unique_ptr<Policy> ResolveFallbackPolicy(const std::string& arg, const Env& env, const Spec& spec,
                                               const MpcOptions& mpc, std::shared_ptr<const Policy> victim) {
+  if (std::filesystem::path(arg).extension() == ".h5") {
+    // A sampling ceiling's file: its certified plans as a library (docs/fallbacks.md "Plan library").
+    PlanLibraryOptions o;
+    o.neighbours = mpc.samples;
+    o.lookahead = mpc.horizon;
+    o.margin = mpc.margin;
+    return MakePlanLibraryPolicy(env, spec, std::move(victim), PlanLibraryOfCeiling(LoadCeiling(arg), arg), o);
+  }
   if (arg != "mpc") return ResolvePolicy(arg, env);
   if (UsesLinearMpc(env, spec)) return MakeLinearMpcPolicy(env, spec, mpc);
   return MakeSamplingMpcPolicy(env, spec, std::move(victim), mpc);

@@ -91,7 +91,9 @@ bool UsesLinearMpc(const Env& env, const Spec& spec);
 nlohmann::json MpcSettingsJson(const MpcOptions& options, bool linear);
 
 /// A fallback argument: "mpc" (the linear MPC on a linear env with an affine spec, else the
-/// sampling MPC around `victim`), else anything ResolvePolicy takes.
+/// sampling MPC around `victim`), a sampling ceiling's file `*.h5` (its plans as a library
+/// around `victim`: `mpc.samples` plans tried, `mpc.horizon` steps of look-ahead, `mpc.margin`;
+/// plan_library.h), else anything ResolvePolicy takes.
 std::unique_ptr<Policy> ResolveFallbackPolicy(const std::string& arg, const Env& env, const Spec& spec,
                                               const MpcOptions& mpc, std::shared_ptr<const Policy> victim);
 

@@ -143,7 +143,8 @@ void VisitFields(V& v, RunConfig::Detector& o) {
 /// MpcOptions', AuxRewardOptions' and the trainer's.
 template <class V>
 void VisitFields(V& v, RunConfig::Aux& o) {
-  v("policy", o.policy, "a given fallback (lqr, mpc, a .policy file) instead of training one");
+  v("policy", o.policy,
+    "a given fallback (lqr, mpc, a .policy file, a sampling ceiling's .h5 as a plan library) instead of training one");
   static const std::vector<std::string> algos = [] {
     std::vector<std::string> a;
     for (const auto& name : learn::Algorithms()) {

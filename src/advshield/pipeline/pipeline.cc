@@ -250,6 +250,11 @@ class Pipeline {
     if (a.policy == "mpc") {
       return {{"policy", a.policy}, {"mpc", MpcSettingsJson(a.mpc, UsesLinearMpc(*env_, *spec_))}};
     }
+    if (fs::path(a.policy).extension() == ".h5") {  // a plan library: its file and how it chooses
+      return {{"policy", a.policy},
+              {"policy_hash", PolicyHash(a.policy)},
+              {"library", {{"neighbours", a.mpc.samples}, {"lookahead", a.mpc.horizon}, {"margin", a.mpc.margin}}}};
+    }
     if (!a.policy.empty()) return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}};
     json j = schema::ToKeyJson(a.reward);
     j.update({{"algo", a.algo},

@@ -1,0 +1,169 @@
+#include "advshield/fallback/plan_library.h"
+
+#include <gtest/gtest.h>
+
+#include "../env_fixture.h"
+#include "../temp_dir.h"
+#include "advshield/attack/attack.h"
+#include "advshield/ceiling/offset_search.h"
+#include "advshield/core/error.h"
+#include "advshield/fallback/mpc_policy.h"
+#include "advshield/rollout/rollout.h"
+
+namespace advshield {
+namespace {
+
+// The pendulum from (0.4, 0.4) rad, rad/s: 0.3 x the LQR gain loses it within 60 steps; a
+// plan of 4 offsets over 60 steps on top of it holds it.
+struct WeakPendulum {
+  testing::EnvFixture f = testing::MakeEnvFixture("pendulum", "lqr");
+  std::shared_ptr<const Policy> weak = ResolvePolicy("0.3*lqr", *f.env);
+  std::vector<double> start = {0.4, 0.4};
+  // The library of one plan: the search's certificate from `start`, and its actions.
+  PlanLibrary library;
+  RowMat certificate;
+  WeakPendulum() {
+    auto env = f.env->Clone();
+    env->SetState(start);
+    SimState s;
+    env->Save(s);
+    SamplingOptions o;
+    o.samples = 16;
+    o.iterations = 4;
+    o.knots = 4;
+    o.plan_steps = 60;
+    OffsetSearch search(*f.env, f.spec, {weak.get()}, o);
+    const OffsetSearch::Outcome& out = search.Run(s, 60, 1, 2, 0.05, 0.05);
+    EXPECT_TRUE(out.stopped);
+    certificate = out.actions;
+    std::vector<double> obs(2);
+    env->Observe(obs);
+    library.keys.resize(1, 2);
+    library.keys << obs[0], obs[1];
+    library.plans = {out.offsets};
+  }
+  RolloutOptions Window() const {
+    RolloutOptions r;
+    r.steps = 60;
+    return r;
+  }
+};
+
+TEST(PlanLibrary, FliesTheStoredPlanFromItsOwnStateAndGetsItsCertificate) {
+  WeakPendulum p;
+  PlanLibraryOptions o;
+  o.lookahead = 60;
+  const auto fallback = MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, o);
+  auto env = p.f.env->Clone();
+  RolloutWorkspace work(env->Spec());
+  ActContext weak_ctx;
+  env->SetState(p.start);
+  ASSERT_FALSE(RunEpisode(*env, *p.weak, p.f.spec, p.Window(), weak_ctx, work).safe);
+  // The victim alone fails its look-ahead, the stored plan holds: the episode is the
+  // certificate, action for action.
+  env->SetState(p.start);
+  std::vector<double> obs(2), action(1);
+  ActContext ctx;
+  ctx.plant = env.get();
+  for (int t = 0; t < 60; ++t) {
+    env->Observe(obs);
+    ctx.step = t;
+    fallback->Act(obs, action, ctx);
+    ASSERT_EQ(action[0], p.certificate(t, 0)) << "step " << t;
+    env->Step(action);
+  }
+}
+
+TEST(PlanLibrary, KeepsTheVictimWhereItHoldsAndNeedsAPlant) {
+  WeakPendulum p;
+  const auto fallback = MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, PlanLibraryOptions{});
+  auto env = p.f.env->Clone();
+  env->SetState(std::vector<double>{0.05, 0.0});
+  std::vector<double> obs(2), action(1), victim(1);
+  env->Observe(obs);
+  ActContext ctx, plain;
+  ctx.plant = env.get();
+  ctx.step = 0;
+  fallback->Act(obs, action, ctx);
+  p.weak->Act(obs, victim, plain);
+  EXPECT_EQ(action[0], victim[0]);
+  ActContext no_plant;
+  EXPECT_THROW(fallback->Act(obs, action, no_plant), InputError);
+}
+
+TEST(PlanLibrary, SameEpisodesAtAnyThreadCount) {
+  WeakPendulum p;
+  const auto fallback = MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, PlanLibraryOptions{});
+  BatchOptions b;
+  b.episodes = 6;
+  b.seed = 3;
+  b.rollout.steps = 80;
+  b.init_state = p.start;
+  const auto one = RunEpisodes(*p.f.env, *fallback, p.f.spec, b);
+  b.threads = 2;
+  const auto two = RunEpisodes(*p.f.env, *fallback, p.f.spec, b);
+  for (size_t i = 0; i < one.size(); ++i) {
+    EXPECT_TRUE(one[i].safe);
+    EXPECT_EQ(one[i].ret, two[i].ret);
+    EXPECT_EQ(one[i].min_robustness, two[i].min_robustness);
+  }
+}
+
+// End to end: a sampling ceiling of a platoon attack, saved and named as the fallback, keeps
+// every state it certified safe over its window (each state's own plan is in the library).
+TEST(PlanLibrary, ACeilingFileAsTheFallbackKeepsEveryCertifiedStateSafe) {
+  const auto f = testing::MakeEnvFixture("car-platoon-4", "lqr");
+  const NominalTrajectory nominal = MakeNominal(*f.env, *f.policy, f.spec, 3);
+  AttackOptions ao;
+  ao.seed = 5;
+  ao.horizon = 100;
+  const AttackSet set =
+      RandomAttack(*f.env, *f.policy, f.spec, nominal, MakeBox(f.env->Spec(), {"x1", "x2", "x4"}, 0.45), 400, ao);
+  CeilingOptions co;
+  co.method = "sampling";
+  co.seed = 9;
+  co.sampling.samples = 16;
+  co.sampling.iterations = 3;
+  co.sampling.plan_steps = 20;
+  const CeilingResult c = ComputeCeiling(*f.env, *f.policy, f.spec, nominal, set, co);
+  ASSERT_GT(c.Count(RecoveryLabel::kRecoverable), 3);
+  testing::ScopedTempDir dir("plan_library");
+  SaveCeiling(c, dir.File("ceiling.h5"));
+  MpcOptions o;
+  o.horizon = 100;  // the attack's window
+  o.samples = 4;
+  const std::shared_ptr<const Policy> victim(f.policy.get(), [](const Policy*) {});
+  const auto fallback = ResolveFallbackPolicy(dir.File("ceiling.h5"), *f.env, f.spec, o, victim);
+  EXPECT_NE(fallback->Describe().find("plan library"), std::string::npos);
+  auto env = f.env->Clone();
+  RolloutWorkspace work(env->Spec());
+  for (size_t s = 0; s < c.states.size(); ++s) {
+    if (c.states[s].label != RecoveryLabel::kRecoverable) continue;
+    const auto row = set.perturbed_states.row(c.states[s].eval_index);
+    env->SetState(std::span<const double>(row.data(), static_cast<size_t>(row.size())));
+    RolloutOptions r;
+    r.steps = c.states[s].window;
+    ActContext ctx;
+    EXPECT_TRUE(RunEpisode(*env, *fallback, f.spec, r, ctx, work).safe) << "certified state " << s;
+  }
+}
+
+TEST(PlanLibrary, BadLibrariesAndSettingsAreInputErrors) {
+  WeakPendulum p;
+  PlanLibraryOptions bad;
+  bad.neighbours = 0;
+  EXPECT_THROW(MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, bad), InputError);
+  PlanLibrary short_plan = p.library;
+  short_plan.plans[0].conservativeResize(3);
+  EXPECT_THROW(MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, short_plan, PlanLibraryOptions{}), InputError);
+  CeilingResult lp;
+  lp.method = "lp";
+  EXPECT_THROW(PlanLibraryOfCeiling(lp, "c.h5"), InputError);
+  CeilingResult old;
+  old.method = "sampling";
+  old.states.resize(2);
+  EXPECT_THROW(PlanLibraryOfCeiling(old, "c.h5"), InputError) << "no plans or observations";
+}
+
+}  // namespace
+}  // namespace advshield
