@@ -44,6 +44,19 @@ OffsetSearch::OffsetSearch(const Env& env, const Spec& spec, std::vector<const P
   records_.resize(static_cast<size_t>(opt_.samples));
 }
 
+double OffsetSearch::Fly(const SimState& start, int window, const Vec& offsets, uint64_t policy_seed,
+                         double& robustness, size_t base) {
+  const int plan = std::min(opt_.plan_steps, window);
+  const int knots = std::max(1, std::min(opt_.knots, plan));
+  ADVSHIELD_CHECK(base < bases_.size() && offsets.size() == knots * env_->Spec().ActionDim());
+  records_[0].resize(window, env_->Spec().ActionDim());
+  thetas_.resize(std::max<size_t>(thetas_.size(), 1));
+  thetas_[0] = offsets;
+  RolloutOne(0, start, window, *bases_[base], plan, knots, policy_seed);
+  robustness = candidates_[0].robustness;
+  return Score(candidates_[0], kInf);
+}
+
 void OffsetSearch::StepFirstAction(const SimState& start, SimState& next) {
   ADVSHIELD_CHECK(out_.actions.rows() > 0);
   env_->Restore(start);

@@ -88,6 +88,13 @@ class OffsetSearch {
   const Outcome& Run(const SimState& start, int window, uint64_t seed, uint64_t policy_seed, double stop_above,
                      double robustness_cap = std::numeric_limits<double>::infinity(), const Vec* warm = nullptr);
 
+  /// Flies base `base` plus `offsets` (knots x ActionDim, as Outcome::offsets) from `start`
+  /// over `window` steps, as one candidate of Run (offsets over the first min(plan_steps,
+  /// window) steps); returns its score without the offset price and sets `robustness` to its
+  /// min robustness.
+  double Fly(const SimState& start, int window, const Vec& offsets, uint64_t policy_seed, double& robustness,
+             size_t base = 0);
+
   /// Writes to `next` the state that `start` (the last Run's) reaches under the last
   /// Outcome's first action: where the plant will be when it applies `actions` row 0.
   void StepFirstAction(const SimState& start, SimState& next);

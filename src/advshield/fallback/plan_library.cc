@@ -8,9 +8,9 @@
 #include <numeric>
 #include <typeindex>
 
+#include "advshield/ceiling/offset_search.h"
 #include "advshield/core/error.h"
 #include "advshield/fallback/plant_workers.h"
-#include "advshield/rollout/rollout.h"
 
 namespace advshield {
 
@@ -71,6 +71,10 @@ class PlanLibraryPolicy final : public Policy {
       ThrowInput("the plan library's plans have {} knots over {} steps; need 1 <= knots <= steps", lib_.knots,
                  lib_.plan_steps);
     }
+    if (o.lookahead < lib_.plan_steps) {
+      ThrowInput("the plan library's look-ahead of {} steps is shorter than its plans ({} steps); use at least {}",
+                 o.lookahead, lib_.plan_steps, lib_.plan_steps);
+    }
     const Eigen::RowVectorXd mean = lib_.keys.colwise().mean();
     scale_ = ((lib_.keys.rowwise() - mean).array().square().colwise().mean().sqrt() + 1e-9).inverse().matrix();
   }
@@ -130,46 +134,33 @@ class PlanLibraryPolicy final : public Policy {
     }
   }
 
+  // A worker checks plans with the ceiling's own candidate rollout, on its clone of the plant.
   struct Worker {
-    Worker(const Env& plant, size_t n) : plant_type(typeid(plant)), env(plant.Clone()), work(plant.Spec()), order(n) {}
+    Worker(const Env& plant, const Spec& spec, const Policy* victim, const PlanLibrary& lib)
+        : plant_type(typeid(plant)),
+          search(plant, spec, {victim}, CheckOptions(lib)),
+          order(lib.plans.size()),
+          none(Vec::Zero(static_cast<Eigen::Index>(lib.knots) * plant.Spec().ActionDim())) {}
+    static SamplingOptions CheckOptions(const PlanLibrary& lib) {
+      SamplingOptions o;
+      o.samples = 1;
+      o.knots = lib.knots;
+      o.plan_steps = lib.plan_steps;
+      return o;
+    }
     std::type_index plant_type;
-    std::unique_ptr<Env> env;
-    RolloutWorkspace work;
+    OffsetSearch search;
     SimState start;
     std::vector<int> order;
     std::vector<double> distance;
+    Vec none;  // the victim alone: zero offsets
   };
 
   // Score of flying `plan` from w.start for the look-ahead (steps survived + 0.49 x min
   // robustness clamped to [-1, 1]); `robustness` gets the min robustness.
   double LookAhead(Worker& w, int plan, uint64_t victim_seed, double& robustness) const {
-    w.env->Restore(w.start);
-    ActContext own;
-    own.rng.Seed(victim_seed);
-    own.plant = w.env.get();
-    w.env->Variables(w.work.vars);
-    robustness = spec_.Robustness(w.work.vars);
-    int survived = opt_.lookahead + 1;
-    if (!(robustness > 0.0)) {
-      survived = 0;
-    } else {
-      for (int t = 0; t < opt_.lookahead; ++t) {
-        w.env->Observe(w.work.obs);
-        own.step = t;
-        victim_->Act(w.work.obs, w.work.action, own);
-        AddOffsets(plan, t, w.work.action);
-        const StepResult r = w.env->Step(w.work.action);
-        w.env->Variables(w.work.vars);
-        const double l = r.diverged ? -kInf : spec_.Robustness(w.work.vars);
-        robustness = std::min(robustness, l);
-        if (!(l > 0.0)) {
-          survived = t + 1;
-          break;
-        }
-      }
-    }
-    const double r = std::isfinite(robustness) ? std::clamp(robustness, -1.0, 1.0) : -1.0;
-    return survived + 0.49 * r;
+    const Vec& offsets = plan < 0 ? w.none : lib_.plans[static_cast<size_t>(plan)];
+    return w.search.Fly(w.start, opt_.lookahead, offsets, victim_seed, robustness);
   }
 
   int Choose(std::span<const double> obs, ActContext& ctx) const {
@@ -215,7 +206,7 @@ class PlanLibraryPolicy final : public Policy {
   }
 
   std::unique_ptr<Worker> Take(const Env& plant) const {
-    return workers_.Take(plant, [&](const Env& p) { return std::make_unique<Worker>(p, lib_.plans.size()); });
+    return workers_.Take(plant, [&](const Env& p) { return std::make_unique<Worker>(p, spec_, victim_.get(), lib_); });
   }
   void Give(std::unique_ptr<Worker> w) const { workers_.Give(std::move(w)); }
 
