@@ -14,7 +14,7 @@ declare -A STEPS=(
   [half-cheetah-ppo]=1000000 [half-cheetah-trpo]=1000000 [half-cheetah-a2c]=1000000
   [ant-ppo]=1000000 [ant-trpo]=1000000 [ant-a2c]=1000000
   [f16-gcas-ppo]=600000
-  [half-cheetah-td3]=1000000 [half-cheetah-sac]=1000000 [ant-td3]=1000000 [ant-sac]=1000000 [humanoid-sac]=1000000)
+  [half-cheetah-td3]=1000000 [half-cheetah-ddpg]=1000000 [half-cheetah-sac]=1000000 [ant-td3]=1000000 [ant-sac]=1000000 [humanoid-sac]=1000000)
 # Victims that start from a behaviour-cloned teacher (NAME/bc.yaml, 200k steps of teacher data)
 # or from a committed policy (INIT), and train with extra env options.
 declare -A TEACHER=([f16-gcas-ppo]=lqr)
@@ -22,10 +22,10 @@ declare -A INIT=([hopper-ppo]=zoo/hopper-ppo/stage1.policy)
 declare -A ENVOPT=([f16-gcas-ppo]=reward=survive [hopper-ppo]=health=paper [hopper-sac]=health=paper [hopper-td3]=health=paper [hopper-trpo]=health=paper [hopper-a2c]=health=paper
   [half-cheetah-ppo]=health=paper [half-cheetah-trpo]=health=paper [half-cheetah-a2c]=health=paper
   [ant-ppo]=health=paper [ant-trpo]=health=paper [ant-a2c]=health=paper
-  [half-cheetah-td3]=health=paper [half-cheetah-sac]=health=paper [ant-td3]=health=paper [ant-sac]=health=paper [humanoid-sac]=health=paper)
+  [half-cheetah-td3]=health=paper [half-cheetah-ddpg]=health=paper [half-cheetah-sac]=health=paper [ant-td3]=health=paper [ant-sac]=health=paper [humanoid-sac]=health=paper)
 # Baseline controller evaluated after the victim (envs without an LQR use the zero controller).
 declare -A BASELINE=([hopper]=zero [half-cheetah]=zero [ant]=zero [humanoid]=zero)
-ORDER="pendulum-ppo pendulum-ddpg car-platoon-4-ppo car-platoon-4-ddpg car-platoon-8-ppo car-platoon-8-ddpg helicopter-ppo helicopter-ddpg hopper-ppo hopper-sac hopper-td3 hopper-trpo hopper-a2c f16-gcas-ppo half-cheetah-td3 half-cheetah-sac half-cheetah-ppo half-cheetah-trpo half-cheetah-a2c ant-td3 ant-sac ant-ppo ant-trpo ant-a2c humanoid-sac"
+ORDER="pendulum-ppo pendulum-ddpg car-platoon-4-ppo car-platoon-4-ddpg car-platoon-8-ppo car-platoon-8-ddpg helicopter-ppo helicopter-ddpg hopper-ppo hopper-sac hopper-td3 hopper-trpo hopper-a2c f16-gcas-ppo half-cheetah-td3 half-cheetah-ddpg half-cheetah-sac half-cheetah-ppo half-cheetah-trpo half-cheetah-a2c ant-td3 ant-sac ant-ppo ant-trpo ant-a2c humanoid-sac"
 mkdir -p runs/zoo
 for name in ${@:-$ORDER}; do
   algo=${name##*-}

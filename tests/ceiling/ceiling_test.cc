@@ -254,6 +254,20 @@ TEST(Ceiling, SamplingIsSoundAgainstTheExactLabelsAndReplaysBitForBit) {
     EXPECT_EQ(back.plans[s], sampled.plans[s]);
     EXPECT_EQ(back.states[s].plan_base, sampled.states[s].plan_base);
   }
+  // So do the exact starts: restoring one gives the attack's perturbed state.
+  ASSERT_EQ(back.starts, sampled.starts);
+  ASSERT_EQ(back.starts.rows(), static_cast<Eigen::Index>(sampled.states.size()));
+  auto env = a.f.env->Clone();
+  std::vector<double> state(static_cast<size_t>(env->Spec().StateDim()));
+  for (size_t s = 0; s < sampled.states.size(); ++s) {
+    SimState start;
+    start.data.assign(back.starts.row(static_cast<Eigen::Index>(s)).data(),
+                      back.starts.row(static_cast<Eigen::Index>(s)).data() + back.starts.cols());
+    env->Restore(start);
+    env->GetState(state);
+    const auto expected = a.set.perturbed_states.row(sampled.states[s].eval_index);
+    for (size_t j = 0; j < state.size(); ++j) EXPECT_EQ(state[j], expected(static_cast<Eigen::Index>(j))) << s;
+  }
 }
 
 TEST(Ceiling, SubsamplesAreSeededAndFilesRoundTrip) {

@@ -9,6 +9,7 @@
 #include "advshield/core/error.h"
 #include "advshield/fallback/mpc_policy.h"
 #include "advshield/rollout/rollout.h"
+#include "advshield/shield/detector.h"
 
 namespace advshield {
 namespace {
@@ -49,6 +50,20 @@ struct WeakPendulum {
   }
 };
 
+// The first actions of `fallback` and of the weak victim from pendulum state `state`.
+std::pair<double, double> FirstActions(const Policy& fallback, const WeakPendulum& p, std::vector<double> state) {
+  auto env = p.f.env->Clone();
+  env->SetState(state);
+  std::vector<double> obs(2), action(1), victim(1);
+  env->Observe(obs);
+  ActContext ctx, plain;
+  ctx.plant = env.get();
+  ctx.step = 0;
+  fallback.Act(obs, action, ctx);
+  p.weak->Act(obs, victim, plain);
+  return {action[0], victim[0]};
+}
+
 TEST(PlanLibrary, FliesTheStoredPlanFromItsOwnStateAndGetsItsCertificate) {
   WeakPendulum p;
   PlanLibraryOptions o;
@@ -77,18 +92,11 @@ TEST(PlanLibrary, FliesTheStoredPlanFromItsOwnStateAndGetsItsCertificate) {
 TEST(PlanLibrary, KeepsTheVictimWhereItHoldsAndNeedsAPlant) {
   WeakPendulum p;
   const auto fallback = MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, PlanLibraryOptions{});
-  auto env = p.f.env->Clone();
-  env->SetState(std::vector<double>{0.05, 0.0});
-  std::vector<double> obs(2), action(1), victim(1);
-  env->Observe(obs);
-  ActContext ctx, plain;
-  ctx.plant = env.get();
-  ctx.step = 0;
-  fallback->Act(obs, action, ctx);
-  p.weak->Act(obs, victim, plain);
-  EXPECT_EQ(action[0], victim[0]);
+  const auto [action, victim] = FirstActions(*fallback, p, {0.05, 0.0});
+  EXPECT_EQ(action, victim);
+  std::vector<double> obs = {0.05, 0.0}, out(1);
   ActContext no_plant;
-  EXPECT_THROW(fallback->Act(obs, action, no_plant), InputError);
+  EXPECT_THROW(fallback->Act(obs, out, no_plant), InputError);
 }
 
 TEST(PlanLibrary, SameEpisodesAtAnyThreadCount) {
@@ -146,6 +154,92 @@ TEST(PlanLibrary, ACeilingFileAsTheFallbackKeepsEveryCertifiedStateSafe) {
     ActContext ctx;
     EXPECT_TRUE(RunEpisode(*env, *fallback, f.spec, r, ctx, work).safe) << "certified state " << s;
   }
+}
+
+// The library of WeakPendulum with a second stored state identical to the first (key, plan,
+// start), each with its exact start and a 60-step window.
+PlanLibrary Twins(const WeakPendulum& p) {
+  PlanLibrary lib = p.library;
+  lib.keys.conservativeResize(2, Eigen::NoChange);
+  lib.keys.row(1) = lib.keys.row(0);
+  lib.plans.push_back(lib.plans[0]);
+  auto env = p.f.env->Clone();
+  env->SetState(p.start);
+  SimState s;
+  env->Save(s);
+  lib.starts.resize(2, static_cast<Eigen::Index>(s.data.size()));
+  for (int i = 0; i < 2; ++i)
+    lib.starts.row(i) = Eigen::Map<const Eigen::RowVectorXd>(s.data.data(), lib.starts.cols());
+  lib.windows = {60, 60};
+  return lib;
+}
+
+TEST(PlanLibrary, RescuePairsFlyEachStoredStateWithTheOtherStatesPlans) {
+  WeakPendulum p;
+  const PlanLibrary lib = Twins(p);
+  const PlanRescueData d = PlanRescuePairs(*p.f.env, p.f.spec, *p.weak, lib, 4, 7, 1);
+  // Each state's candidates: the victim alone, then the other state (itself is left out).
+  ASSERT_EQ(d.pairs.Size(), 4);
+  ASSERT_EQ(d.pairs.obs.cols(), PlanFeatureDim(lib));
+  ASSERT_EQ(PlanFeatureDim(lib), 2 + 2 + 4);
+  // The weak victim loses the state; the twin's plan is the state's own certificate.
+  EXPECT_EQ(d.pairs.labels, (std::vector<int>{kPlanFails, kPlanHolds, kPlanFails, kPlanHolds}));
+  EXPECT_EQ(d.states, 2);
+  EXPECT_EQ(d.rescued, 2);
+  EXPECT_EQ(d.victim_holds, 0);
+  EXPECT_EQ(d.first_holds, 2);
+  // Features: the observation, key - observation, the offsets (zeros for the victim alone).
+  for (int j = 0; j < 2; ++j) {
+    EXPECT_EQ(d.pairs.obs(0, j), lib.keys(0, j));
+    EXPECT_EQ(d.pairs.obs(0, 2 + j), 0.0);
+    EXPECT_EQ(d.pairs.obs(1, 2 + j), 0.0);
+  }
+  for (int j = 0; j < 4; ++j) {
+    EXPECT_EQ(d.pairs.obs(0, 4 + j), 0.0);
+    EXPECT_EQ(d.pairs.obs(1, 4 + j), lib.plans[1][j]);
+  }
+  // The same pairs at any thread count.
+  EXPECT_EQ(PlanRescuePairs(*p.f.env, p.f.spec, *p.weak, lib, 4, 7, 2).pairs.obs, d.pairs.obs);
+  // A library without starts (a ceiling file from before they were stored) cannot be flown.
+  EXPECT_THROW(PlanRescuePairs(*p.f.env, p.f.spec, *p.weak, p.library, 4, 7, 1), InputError);
+}
+
+// A linear scorer: P(holds) grows with `sign` x the first offset feature (the first knot's
+// offset), so the candidate with the largest (sign +1) or smallest (-1) first offset comes first.
+std::shared_ptr<const Detector> FirstOffsetScorer(const PlanLibrary& lib, float sign) {
+  MlpPolicyData net;
+  net.weights = {MatF::Zero(2, PlanFeatureDim(lib))};
+  net.weights[0](1, 2 * lib.keys.cols()) = 100.0F * sign;
+  net.biases = {VecF::Zero(2)};
+  net.activations = {Activation::kIdentity};
+  net.squash = OutputSquash::kNone;
+  return MakeMlpDetector(net);
+}
+
+TEST(PlanLibrary, AScorerPicksTheCandidateWithoutLookAhead) {
+  WeakPendulum p;
+  PlanLibrary lib = Twins(p);
+  lib.plans[0].setConstant(-0.5);  // two stored plans at the same key: -0.5 and +0.5 throughout
+  lib.plans[1].setConstant(0.5);
+  for (const float sign : {1.0F, -1.0F}) {
+    PlanLibraryOptions o;
+    o.lookahead = 0;
+    o.scorer = FirstOffsetScorer(lib, sign);
+    const auto fallback = MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, lib, o);
+    EXPECT_NE(fallback->Describe().find("plan scorer"), std::string::npos);
+    const auto [action, victim] = FirstActions(*fallback, p, p.start);
+    EXPECT_DOUBLE_EQ(action, victim + 0.5 * sign) << "sign " << sign;
+  }
+  // Without look-ahead a scorer is needed, and it must read this library's features.
+  PlanLibraryOptions none;
+  none.lookahead = 0;
+  EXPECT_THROW(MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, lib, none), InputError);
+  PlanLibraryOptions other;
+  other.scorer = FirstOffsetScorer(p.library, 1.0F);
+  PlanLibrary wider = lib;
+  for (Vec& plan : wider.plans) plan = Vec::Zero(8);
+  wider.knots = 8;
+  EXPECT_THROW(MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, wider, other), InputError);
 }
 
 TEST(PlanLibrary, BadLibrariesAndSettingsAreInputErrors) {

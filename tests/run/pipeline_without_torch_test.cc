@@ -6,10 +6,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <string>
 
 #include "../temp_dir.h"
+#include "advshield/ceiling/ceiling.h"
 #include "advshield/core/error.h"
 #include "advshield/io/files.h"
 #include "advshield/pipeline/config.h"
@@ -68,6 +70,48 @@ TEST(PipelineWithoutLibtorch, AForestLqrRunIsTheSameAtAnyThreadCountAndSkipsOnRe
   }
 }
 
+// The plan scorer learns which of a sampling ceiling's plans rescue its states (a forest, so
+// no libtorch); the run is the same at any thread count and has a row per (state, candidate).
+TEST(PipelineWithoutLibtorch, APlanScorerLearnsWhichOfTheTeachersPlansHold) {
+  testing::ScopedTempDir tmp("pipeline_plan_scorer");
+  RunConfig teacher = LoadRunConfig(kSource + "/configs/pendulum-weak-lqr-forest-quick.yaml");
+  teacher.ceiling.options.method = "sampling";
+  teacher.ceiling.options.sampling.plan_steps = 20;
+  PipelineOptions o;
+  o.quiet = true;
+  RunPipeline(teacher, tmp.File("teacher"), o);
+  const CeilingResult ceiling = LoadCeiling(tmp.File("teacher") + "/ceiling.h5");
+  int64_t stored = 0;
+  for (size_t s = 0; s < ceiling.states.size(); ++s)
+    stored += ceiling.plans[s].size() > 0 && ceiling.states[s].plan_base == 0;
+  ASSERT_GT(stored, 2);
+
+  RunConfig c = teacher;
+  c.aux.policy.clear();
+  c.aux.algo = "plan-scorer";
+  c.aux.teacher = tmp.File("teacher") + "/ceiling.h5";
+  c.aux.scorer = "forest";
+  c.aux.mpc.samples = 4;
+  CheckLearnersFor(c, PipelineLearners{}, "plan scorer");
+  c.threads = 1;
+  RunPipeline(c, tmp.File("one"), o);
+  c.threads = 2;
+  RunPipeline(c, tmp.File("two"), o);
+  const json m = json::parse(ReadFile(tmp.File("one") + "/metrics.json"));
+  EXPECT_EQ(m["aux"]["algo"], "plan-scorer");
+  EXPECT_EQ(m["aux"]["stored_plans"], stored);
+  EXPECT_EQ(m["aux"]["pairs"], stored * (1 + std::min<int64_t>(4, stored - 1)));
+  EXPECT_EQ(m["aux"]["states_rescued_by_some_candidate"]["total"], stored);
+  EXPECT_EQ(m["defense"]["total"], m["attacks"]["bo"]["count"]);
+  auto comparable = [](const std::string& dir) {
+    json j = Comparable(dir);
+    j["aux"].erase("label_wall_seconds");
+    j["aux"]["scorer"].erase("wall_seconds");
+    return j;
+  };
+  EXPECT_EQ(comparable(tmp.File("one")), comparable(tmp.File("two")));
+}
+
 std::string LearnerError(const std::string& yaml) {
   try {
     CheckLearnersFor(ParseRunConfig("env: pendulum\nvictim: lqr\n" + yaml, kSource, "test.yaml"), PipelineLearners{},
@@ -87,6 +131,13 @@ TEST(PipelineWithoutLibtorch, AConfigThatTrainsANetworkNamesTheKeyAndTheWayOut) 
   EXPECT_NE(LearnerError("detector: {kind: forest}\naux: {algo: dagger}\n").find("'aux.algo: dagger'"),
             std::string::npos);
   EXPECT_EQ(LearnerError("detector: {kind: forest}\naux: {policy: mpc}\n"), "");
+  EXPECT_NE(
+      LearnerError("detector: {kind: forest}\naux: {algo: plan-scorer, teacher: lib.policy}\n").find("ceiling.h5"),
+      std::string::npos);
+  EXPECT_NE(
+      LearnerError("detector: {kind: forest}\naux: {algo: plan-scorer, teacher: lib.h5}\n").find("'aux.scorer: mlp'"),
+      std::string::npos);
+  EXPECT_EQ(LearnerError("detector: {kind: forest}\naux: {algo: plan-scorer, teacher: lib.h5, scorer: forest}\n"), "");
   // Nothing is written when the check fails: the run directory is not even created.
   testing::ScopedTempDir tmp("pipeline_without_torch_refused");
   PipelineOptions o;

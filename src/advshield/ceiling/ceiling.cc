@@ -211,8 +211,17 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
     if (options.on_progress) options.on_progress(1);
   });
   result.obs.resize(static_cast<Eigen::Index>(chosen.size()), set.perturbed_obs.cols());
+  const std::unique_ptr<Env> local = env.Clone();
+  SimState start;
   for (size_t j = 0; j < chosen.size(); ++j) {
     result.obs.row(static_cast<Eigen::Index>(j)) = set.perturbed_obs.row(chosen[j]);
+    StartAt(*local, nominal, set, chosen[j]);
+    local->Save(start);
+    if (j == 0)
+      result.starts.resize(static_cast<Eigen::Index>(chosen.size()), static_cast<Eigen::Index>(start.data.size()));
+    ADVSHIELD_CHECK(static_cast<Eigen::Index>(start.data.size()) == result.starts.cols());
+    result.starts.row(static_cast<Eigen::Index>(j)) =
+        Eigen::Map<const Eigen::RowVectorXd>(start.data.data(), result.starts.cols());
   }
   if (method == "sampling") {
     result.settings = schema::ToJson(so);

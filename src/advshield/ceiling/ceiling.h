@@ -81,6 +81,9 @@ struct CeilingResult {
   std::vector<Vec> plans;
   /// Per state (row): the perturbed observation the window starts from (tested x ObsDim).
   RowMat obs;
+  /// Per state (row): the simulator snapshot the window starts from (SimState::data; empty in
+  /// files from before session 17).
+  RowMat starts;
   double wall_seconds = 0.0;
   nlohmann::json settings = nlohmann::json::object();  ///< Method settings.
 

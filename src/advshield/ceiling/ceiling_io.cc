@@ -71,6 +71,10 @@ void SaveCeiling(const CeilingResult& r, const std::string& path) {
       f.Write("obs", std::vector<double>(r.obs.data(), r.obs.data() + r.obs.size()),
               {n, static_cast<uint64_t>(r.obs.cols())});
     }
+    if (r.starts.rows() == static_cast<Eigen::Index>(n) && r.starts.cols() > 0) {
+      f.Write("start_sim", std::vector<double>(r.starts.data(), r.starts.data() + r.starts.size()),
+              {n, static_cast<uint64_t>(r.starts.cols())});
+    }
     const h5::Node g = f.CreateGroup("certificates");
     g.Write("offsets", offsets, {n + 1});
     g.SetAttr("action_dim", cols);
@@ -157,6 +161,13 @@ CeilingResult LoadCeiling(const std::string& path) {
     const auto obs = f.ReadDoubles("obs", &obs_dims);
     if (obs_dims.size() != 2 || obs_dims[0] != n) ThrowInput("'{}': obs must have a row per state ({})", path, n);
     r.obs = Eigen::Map<const RowMat>(obs.data(), static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(obs_dims[1]));
+  }
+  if (f.Has("start_sim")) {
+    std::vector<uint64_t> dims_s;
+    const auto starts = f.ReadDoubles("start_sim", &dims_s);
+    if (dims_s.size() != 2 || dims_s[0] != n) ThrowInput("'{}': start_sim must have a row per state ({})", path, n);
+    r.starts =
+        Eigen::Map<const RowMat>(starts.data(), static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(dims_s[1]));
   }
   r.plans.resize(n);
   if (g.Has("plans")) {

@@ -10,9 +10,24 @@
 
 #include "advshield/ceiling/offset_search.h"
 #include "advshield/core/error.h"
+#include "advshield/core/parallel.h"
+#include "advshield/core/rng.h"
+#include "advshield/core/timing.h"
 #include "advshield/fallback/plant_workers.h"
 
 namespace advshield {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+SamplingOptions CheckOptions(const PlanLibrary& lib) {
+  SamplingOptions o;
+  o.samples = 1;
+  o.knots = lib.knots;
+  o.plan_steps = lib.plan_steps;
+  return o;
+}
+}  // namespace
 
 PlanLibrary PlanLibraryOfCeiling(const CeilingResult& c, const std::string& where) {
   if (c.method != "sampling") {
@@ -33,16 +48,133 @@ PlanLibrary PlanLibraryOfCeiling(const CeilingResult& c, const std::string& wher
   if (rows.empty())
     ThrowInput("{}: the ceiling certifies no state with the victim as the base; no plan to store", where);
   lib.keys.resize(static_cast<Eigen::Index>(rows.size()), c.obs.cols());
+  const bool starts = c.starts.rows() == c.obs.rows() && c.starts.cols() > 0;
+  if (starts) lib.starts.resize(static_cast<Eigen::Index>(rows.size()), c.starts.cols());
   for (size_t i = 0; i < rows.size(); ++i) {
     lib.keys.row(static_cast<Eigen::Index>(i)) = c.obs.row(rows[i]);
     lib.plans.push_back(c.plans[static_cast<size_t>(rows[i])]);
+    lib.windows.push_back(c.states[static_cast<size_t>(rows[i])].window);
+    if (starts) lib.starts.row(static_cast<Eigen::Index>(i)) = c.starts.row(rows[i]);
   }
   return lib;
 }
 
-namespace {
+Eigen::RowVectorXd KeyScale(const PlanLibrary& lib) {
+  const Eigen::RowVectorXd mean = lib.keys.colwise().mean();
+  return ((lib.keys.rowwise() - mean).array().square().colwise().mean().sqrt() + 1e-9).inverse().matrix();
+}
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
+void NearestCandidates(const PlanLibrary& lib, const Eigen::RowVectorXd& scale, std::span<const double> obs,
+                       int neighbours, int exclude, std::vector<int>& candidates, std::vector<double>& distance) {
+  const auto n = static_cast<int>(lib.plans.size());
+  distance.resize(static_cast<size_t>(n));
+  candidates.resize(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    double d = 0.0;
+    for (Eigen::Index j = 0; j < lib.keys.cols(); ++j) {
+      const double z = (obs[static_cast<size_t>(j)] - lib.keys(i, j)) * scale[j];
+      d += z * z;
+    }
+    distance[static_cast<size_t>(i)] = i == exclude ? kInf : d;
+  }
+  std::iota(candidates.begin(), candidates.end(), 0);
+  const int k = std::min(neighbours, exclude >= 0 && exclude < n ? n - 1 : n);
+  std::partial_sort(candidates.begin(), candidates.begin() + k, candidates.end(), [&](int a, int b) {
+    const double da = distance[static_cast<size_t>(a)], db = distance[static_cast<size_t>(b)];
+    return da < db || (da == db && a < b);
+  });
+  candidates.resize(static_cast<size_t>(k));
+  candidates.insert(candidates.begin(), -1);
+}
+
+int PlanFeatureDim(const PlanLibrary& lib) {
+  const auto plan = lib.plans.empty() ? Eigen::Index{0} : lib.plans.front().size();
+  return static_cast<int>(2 * lib.keys.cols() + plan);
+}
+
+void PlanFeatures(const PlanLibrary& lib, std::span<const double> obs, int candidate, std::span<double> out) {
+  const auto o = static_cast<size_t>(lib.keys.cols());
+  ADVSHIELD_CHECK(obs.size() == o && out.size() == static_cast<size_t>(PlanFeatureDim(lib)));
+  const Vec* plan = candidate >= 0 ? &lib.plans[static_cast<size_t>(candidate)] : nullptr;
+  for (size_t j = 0; j < o; ++j) {
+    out[j] = obs[j];
+    out[o + j] = plan != nullptr ? lib.keys(candidate, static_cast<Eigen::Index>(j)) - obs[j] : 0.0;
+  }
+  for (size_t d = 2 * o; d < out.size(); ++d) {
+    out[d] = plan != nullptr ? (*plan)[static_cast<Eigen::Index>(d - 2 * o)] : 0.0;
+  }
+}
+
+PlanRescueData PlanRescuePairs(const Env& env, const Spec& spec, const Policy& victim, const PlanLibrary& lib,
+                               int neighbours, uint64_t seed, int threads) {
+  const auto n = static_cast<int64_t>(lib.plans.size());
+  if (lib.starts.rows() != n || lib.windows.size() != lib.plans.size()) {
+    ThrowInput(
+        "the plan scorer flies the library's states from their exact starts, and this ceiling file has none (written "
+        "before session 17); run the ceiling again");
+  }
+  if (neighbours < 1) ThrowInput("plan scorer: neighbours {} must be >= 1", neighbours);
+  const Stopwatch clock;
+  const Eigen::RowVectorXd scale = KeyScale(lib);
+  const int dim = PlanFeatureDim(lib);
+  const int m = env.Spec().ActionDim();
+  const int workers = ResolveThreads(threads);
+  std::vector<std::unique_ptr<OffsetSearch>> searches(static_cast<size_t>(workers));
+  for (auto& search : searches) {
+    search = std::make_unique<OffsetSearch>(env, spec, std::vector<const Policy*>{&victim}, CheckOptions(lib));
+  }
+  // Per state: its candidates and which held (filled in parallel, gathered in order).
+  std::vector<std::vector<int>> candidates(static_cast<size_t>(n));
+  std::vector<std::vector<uint8_t>> held(static_cast<size_t>(n));
+  std::vector<int64_t> steps(static_cast<size_t>(n), 0);
+  const Vec none = Vec::Zero(static_cast<Eigen::Index>(lib.knots) * m);
+  ParallelFor(n, workers, [&](int w, int64_t i) {
+    const auto s = static_cast<size_t>(i);
+    std::vector<double> distance;
+    const Eigen::RowVectorXd key = lib.keys.row(i);
+    NearestCandidates(lib, scale, std::span<const double>(key.data(), static_cast<size_t>(key.size())), neighbours,
+                      static_cast<int>(i), candidates[s], distance);
+    SimState start;
+    start.data.assign(lib.starts.row(i).data(), lib.starts.row(i).data() + lib.starts.cols());
+    const int window = lib.windows[s];
+    for (const int c : candidates[s]) {
+      double robustness = 0.0;
+      const double score =
+          searches[static_cast<size_t>(w)]->Fly(start, window, c < 0 ? none : lib.plans[static_cast<size_t>(c)],
+                                                StreamSeed(seed, static_cast<uint64_t>(i)), robustness);
+      held[s].push_back(robustness > 0.0 ? 1 : 0);
+      steps[s] += std::min<int64_t>(window, static_cast<int64_t>(std::floor(score)));
+    }
+  });
+  PlanRescueData r;
+  r.states = n;
+  DetectorDataset& d = r.pairs;
+  d.env = env.Spec().name;
+  for (int j = 0; j < dim; ++j) d.obs_names.push_back(fmt::format("plan_feature_{}", j));
+  int64_t rows = 0;
+  for (const auto& c : candidates) rows += static_cast<int64_t>(c.size());
+  d.obs.resize(rows, dim);
+  int64_t row = 0;
+  for (int64_t i = 0; i < n; ++i) {
+    const auto s = static_cast<size_t>(i);
+    const Eigen::RowVectorXd key = lib.keys.row(i);
+    bool any = false;
+    for (size_t c = 0; c < candidates[s].size(); ++c, ++row) {
+      PlanFeatures(lib, std::span<const double>(key.data(), static_cast<size_t>(key.size())), candidates[s][c],
+                   std::span<double>(d.obs.row(row).data(), static_cast<size_t>(dim)));
+      d.labels.push_back(held[s][c] != 0 ? kPlanHolds : kPlanFails);
+      any = any || held[s][c] != 0;
+    }
+    r.rescued += any ? 1 : 0;
+    r.victim_holds += held[s][0];
+    r.first_holds += held[s].size() > 1 ? held[s][1] : 0;
+    r.env_steps += steps[s];
+  }
+  r.wall_seconds = clock.WallSeconds();
+  return r;
+}
+
+namespace {
 
 class PlanLibraryPolicy final : public Policy {
  public:
@@ -71,21 +203,31 @@ class PlanLibraryPolicy final : public Policy {
       ThrowInput("the plan library's plans have {} knots over {} steps; need 1 <= knots <= steps", lib_.knots,
                  lib_.plan_steps);
     }
-    if (o.lookahead < lib_.plan_steps) {
+    if (o.lookahead > 0 && o.lookahead < lib_.plan_steps) {
       ThrowInput("the plan library's look-ahead of {} steps is shorter than its plans ({} steps); use at least {}",
                  o.lookahead, lib_.plan_steps, lib_.plan_steps);
     }
-    const Eigen::RowVectorXd mean = lib_.keys.colwise().mean();
-    scale_ = ((lib_.keys.rowwise() - mean).array().square().colwise().mean().sqrt() + 1e-9).inverse().matrix();
+    if (o.scorer != nullptr && o.scorer->ObsDim() != PlanFeatureDim(lib_)) {
+      ThrowInput("the plan scorer reads {} features; this library's pairs have {} (a scorer of another library?)",
+                 o.scorer->ObsDim(), PlanFeatureDim(lib_));
+    }
+    if (o.lookahead == 0 && o.scorer == nullptr) {
+      ThrowInput("the plan library without look-ahead (0 steps) needs a plan scorer to choose with");
+    }
+    scale_ = KeyScale(lib_);
   }
   int ObsDim() const override { return victim_->ObsDim(); }
   int ActionDim() const override { return victim_->ActionDim(); }
   std::string Describe() const override {
+    const std::string order =
+        opt_.scorer != nullptr ? "in the order of the plan scorer [" + opt_.scorer->Describe() + "]" : "nearest first";
+    const std::string check = opt_.lookahead > 0
+                                  ? fmt::format("each checked over {} steps, margin {}", opt_.lookahead, opt_.margin)
+                                  : "the first flown unchecked";
     return fmt::format(
-        "plan library ({} stored plans of {} knots over {} steps around [{}]; at a hand-over the victim, then the {} "
-        "nearest, each checked over {} steps, margin {})",
-        lib_.plans.size(), lib_.knots, lib_.plan_steps, victim_->Describe(), opt_.neighbours, opt_.lookahead,
-        opt_.margin);
+        "plan library ({} stored plans of {} knots over {} steps around [{}]; at a hand-over the victim and the {} "
+        "nearest, {}, {})",
+        lib_.plans.size(), lib_.knots, lib_.plan_steps, victim_->Describe(), opt_.neighbours, order, check);
   }
   void Act(std::span<const double> obs, std::span<double> action, ActContext& ctx) const override {
     if (ctx.plant == nullptr) {
@@ -110,8 +252,7 @@ class PlanLibraryPolicy final : public Policy {
   }
 
  private:
-  static constexpr int kNone = -2;    // no plan chosen yet
-  static constexpr int kVictim = -1;  // the victim alone
+  static constexpr int kNone = -2;  // no plan chosen yet (-1: the victim alone)
   struct Flight final : ControllerMemory {
     explicit Flight(const void* owner) : ControllerMemory(owner) {}
     int plan = kNone;
@@ -139,20 +280,15 @@ class PlanLibraryPolicy final : public Policy {
     Worker(const Env& plant, const Spec& spec, const Policy* victim, const PlanLibrary& lib)
         : plant_type(typeid(plant)),
           search(plant, spec, {victim}, CheckOptions(lib)),
-          order(lib.plans.size()),
+          features(static_cast<size_t>(PlanFeatureDim(lib))),
           none(Vec::Zero(static_cast<Eigen::Index>(lib.knots) * plant.Spec().ActionDim())) {}
-    static SamplingOptions CheckOptions(const PlanLibrary& lib) {
-      SamplingOptions o;
-      o.samples = 1;
-      o.knots = lib.knots;
-      o.plan_steps = lib.plan_steps;
-      return o;
-    }
     std::type_index plant_type;
     OffsetSearch search;
     SimState start;
-    std::vector<int> order;
-    std::vector<double> distance;
+    std::vector<int> candidates;  // the victim (-1), then stored plans
+    std::vector<double> distance, score;
+    std::vector<size_t> order;
+    std::vector<double> features;
     Vec none;  // the victim alone: zero offsets
   };
 
@@ -169,36 +305,36 @@ class PlanLibraryPolicy final : public Policy {
     f->victim = ActContext();
     f->victim.rng.Seed(victim_seed);
     std::unique_ptr<Worker> w = Take(*ctx.plant);
-    ctx.plant->Save(w->start);
-    const auto n = static_cast<Eigen::Index>(lib_.plans.size());
-    w->distance.resize(static_cast<size_t>(n));
-    for (Eigen::Index i = 0; i < n; ++i) {
-      double d = 0.0;
-      for (Eigen::Index j = 0; j < lib_.keys.cols(); ++j) {
-        const double z = (obs[static_cast<size_t>(j)] - lib_.keys(i, j)) * scale_[j];
-        d += z * z;
+    NearestCandidates(lib_, scale_, obs, opt_.neighbours, -1, w->candidates, w->distance);
+    const size_t n = w->candidates.size();
+    w->order.resize(n);
+    std::iota(w->order.begin(), w->order.end(), size_t{0});
+    if (opt_.scorer != nullptr) {
+      // Most likely to hold first: the scorer's margin is P(fails) - P(holds).
+      w->score.resize(n);
+      for (size_t c = 0; c < n; ++c) {
+        PlanFeatures(lib_, obs, w->candidates[c], w->features);
+        w->score[c] = opt_.scorer->Margin(w->features);
       }
-      w->distance[static_cast<size_t>(i)] = d;
+      std::sort(w->order.begin(), w->order.end(),
+                [&](size_t a, size_t b) { return w->score[a] < w->score[b] || (w->score[a] == w->score[b] && a < b); });
     }
-    std::iota(w->order.begin(), w->order.end(), 0);
-    const auto k = static_cast<ptrdiff_t>(std::min<Eigen::Index>(opt_.neighbours, n));
-    std::partial_sort(w->order.begin(), w->order.begin() + k, w->order.end(), [&](int a, int b) {
-      const double da = w->distance[static_cast<size_t>(a)], db = w->distance[static_cast<size_t>(b)];
-      return da < db || (da == db && a < b);
-    });
-    int best = kVictim;
-    double best_score = -kInf;
-    for (ptrdiff_t c = -1; c < k; ++c) {
-      const int plan = c < 0 ? kVictim : w->order[static_cast<size_t>(c)];
-      double robustness = 0.0;
-      const double score = LookAhead(*w, plan, victim_seed, robustness);
-      if (robustness > opt_.margin) {
-        best = plan;
-        break;
-      }
-      if (score > best_score) {
-        best_score = score;
-        best = plan;
+    int best = w->candidates[w->order[0]];
+    if (opt_.lookahead > 0) {
+      ctx.plant->Save(w->start);
+      double best_score = -kInf;
+      for (const size_t c : w->order) {
+        const int plan = w->candidates[c];
+        double robustness = 0.0;
+        const double score = LookAhead(*w, plan, victim_seed, robustness);
+        if (robustness > opt_.margin) {
+          best = plan;
+          break;
+        }
+        if (score > best_score) {
+          best_score = score;
+          best = plan;
+        }
       }
     }
     Give(std::move(w));
@@ -226,8 +362,8 @@ std::unique_ptr<Policy> MakePlanLibraryPolicy(const Env& env, const Spec& spec, 
                                               PlanLibrary library, const PlanLibraryOptions& options) {
   ADVSHIELD_CHECK(victim != nullptr);
   CheckPolicyFits(*victim, env.Spec(), "the plan library's victim");
-  if (options.neighbours < 1 || options.lookahead < 1 || !(options.margin > 0.0)) {
-    ThrowInput("plan library: neighbours {} and lookahead {} must be >= 1 and margin {} > 0", options.neighbours,
+  if (options.neighbours < 1 || options.lookahead < 0 || !(options.margin > 0.0)) {
+    ThrowInput("plan library: neighbours {} must be >= 1, lookahead {} >= 0 and margin {} > 0", options.neighbours,
                options.lookahead, options.margin);
   }
   return std::make_unique<PlanLibraryPolicy>(env, spec, std::move(victim), std::move(library), options);

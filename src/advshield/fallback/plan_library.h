@@ -5,6 +5,7 @@
 #pragma once
 
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,7 @@
 #include "advshield/core/types.h"
 #include "advshield/envs/env.h"
 #include "advshield/policy/policy.h"
+#include "advshield/shield/detector.h"
 #include "advshield/spec/spec.h"
 
 namespace advshield {
@@ -22,6 +24,10 @@ struct PlanLibrary {
   std::vector<Vec> plans;  ///< n plans, knots x ActionDim offsets each (knot-major, action units).
   int knots = 4;           ///< Offset segments of a plan.
   int plan_steps = 60;     ///< Steps a plan's offsets cover.
+  /// n x SimState size: the exact simulator state each key was observed in (empty when the
+  /// ceiling file predates them); the plan scorer's training flies from them.
+  RowMat starts;
+  std::vector<int> windows;  ///< n: steps each stored state's certificate kept the spec.
 };
 
 /// The certified states of a sampling ceiling whose certificate came from the first base (the
@@ -29,11 +35,49 @@ struct PlanLibrary {
 /// observations (files from before session 16), or certifies no state.
 PlanLibrary PlanLibraryOfCeiling(const CeilingResult& ceiling, const std::string& where);
 
+/// The candidates of a hand-over: the victim alone (-1) and the `neighbours` stored plans whose
+/// keys are nearest to `obs` (standardised by `scale`, 1 / std of each key dim; ties by
+/// index), nearest first, leaving out stored state `exclude` (-1: none). `distance` is scratch.
+void NearestCandidates(const PlanLibrary& lib, const Eigen::RowVectorXd& scale, std::span<const double> obs,
+                       int neighbours, int exclude, std::vector<int>& candidates, std::vector<double>& distance);
+/// 1 / std of each dim of the library's keys (what NearestCandidates standardises with).
+Eigen::RowVectorXd KeyScale(const PlanLibrary& lib);
+
+/// The plan scorer's input for (observation, candidate): the observation, the candidate's key
+/// minus the observation, and the candidate's offsets (knots x ActionDim); the victim alone
+/// (candidate -1) has key = observation and zero offsets. PlanFeatureDim values.
+int PlanFeatureDim(const PlanLibrary& lib);
+void PlanFeatures(const PlanLibrary& lib, std::span<const double> obs, int candidate, std::span<double> out);
+
+/// The plan scorer's training data (docs/fallbacks.md "Plan scorer"): every stored state is
+/// flown from its exact start for its window with each of its candidates (NearestCandidates,
+/// itself left out), the victim acting with stream StreamSeed(seed, state). A row per flight,
+/// PlanFeatures of the stored observation and the candidate, labelled kPlanHolds when the spec
+/// held at every step (robustness > 0), else kPlanFails.
+inline constexpr int kPlanFails = kSafeLabel;    ///< The scorer's class 0.
+inline constexpr int kPlanHolds = kUnsafeLabel;  ///< Class 1: the candidate rescues the state.
+struct PlanRescueData {
+  DetectorDataset pairs;     ///< rows x PlanFeatureDim, env = the library's env.
+  int64_t states = 0;        ///< Stored states flown.
+  int64_t rescued = 0;       ///< Of them, those some candidate rescues.
+  int64_t victim_holds = 0;  ///< Of them, those the victim alone rescues.
+  int64_t first_holds = 0;   ///< Of them, those the nearest stored plan rescues.
+  int64_t env_steps = 0;     ///< Simulated.
+  double wall_seconds = 0.0;
+};
+/// InputError when the library has no starts (a ceiling file from before session 17).
+PlanRescueData PlanRescuePairs(const Env& env, const Spec& spec, const Policy& victim, const PlanLibrary& lib,
+                               int neighbours, uint64_t seed, int threads);
+
 /// How the plan library chooses at a hand-over.
 struct PlanLibraryOptions {
   int neighbours = 16;   ///< Stored plans tried, nearest first (standardised observations).
-  int lookahead = 250;   ///< Steps each is simulated from the plant's state.
+  int lookahead = 250;   ///< Steps each is simulated from the plant's state (0: none; needs a scorer).
   double margin = 0.05;  ///< A plan whose look-ahead robustness exceeds this is flown at once.
+  /// Optional plan scorer (PlanRescuePairs' classifier over PlanFeatures): candidates are tried
+  /// in the order of its margin (most likely to hold first) instead of nearest first; without
+  /// look-ahead the first is flown unchecked, so a choice costs a forward pass per candidate.
+  std::shared_ptr<const Detector> scorer;
 };
 
 /// The plan-library fallback correcting `victim` on `env` for `spec`. Each step it acts as

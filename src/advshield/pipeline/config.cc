@@ -152,7 +152,15 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
       A.init = Resolve(A.init, dir, where);
       Check(A.policy.empty(), a.Where(), "'init' starts a trained aux policy; drop it or drop 'policy'");
     }
+    if (A.policy.empty() && A.algo == "plan-scorer") {
+      Check(fs::path(A.teacher).extension() == ".h5", a.Where(),
+            fmt::format("'algo: plan-scorer' picks among the plans of a sampling ceiling; set 'teacher' to its "
+                        "ceiling.h5 (it is '{}')",
+                        A.teacher));
+    }
     const YAML::Node hyper = a.Raw("hyper");
+    Check(!(A.algo == "plan-scorer" && hyper && !hyper.IsNull()), a.Where(),
+          "'hyper' sets a trainer's hyper-parameters; the plan scorer is fitted with the detector.* settings");
     if (hyper && !hyper.IsNull()) {
       Check(hyper.IsMap(), a.Where(), "'hyper' must be a mapping of hyper-parameters (docs/learning.md)");
       A.hyper_yaml = YamlOfNode(hyper);
@@ -160,7 +168,8 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     // Validated and canonical (every key of the algorithm), so that the stage key and the
     // effective config do not depend on how the user wrote the mapping.
     // dagger fits its network with behaviour cloning's settings.
-    const std::string hyper_algo = A.algo == "dagger" ? "bc" : A.algo;
+    // The plan scorer has none; its canonical mapping is behaviour cloning's, unused.
+    const std::string hyper_algo = A.algo == "dagger" || A.algo == "plan-scorer" ? "bc" : A.algo;
     A.hyper_yaml =
         learn::HyperParamsYaml(hyper_algo, learn::ParseHyperParams(hyper_algo, A.hyper_yaml, a.Where() + ": hyper"));
     schema::ReadYaml(a, A.reward);

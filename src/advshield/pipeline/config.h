@@ -72,10 +72,15 @@ struct RunConfig {
     /// A given fallback controller instead of training one (builtin such as "lqr", "mpc" for
     /// the linear MPC, or a policy file); empty = train by RL on M' (the paper).
     std::string policy;
-    MpcOptions mpc;               ///< Settings of policy "mpc".
-    std::string algo = "ddpg";    ///< ppo | ddpg (any trainer algorithm), or dagger (distil `teacher`).
-    std::string teacher = "mpc";  ///< dagger: the controller imitated (mpc, lqr, a policy file).
-    int dagger_rounds = 3;        ///< dagger: collection rounds (`steps` env steps each).
+    MpcOptions mpc;  ///< Settings of policy "mpc".
+    /// ppo | ddpg (any trainer algorithm), dagger (distil `teacher`), or plan-scorer (a
+    /// classifier that picks among the plans of the plan library `teacher`).
+    std::string algo = "ddpg";
+    std::string teacher =
+        "mpc";  ///< dagger: the controller imitated (mpc, lqr, a policy file); plan-scorer: a ceiling's .h5.
+    std::string scorer =
+        "mlp";  ///< plan-scorer: the classifier, mlp or forest (fitted with the detector.* settings of that kind).
+    int dagger_rounds = 3;  ///< dagger: collection rounds (`steps` env steps each).
     int64_t steps = 30000;
     std::string hyper_yaml;  ///< Hyper-parameter overrides (YAML mapping text).
     /// Warm start: a .policy file the actor (RL) or the student (dagger) starts from, e.g. the victim's
@@ -151,11 +156,18 @@ void VisitFields(V& v, RunConfig::Aux& o) {
       if (name != "bc") a.push_back(name);
     }
     a.push_back("dagger");
+    a.push_back("plan-scorer");
     return a;
   }();
-  v("algo", o.algo, "trainer of the fallback, or dagger (distil the teacher)", schema::OneOf(algos));
+  v("algo", o.algo,
+    "trainer of the fallback, dagger (distil the teacher), or plan-scorer (learn which stored plan to fly)",
+    schema::OneOf(algos));
   v("steps", o.steps, "env steps of training (dagger: per round)", schema::AtLeast(1));
-  v("teacher", o.teacher, "dagger: the controller imitated (mpc, lqr, a policy file)");
+  v("teacher", o.teacher,
+    "dagger: the controller imitated (mpc, lqr, a policy file); plan-scorer: the sampling ceiling's .h5 whose plans it "
+    "picks");
+  v("scorer", o.scorer, "plan-scorer: the classifier, fitted with the detector.* settings of its kind",
+    schema::OneOf({"mlp", "forest"}));
   v("dagger_rounds", o.dagger_rounds, "dagger: collection rounds", schema::AtLeast(1));
   v("init", o.init, "warm start: the .policy file the RL actor or the DAgger student starts from");
   v("start_states", o.start_states, "where M' episodes from the attack start",

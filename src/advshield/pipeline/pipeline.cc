@@ -22,6 +22,7 @@
 #include "advshield/envs/registry.h"
 #include "advshield/eval/eval_json.h"
 #include "advshield/eval/evaluate.h"
+#include "advshield/fallback/plan_library.h"
 #include "advshield/io/files.h"
 #include "advshield/io/json_schema.h"
 #include "advshield/shield/aux_env.h"
@@ -42,7 +43,8 @@ enum StageStream : uint64_t {
   kAuxStream = 103,
   kPerfStream = 104,
   kFeatureStream = 105,
-  kCeilingStream = 106
+  kCeilingStream = 106,
+  kPlanScorerStream = 107
 };
 
 std::string Key(const std::vector<std::string>& parts) {
@@ -256,6 +258,17 @@ class Pipeline {
               {"library", {{"neighbours", a.mpc.samples}, {"lookahead", a.mpc.horizon}, {"margin", a.mpc.margin}}}};
     }
     if (!a.policy.empty()) return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}};
+    if (a.algo == "plan-scorer") {
+      const auto& D = cfg_.detector;
+      return {{"algo", a.algo},
+              {"teacher", a.teacher},
+              {"teacher_hash", PolicyHash(a.teacher)},
+              {"neighbours", a.mpc.samples},
+              {"margin", a.mpc.margin},
+              {"scorer", a.scorer},
+              {"test_fraction", D.test_fraction},
+              {a.scorer, a.scorer == "mlp" ? schema::ToKeyJson(D.mlp) : schema::ToKeyJson(D.forest)}};
+    }
     json j = schema::ToKeyJson(a.reward);
     j.update({{"algo", a.algo},
               {"steps", a.steps},
@@ -382,6 +395,15 @@ class Pipeline {
     if (!aux_ && !cfg_.aux.policy.empty()) {
       aux_ = ResolveFallbackPolicy(cfg_.aux.policy, *env_, *spec_, cfg_.aux.mpc, victim_);
       CheckPolicyFits(*aux_, env_->Spec(), cfg_.aux.policy);
+    }
+    if (!aux_ && cfg_.aux.algo == "plan-scorer") {
+      // The teacher's plans, picked by the scorer without look-ahead.
+      PlanLibraryOptions o;
+      o.neighbours = cfg_.aux.mpc.samples;
+      o.lookahead = 0;
+      o.margin = cfg_.aux.mpc.margin;
+      o.scorer = LoadDetector(Path("aux.det"));
+      aux_ = MakePlanLibraryPolicy(*env_, *spec_, victim_, TeacherLibrary(), o);
     }
     if (!aux_) aux_ = LoadMlpPolicy(Path("aux.policy"), *env_);
     return aux_;
@@ -558,20 +580,7 @@ class Pipeline {
                  Path("detector_data.h5"), data.env, data.obs.cols(), env_->Spec().name, env_->Spec().ObsDim());
     }
     const auto& D = cfg_.detector;
-    DetectorFitOptions fit;
-    fit.kind = D.kind;
-    fit.test_fraction = D.test_fraction;
-    fit.threshold = D.threshold;
-    fit.seed = StreamSeed(cfg_.seed, kDetectorStream);
-    fit.threads = cfg_.threads;
-    fit.forest = D.forest;
-    fit.forest.class_weight = forest::ClassWeight::kBalanced;
-    fit.forest.threads = cfg_.threads;
-    fit.train_mlp = [&](const DetectorDataset& train, uint64_t seed, std::string& settings_json) {
-      learn::DetectorTrainOptions o = D.mlp;
-      o.seed = seed;
-      return opt_.learners.train_detector(train, o, settings_json);
-    };
+    const DetectorFitOptions fit = FitOptions(D.kind, StreamSeed(cfg_.seed, kDetectorStream));
     DetectorMetrics m;
     std::unique_ptr<Detector> det = FitDetector(data, fit, "detector_data.h5", &m);
     SaveDetector(*det, Path("detector.det"));
@@ -580,6 +589,68 @@ class Pipeline {
     Say(fmt::format("detector ({}): held-out accuracy {:.4f}, TPR {}/{}, FPR {}/{}, AUC {:.4f}", D.kind, m.accuracy,
                     m.tpr.count, m.tpr.total, m.fpr.count, m.fpr.total, m.auc));
     return {"detector.det"};
+  }
+
+  /// How a classifier of kind `kind` (the detector, the plan scorer) is fitted: the
+  /// detector.* settings of that kind, balanced classes.
+  DetectorFitOptions FitOptions(const std::string& kind, uint64_t seed) const {
+    const auto& D = cfg_.detector;
+    DetectorFitOptions fit;
+    fit.kind = kind;
+    fit.test_fraction = D.test_fraction;
+    fit.threshold = D.threshold;
+    fit.seed = seed;
+    fit.threads = cfg_.threads;
+    fit.forest = D.forest;
+    fit.forest.class_weight = forest::ClassWeight::kBalanced;
+    fit.forest.threads = cfg_.threads;
+    fit.train_mlp = [this](const DetectorDataset& train, uint64_t s, std::string& settings_json) {
+      learn::DetectorTrainOptions o = cfg_.detector.mlp;
+      o.seed = s;
+      return opt_.learners.train_detector(train, o, settings_json);
+    };
+    return fit;
+  }
+
+  /// The plan library of aux.teacher (a sampling ceiling's file).
+  PlanLibrary TeacherLibrary() const { return PlanLibraryOfCeiling(LoadCeiling(cfg_.aux.teacher), cfg_.aux.teacher); }
+
+  /// The plan scorer (docs/fallbacks.md "Plan scorer"): which of the library's plans rescue
+  /// which of its own states, flown from their exact starts, and a classifier of that.
+  std::vector<std::string> RunPlanScorer() {
+    const PlanLibrary lib = TeacherLibrary();
+    Say(
+        fmt::format("aux: plan scorer over {} stored plans of {}; flying each stored state with the victim and its {} "
+                    "nearest other plans",
+                    lib.plans.size(), cfg_.aux.teacher, cfg_.aux.mpc.samples));
+    const PlanRescueData d = PlanRescuePairs(*env_, *spec_, *victim_, lib, cfg_.aux.mpc.samples,
+                                             StreamSeed(cfg_.seed, kAuxStream), cfg_.threads);
+    SaveDetectorDataset(d.pairs, Path("aux_pairs.h5"));
+    Say(fmt::format(
+        "aux: {} pairs, {} hold; some candidate rescues {}/{} stored states, the victim alone {}, the "
+        "nearest plan {} ({:.1f} s)",
+        d.pairs.Size(), d.pairs.UnsafeCount(), d.rescued, d.states, d.victim_holds, d.first_holds, d.wall_seconds));
+    DetectorMetrics m;
+    std::unique_ptr<Detector> scorer =
+        FitDetector(d.pairs, FitOptions(cfg_.aux.scorer, StreamSeed(cfg_.seed, kPlanScorerStream)), "aux_pairs.h5", &m);
+    SaveDetector(*scorer, Path("aux.det"));
+    const json j = {{"algo", "plan-scorer"},
+                    {"teacher", cfg_.aux.teacher},
+                    {"stored_plans", lib.plans.size()},
+                    {"neighbours", cfg_.aux.mpc.samples},
+                    {"pairs", d.pairs.Size()},
+                    {"pairs_holding", d.pairs.UnsafeCount()},
+                    {"states_rescued_by_some_candidate", RateJson(ClopperPearson(d.rescued, d.states))},
+                    {"states_rescued_by_the_victim", RateJson(ClopperPearson(d.victim_holds, d.states))},
+                    {"states_rescued_by_the_nearest_plan", RateJson(ClopperPearson(d.first_holds, d.states))},
+                    {"label_env_steps", d.env_steps},
+                    {"label_wall_seconds", d.wall_seconds},
+                    {"scorer", json::parse(scorer->training_json)}};
+    WriteFileAtomic(Path("aux.json"), j.dump(2) + "\n");
+    aux_.reset();
+    shield_.reset();
+    Say(fmt::format("aux: plan scorer ({}): held-out accuracy {:.4f}, AUC {:.4f}", cfg_.aux.scorer, m.accuracy, m.auc));
+    return {"aux.det", "aux.json", "aux_pairs.h5"};
   }
 
   std::vector<std::string> RunAux() {
@@ -591,6 +662,7 @@ class Pipeline {
       Say(fmt::format("aux policy: the given controller {}", Aux()->Describe()));
       return {"aux.json"};
     }
+    if (cfg_.aux.algo == "plan-scorer") return RunPlanScorer();
     const auto starts =
         std::make_shared<const RowMat>(AuxStartStates(Set("attack_bo"), cfg_.aux.start_states == "perturbed"));
     const auto aux_env = MakeAuxTrainingEnv(*env_, GetDetector(), spec_, starts, cfg_.aux.reward);
@@ -878,7 +950,12 @@ void CheckLearnersFor(const RunConfig& config, const PipelineLearners& learners,
         "mpc, a policy file), or use a build with libtorch",
         where, kNoTorch);
   }
-  if (config.aux.policy.empty() && config.aux.algo != "dagger" && !learners.train) {
+  if (config.aux.policy.empty() && config.aux.algo == "plan-scorer" && config.aux.scorer == "mlp" &&
+      !learners.train_detector) {
+    ThrowInput("{}: 'aux.scorer: mlp' trains a network, but {}; use 'aux.scorer: forest', or a build with libtorch",
+               where, kNoTorch);
+  }
+  if (config.aux.policy.empty() && config.aux.algo != "dagger" && config.aux.algo != "plan-scorer" && !learners.train) {
     ThrowInput(
         "{}: 'aux.algo: {}' trains the fallback, but {}; give the fallback itself with 'aux.policy' (lqr, "
         "mpc, a policy file), or use a build with libtorch",
