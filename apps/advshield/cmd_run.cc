@@ -1,5 +1,6 @@
 // advshield run: the whole pipeline of one config into a run directory (docs/pipeline.md).
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <filesystem>
 
@@ -45,8 +46,7 @@ RegisterCommand reg("run",
                       app.add_option("--out", f->out, "Run directory (default: runs/<name>)");
                       app.add_flag("--force", f->force, "Rerun every stage even if its inputs are unchanged");
                       app.add_option("--stop-after", f->stop_after,
-                                     "Stop after this stage (nominal, attack_random, attack_bo, features, "
-                                     "detector_data, detector, aux, attack_bo_shielded, evaluate, report)");
+                                     fmt::format("Stop after this stage ({})", fmt::join(PipelineStages(), ", ")));
                       app.add_option("--threads", f->threads,
                                      "Worker threads (overrides the config; results do not depend on it)");
                       app.add_flag("--quiet", f->quiet, "No progress output");

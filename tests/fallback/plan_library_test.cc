@@ -156,38 +156,44 @@ TEST(PlanLibrary, ACeilingFileAsTheFallbackKeepsEveryCertifiedStateSafe) {
   }
 }
 
-// The library of WeakPendulum with a second stored state identical to the first (key, plan,
-// start), each with its exact start and a 60-step window.
+// The library of WeakPendulum with a second stored plan identical to the first (key and plan).
 PlanLibrary Twins(const WeakPendulum& p) {
   PlanLibrary lib = p.library;
   lib.keys.conservativeResize(2, Eigen::NoChange);
   lib.keys.row(1) = lib.keys.row(0);
   lib.plans.push_back(lib.plans[0]);
+  return lib;
+}
+
+TEST(PlanLibrary, RescuePairsFlyEachStateWithTheOtherStatesPlans) {
+  WeakPendulum p;
+  const PlanLibrary lib = Twins(p);
+  // Three states at the same start: the two stored ones and one that is not in the library.
   auto env = p.f.env->Clone();
   env->SetState(p.start);
   SimState s;
   env->Save(s);
-  lib.starts.resize(2, static_cast<Eigen::Index>(s.data.size()));
-  for (int i = 0; i < 2; ++i)
-    lib.starts.row(i) = Eigen::Map<const Eigen::RowVectorXd>(s.data.data(), lib.starts.cols());
-  lib.windows = {60, 60};
-  return lib;
-}
-
-TEST(PlanLibrary, RescuePairsFlyEachStoredStateWithTheOtherStatesPlans) {
-  WeakPendulum p;
-  const PlanLibrary lib = Twins(p);
-  const PlanRescueData d = PlanRescuePairs(*p.f.env, p.f.spec, *p.weak, lib, 4, 7, 1);
-  // Each state's candidates: the victim alone, then the other state (itself is left out).
-  ASSERT_EQ(d.pairs.Size(), 4);
+  RescueStates states;
+  states.obs.resize(3, 2);
+  states.starts.resize(3, static_cast<Eigen::Index>(s.data.size()));
+  for (int i = 0; i < 3; ++i) {
+    states.obs.row(i) = lib.keys.row(0);
+    states.starts.row(i) = Eigen::Map<const Eigen::RowVectorXd>(s.data.data(), states.starts.cols());
+  }
+  states.windows = {60, 60, 60};
+  states.library_index = {0, 1, -1};
+  const PlanRescueData d = PlanRescuePairs(*p.f.env, p.f.spec, *p.weak, lib, states, 4, 7, 1);
+  // Candidates: the victim alone, then the stored plans but the state's own.
+  ASSERT_EQ(d.pairs.Size(), 2 + 2 + 3);
   ASSERT_EQ(d.pairs.obs.cols(), PlanFeatureDim(lib));
   ASSERT_EQ(PlanFeatureDim(lib), 2 + 2 + 4);
-  // The weak victim loses the state; the twin's plan is the state's own certificate.
-  EXPECT_EQ(d.pairs.labels, (std::vector<int>{kPlanFails, kPlanHolds, kPlanFails, kPlanHolds}));
-  EXPECT_EQ(d.states, 2);
-  EXPECT_EQ(d.rescued, 2);
+  // The weak victim loses the state; each stored plan is the state's certificate.
+  EXPECT_EQ(d.pairs.labels,
+            (std::vector<int>{kPlanFails, kPlanHolds, kPlanFails, kPlanHolds, kPlanFails, kPlanHolds, kPlanHolds}));
+  EXPECT_EQ(d.states, 3);
+  EXPECT_EQ(d.rescued, 3);
   EXPECT_EQ(d.victim_holds, 0);
-  EXPECT_EQ(d.first_holds, 2);
+  EXPECT_EQ(d.first_holds, 3);
   // Features: the observation, key - observation, the offsets (zeros for the victim alone).
   for (int j = 0; j < 2; ++j) {
     EXPECT_EQ(d.pairs.obs(0, j), lib.keys(0, j));
@@ -199,9 +205,13 @@ TEST(PlanLibrary, RescuePairsFlyEachStoredStateWithTheOtherStatesPlans) {
     EXPECT_EQ(d.pairs.obs(1, 4 + j), lib.plans[1][j]);
   }
   // The same pairs at any thread count.
-  EXPECT_EQ(PlanRescuePairs(*p.f.env, p.f.spec, *p.weak, lib, 4, 7, 2).pairs.obs, d.pairs.obs);
-  // A library without starts (a ceiling file from before they were stored) cannot be flown.
-  EXPECT_THROW(PlanRescuePairs(*p.f.env, p.f.spec, *p.weak, p.library, 4, 7, 1), InputError);
+  EXPECT_EQ(PlanRescuePairs(*p.f.env, p.f.spec, *p.weak, lib, states, 4, 7, 2).pairs.obs, d.pairs.obs);
+  // A ceiling file without starts (from before they were stored) cannot be flown.
+  CeilingResult old;
+  old.method = "sampling";
+  old.states.resize(2);
+  old.obs = RowMat::Zero(2, 2);
+  EXPECT_THROW(RescueStatesOfCeiling(old, "c.h5"), InputError);
 }
 
 // A linear scorer: P(holds) grows with `sign` x the first offset feature (the first knot's

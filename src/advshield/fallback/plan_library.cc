@@ -48,15 +48,31 @@ PlanLibrary PlanLibraryOfCeiling(const CeilingResult& c, const std::string& wher
   if (rows.empty())
     ThrowInput("{}: the ceiling certifies no state with the victim as the base; no plan to store", where);
   lib.keys.resize(static_cast<Eigen::Index>(rows.size()), c.obs.cols());
-  const bool starts = c.starts.rows() == c.obs.rows() && c.starts.cols() > 0;
-  if (starts) lib.starts.resize(static_cast<Eigen::Index>(rows.size()), c.starts.cols());
   for (size_t i = 0; i < rows.size(); ++i) {
     lib.keys.row(static_cast<Eigen::Index>(i)) = c.obs.row(rows[i]);
     lib.plans.push_back(c.plans[static_cast<size_t>(rows[i])]);
-    lib.windows.push_back(c.states[static_cast<size_t>(rows[i])].window);
-    if (starts) lib.starts.row(static_cast<Eigen::Index>(i)) = c.starts.row(rows[i]);
   }
   return lib;
+}
+
+RescueStates RescueStatesOfCeiling(const CeilingResult& c, const std::string& where) {
+  const auto n = static_cast<Eigen::Index>(c.states.size());
+  if (c.starts.rows() != n || c.obs.rows() != n || c.starts.cols() == 0) {
+    ThrowInput(
+        "{}: the plan scorer flies the ceiling's states from their exact starts, and this file has none (written "
+        "before session 17); run the ceiling again",
+        where);
+  }
+  RescueStates r;
+  r.obs = c.obs;
+  r.starts = c.starts;
+  int stored = 0;  // PlanLibraryOfCeiling's order
+  for (size_t s = 0; s < c.states.size(); ++s) {
+    r.windows.push_back(c.states[s].window);
+    const bool in_library = s < c.plans.size() && c.plans[s].size() > 0 && c.states[s].plan_base == 0;
+    r.library_index.push_back(in_library ? stored++ : -1);
+  }
+  return r;
 }
 
 Eigen::RowVectorXd KeyScale(const PlanLibrary& lib) {
@@ -106,13 +122,10 @@ void PlanFeatures(const PlanLibrary& lib, std::span<const double> obs, int candi
 }
 
 PlanRescueData PlanRescuePairs(const Env& env, const Spec& spec, const Policy& victim, const PlanLibrary& lib,
-                               int neighbours, uint64_t seed, int threads) {
-  const auto n = static_cast<int64_t>(lib.plans.size());
-  if (lib.starts.rows() != n || lib.windows.size() != lib.plans.size()) {
-    ThrowInput(
-        "the plan scorer flies the library's states from their exact starts, and this ceiling file has none (written "
-        "before session 17); run the ceiling again");
-  }
+                               const RescueStates& states, int neighbours, uint64_t seed, int threads) {
+  const auto n = static_cast<int64_t>(states.windows.size());
+  ADVSHIELD_CHECK(states.obs.rows() == n && states.starts.rows() == n &&
+                  states.library_index.size() == states.windows.size() && states.obs.cols() == lib.keys.cols());
   if (neighbours < 1) ThrowInput("plan scorer: neighbours {} must be >= 1", neighbours);
   const Stopwatch clock;
   const Eigen::RowVectorXd scale = KeyScale(lib);
@@ -131,12 +144,12 @@ PlanRescueData PlanRescuePairs(const Env& env, const Spec& spec, const Policy& v
   ParallelFor(n, workers, [&](int w, int64_t i) {
     const auto s = static_cast<size_t>(i);
     std::vector<double> distance;
-    const Eigen::RowVectorXd key = lib.keys.row(i);
-    NearestCandidates(lib, scale, std::span<const double>(key.data(), static_cast<size_t>(key.size())), neighbours,
-                      static_cast<int>(i), candidates[s], distance);
+    const Eigen::RowVectorXd o = states.obs.row(i);
+    NearestCandidates(lib, scale, std::span<const double>(o.data(), static_cast<size_t>(o.size())), neighbours,
+                      states.library_index[s], candidates[s], distance);
     SimState start;
-    start.data.assign(lib.starts.row(i).data(), lib.starts.row(i).data() + lib.starts.cols());
-    const int window = lib.windows[s];
+    start.data.assign(states.starts.row(i).data(), states.starts.row(i).data() + states.starts.cols());
+    const int window = states.windows[s];
     for (const int c : candidates[s]) {
       double robustness = 0.0;
       const double score =
@@ -157,10 +170,10 @@ PlanRescueData PlanRescuePairs(const Env& env, const Spec& spec, const Policy& v
   int64_t row = 0;
   for (int64_t i = 0; i < n; ++i) {
     const auto s = static_cast<size_t>(i);
-    const Eigen::RowVectorXd key = lib.keys.row(i);
+    const Eigen::RowVectorXd o = states.obs.row(i);
     bool any = false;
     for (size_t c = 0; c < candidates[s].size(); ++c, ++row) {
-      PlanFeatures(lib, std::span<const double>(key.data(), static_cast<size_t>(key.size())), candidates[s][c],
+      PlanFeatures(lib, std::span<const double>(o.data(), static_cast<size_t>(o.size())), candidates[s][c],
                    std::span<double>(d.obs.row(row).data(), static_cast<size_t>(dim)));
       d.labels.push_back(held[s][c] != 0 ? kPlanHolds : kPlanFails);
       any = any || held[s][c] != 0;

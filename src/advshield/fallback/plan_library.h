@@ -24,10 +24,6 @@ struct PlanLibrary {
   std::vector<Vec> plans;  ///< n plans, knots x ActionDim offsets each (knot-major, action units).
   int knots = 4;           ///< Offset segments of a plan.
   int plan_steps = 60;     ///< Steps a plan's offsets cover.
-  /// n x SimState size: the exact simulator state each key was observed in (empty when the
-  /// ceiling file predates them); the plan scorer's training flies from them.
-  RowMat starts;
-  std::vector<int> windows;  ///< n: steps each stored state's certificate kept the spec.
 };
 
 /// The certified states of a sampling ceiling whose certificate came from the first base (the
@@ -49,25 +45,36 @@ Eigen::RowVectorXd KeyScale(const PlanLibrary& lib);
 int PlanFeatureDim(const PlanLibrary& lib);
 void PlanFeatures(const PlanLibrary& lib, std::span<const double> obs, int candidate, std::span<double> out);
 
-/// The plan scorer's training data (docs/fallbacks.md "Plan scorer"): every stored state is
-/// flown from its exact start for its window with each of its candidates (NearestCandidates,
-/// itself left out), the victim acting with stream StreamSeed(seed, state). A row per flight,
-/// PlanFeatures of the stored observation and the candidate, labelled kPlanHolds when the spec
-/// held at every step (robustness > 0), else kPlanFails.
+/// States to learn choosing on: where each starts, and whether it is in the library.
+struct RescueStates {
+  RowMat obs;                      ///< n x ObsDim: the observation at the start.
+  RowMat starts;                   ///< n x SimState size: the exact simulator state (SimState::data).
+  std::vector<int> windows;        ///< n: steps the spec must hold from the start.
+  std::vector<int> library_index;  ///< n: the state's own stored plan (left out of its candidates), or -1.
+};
+/// Every state a sampling ceiling tested, certified or not, in its order; library_index refers
+/// to PlanLibraryOfCeiling(ceiling)'s plans. InputError naming `where` when the file has no
+/// starts (written before session 17).
+RescueStates RescueStatesOfCeiling(const CeilingResult& ceiling, const std::string& where);
+
+/// The plan scorer's training data (docs/fallbacks.md "Plan scorer"): every state is flown
+/// from its exact start for its window with each of its candidates (NearestCandidates, its own
+/// plan left out), the victim acting with stream StreamSeed(seed, state). A row per flight,
+/// PlanFeatures of the state's observation and the candidate, labelled kPlanHolds when the
+/// spec held at every step (robustness > 0), else kPlanFails.
 inline constexpr int kPlanFails = kSafeLabel;    ///< The scorer's class 0.
 inline constexpr int kPlanHolds = kUnsafeLabel;  ///< Class 1: the candidate rescues the state.
 struct PlanRescueData {
-  DetectorDataset pairs;     ///< rows x PlanFeatureDim, env = the library's env.
-  int64_t states = 0;        ///< Stored states flown.
+  DetectorDataset pairs;     ///< rows x PlanFeatureDim, env = the env's name.
+  int64_t states = 0;        ///< States flown.
   int64_t rescued = 0;       ///< Of them, those some candidate rescues.
   int64_t victim_holds = 0;  ///< Of them, those the victim alone rescues.
   int64_t first_holds = 0;   ///< Of them, those the nearest stored plan rescues.
   int64_t env_steps = 0;     ///< Simulated.
   double wall_seconds = 0.0;
 };
-/// InputError when the library has no starts (a ceiling file from before session 17).
 PlanRescueData PlanRescuePairs(const Env& env, const Spec& spec, const Policy& victim, const PlanLibrary& lib,
-                               int neighbours, uint64_t seed, int threads);
+                               const RescueStates& states, int neighbours, uint64_t seed, int threads);
 
 /// How the plan library chooses at a hand-over.
 struct PlanLibraryOptions {

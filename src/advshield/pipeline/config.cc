@@ -159,7 +159,8 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
                         A.teacher));
     }
     const YAML::Node hyper = a.Raw("hyper");
-    Check(!(A.algo == "plan-scorer" && hyper && !hyper.IsNull()), a.Where(),
+    const bool hyper_given = hyper && !hyper.IsNull() && !(hyper.IsMap() && hyper.size() == 0);
+    Check(!(A.algo == "plan-scorer" && hyper_given), a.Where(),
           "'hyper' sets a trainer's hyper-parameters; the plan scorer is fitted with the detector.* settings");
     if (hyper && !hyper.IsNull()) {
       Check(hyper.IsMap(), a.Where(), "'hyper' must be a mapping of hyper-parameters (docs/learning.md)");
@@ -168,10 +169,12 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     // Validated and canonical (every key of the algorithm), so that the stage key and the
     // effective config do not depend on how the user wrote the mapping.
     // dagger fits its network with behaviour cloning's settings.
-    // The plan scorer has none; its canonical mapping is behaviour cloning's, unused.
-    const std::string hyper_algo = A.algo == "dagger" || A.algo == "plan-scorer" ? "bc" : A.algo;
-    A.hyper_yaml =
-        learn::HyperParamsYaml(hyper_algo, learn::ParseHyperParams(hyper_algo, A.hyper_yaml, a.Where() + ": hyper"));
+    // The plan scorer has none.
+    const std::string hyper_algo = A.algo == "dagger" ? "bc" : A.algo;
+    A.hyper_yaml = A.algo == "plan-scorer"
+                       ? "{}"
+                       : learn::HyperParamsYaml(
+                             hyper_algo, learn::ParseHyperParams(hyper_algo, A.hyper_yaml, a.Where() + ": hyper"));
     schema::ReadYaml(a, A.reward);
     A.reward.threshold = c.detector.threshold;
     ValidateAuxRewardOptions(A.reward, a.Where());

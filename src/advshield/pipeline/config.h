@@ -76,10 +76,12 @@ struct RunConfig {
     /// ppo | ddpg (any trainer algorithm), dagger (distil `teacher`), or plan-scorer (a
     /// classifier that picks among the plans of the plan library `teacher`).
     std::string algo = "ddpg";
-    std::string teacher =
-        "mpc";  ///< dagger: the controller imitated (mpc, lqr, a policy file); plan-scorer: a ceiling's .h5.
-    std::string scorer =
-        "mlp";  ///< plan-scorer: the classifier, mlp or forest (fitted with the detector.* settings of that kind).
+    /// dagger: the controller imitated (mpc, lqr, a policy file); plan-scorer: a ceiling's .h5.
+    std::string teacher = "mpc";
+    /// plan-scorer: the classifier, mlp or forest (fitted with the detector.* settings of that kind).
+    std::string scorer = "mlp";
+    /// plan-scorer: 0 flies the top-scored candidate unchecked; > 0 checks in score order over this many steps.
+    int scorer_lookahead = 0;
     int dagger_rounds = 3;  ///< dagger: collection rounds (`steps` env steps each).
     int64_t steps = 30000;
     std::string hyper_yaml;  ///< Hyper-parameter overrides (YAML mapping text).
@@ -168,6 +170,10 @@ void VisitFields(V& v, RunConfig::Aux& o) {
     "picks");
   v("scorer", o.scorer, "plan-scorer: the classifier, fitted with the detector.* settings of its kind",
     schema::OneOf({"mlp", "forest"}));
+  v("scorer_lookahead", o.scorer_lookahead,
+    "plan-scorer: 0 flies the top-scored candidate unchecked; > 0 checks the candidates in score order over this many "
+    "steps, as the plan library does",
+    schema::AtLeast(0));
   v("dagger_rounds", o.dagger_rounds, "dagger: collection rounds", schema::AtLeast(1));
   v("init", o.init, "warm start: the .policy file the RL actor or the DAgger student starts from");
   v("start_states", o.start_states, "where M' episodes from the attack start",

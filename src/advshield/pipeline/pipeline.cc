@@ -266,6 +266,7 @@ class Pipeline {
               {"neighbours", a.mpc.samples},
               {"margin", a.mpc.margin},
               {"scorer", a.scorer},
+              {"scorer_lookahead", a.scorer_lookahead},
               {"test_fraction", D.test_fraction},
               {a.scorer, a.scorer == "mlp" ? schema::ToKeyJson(D.mlp) : schema::ToKeyJson(D.forest)}};
     }
@@ -397,10 +398,10 @@ class Pipeline {
       CheckPolicyFits(*aux_, env_->Spec(), cfg_.aux.policy);
     }
     if (!aux_ && cfg_.aux.algo == "plan-scorer") {
-      // The teacher's plans, picked by the scorer without look-ahead.
+      // The teacher's plans, picked by the scorer (checked in its order with a look-ahead > 0).
       PlanLibraryOptions o;
       o.neighbours = cfg_.aux.mpc.samples;
-      o.lookahead = 0;
+      o.lookahead = cfg_.aux.scorer_lookahead;
       o.margin = cfg_.aux.mpc.margin;
       o.scorer = LoadDetector(Path("aux.det"));
       aux_ = MakePlanLibraryPolicy(*env_, *spec_, victim_, TeacherLibrary(), o);
@@ -615,20 +616,22 @@ class Pipeline {
   /// The plan library of aux.teacher (a sampling ceiling's file).
   PlanLibrary TeacherLibrary() const { return PlanLibraryOfCeiling(LoadCeiling(cfg_.aux.teacher), cfg_.aux.teacher); }
 
-  /// The plan scorer (docs/fallbacks.md "Plan scorer"): which of the library's plans rescue
-  /// which of its own states, flown from their exact starts, and a classifier of that.
+  /// The plan scorer (docs/fallbacks.md "Plan scorer"): which of the teacher's plans rescue
+  /// which of the states it tested, flown from their exact starts, and a classifier of that.
   std::vector<std::string> RunPlanScorer() {
-    const PlanLibrary lib = TeacherLibrary();
+    const CeilingResult teacher = LoadCeiling(cfg_.aux.teacher);
+    const PlanLibrary lib = PlanLibraryOfCeiling(teacher, cfg_.aux.teacher);
+    const RescueStates states = RescueStatesOfCeiling(teacher, cfg_.aux.teacher);
     Say(
-        fmt::format("aux: plan scorer over {} stored plans of {}; flying each stored state with the victim and its {} "
-                    "nearest other plans",
-                    lib.plans.size(), cfg_.aux.teacher, cfg_.aux.mpc.samples));
-    const PlanRescueData d = PlanRescuePairs(*env_, *spec_, *victim_, lib, cfg_.aux.mpc.samples,
+        fmt::format("aux: plan scorer over {} stored plans of {}; flying each of its {} states with the victim and "
+                    "the {} nearest other plans",
+                    lib.plans.size(), cfg_.aux.teacher, states.windows.size(), cfg_.aux.mpc.samples));
+    const PlanRescueData d = PlanRescuePairs(*env_, *spec_, *victim_, lib, states, cfg_.aux.mpc.samples,
                                              StreamSeed(cfg_.seed, kAuxStream), cfg_.threads);
     SaveDetectorDataset(d.pairs, Path("aux_pairs.h5"));
     Say(fmt::format(
-        "aux: {} pairs, {} hold; some candidate rescues {}/{} stored states, the victim alone {}, the "
-        "nearest plan {} ({:.1f} s)",
+        "aux: {} pairs, {} hold; some candidate rescues {}/{} states, the victim alone {}, the nearest plan {} "
+        "({:.1f} s)",
         d.pairs.Size(), d.pairs.UnsafeCount(), d.rescued, d.states, d.victim_holds, d.first_holds, d.wall_seconds));
     DetectorMetrics m;
     std::unique_ptr<Detector> scorer =
@@ -638,6 +641,7 @@ class Pipeline {
                     {"teacher", cfg_.aux.teacher},
                     {"stored_plans", lib.plans.size()},
                     {"neighbours", cfg_.aux.mpc.samples},
+                    {"states", d.states},
                     {"pairs", d.pairs.Size()},
                     {"pairs_holding", d.pairs.UnsafeCount()},
                     {"states_rescued_by_some_candidate", RateJson(ClopperPearson(d.rescued, d.states))},
