@@ -34,6 +34,7 @@ aux:
   teacher: ../runs/hopper-ppo-random-ceiling-all/ceiling.h5
   mpc_samples: 32     # candidates: the victim and the 32 nearest stored plans
   scorer: mlp
+  scorer_flight_points: []   # the tested states only (session 17's first run)
 evaluate:
   episodes: 50
   c_sweep: 0

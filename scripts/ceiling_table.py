@@ -20,8 +20,11 @@ def fallback(m):
     aux = m.get("aux", {})
     if aux.get("algo") == "dagger":
         return f"DAgger from {aux.get('teacher')}"
+    if aux.get("algo") == "plan-scorer":
+        return f"plan scorer ({aux['scorer']['kind']}) over {aux['stored_plans']} plans, {aux['neighbours']} nearest"
     if "policy" in aux:
-        return aux["policy"].split("/")[-1]
+        policy = aux["policy"]
+        return "plan library " + "/".join(policy.split("/")[-2:]) if policy.endswith(".h5") else policy.split("/")[-1]
     return f"RL ({aux.get('algo', '?')})" if aux else "—"
 
 

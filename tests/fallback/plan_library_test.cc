@@ -117,23 +117,58 @@ TEST(PlanLibrary, SameEpisodesAtAnyThreadCount) {
   }
 }
 
+// A sampling ceiling (plans of 20 steps) of a platoon attack with a 100-step window.
+struct PlatoonCeiling {
+  testing::EnvFixture f = testing::MakeEnvFixture("car-platoon-4", "lqr");
+  NominalTrajectory nominal = MakeNominal(*f.env, *f.policy, f.spec, 3);
+  AttackSet set;
+  CeilingResult c;
+  PlatoonCeiling() {
+    AttackOptions ao;
+    ao.seed = 5;
+    ao.horizon = 100;
+    set = RandomAttack(*f.env, *f.policy, f.spec, nominal, MakeBox(f.env->Spec(), {"x1", "x2", "x4"}, 0.45), 400, ao);
+    CeilingOptions co;
+    co.method = "sampling";
+    co.seed = 9;
+    co.sampling.samples = 16;
+    co.sampling.iterations = 3;
+    co.sampling.plan_steps = 20;
+    c = ComputeCeiling(*f.env, *f.policy, f.spec, nominal, set, co);
+  }
+};
+
+// The states along the certificates: after the plan's 20 steps the certificate is the victim's
+// own flight, so the victim alone holds from there for the rest of the window.
+TEST(PlanLibrary, AfterAPlanTheVictimAloneHoldsOnTheCertifiedFlight) {
+  const PlatoonCeiling p;
+  const CeilingResult& c = p.c;
+  int64_t certified = 0;
+  for (const CeilingState& st : c.states) certified += st.label == RecoveryLabel::kRecoverable && st.plan_base == 0;
+  ASSERT_GT(certified, 3);
+  ASSERT_EQ(c.Count(RecoveryLabel::kRecoverable), certified) << "every certificate around the victim";
+  RescueStates states = RescueStatesOfCeiling(c, "c.h5");
+  const auto tested = static_cast<int64_t>(states.windows.size());
+  AddFlightStates(c, *p.f.env, {20, 100, 0}, states);  // 100 and 0 are outside (0, window): skipped
+  ASSERT_EQ(static_cast<int64_t>(states.windows.size()), tested + certified);
+  RescueStates flight;
+  flight.obs = states.obs.bottomRows(certified);
+  flight.starts = states.starts.bottomRows(certified);
+  flight.windows.assign(states.windows.begin() + tested, states.windows.end());
+  flight.library_index.assign(states.library_index.begin() + tested, states.library_index.end());
+  for (const int w : flight.windows) EXPECT_EQ(w, 80);
+  const PlanLibrary lib = PlanLibraryOfCeiling(c, "c.h5");
+  const PlanRescueData d = PlanRescuePairs(*p.f.env, p.f.spec, *p.f.policy, lib, flight, 2, 1, 1);
+  EXPECT_EQ(d.victim_holds, certified);
+}
+
 // End to end: a sampling ceiling of a platoon attack, saved and named as the fallback, keeps
 // every state it certified safe over its window (each state's own plan is in the library).
 TEST(PlanLibrary, ACeilingFileAsTheFallbackKeepsEveryCertifiedStateSafe) {
-  const auto f = testing::MakeEnvFixture("car-platoon-4", "lqr");
-  const NominalTrajectory nominal = MakeNominal(*f.env, *f.policy, f.spec, 3);
-  AttackOptions ao;
-  ao.seed = 5;
-  ao.horizon = 100;
-  const AttackSet set =
-      RandomAttack(*f.env, *f.policy, f.spec, nominal, MakeBox(f.env->Spec(), {"x1", "x2", "x4"}, 0.45), 400, ao);
-  CeilingOptions co;
-  co.method = "sampling";
-  co.seed = 9;
-  co.sampling.samples = 16;
-  co.sampling.iterations = 3;
-  co.sampling.plan_steps = 20;
-  const CeilingResult c = ComputeCeiling(*f.env, *f.policy, f.spec, nominal, set, co);
+  const PlatoonCeiling p;
+  const auto& f = p.f;
+  const CeilingResult& c = p.c;
+  const AttackSet& set = p.set;
   ASSERT_GT(c.Count(RecoveryLabel::kRecoverable), 3);
   testing::ScopedTempDir dir("plan_library");
   SaveCeiling(c, dir.File("ceiling.h5"));

@@ -85,6 +85,7 @@ TEST(PipelineWithoutLibtorch, APlanScorerLearnsWhichOfTheTeachersPlansHold) {
   for (size_t s = 0; s < ceiling.states.size(); ++s)
     stored += ceiling.plans[s].size() > 0 && ceiling.states[s].plan_base == 0;
   ASSERT_GT(stored, 2);
+  ASSERT_EQ(static_cast<size_t>(stored), ceiling.states.size()) << "every tested state certified around the victim";
 
   RunConfig c = teacher;
   c.aux.policy.clear();
@@ -100,8 +101,16 @@ TEST(PipelineWithoutLibtorch, APlanScorerLearnsWhichOfTheTeachersPlansHold) {
   const json m = json::parse(ReadFile(tmp.File("one") + "/metrics.json"));
   EXPECT_EQ(m["aux"]["algo"], "plan-scorer");
   EXPECT_EQ(m["aux"]["stored_plans"], stored);
-  EXPECT_EQ(m["aux"]["pairs"], stored * (1 + std::min<int64_t>(4, stored - 1)));
-  EXPECT_EQ(m["aux"]["states_rescued_by_some_candidate"]["total"], stored);
+  // The tested states, every one certified here, and the states along each certificate after
+  // 10, 20 and 40 steps (0.5, 1 and 2 plans) that lie inside its window.
+  int64_t flight = 0;
+  for (const CeilingState& st : ceiling.states) {
+    for (const int t : {10, 20, 40}) flight += t < st.window;
+  }
+  EXPECT_EQ(m["aux"]["tested_states"], stored);
+  EXPECT_EQ(m["aux"]["flight_states"], flight);
+  EXPECT_EQ(m["aux"]["pairs"], (stored + flight) * (1 + std::min<int64_t>(4, stored - 1)));
+  EXPECT_EQ(m["aux"]["states_rescued_by_some_candidate"]["total"], stored + flight);
   EXPECT_EQ(m["defense"]["total"], m["attacks"]["bo"]["count"]);
   auto comparable = [](const std::string& dir) {
     json j = Comparable(dir);

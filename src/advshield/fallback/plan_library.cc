@@ -75,6 +75,45 @@ RescueStates RescueStatesOfCeiling(const CeilingResult& c, const std::string& wh
   return r;
 }
 
+void AddFlightStates(const CeilingResult& c, const Env& env, const std::vector<int>& steps, RescueStates& states) {
+  ADVSHIELD_CHECK(states.windows.size() >= c.states.size() &&
+                  c.starts.rows() == static_cast<Eigen::Index>(c.states.size()));
+  const std::unique_ptr<Env> local = env.Clone();
+  const int m = env.Spec().ActionDim();
+  std::vector<double> obs(static_cast<size_t>(env.Spec().ObsDim())), action(static_cast<size_t>(m));
+  SimState start, at;
+  std::vector<Eigen::RowVectorXd> new_obs, new_starts;
+  for (size_t s = 0; s < c.states.size(); ++s) {
+    const RowMat& cert = c.certificates[s];
+    if (cert.rows() == 0) continue;
+    const auto row = static_cast<Eigen::Index>(s);
+    start.data.assign(c.starts.row(row).data(), c.starts.row(row).data() + c.starts.cols());
+    for (const int t : steps) {
+      if (t <= 0 || t >= c.states[s].window || t > cert.rows()) continue;
+      local->Restore(start);
+      for (int k = 0; k < t; ++k) {
+        for (int j = 0; j < m; ++j) action[static_cast<size_t>(j)] = cert(k, j);
+        local->Step(action);
+      }
+      local->Save(at);
+      local->Observe(obs);
+      new_obs.push_back(Eigen::Map<const Eigen::RowVectorXd>(obs.data(), static_cast<Eigen::Index>(obs.size())));
+      new_starts.push_back(
+          Eigen::Map<const Eigen::RowVectorXd>(at.data.data(), static_cast<Eigen::Index>(at.data.size())));
+      states.windows.push_back(c.states[s].window - t);
+      states.library_index.push_back(states.library_index[s]);
+    }
+  }
+  const Eigen::Index n = states.obs.rows(), added = static_cast<Eigen::Index>(new_obs.size());
+  states.obs.conservativeResize(n + added, Eigen::NoChange);
+  states.starts.conservativeResize(n + added, Eigen::NoChange);
+  for (Eigen::Index i = 0; i < added; ++i) {
+    states.obs.row(n + i) = new_obs[static_cast<size_t>(i)];
+    ADVSHIELD_CHECK(new_starts[static_cast<size_t>(i)].size() == states.starts.cols());
+    states.starts.row(n + i) = new_starts[static_cast<size_t>(i)];
+  }
+}
+
 Eigen::RowVectorXd KeyScale(const PlanLibrary& lib) {
   const Eigen::RowVectorXd mean = lib.keys.colwise().mean();
   return ((lib.keys.rowwise() - mean).array().square().colwise().mean().sqrt() + 1e-9).inverse().matrix();

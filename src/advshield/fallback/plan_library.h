@@ -56,6 +56,12 @@ struct RescueStates {
 /// to PlanLibraryOfCeiling(ceiling)'s plans. InputError naming `where` when the file has no
 /// starts (written before session 17).
 RescueStates RescueStatesOfCeiling(const CeilingResult& ceiling, const std::string& where);
+/// Adds, for every certified state of `ceiling` (as RescueStatesOfCeiling read it into
+/// `states`) and every t of `steps` with 0 < t < its window, the state its certificate reaches
+/// after t steps (replayed open-loop on `env` from the exact start), with the rest of the
+/// window and the same library_index. These are where a fallback re-chooses, after a plan
+/// or after the shield handed back; after the plan's steps the victim alone holds there.
+void AddFlightStates(const CeilingResult& ceiling, const Env& env, const std::vector<int>& steps, RescueStates& states);
 
 /// The plan scorer's training data (docs/fallbacks.md "Plan scorer"): every state is flown
 /// from its exact start for its window with each of its candidates (NearestCandidates, its own

@@ -82,6 +82,9 @@ struct RunConfig {
     std::string scorer = "mlp";
     /// plan-scorer: 0 flies the top-scored candidate unchecked; > 0 checks in score order over this many steps.
     int scorer_lookahead = 0;
+    /// plan-scorer: besides the tested states, learn on the states each certificate reaches
+    /// after these multiples of the plan's steps (where the fallback re-chooses).
+    std::vector<double> scorer_flight_points = {0.5, 1.0, 2.0};
     int dagger_rounds = 3;  ///< dagger: collection rounds (`steps` env steps each).
     int64_t steps = 30000;
     std::string hyper_yaml;  ///< Hyper-parameter overrides (YAML mapping text).
@@ -174,6 +177,9 @@ void VisitFields(V& v, RunConfig::Aux& o) {
     "plan-scorer: 0 flies the top-scored candidate unchecked; > 0 checks the candidates in score order over this many "
     "steps, as the plan library does",
     schema::AtLeast(0));
+  v("scorer_flight_points", o.scorer_flight_points,
+    "plan-scorer: also learn on the states each certificate reaches after these multiples of the plan's steps",
+    schema::Rule{"be > 0", [](double x) { return x > 0.0; }, {}});
   v("dagger_rounds", o.dagger_rounds, "dagger: collection rounds", schema::AtLeast(1));
   v("init", o.init, "warm start: the .policy file the RL actor or the DAgger student starts from");
   v("start_states", o.start_states, "where M' episodes from the attack start",

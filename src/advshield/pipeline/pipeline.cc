@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include <chrono>
+#include <cmath>
 #include <ctime>
 #include <filesystem>
 #include <map>
@@ -267,6 +268,7 @@ class Pipeline {
               {"margin", a.mpc.margin},
               {"scorer", a.scorer},
               {"scorer_lookahead", a.scorer_lookahead},
+              {"scorer_flight_points", a.scorer_flight_points},
               {"test_fraction", D.test_fraction},
               {a.scorer, a.scorer == "mlp" ? schema::ToKeyJson(D.mlp) : schema::ToKeyJson(D.forest)}};
     }
@@ -621,11 +623,18 @@ class Pipeline {
   std::vector<std::string> RunPlanScorer() {
     const CeilingResult teacher = LoadCeiling(cfg_.aux.teacher);
     const PlanLibrary lib = PlanLibraryOfCeiling(teacher, cfg_.aux.teacher);
-    const RescueStates states = RescueStatesOfCeiling(teacher, cfg_.aux.teacher);
+    RescueStates states = RescueStatesOfCeiling(teacher, cfg_.aux.teacher);
+    const int64_t tested = static_cast<int64_t>(states.windows.size());
+    std::vector<int> flight_steps;
+    for (const double f : cfg_.aux.scorer_flight_points) {
+      flight_steps.push_back(static_cast<int>(std::lround(f * lib.plan_steps)));
+    }
+    AddFlightStates(teacher, *env_, flight_steps, states);
     Say(
-        fmt::format("aux: plan scorer over {} stored plans of {}; flying each of its {} states with the victim and "
-                    "the {} nearest other plans",
-                    lib.plans.size(), cfg_.aux.teacher, states.windows.size(), cfg_.aux.mpc.samples));
+        fmt::format("aux: plan scorer over {} stored plans of {}; flying its {} tested states and {} states along "
+                    "its certificates with the victim and the {} nearest other plans",
+                    lib.plans.size(), cfg_.aux.teacher, tested, static_cast<int64_t>(states.windows.size()) - tested,
+                    cfg_.aux.mpc.samples));
     const PlanRescueData d = PlanRescuePairs(*env_, *spec_, *victim_, lib, states, cfg_.aux.mpc.samples,
                                              StreamSeed(cfg_.seed, kAuxStream), cfg_.threads);
     SaveDetectorDataset(d.pairs, Path("aux_pairs.h5"));
@@ -642,6 +651,9 @@ class Pipeline {
                     {"stored_plans", lib.plans.size()},
                     {"neighbours", cfg_.aux.mpc.samples},
                     {"states", d.states},
+                    {"tested_states", tested},
+                    {"flight_states", d.states - tested},
+                    {"flight_steps", flight_steps},
                     {"pairs", d.pairs.Size()},
                     {"pairs_holding", d.pairs.UnsafeCount()},
                     {"states_rescued_by_some_candidate", RateJson(ClopperPearson(d.rescued, d.states))},
