@@ -246,7 +246,11 @@ class Pipeline {
     return {{"kind", d.kind},
             {"test_fraction", d.test_fraction},
             {"threshold", d.threshold},
-            {d.kind, d.kind == "mlp" ? schema::ToKeyJson(d.mlp) : schema::ToKeyJson(d.forest)}};
+            {d.kind, FitSettings(d.kind)}};
+  }
+  /// The detector.* settings a classifier of `kind` (the detector, the plan scorer) is fitted with.
+  json FitSettings(const std::string& kind) const {
+    return kind == "mlp" ? schema::ToKeyJson(cfg_.detector.mlp) : schema::ToKeyJson(cfg_.detector.forest);
   }
   json AuxSettings() const {
     const auto& a = cfg_.aux;
@@ -260,7 +264,6 @@ class Pipeline {
     }
     if (!a.policy.empty()) return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}};
     if (a.algo == "plan-scorer") {
-      const auto& D = cfg_.detector;
       return {{"algo", a.algo},
               {"teacher", a.teacher},
               {"teacher_hash", PolicyHash(a.teacher)},
@@ -269,8 +272,8 @@ class Pipeline {
               {"scorer", a.scorer},
               {"scorer_lookahead", a.scorer_lookahead},
               {"scorer_flight_points", a.scorer_flight_points},
-              {"test_fraction", D.test_fraction},
-              {a.scorer, a.scorer == "mlp" ? schema::ToKeyJson(D.mlp) : schema::ToKeyJson(D.forest)}};
+              {"test_fraction", cfg_.detector.test_fraction},
+              {a.scorer, FitSettings(a.scorer)}};
     }
     json j = schema::ToKeyJson(a.reward);
     j.update({{"algo", a.algo},
