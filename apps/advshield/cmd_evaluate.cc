@@ -23,6 +23,8 @@ namespace {
 struct EvaluateFlags {
   EnvFlags env;
   std::string victim, aux, detector, attack, out;
+  std::string plan_scorer;        ///< A plan scorer (a plan-scorer run's aux.det) for a library fallback.
+  int plan_scorer_lookahead = 0;  ///< Steps each candidate is checked in the scorer's order (0: unchecked).
   MpcOptions mpc;
   double c = 0.0;
   ShieldEvaluationOptions budget;  ///< Episodes and C sweep (the pipeline's evaluate.* defaults).
@@ -39,7 +41,15 @@ int RunEvaluate(const EvaluateFlags& f) {
   const Spec spec = MakeSpecFromFlags(f.env, es);
   std::shared_ptr<const Policy> victim = ResolvePolicy(f.victim, *env);
   CheckPolicyFits(*victim, es, f.victim);
-  std::shared_ptr<const Policy> aux = ResolveFallbackPolicy(f.aux, *env, spec, f.mpc, victim);
+  PlanScorerChoice choice;
+  if (!f.plan_scorer.empty()) {
+    if (f.plan_scorer_lookahead < 0) {
+      ThrowInput("--plan-scorer-lookahead {} must be >= 0 (0 flies the top-scored plan unchecked)",
+                 f.plan_scorer_lookahead);
+    }
+    choice = {LoadDetector(f.plan_scorer), f.plan_scorer_lookahead};
+  }
+  std::shared_ptr<const Policy> aux = ResolveFallbackPolicy(f.aux, *env, spec, f.mpc, victim, choice);
   CheckPolicyFits(*aux, es, f.aux);
   std::shared_ptr<const Detector> detector = LoadDetector(f.detector, &es);
   const AttackSet set = LoadAttackSet(f.attack);
@@ -88,6 +98,12 @@ RegisterCommand reg(
              "--mpc-samples plans tried, --mpc-horizon steps of look-ahead)")
           ->required();
       AddSchemaFlags(app, f->mpc, "mpc-", "");
+      app.add_option("--plan-scorer", f->plan_scorer,
+                     "With a ceiling.h5 as --aux: take its --mpc-samples nearest plans in the order of this plan "
+                     "scorer (the aux.det of an 'aux.algo: plan-scorer' run over the same library)");
+      app.add_option("--plan-scorer-lookahead", f->plan_scorer_lookahead,
+                     "Steps each candidate is checked in the scorer's order (0: the top-scored one is flown unchecked)")
+          ->capture_default_str();
       app.add_option("--detector", f->detector, "Detector file (docs/detector.md)")->required();
       app.add_option("--attack", f->attack, "BO attack set of the victim (attack_bo.h5)")->required();
       app.add_option("--c", f->c, "Approximating constant C of the shield")->capture_default_str();

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <string>
 
+#include "../cli/cli_test_util.h"
 #include "../temp_dir.h"
 #include "advshield/ceiling/ceiling.h"
 #include "advshield/core/error.h"
@@ -119,6 +120,20 @@ TEST(PipelineWithoutLibtorch, APlanScorerLearnsWhichOfTheTeachersPlansHold) {
     return j;
   };
   EXPECT_EQ(comparable(tmp.File("one")), comparable(tmp.File("two")));
+
+  // `advshield evaluate` flies the same fallback from the run's files: the same defense.
+  const std::string shield_files = " --env pendulum --policy '0.35*lqr' --detector " + tmp.File("one") +
+                                   "/detector.det --attack " + tmp.File("one") + "/attack_bo.h5 --c " +
+                                   m["detector"]["threshold"].dump() + " --episodes 4 --c-sweep 0 --json";
+  const auto cli = testing::RunCli("evaluate --aux " + c.aux.teacher + " --plan-scorer " + tmp.File("one") +
+                                   "/aux.det --mpc-samples 4" + shield_files);
+  ASSERT_EQ(cli.exit_code, 0) << cli.err;
+  EXPECT_EQ(json::parse(cli.out)["defense"], m["defense"]);
+  // A scorer needs a library to choose from.
+  const auto refused =
+      testing::RunCli("evaluate --aux lqr --plan-scorer " + tmp.File("one") + "/aux.det" + shield_files);
+  EXPECT_EQ(refused.exit_code, 2);
+  EXPECT_NE(refused.err.find("'lqr' is not a library"), std::string::npos) << refused.err;
 }
 
 std::string LearnerError(const std::string& yaml) {

@@ -187,13 +187,22 @@ nlohmann::json MpcSettingsJson(const MpcOptions& o, bool linear) {
 }
 
 std::unique_ptr<Policy> ResolveFallbackPolicy(const std::string& arg, const Env& env, const Spec& spec,
-                                              const MpcOptions& mpc, std::shared_ptr<const Policy> victim) {
-  if (std::filesystem::path(arg).extension() == ".h5") {
+                                              const MpcOptions& mpc, std::shared_ptr<const Policy> victim,
+                                              const PlanScorerChoice& choice) {
+  const bool library = std::filesystem::path(arg).extension() == ".h5";
+  if (choice.scorer != nullptr && !library) {
+    ThrowInput(
+        "a plan scorer chooses among a library's plans, but the fallback '{}' is not a library; give a "
+        "sampling ceiling's ceiling.h5 as the fallback",
+        arg);
+  }
+  if (library) {
     // A sampling ceiling's file: its certified plans as a library (docs/fallbacks.md "Plan library").
     PlanLibraryOptions o;
     o.neighbours = mpc.samples;
-    o.lookahead = mpc.horizon;
+    o.lookahead = choice.scorer != nullptr ? choice.lookahead : mpc.horizon;
     o.margin = mpc.margin;
+    o.scorer = choice.scorer;
     return MakePlanLibraryPolicy(env, spec, std::move(victim), PlanLibraryOfCeiling(LoadCeiling(arg), arg), o);
   }
   if (arg != "mpc") return ResolvePolicy(arg, env);

@@ -404,12 +404,8 @@ class Pipeline {
     }
     if (!aux_ && cfg_.aux.algo == "plan-scorer") {
       // The teacher's plans, picked by the scorer (checked in its order with a look-ahead > 0).
-      PlanLibraryOptions o;
-      o.neighbours = cfg_.aux.mpc.samples;
-      o.lookahead = cfg_.aux.scorer_lookahead;
-      o.margin = cfg_.aux.mpc.margin;
-      o.scorer = LoadDetector(Path("aux.det"));
-      aux_ = MakePlanLibraryPolicy(*env_, *spec_, victim_, TeacherLibrary(), o);
+      aux_ = ResolveFallbackPolicy(cfg_.aux.teacher, *env_, *spec_, cfg_.aux.mpc, victim_,
+                                   {LoadDetector(Path("aux.det")), cfg_.aux.scorer_lookahead});
     }
     if (!aux_) aux_ = LoadMlpPolicy(Path("aux.policy"), *env_);
     return aux_;
@@ -619,8 +615,6 @@ class Pipeline {
   }
 
   /// The plan library of aux.teacher (a sampling ceiling's file).
-  PlanLibrary TeacherLibrary() const { return PlanLibraryOfCeiling(LoadCeiling(cfg_.aux.teacher), cfg_.aux.teacher); }
-
   /// The plan scorer (docs/fallbacks.md "Plan scorer"): which of the teacher's plans rescue
   /// which of the states it tested, flown from their exact starts, and a classifier of that.
   std::vector<std::string> RunPlanScorer() {
