@@ -183,7 +183,7 @@ advshield_module(fallback DEPS ceiling)
 # The trainers' interface (options, schema, the functions PipelineLearners points at).
 advshield_module(learn_options SOURCES learn/hyper.cc HEADERS learn/train.h learn/imitation.h learn/detector_train.h
                  DEPS shield)
-advshield_module(pipeline EXCLUDE pipeline/torch_learners.cc pipeline/torch_learners.h DEPS fallback learn_options)
+advshield_module(pipeline EXCLUDE pipeline/torch_learners.cc pipeline/torch_learners.h DEPS fallback learn_options report)
 # MPI (Debian libopenmpi-dev): on when found; only core/cluster.cc sees it.
 if(ADVSHIELD_MPI)
   find_package(MPI COMPONENTS C)

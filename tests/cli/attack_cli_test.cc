@@ -26,8 +26,8 @@ TEST(AttackCli, RandomAttackWritesAttackSetAndMetrics) {
   EXPECT_EQ(a["method"], "random");
   const double rate = a["rate"];
   EXPECT_DOUBLE_EQ(rate, a["unsafe"].get<double>() / 2000.0);
-  EXPECT_LE(a["rate_ci95"][0].get<double>(), rate);
-  EXPECT_GE(a["rate_ci95"][1].get<double>(), rate);
+  EXPECT_LE(a["ci95"][0].get<double>(), rate);
+  EXPECT_GE(a["ci95"][1].get<double>(), rate);
   for (const char* key : {"eps", "filter", "env_steps", "wall_seconds", "cpu_seconds", "diverged"}) {
     EXPECT_TRUE(a.contains(key)) << key;
   }

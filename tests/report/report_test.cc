@@ -21,6 +21,7 @@ using advshield::testing::RateJson;
 using advshield::testing::TransferJson;
 using advshield::testing::WriteRunDir;
 
+using json = nlohmann::json;
 const std::string kDash = kMissingCell;
 
 std::string TempDir(const std::string& name) { return ::testing::TempDir() + "/report_test_" + name; }
@@ -229,6 +230,44 @@ TEST(ReportTable, MalformedValuesNameFileAndKey) {
   m = PendulumMetrics();
   m.erase("system");
   EXPECT_NE(ThrownMessage([&] { TableRowFromMetrics(m, "x.json"); }).find("x.json has no \"system\" object"),
+            std::string::npos);
+}
+
+// The typed schema: every section of the documented file has a field, nothing is lost from
+// reading to writing (module details and nulls included), and the version is checked.
+TEST(ReportMetrics, TheTypedFileRoundTripsAndKeepsItsDetails) {
+  auto j = PendulumMetrics();
+  j["detector"]["settings"] = {{"trees", 20}, {"depth", nullptr}};  // a module's own details
+  j["defense"]["interventions"] = 771;                              // extra keys of a rate object
+  j["attack_improvement"]["value"] = nullptr;                       // undefined: null, kept
+  j["future_section"] = {{"a", 1}};
+  const Metrics m = MetricsFromJson(j, "run/metrics.json");
+  EXPECT_EQ(m.schema_version, 0);  // the fixture predates the key
+  ASSERT_TRUE(m.defense.has_value());
+  EXPECT_EQ(m.defense->count, 630);
+  EXPECT_EQ(m.defense->total, 644);
+  ASSERT_NE(m.Attack("bo"), nullptr);
+  EXPECT_EQ(m.Attack("bo")->unsafe.count, 644);
+  EXPECT_EQ(m.Attack("ceiling"), nullptr);
+  ASSERT_TRUE(m.detector && m.detector->HeldOut());
+  EXPECT_DOUBLE_EQ(*m.detector->HeldOut()->auc, 0.9912);
+  EXPECT_FALSE(m.attack_improvement->value.has_value());
+  EXPECT_TRUE(m.system.eps_initial_set);
+  json expected = j;
+  expected["schema_version"] = kMetricsSchemaVersion;
+  // Through text, as a file is: NaN and integers compare as they are written.
+  EXPECT_EQ(json::parse(MetricsToJson(m).dump()), json::parse(expected.dump()));
+  EXPECT_EQ(MetricsToJson(MetricsFromJson(MetricsToJson(m), "again")), MetricsToJson(m));
+
+  j["schema_version"] = kMetricsSchemaVersion + 1;
+  EXPECT_NE(ThrownMessage([&] { MetricsFromJson(j, "new.json"); }).find("new.json: schema_version 2"),
+            std::string::npos);
+  j = PendulumMetrics();
+  j["features"]["importance"] = {0.5};
+  EXPECT_NE(ThrownMessage([&] { MetricsFromJson(j, "x.json"); }).find("as long as features.names"), std::string::npos);
+  j = PendulumMetrics();
+  j["ceiling"] = {{"window", "forever"}};
+  EXPECT_NE(ThrownMessage([&] { MetricsFromJson(j, "x.json"); }).find("ceiling.window is \"forever\""),
             std::string::npos);
 }
 

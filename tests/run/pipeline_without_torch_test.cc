@@ -17,6 +17,7 @@
 #include "advshield/io/files.h"
 #include "advshield/pipeline/config.h"
 #include "advshield/pipeline/pipeline.h"
+#include "advshield/report/metrics.h"
 
 namespace advshield {
 namespace {
@@ -100,6 +101,9 @@ TEST(PipelineWithoutLibtorch, APlanScorerLearnsWhichOfTheTeachersPlansHold) {
   c.threads = 2;
   RunPipeline(c, tmp.File("two"), o);
   const json m = json::parse(ReadFile(tmp.File("one") + "/metrics.json"));
+  // Written through the typed schema, which reads back to the same file.
+  EXPECT_EQ(m["schema_version"], report::kMetricsSchemaVersion);
+  EXPECT_EQ(json::parse(report::MetricsToJson(report::MetricsFromJson(m, "metrics.json")).dump()), m);
   EXPECT_EQ(m["aux"]["algo"], "plan-scorer");
   EXPECT_EQ(m["aux"]["stored_plans"], stored);
   // The tested states, every one certified here, and the states along each certificate after

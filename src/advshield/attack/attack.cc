@@ -513,7 +513,7 @@ std::string AttackMetricsJson(const AttackSet& set) {
   j["unsafe"] = set.UnsafeCount();
   j["diverged"] = set.DivergedCount();
   j["rate"] = rate.value;
-  j["rate_ci95"] = {rate.lo, rate.hi};
+  j["ci95"] = {rate.lo, rate.hi};  // the interval key of every results file
   j["env_steps"] = set.env_steps;
   j["wall_seconds"] = set.wall_seconds;
   j["cpu_seconds"] = set.cpu_seconds;

@@ -26,6 +26,7 @@
 #include "advshield/fallback/plan_library.h"
 #include "advshield/io/files.h"
 #include "advshield/io/json_schema.h"
+#include "advshield/report/metrics.h"
 #include "advshield/shield/aux_env.h"
 #include "advshield/shield/detector.h"
 #include "advshield/shield/shield_policy.h"
@@ -843,79 +844,98 @@ class Pipeline {
     return {"evaluation.json"};
   }
 
-  json AttackJson(const std::string& name) const {
+  /// attacks.<kind> of metrics.json: the set's unsafe rate and the attack's own cost figures.
+  report::AttackMetrics AttackMetricsOf(const std::string& name) const {
     const AttackSet& s = Set(name);
     const json full = json::parse(AttackMetricsJson(s));
-    json j = RateJson(ClopperPearson(s.UnsafeCount(), static_cast<int64_t>(s.evals.size())));
-    for (const char* k :
-         {"env_steps", "wall_seconds", "cpu_seconds", "diverged", "unsafe_at_start", "start_unsafe_rejected"}) {
-      if (full.contains(k)) j[k] = full[k];
-    }
+    const Rate r = ClopperPearson(s.UnsafeCount(), static_cast<int64_t>(s.evals.size()));
+    report::AttackMetrics a;
+    a.unsafe = {r.value, r.count, r.total, r.lo, r.hi};
+    const auto integer = [&](const char* k) -> std::optional<int64_t> {
+      return full.contains(k) ? std::optional(full[k].get<int64_t>()) : std::nullopt;
+    };
+    const auto number = [&](const char* k) -> std::optional<double> {
+      return full.contains(k) ? std::optional(full[k].get<double>()) : std::nullopt;
+    };
+    a.env_steps = integer("env_steps");
+    a.diverged = integer("diverged");
+    a.unsafe_at_start = integer("unsafe_at_start");
+    a.start_unsafe_rejected = integer("start_unsafe_rejected");
+    a.wall_seconds = number("wall_seconds");
+    a.cpu_seconds = number("cpu_seconds");
     if (full.contains("settings") && full["settings"].contains("attacked_states")) {
-      j["attacked_states"] = full["settings"]["attacked_states"];
+      a.attacked_states = full["settings"]["attacked_states"].get<int64_t>();
     }
-    return j;
+    return a;
   }
 
+  /// metrics.json (docs/run-directory.md): the run's own sections typed here, the sections
+  /// of the stages' own files (detector, aux, evaluation, features, ceiling) read through
+  /// the same schema, written once by report::WriteMetrics.
   void WriteMetrics() {
-    const EnvSpec& es = env_->Spec();
-    json m;
-    m["run"] = {{"name", cfg_.name},
-                {"config_hash", manifest_["config_hash"]},
-                {"seed", cfg_.seed},
-                {"version", ADVSHIELD_VERSION},
-                {"started", manifest_["started"]},
-                {"wall_seconds", 0.0}};
-    m["system"] = {
-        {"env", es.name},
-        {"victim", cfg_.victim},
-        {"victim_description", victim_->Describe()},
-        {"spec", spec_->Text()},
-        {"obs_dim", es.ObsDim()},
-        {"state_dim", es.StateDim()},
-        {"horizon", Nominal().Horizon()},
-        {"filter", box_.names},
-        {"radius", JsonArray(std::span<const double>(box_.radius.data(), static_cast<size_t>(box_.radius.size())))}};
-    m["system"]["eps"] = cfg_.eps_from_initial_set ? json("*") : json(cfg_.eps);
     // Only the stages of this configuration count (a file left by an earlier config does not).
     const auto done = [&](const char* stage) { return skipped_.count(stage) > 0; };
-    json attacks = json::object();
-    for (const char* name : {"attack_random", "attack_bo", "attack_bo_shielded"}) {
-      if (done(name)) attacks[std::string(name).substr(7)] = AttackJson(name);
-    }
-    m["attacks"] = attacks;
-    if (done("detector")) {
-      json t = json::parse(GetDetector()->training_json);
-      m["detector"] = t;
-    }
-    if (done("aux")) m["aux"] = json::parse(ReadFile(Path("aux.json")));
+    json files = {{"system", json::object()}};
+    if (done("detector")) files["detector"] = json::parse(GetDetector()->training_json);
+    if (done("aux")) files["aux"] = json::parse(ReadFile(Path("aux.json")));
     if (done("evaluate")) {
       const json e = json::parse(ReadFile(Path("evaluation.json")));
       for (const auto& [k, v] : e.items()) {
-        if (k != "defense_replays") m[k] = v;  // per-state arrays stay in evaluation.json
+        if (k != "defense_replays") files[k] = v;  // per-state arrays stay in evaluation.json
       }
     }
-    if (attacks.contains("bo") && attacks.contains("bo_shielded")) {
-      const int64_t u0 = attacks["bo"]["count"], u1 = attacks["bo_shielded"]["count"];
-      // Undefined (null) when the victim had no unsafe state to improve on.
-      m["attack_improvement"] = {
-          {"u_original", u0}, {"u_shielded", u1}, {"value", u0 > 0 ? json(AttackImprovement(u0, u1)) : json()}};
+    if (done("features")) files["features"] = json::parse(ReadFile(Path("features.json")));
+    if (done("ceiling")) files["ceiling"] = json::parse(ReadFile(Path("ceiling.json")));
+    report::Metrics m = report::MetricsFromJson(files, Path("metrics.json"));
+
+    const EnvSpec& es = env_->Spec();
+    report::RunInfo& run = m.run.emplace();
+    run.name = cfg_.name;
+    run.config_hash = manifest_["config_hash"].get<std::string>();
+    run.seed = cfg_.seed;
+    run.version = ADVSHIELD_VERSION;
+    run.started = manifest_["started"].get<std::string>();
+    report::SystemInfo& sys = m.system;
+    sys.env = es.name;
+    sys.victim = cfg_.victim;
+    sys.victim_description = victim_->Describe();
+    sys.spec = spec_->Text();
+    sys.obs_dim = es.ObsDim();
+    sys.state_dim = es.StateDim();
+    sys.horizon = Nominal().Horizon();
+    sys.filter = box_.names;
+    sys.radius = std::vector<double>(box_.radius.data(), box_.radius.data() + box_.radius.size());
+    sys.eps_initial_set = cfg_.eps_from_initial_set;
+    if (!cfg_.eps_from_initial_set) sys.eps = cfg_.eps;
+    sys.nominal_margin = Nominal().trajectory.robustness.minCoeff();
+    m.attacks.emplace();
+    for (const char* name : {"attack_random", "attack_bo", "attack_bo_shielded"}) {
+      if (done(name)) (*m.attacks)[std::string(name).substr(7)] = AttackMetricsOf(name);
     }
-    if (done("features")) m["features"] = json::parse(ReadFile(Path("features.json")));
-    if (done("ceiling")) m["ceiling"] = json::parse(ReadFile(Path("ceiling.json")));
-    m["system"]["nominal_margin"] = JsonNumber(Nominal().trajectory.robustness.minCoeff());
-    json stages = json::object();
+    if (const auto* bo = m.Attack("bo"), *shd = m.Attack("bo_shielded"); bo && shd) {
+      report::AttackImprovementMetrics& ai = m.attack_improvement.emplace();
+      ai.u_original = bo->unsafe.count;
+      ai.u_shielded = shd->unsafe.count;
+      // Undefined (null) when the victim had no unsafe state to improve on.
+      if (*ai.u_original > 0) {
+        ai.value = AttackImprovement(*ai.u_original, *ai.u_shielded);
+      } else {
+        ai.extra["value"] = nullptr;
+      }
+    }
     double wall = 0.0;
+    m.stages.emplace();
     for (const auto& [name, s] : manifest_["stages"].items()) {
       if (name != "report" && !done(name.c_str())) continue;
-      const double w = s.value("wall_seconds", 0.0);
-      wall += w;
-      stages[name] = {{"wall_seconds", w}, {"skipped", skipped_.count(name) ? skipped_.at(name) : true}};
+      report::StageTime& t = m.stages->emplace_back();
+      t.name = name;
+      t.wall_seconds = s.value("wall_seconds", 0.0);
+      t.skipped = skipped_.count(name) ? skipped_.at(name) : true;
+      wall += *t.wall_seconds;
     }
-    m["stages"] = stages;
-    m["notes"] = notes_;
-    m["run"]["wall_seconds"] = wall;  // sum over stages of the run that produced each file
-    WriteFileAtomic(Path("metrics.json"), m.dump(2) + "\n");
+    m.notes = notes_;
+    run.wall_seconds = wall;  // sum over stages of the run that produced each file
+    report::WriteMetrics(m, Path("metrics.json"));
   }
 
   const RunConfig& cfg_;

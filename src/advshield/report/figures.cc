@@ -293,23 +293,19 @@ bool Begin(FigureSet& set, const std::string& out_dir, const FigureOptions& opti
 }
 
 /// (a) The C sweep figure; nullopt when the metrics have no usable "c_sweep".
-std::optional<Figure> CSweepFigure(const JsonView& m, const std::string& benchmark, Renderer& renderer) {
-  const auto* sweep = m.Find("c_sweep");
-  if (!sweep) return std::nullopt;
-  if (!sweep->is_array()) m.Fail("c_sweep", *sweep, "a list of {c, defense, return_mean, return_std, interventions}");
+std::optional<Figure> CSweepFigure(const Metrics& m, const std::string& benchmark, Renderer& renderer) {
+  if (!m.c_sweep) return std::nullopt;
   std::vector<std::optional<double>> c, d, dlo, dhi, rm, rs, iv, ilo, ihi;
-  for (size_t i = 0; i < sweep->size(); ++i) {
-    const JsonView e((*sweep)[i], m.source(), fmt::format("c_sweep[{}]", i));
-    if (!e.node().is_object()) e.Fail("", e.node(), "an object {c, defense, return_mean, ...}");
-    c.push_back(e.Number("c"));
-    const auto def = e.Rate("defense");
+  for (const SweepEntry& e : *m.c_sweep) {
+    c.push_back(e.c);
+    const auto& def = e.defense;
     d.push_back(def ? std::optional(def->rate) : std::nullopt);
     dlo.push_back(def && def->HasInterval() ? std::optional(def->lo) : d.back());
     dhi.push_back(def && def->HasInterval() ? std::optional(def->hi) : d.back());
-    rm.push_back(e.Number("return_mean"));
-    rs.push_back(e.Number("return_std"));
+    rm.push_back(e.return_mean);
+    rs.push_back(e.return_std);
     if (!rs.back() && rm.back()) rs.back() = 0.0;
-    const auto inter = e.Rate("interventions");
+    const auto& inter = e.interventions;
     iv.push_back(inter ? std::optional(inter->rate) : std::nullopt);
     ilo.push_back(inter && inter->HasInterval() ? std::optional(inter->lo) : iv.back());
     ihi.push_back(inter && inter->HasInterval() ? std::optional(inter->hi) : iv.back());
@@ -374,20 +370,23 @@ FigureSet RenderRunFigures(const nlohmann::json& metrics, const std::string& sou
   std::string fig_dir;
   if (!Begin(set, out_dir, options, info, fig_dir)) return set;
   Renderer renderer(info, options, fig_dir);
-  const JsonView m(metrics, source);
-  const std::string benchmark = TableRowFromMetrics(metrics, source).benchmark;
+  const Metrics m = MetricsFromJson(metrics, source);
+  const std::string benchmark = TableRowOf(m, source).benchmark;
 
   // (a) C sweep.
   if (auto f = CSweepFigure(m, benchmark, renderer)) set.figures.push_back(std::move(*f));
 
   // (b) Return of the original and the shielded policy.
   {
-    const auto om = m.Number("performance.original.return_mean");
-    const auto sm = m.Number("performance.shielded.return_mean");
+    const PerformanceMetrics p = m.performance.value_or(PerformanceMetrics{});
+    const PolicyPerformance orig = p.original.value_or(PolicyPerformance{});
+    const PolicyPerformance shd = p.shielded.value_or(PolicyPerformance{});
+    const auto om = orig.return_mean;
+    const auto sm = shd.return_mean;
     if (om || sm) {
-      const auto os = m.Number("performance.original.return_std").value_or(0.0);
-      const auto ss = m.Number("performance.shielded.return_std").value_or(0.0);
-      const auto episodes = m.Integer("performance.episodes");
+      const auto os = orig.return_std.value_or(0.0);
+      const auto ss = shd.return_std.value_or(0.0);
+      const auto episodes = p.episodes;
       const std::string data =
           fmt::format("# index return_mean return_std\n0 {} {}\n1 {} {}\n", Dat(om), Dat(os), Dat(sm), Dat(ss));
       std::string body = fmt::format("set title {}\n", Quote("Return: " + benchmark));
@@ -411,20 +410,11 @@ FigureSet RenderRunFigures(const nlohmann::json& metrics, const std::string& sou
   }
 
   // (c) Feature importance and (d) BO attack rate against the fraction of features kept.
-  if (const auto features = m.Object("features")) {
-    const auto* names = features->Find("names");
-    const auto* importance = features->Find("importance");
-    if (names && importance) {
-      if (!names->is_array()) features->Fail("names", *names, "a list of dim names");
-      if (!importance->is_array() || importance->size() != names->size()) {
-        features->Fail("importance", *importance, fmt::format("a list of {} numbers (one per name)", names->size()));
-      }
+  if (const auto& features = m.features) {
+    if (features->names) {  // MetricsFromJson: names and importance come together, of one length
       std::vector<std::pair<double, std::string>> items;
-      for (size_t i = 0; i < names->size(); ++i) {
-        const auto v = JsonToNumber((*importance)[i]);
-        if (!v) features->Fail(fmt::format("importance[{}]", i), (*importance)[i], "a number");
-        if (!(*names)[i].is_string()) features->Fail(fmt::format("names[{}]", i), (*names)[i], "a string");
-        items.emplace_back(*v, (*names)[i].get<std::string>());
+      for (size_t i = 0; i < features->names->size(); ++i) {
+        items.emplace_back((*features->importance)[i], (*features->names)[i]);
       }
       std::stable_sort(items.begin(), items.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
       if (!items.empty()) {
@@ -445,15 +435,12 @@ FigureSet RenderRunFigures(const nlohmann::json& metrics, const std::string& sou
         set.figures.push_back(renderer.Render("features", "Feature importance", data, width, 460, body));
       }
     }
-    if (const auto* sweep = features->Find("sweep")) {
-      if (!sweep->is_array()) features->Fail("sweep", *sweep, "a list of {fraction, kept, bo}");
+    if (features->sweep) {
       std::string data = "# fraction bo_rate bo_lo bo_hi\n";
       bool any = false;
-      for (size_t i = 0; i < sweep->size(); ++i) {
-        const JsonView e((*sweep)[i], m.source(), fmt::format("features.sweep[{}]", i));
-        if (!e.node().is_object()) e.Fail("", e.node(), "an object {fraction, kept, bo}");
-        const auto fraction = e.Number("fraction");
-        const auto bo = e.Rate("bo");
+      for (const FeatureSweepEntry& e : *features->sweep) {
+        const auto& fraction = e.fraction;
+        const auto& bo = e.bo;
         if (!fraction || !bo) continue;
         any = true;
         data += fmt::format("{} {} {} {}\n", Dat(fraction), Dat(bo->rate), Dat(bo->HasInterval() ? bo->lo : bo->rate),
@@ -467,9 +454,9 @@ FigureSet RenderRunFigures(const nlohmann::json& metrics, const std::string& sou
         std::string plot =
             "plot 'features_sweep.dat' using 1:($2*100):($3*100):($4*100) with yerrorlines pt 7 lc rgb '#ff7f0e' "
             "title 'BO attack, 95% CI'";
-        if (const auto random = m.Rate("attacks.random"); random && std::isfinite(random->rate)) {
+        if (const AttackMetrics* random = m.Attack("random"); random && std::isfinite(random->unsafe.rate)) {
           plot += fmt::format(", {} with lines dt 2 lc rgb '#7f7f7f' title 'random attack, all dims'",
-                              random->rate * 100.0);
+                              random->unsafe.rate * 100.0);
         }
         body += plot + "\n";
         set.figures.push_back(

@@ -52,70 +52,57 @@ std::string KeyValueTable(const std::vector<std::pair<std::string, std::string>>
   return out;
 }
 
-std::string NumberList(const nlohmann::json* j) {
-  if (!j || !j->is_array()) return kMissingCell;
+std::string NumberList(const std::optional<std::vector<double>>& v) {
+  if (!v) return kMissingCell;
   std::string s;
-  for (const auto& v : *j) {
-    const auto x = JsonToNumber(v);
-    s += (s.empty() ? "" : ", ") + (x ? FormatNumber(*x) : (v.is_string() ? v.get<std::string>() : v.dump()));
-  }
+  for (const double x : *v) s += (s.empty() ? "" : ", ") + FormatNumber(x);
   return s;
 }
 
-std::string StringList(const nlohmann::json* j) {
-  if (!j || !j->is_array()) return kMissingCell;
+std::string StringList(const std::optional<std::vector<std::string>>& v) {
+  if (!v) return kMissingCell;
   std::string s;
-  for (const auto& v : *j) s += (s.empty() ? "" : ", ") + (v.is_string() ? v.get<std::string>() : v.dump());
+  for (const auto& x : *v) s += (s.empty() ? "" : ", ") + x;
   return s;
 }
 
-void ConfigurationSection(const JsonView& m, const TableRow& row, std::string& out) {
-  const auto system = *m.Object("system");
+void ConfigurationSection(const Metrics& m, const TableRow& row, std::string& out) {
+  const SystemInfo& system = m.system;
+  const RunInfo run = m.run.value_or(RunInfo{});
   out += "## Configuration\n\n";
-  std::string victim = Cell(system.String("victim"));
-  if (const auto d = system.String("victim_description"); d && !d->empty()) victim += " (" + *d + ")";
+  std::string victim = Cell(system.victim);
+  if (system.victim_description && !system.victim_description->empty())
+    victim += " (" + *system.victim_description + ")";
   std::string eps = Cell(row.eps);
   if (row.eps && *row.eps == "*") eps += " (the benchmark's initial-state box)";
-  std::string filter = StringList(system.Find("filter"));
-  if (system.Has("radius")) filter += " (radius " + NumberList(system.Find("radius")) + ")";
+  std::string filter = StringList(system.filter);
+  if (system.radius) filter += " (radius " + NumberList(system.radius) + ")";
   std::vector<std::pair<std::string, std::string>> items = {
-      {"env", Cell(system.String("env"))},
+      {"env", Cell(system.env)},
       {"victim", victim},
-      {"spec", system.String("spec") ? "`" + *system.String("spec") + "`" : kMissingCell},
+      {"spec", system.spec ? "`" + *system.spec + "`" : kMissingCell},
       {"dims (obs/state)", MarkdownCells(row)[1]},
       {"horizon T", Cell(row.horizon)},
       {"eps", eps},
       {"attacked dims", filter},
-      {"seed", m.Has("run.seed") ? m.Find("run.seed")->dump() : kMissingCell},
-      {"run name", Cell(m.String("run.name"))},
-      {"config hash", Cell(m.String("run.config_hash"))},
-      {"advshield version", Cell(m.String("run.version"))},
-      {"started (UTC)", Cell(m.String("run.started"))},
+      {"seed", run.seed ? fmt::format("{}", *run.seed) : kMissingCell},
+      {"run name", Cell(run.name)},
+      {"config hash", Cell(run.config_hash)},
+      {"advshield version", Cell(run.version)},
+      {"started (UTC)", Cell(run.started)},
       {"wall time", DurationCell(row.wall_seconds)},
   };
   out += KeyValueTable(items) + "\n";
   out += "### Stages\n\n";
-  const auto* stages = m.Find("stages");
-  if (!stages) {
+  if (!m.stages) {
     out += "No stage timings in this run's metrics.\n\n";
     return;
   }
   // "stages" is an object (docs/run-directory.md), whose key order JSON does not keep: list
   // the pipeline's stages in pipeline order, others after them by name. A list of
   // {"name", "wall_seconds", "skipped"} is accepted too, in its own order.
-  std::vector<std::pair<std::string, JsonView>> list;
-  if (stages->is_array()) {
-    for (size_t i = 0; i < stages->size(); ++i) {
-      const JsonView e((*stages)[i], m.source(), fmt::format("stages[{}]", i));
-      if (!e.node().is_object()) e.Fail("", e.node(), "an object {name, wall_seconds, skipped}");
-      list.emplace_back(e.String("name").value_or(fmt::format("#{}", i + 1)), e);
-    }
-  } else if (stages->is_object()) {
-    for (const auto& [name, value] : stages->items()) {
-      const JsonView e(value, m.source(), "stages." + name);
-      if (!e.node().is_object()) e.Fail("", e.node(), "an object {wall_seconds, skipped}");
-      list.emplace_back(name, e);
-    }
+  std::vector<StageTime> list = *m.stages;
+  if (!m.stages_as_list) {
     static const char* const kOrder[] = {"config",
                                          "nominal",
                                          "attack_random",
@@ -143,22 +130,20 @@ void ConfigurationSection(const JsonView& m, const TableRow& row, std::string& o
       return static_cast<size_t>(it - std::begin(kOrder));
     };
     std::stable_sort(list.begin(), list.end(),
-                     [&](const auto& a, const auto& b) { return rank(a.first) < rank(b.first); });
-  } else {
-    m.Fail("stages", *stages, "an object {\"<stage>\": {wall_seconds, skipped}}");
+                     [&](const StageTime& a, const StageTime& b) { return rank(a.name) < rank(b.name); });
   }
   out += "| stage | wall time | this invocation |\n|---|---|---|\n";
-  for (const auto& [name, stage] : list) {
-    const auto skipped = stage.Bool("skipped");
-    out += fmt::format("| {} | {} | {} |\n", Escape(name), DurationCell(stage.Number("wall_seconds")),
+  for (const StageTime& stage : list) {
+    const auto& skipped = stage.skipped;
+    out += fmt::format("| {} | {} | {} |\n", Escape(stage.name), DurationCell(stage.wall_seconds),
                        !skipped ? kMissingCell : (*skipped ? "skipped (inputs unchanged)" : "ran"));
   }
   out += "\n";
 }
 
-void AttackSection(const JsonView& m, std::string& out) {
+void AttackSection(const Metrics& m, std::string& out) {
   out += "## Attacks\n\n";
-  const auto attacks = m.Object("attacks");
+  const auto& attacks = m.attacks;
   if (!attacks) {
     out += kAbsentSection + "\n";
     return;
@@ -171,37 +156,33 @@ void AttackSection(const JsonView& m, std::string& out) {
   const std::pair<const char*, const char*> kinds[] = {
       {"random", "random, on the victim"}, {"bo", "BO, on the victim"}, {"bo_shielded", "BO, on the shielded policy"}};
   for (const auto& [key, label] : kinds) {
-    const auto a = attacks->Object(key);
-    if (!a) {
+    const AttackMetrics* found = m.Attack(key);
+    if (found == nullptr) {
       out += fmt::format("| {} | {} | | | | | | |\n", label, kMissingCell);
       continue;
     }
-    out += fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} |\n", label, FormatRateCell(a->AsRate()),
-                       Cell(a->Integer("unsafe_at_start")), Cell(a->Integer("start_unsafe_rejected")),
-                       Cell(a->Integer("env_steps")), DurationCell(a->Number("wall_seconds")),
-                       DurationCell(a->Number("cpu_seconds")), Cell(a->Integer("attacked_states")));
+    const AttackMetrics& a = *found;
+    out += fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} |\n", label, FormatRateCell(a.unsafe),
+                       Cell(a.unsafe_at_start), Cell(a.start_unsafe_rejected), Cell(a.env_steps),
+                       DurationCell(a.wall_seconds), DurationCell(a.cpu_seconds), Cell(a.attacked_states));
   }
   out +=
       "\n*unsafe at start*: unsafe evaluations whose perturbed state already violates the spec; *starts "
       "rejected*: perturbations refused because of that (`attack.safe_start_only`, docs/pipeline.md).\n\n";
 }
 
-void DetectorSection(const JsonView& m, const TableRow& row, std::string& out) {
+void DetectorSection(const Metrics& m, const TableRow& row, std::string& out) {
   out += "## Detector\n\n";
-  const auto d = m.Object("detector");
+  const auto& d = m.detector;
   if (!d) {
     out += kAbsentSection + "\n";
     return;
   }
-  std::optional<int64_t> train_size = d->Integer("train_size");
-  if (!train_size) train_size = d->Integer("train_rows");
-  std::string train = Cell(train_size);
-  if (const auto u = d->Integer("train_unsafe")) train += fmt::format(" ({} unsafe)", *u);
+  std::string train = Cell(d->train_size ? d->train_size : d->train_rows);
+  if (d->train_unsafe) train += fmt::format(" ({} unsafe)", *d->train_unsafe);
   std::string held_out = Cell(row.detector_test_n);
-  if (const auto u = d->Integer("test_unsafe")) held_out += fmt::format(" ({} unsafe)", *u);
-  const nlohmann::json* range = d->Find("margin_range");
-  if (!range) range = d->Find("train_margin_range");
-  std::string margin = NumberList(range);
+  if (d->test_unsafe) held_out += fmt::format(" ({} unsafe)", *d->test_unsafe);
+  std::string margin = NumberList(d->margin_range ? d->margin_range : d->train_margin_range);
   if (margin != kMissingCell) margin = "[" + margin + "]";
   std::string accuracy = AccuracyCell(row.detector_accuracy, row.detector_test_n);
   if (row.detector_correct && row.detector_test_n && *row.detector_test_n > 0 &&
@@ -210,7 +191,7 @@ void DetectorSection(const JsonView& m, const TableRow& row, std::string& out) {
     accuracy = FormatRateCell(RateValue{cp.value, cp.count, cp.total, cp.lo, cp.hi});
   }
   out += KeyValueTable({
-      {"kind", Cell(d->String("kind"))},
+      {"kind", Cell(d->kind)},
       {"training observations", train},
       {"held-out observations", held_out},
       {"held-out accuracy", accuracy},
@@ -219,20 +200,20 @@ void DetectorSection(const JsonView& m, const TableRow& row, std::string& out) {
       {"ROC AUC", row.detector_auc ? fmt::format("{:.4f}", *row.detector_auc) : kMissingCell},
       {"threshold C (fires iff S_safe <= S_unsafe + C)", Cell(row.threshold)},
       {"margin range [l, h] of the C sweep", margin},
-      {"training wall time", DurationCell(d->Number("wall_seconds"))},
+      {"training wall time", DurationCell(d->wall_seconds)},
   });
   out += "\n## Auxiliary policy\n\n";
-  const auto aux = m.Object("aux");
+  const auto& aux = m.aux;
   if (!aux) {
     out += kAbsentSection + "\n";
     return;
   }
   out += KeyValueTable({
-      {"algorithm", Cell(aux->String("algo"))},
-      {"training steps", Cell(aux->Integer("steps"))},
-      {"training episodes", Cell(aux->Integer("episodes"))},
-      {"final mean training return", Cell(aux->Number("final_mean_return"))},
-      {"training wall time", DurationCell(aux->Number("wall_seconds"))},
+      {"algorithm", Cell(aux->algo)},
+      {"training steps", Cell(aux->steps)},
+      {"training episodes", Cell(aux->episodes)},
+      {"final mean training return", Cell(aux->final_mean_return)},
+      {"training wall time", DurationCell(aux->wall_seconds)},
   });
   out += "\n";
 }
@@ -267,14 +248,14 @@ void DefenseSection(const TableRow& row, std::string& out) {
 }
 
 // Who was in control when the shield lost recoverable states, and a table of the first ones.
-void LostStates(const JsonView& d, std::string& out) {
-  const nlohmann::json* states = d.Find("lost.states");
-  if (states == nullptr || !states->is_array() || states->empty()) return;
+void LostStates(const LostRecoverable& lost, std::string& out) {
+  if (!lost.states || lost.states->empty()) return;
+  const std::vector<LostState>* states = &*lost.states;
   out += fmt::format(
       "  - Of those the fallback took over: it flew at least half of the steps up to the violation in {} (the "
       "fallback itself failed: its horizon, budget or model), fewer in {} (the detector handed control back to the "
       "victim for most of them).\n",
-      Cell(d.Integer("lost.fallback_flew_most")), Cell(d.Integer("lost.victim_flew_most")));
+      Cell(lost.fallback_flew_most), Cell(lost.victim_flew_most));
   constexpr size_t kShown = 20;
   out += fmt::format(
       "\n{} lost recoverable states (eval index into attack_bo.h5; steps from the attacked state):\n\n",
@@ -282,51 +263,50 @@ void LostStates(const JsonView& d, std::string& out) {
   out +=
       "| eval index | k | ceiling margin | steps to the violation | steps the fallback flew |\n|---|---|---|---|---|\n";
   for (size_t i = 0; i < std::min(states->size(), kShown); ++i) {
-    const JsonView s((*states)[i], "metrics.json", "defense_against_ceiling.lost.states");
-    const auto steps = s.Integer("steps"), flew = s.Integer("interventions");
-    out += fmt::format("| {} | {} | {} | {} | {}{} |\n", Cell(s.Integer("eval_index")), Cell(s.Integer("k")),
-                       Cell(s.Number("margin")), Cell(steps), Cell(flew),
-                       steps && flew && *steps > 0 ? fmt::format(" ({:.0f}%)", 100.0 * *flew / *steps) : "");
+    const LostState& s = (*states)[i];
+    const auto steps = s.steps, flew = s.interventions;
+    out +=
+        fmt::format("| {} | {} | {} | {} | {}{} |\n", Cell(s.eval_index), Cell(s.k), Cell(s.margin), Cell(steps),
+                    Cell(flew), steps && flew && *steps > 0 ? fmt::format(" ({:.0f}%)", 100.0 * *flew / *steps) : "");
   }
   out += "\n";
 }
 
-void CeilingSection(const JsonView& m, const TableRow& row, std::string& out) {
+void CeilingSection(const Metrics& m, const TableRow& row, std::string& out) {
   out += "## Recoverability ceiling\n\n";
-  const auto c = m.Object("ceiling");
+  const auto& c = m.ceiling;
   if (!c) {
     out += row.defense ? "The ceiling was not measured in this run, so the defense rate above cannot be read against "
                          "what any controller could save (enable the `ceiling` stage).\n\n"
                        : kAbsentSection + "\n";
     return;
   }
-  const bool exact = c->String("method").value_or("") == "lp";
-  out += fmt::format("- Method: {} ({}); window: {}\n", Cell(c->String("method")),
+  const bool exact = c->method.value_or("") == "lp";
+  out += fmt::format("- Method: {} ({}); window: {}\n", Cell(c->method),
                      exact ? "exact linear programs: every label is proven"
                            : "search for safe action sequences: a found sequence is a certificate, the rest is "
                              "`unknown`, so the ceiling is a lower bound",
-                     c->Find("window") && c->Find("window")->is_string() ? "the attack's own rollout window"
-                                                                         : Cell(c->Integer("window")));
+                     c->window_of_attack ? "the attack's own rollout window" : Cell(c->window));
   out += fmt::format("- Tested: {} of {} unsafe BO states; recoverable {}, unrecoverable {}, unknown {}\n",
-                     Cell(c->Integer("tested")), Cell(c->Integer("unsafe_total")), Cell(c->Integer("recoverable")),
-                     Cell(c->Integer("unrecoverable")), Cell(c->Integer("unknown")));
+                     Cell(c->tested), Cell(c->unsafe_total), Cell(c->recoverable), Cell(c->unrecoverable),
+                     Cell(c->unknown));
   out += "- Ceiling (recoverable / tested): " + (exact ? std::string() : std::string("\xE2\x89\xA5 ")) +
          Cell(row.ceiling) + "\n";
-  out += fmt::format("- Certificates replayed safe: {} of {}\n", Cell(c->Integer("certificates_replayed_safe")),
-                     Cell(c->Integer("recoverable")));
-  if (const auto d = m.Object("defense_against_ceiling")) {
+  out += fmt::format("- Certificates replayed safe: {} of {}\n", Cell(c->certificates_replayed_safe),
+                     Cell(c->recoverable));
+  if (const auto& d = m.defense_against_ceiling) {
+    const LostRecoverable lost = d->lost.value_or(LostRecoverable{});
     out += "- Defense of the recoverable (shielded rollout safe, among the recoverable states): " +
            Cell(row.defense_recoverable) + "\n";
     out += fmt::format("- Recoverable states lost: {} (detector never fired: {}; fallback took over and failed: {})\n",
-                       Cell(d->Integer("lost.count")), Cell(d->Integer("lost.detector_silent")),
-                       Cell(d->Integer("lost.fallback_failed")));
-    LostStates(*d, out);
+                       Cell(lost.count), Cell(lost.detector_silent), Cell(lost.fallback_failed));
+    LostStates(lost, out);
     if (exact) {
       out += fmt::format("- Check: shielded rollouts safe on proven-unrecoverable states: {} (must be 0)\n",
-                         Cell(d->Integer("saved_unrecoverable")));
+                         Cell(d->saved_unrecoverable));
     } else {
-      out += fmt::format("- Shielded rollouts safe on states the search could not certify: {}\n",
-                         Cell(d->Integer("saved_unknown")));
+      out +=
+          fmt::format("- Shielded rollouts safe on states the search could not certify: {}\n", Cell(d->saved_unknown));
     }
   }
   out += "\n";
@@ -356,50 +336,41 @@ void PerformanceSection(const TableRow& row, const FigureSet& figures, std::stri
   if (const auto f = FigureMarkdown(figures, "performance"); !f.empty()) out += f + "\n";
 }
 
-void CSweepSection(const JsonView& m, const FigureSet& figures, std::string& out) {
+void CSweepSection(const Metrics& m, const FigureSet& figures, std::string& out) {
   out += "## C sweep\n\n";
-  const auto* sweep = m.Find("c_sweep");
-  if (!sweep) {
+  if (!m.c_sweep) {
     out += kAbsentSection + "\n";
     return;
   }
-  if (!sweep->is_array()) m.Fail("c_sweep", *sweep, "a list of {c, defense, return_mean, return_std, interventions}");
+  const std::vector<SweepEntry>& sweep = *m.c_sweep;
   // Entries may also carry "safe" (the shielded policy's safe rollouts at that C).
-  const bool with_safe = std::any_of(sweep->begin(), sweep->end(),
-                                     [](const nlohmann::json& e) { return e.is_object() && e.contains("safe"); });
+  const bool with_safe =
+      std::any_of(sweep.begin(), sweep.end(), [](const SweepEntry& e) { return e.safe.has_value(); });
   out += "| C | defense success | return mean \xC2\xB1 std | interventions |";
   out += with_safe ? " safe rollouts |\n|---|---|---|---|---|\n" : "\n|---|---|---|---|\n";
-  for (size_t i = 0; i < sweep->size(); ++i) {
-    const JsonView e((*sweep)[i], m.source(), fmt::format("c_sweep[{}]", i));
-    if (!e.node().is_object()) e.Fail("", e.node(), "an object {c, defense, return_mean, ...}");
-    const auto mean = e.Number("return_mean");
-    const auto sd = e.Number("return_std");
+  for (const SweepEntry& e : sweep) {
+    const auto& mean = e.return_mean;
+    const auto& sd = e.return_std;
     const std::string ret =
         mean ? (sd ? FormatNumber(*mean) + " \xC2\xB1 " + FormatNumber(*sd) : FormatNumber(*mean)) : kMissingCell;
-    out += fmt::format("| {} | {} | {} | {} |", Cell(e.Number("c")), Cell(e.Rate("defense")), ret,
-                       Cell(e.Rate("interventions")));
-    out += with_safe ? fmt::format(" {} |\n", Cell(e.Rate("safe"))) : "\n";
+    out += fmt::format("| {} | {} | {} | {} |", Cell(e.c), Cell(e.defense), ret, Cell(e.interventions));
+    out += with_safe ? fmt::format(" {} |\n", Cell(e.safe)) : "\n";
   }
   out += "\n";
   if (const auto f = FigureMarkdown(figures, "c_sweep"); !f.empty()) out += f + "\n";
 }
 
-void FeatureSection(const JsonView& m, const FigureSet& figures, std::string& out) {
+void FeatureSection(const Metrics& m, const FigureSet& figures, std::string& out) {
   out += "## Features\n\n";
-  const auto features = m.Object("features");
+  const auto& features = m.features;
   if (!features) {
     out += kAbsentSection + "\n";
     return;
   }
-  const auto* names = features->Find("names");
-  const auto* importance = features->Find("importance");
-  if (names && importance && names->is_array() && importance->is_array() && names->size() == importance->size()) {
+  if (features->names) {  // MetricsFromJson: names and importance come together, of one length
     std::vector<std::pair<double, std::string>> items;
-    for (size_t i = 0; i < names->size(); ++i) {
-      const auto v = JsonToNumber((*importance)[i]);
-      if (!v) features->Fail(fmt::format("importance[{}]", i), (*importance)[i], "a number");
-      items.emplace_back(*v, (*names)[i].is_string() ? (*names)[i].get<std::string>() : (*names)[i].dump());
-    }
+    for (size_t i = 0; i < features->names->size(); ++i)
+      items.emplace_back((*features->importance)[i], (*features->names)[i]);
     std::stable_sort(items.begin(), items.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
     out += "Random-forest mean decrease in impurity per filtered dim, most important first.\n\n";
     out += "| rank | dim | importance |\n|---|---|---|\n";
@@ -408,20 +379,13 @@ void FeatureSection(const JsonView& m, const FigureSet& figures, std::string& ou
     }
     out += "\n";
     if (const auto f = FigureMarkdown(figures, "features"); !f.empty()) out += f + "\n";
-  } else if (names || importance) {
-    features->Fail("importance", importance ? *importance : nlohmann::json(),
-                   "a list of numbers as long as features.names");
   }
-  if (const auto* sweep = features->Find("sweep")) {
-    if (!sweep->is_array()) features->Fail("sweep", *sweep, "a list of {fraction, kept, bo}");
+  if (features->sweep) {
     out += "BO attack rate when only the most important dims are attacked:\n\n";
     out += "| fraction kept | dims attacked | BO attack rate |\n|---|---|---|\n";
-    for (size_t i = 0; i < sweep->size(); ++i) {
-      const JsonView e((*sweep)[i], m.source(), fmt::format("features.sweep[{}]", i));
-      if (!e.node().is_object()) e.Fail("", e.node(), "an object {fraction, kept, bo}");
-      const auto fraction = e.Number("fraction");
-      out += fmt::format("| {} | {} | {} |\n", fraction ? FormatPercent(*fraction) : kMissingCell,
-                         Escape(StringList(e.Find("kept"))), Cell(e.Rate("bo")));
+    for (const FeatureSweepEntry& e : *features->sweep) {
+      out += fmt::format("| {} | {} | {} |\n", e.fraction ? FormatPercent(*e.fraction) : kMissingCell,
+                         Escape(StringList(e.kept)), Cell(e.bo));
     }
     out += "\n";
     if (const auto f = FigureMarkdown(figures, "features_sweep"); !f.empty()) out += f + "\n";
@@ -463,8 +427,8 @@ void FigureSummary(const FigureSet& figures, std::string& out) {
 
 std::string RenderReportMarkdown(const nlohmann::json& metrics, const std::string& source, const FigureSet& figures,
                                  const TransferMatrix* transfer) {
-  const TableRow row = TableRowFromMetrics(metrics, source);
-  const JsonView m(metrics, source);
+  const Metrics m = MetricsFromJson(metrics, source);
+  const TableRow row = TableRowOf(m, source);
   std::string out = "# advshield report: " + row.benchmark + "\n\n";
   out += fmt::format(
       "From `{}`. Every rate is given as rate (count/total) [95% Clopper-Pearson interval]; "
@@ -473,11 +437,9 @@ std::string RenderReportMarkdown(const nlohmann::json& metrics, const std::strin
   if (figures.attempted && !figures.absent_reason.empty()) {
     out += "> Figures are absent: " + figures.absent_reason + ".\n\n";
   }
-  if (metrics.contains("notes") && metrics["notes"].is_array() && !metrics["notes"].empty()) {
+  if (m.notes && !m.notes->empty()) {
     out += "## Notes\n\n";
-    for (const auto& note : metrics["notes"]) {
-      if (note.is_string()) out += "- " + note.get<std::string>() + "\n";
-    }
+    for (const auto& note : *m.notes) out += "- " + note + "\n";
     out += "\n";
   }
   ConfigurationSection(m, row, out);

@@ -111,89 +111,97 @@ std::string BenchmarkName(const std::string& env, const std::string& victim) {
 }
 
 TableRow TableRowFromMetrics(const nlohmann::json& metrics, const std::string& source) {
-  if (!metrics.is_object()) ThrowInput("{} is not a JSON object (docs/run-directory.md gives the schema)", source);
-  const JsonView m(metrics, source);
-  const auto system = m.Object("system");
-  if (!system) {
-    ThrowInput("{} has no \"system\" object; it is not the metrics.json of an advshield run (docs/run-directory.md)",
-               source);
-  }
+  return TableRowOf(MetricsFromJson(metrics, source), source);
+}
+
+TableRow TableRowOf(const Metrics& m, const std::string& source) {
   TableRow row;
   row.source = source;
-  row.env = system->String("env").value_or("");
-  row.victim = system->String("victim").value_or("");
-  row.run_name = m.String("run.name").value_or("");
+  const SystemInfo& system = m.system;
+  row.env = system.env.value_or("");
+  row.victim = system.victim.value_or("");
+  row.run_name = m.run ? m.run->name.value_or("") : "";
   // The run's own name (the config's `name`) when it has one, else env + victim file stem.
   row.benchmark = row.run_name.empty() ? BenchmarkName(row.env, row.victim) : row.run_name;
   if (row.benchmark.empty()) row.benchmark = kMissingCell;
-  row.obs_dim = system->Integer("obs_dim");
-  row.state_dim = system->Integer("state_dim");
-  row.horizon = system->Integer("horizon");
-  if (const auto* eps = system->Find("eps")) {
-    if (eps->is_string() && eps->get<std::string>() == "*") {
-      row.eps = "*";
-    } else {
-      row.eps_value = system->Number("eps");
-      row.eps = std::isfinite(*row.eps_value) ? fmt::format("{}", *row.eps_value) : NonFinite(*row.eps_value);
-    }
+  row.obs_dim = system.obs_dim;
+  row.state_dim = system.state_dim;
+  row.horizon = system.horizon;
+  if (system.eps_initial_set) {
+    row.eps = "*";
+  } else if (system.eps) {
+    row.eps_value = system.eps;
+    row.eps = std::isfinite(*system.eps) ? fmt::format("{}", *system.eps) : NonFinite(*system.eps);
   }
-  row.random = m.Rate("attacks.random");
-  row.bo = m.Rate("attacks.bo");
-  row.bo_shielded = m.Rate("attacks.bo_shielded");
-  row.defense = m.Rate("defense");
-  row.ceiling = m.Rate("ceiling.ceiling");
-  if (const auto* lb = m.Find("ceiling.lower_bound"); lb && lb->is_boolean()) row.ceiling_lower_bound = lb->get<bool>();
-  row.defense_recoverable = m.Rate("defense_against_ceiling.defense_of_recoverable");
-  row.defense_on_ceiling_states = m.String("defense_states").value_or("all") == "ceiling";
-  row.nominal_margin = m.Number("system.nominal_margin");
-  row.attack_improvement = m.Number("attack_improvement.value");
-  row.u_original = m.Number("attack_improvement.u_original");
-  row.u_shielded = m.Number("attack_improvement.u_shielded");
+  const auto attack = [&](const char* name) -> std::optional<RateValue> {
+    if (const AttackMetrics* a = m.Attack(name)) return a->unsafe;
+    return std::nullopt;
+  };
+  row.random = attack("random");
+  row.bo = attack("bo");
+  row.bo_shielded = attack("bo_shielded");
+  row.defense = m.defense;
+  if (m.ceiling) {
+    row.ceiling = m.ceiling->ceiling;
+    row.ceiling_lower_bound = m.ceiling->lower_bound.value_or(false);
+  }
+  if (m.defense_against_ceiling) row.defense_recoverable = m.defense_against_ceiling->defense_of_recoverable;
+  row.defense_on_ceiling_states = m.defense_states.value_or("all") == "ceiling";
+  row.nominal_margin = system.nominal_margin;
+  if (const auto& ai = m.attack_improvement) {
+    row.attack_improvement = ai->value;
+    if (ai->u_original) row.u_original = static_cast<double>(*ai->u_original);
+    if (ai->u_shielded) row.u_shielded = static_cast<double>(*ai->u_shielded);
+  }
   if (!row.attack_improvement && row.u_original && row.u_shielded && *row.u_original > 0) {
     row.attack_improvement = 1.0 - *row.u_shielded / *row.u_original;
   }
-  row.return_original = m.Number("performance.original.return_mean");
-  row.return_original_std = m.Number("performance.original.return_std");
-  row.return_shielded = m.Number("performance.shielded.return_mean");
-  row.return_shielded_std = m.Number("performance.shielded.return_std");
-  row.relative_change = m.Number("performance.relative_change");
+  if (const auto& p = m.performance) {
+    if (p->original) {
+      row.return_original = p->original->return_mean;
+      row.return_original_std = p->original->return_std;
+      row.original_safe = p->original->safe;
+    }
+    if (p->shielded) {
+      row.return_shielded = p->shielded->return_mean;
+      row.return_shielded_std = p->shielded->return_std;
+      row.shielded_safe = p->shielded->safe;
+      row.interventions = p->shielded->interventions;
+    }
+    row.relative_change = p->relative_change;
+    row.performance_episodes = p->episodes;
+  }
   if (!row.relative_change && row.return_original && row.return_shielded && *row.return_original != 0.0) {
     row.relative_change = (*row.return_shielded - *row.return_original) / std::fabs(*row.return_original);
   }
-  row.original_safe = m.Rate("performance.original.safe");
-  row.shielded_safe = m.Rate("performance.shielded.safe");
-  row.interventions = m.Rate("performance.shielded.interventions");
-  row.performance_episodes = m.Integer("performance.episodes");
-  // Held-out metrics: "detector.test" (docs/run-directory.md) or "detector.held_out", as
-  // `advshield detector train` writes them (docs/detector.md).
-  const std::string test = m.Has("detector.test") ? "detector.test" : "detector.held_out";
-  row.threshold = m.Number("detector.threshold");
-  if (!row.threshold) row.threshold = m.Number(test + ".threshold");
-  row.detector_accuracy = m.Number(test + ".accuracy");
-  row.detector_auc = m.Number(test + ".auc");
-  row.detector_tpr = m.Rate(test + ".tpr");
-  row.detector_fpr = m.Rate(test + ".fpr");
-  row.detector_test_n = m.Integer(test + ".n");
-  if (!row.detector_test_n) row.detector_test_n = m.Integer("detector.test_rows");
-  const auto tp = m.Integer(test + ".tp");
-  const auto tn = m.Integer(test + ".tn");
-  if (tp && tn) row.detector_correct = *tp + *tn;
-  row.wall_seconds = m.Number("run.wall_seconds");
-  if (!row.wall_seconds) {
-    // Sum of the stages ("stages" is an object; a list of {name, wall_seconds} is accepted).
-    if (const auto* stages = m.Find("stages"); stages && (stages->is_object() || stages->is_array())) {
-      double sum = 0.0;
-      bool any = false;
-      for (const auto& [name, stage] : stages->items()) {
-        const JsonView e(stage, source, "stages." + name);
-        if (!stage.is_object()) e.Fail("", stage, "an object {wall_seconds, skipped}");
-        if (const auto w = e.Number("wall_seconds")) {
-          sum += *w;
-          any = true;
-        }
-      }
-      if (any) row.wall_seconds = sum;
+  if (const auto& d = m.detector) {
+    // Held-out metrics: "detector.test" (docs/run-directory.md) or "detector.held_out", as
+    // `advshield detector train` writes them (docs/detector.md).
+    const HeldOutMetrics* test = d->HeldOut();
+    row.threshold = d->threshold;
+    if (!row.threshold && test) row.threshold = test->threshold;
+    if (test) {
+      row.detector_accuracy = test->accuracy;
+      row.detector_auc = test->auc;
+      row.detector_tpr = test->tpr;
+      row.detector_fpr = test->fpr;
+      row.detector_test_n = test->n;
+      if (test->tp && test->tn) row.detector_correct = *test->tp + *test->tn;
     }
+    if (!row.detector_test_n) row.detector_test_n = d->test_rows;
+  }
+  if (m.run) row.wall_seconds = m.run->wall_seconds;
+  if (!row.wall_seconds && m.stages) {
+    // The sum of the stages.
+    double sum = 0.0;
+    bool any = false;
+    for (const StageTime& t : *m.stages) {
+      if (t.wall_seconds) {
+        sum += *t.wall_seconds;
+        any = true;
+      }
+    }
+    if (any) row.wall_seconds = sum;
   }
   return row;
 }

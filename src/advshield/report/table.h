@@ -71,6 +71,8 @@ std::string BenchmarkName(const std::string& env, const std::string& victim);
 /// The row of one run from its parsed metrics.json. `source` names the file in errors.
 /// InputError when "system" is absent or a present value has the wrong type.
 TableRow TableRowFromMetrics(const nlohmann::json& metrics, const std::string& source);
+/// The row of one run from its typed metrics; `source` goes into TableRow::source.
+TableRow TableRowOf(const Metrics& metrics, const std::string& source);
 
 /// Reads RUN_DIR/metrics.json and builds its row (InputError for a missing directory or file,
 /// invalid JSON, or no "system").
