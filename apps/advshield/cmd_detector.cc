@@ -122,7 +122,7 @@ int RunTrain(const DetectorTrainFlags& f) {
   }
   DetectorMetrics held_out;
   const auto det = FitDetector(data, o, f.data, &held_out);
-  const nlohmann::json j = nlohmann::json::parse(det->training_json);
+  const nlohmann::json& j = det->training;
   const nlohmann::json& settings = j["settings"];
   SaveDetector(*det, f.out);
   fmt::print("{}\ntrained on {} of {} rows from {} in {:.1f} s\n", det->Describe(), j["train_size"].get<int64_t>(),

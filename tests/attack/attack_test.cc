@@ -261,8 +261,8 @@ TEST(BoAttack, EvaluatesEveryStrideStateDeterministicallyAndBeatsItsRandomStart)
       better += guided < init ? 1 : 0;
     }
     EXPECT_GE(better, 4) << method;
-    EXPECT_NE(a.extra_json.find("\"n_calls\":14"), std::string::npos);
-    EXPECT_EQ(a.extra_json.find("\"method\":\"turbo\"") != std::string::npos, method == "turbo") << a.extra_json;
+    EXPECT_EQ(a.settings["n_calls"], 14);
+    EXPECT_EQ(a.settings.value("method", "gp-ei"), method) << a.settings.dump();
   }
 }
 

@@ -61,6 +61,28 @@ TEST(PipelineWithoutLibtorch, AForestLqrRunIsTheSameAtAnyThreadCountAndSkipsOnRe
   EXPECT_EQ(json::parse(ReadFile(tmp.File("one") + "/manifest.json"))["versions"]["libtorch"], "none");
   EXPECT_EQ(Comparable(tmp.File("one")), Comparable(tmp.File("two")));
 
+  // The stored result of this config (session 18, before and after metrics.json became
+  // typed): every count of the run. A change of code that moves one is a change of results
+  // and must say so here.
+  const auto counts = [](const json& rate) { return std::pair(rate["count"], rate["total"]); };
+  using Counts = std::pair<json, json>;
+  EXPECT_EQ(counts(m["attacks"]["random"]), Counts(5, 2000));
+  EXPECT_EQ(counts(m["attacks"]["bo"]), Counts(20, 200));
+  EXPECT_EQ(counts(m["attacks"]["bo_shielded"]), Counts(0, 200));
+  EXPECT_EQ(counts(m["ceiling"]["ceiling"]), Counts(20, 20));
+  EXPECT_EQ(m["ceiling"]["method"], "lp");
+  EXPECT_EQ(counts(m["defense"]), Counts(20, 20));
+  EXPECT_EQ(counts(m["defense_against_ceiling"]["defense_of_recoverable"]), Counts(20, 20));
+  EXPECT_EQ(counts(m["performance"]["original"]["safe"]), Counts(199, 200));
+  EXPECT_EQ(counts(m["performance"]["shielded"]["safe"]), Counts(200, 200));
+  EXPECT_EQ(counts(m["performance"]["shielded"]["interventions"]), Counts(55, 19736));
+  EXPECT_EQ(m["detector"]["test"]["n"], 1353);
+  EXPECT_EQ(m["detector"]["test"]["tp"], 540);
+  EXPECT_EQ(m["detector"]["test"]["tn"], 736);
+  std::vector<Counts> sweep;
+  for (const json& e : m["c_sweep"]) sweep.emplace_back(e["defense"]["count"], e["interventions"]["count"]);
+  EXPECT_EQ(sweep, (std::vector<Counts>{{20, 8}, {20, 16}, {20, 23}, {20, 9977}}));
+
   // A rerun skips every stage: the manifest's stage records stay as they were.
   const json before = json::parse(ReadFile(tmp.File("one") + "/manifest.json"))["stages"];
   c.threads = 1;

@@ -360,11 +360,11 @@ TEST(DetectorFile, RoundTripOfBothKindsGivesBitExactMargins) {
   const DetectorDataset test = Synthetic(200, 100, 21);
   auto mlp = MakeMlpDetector(RandomNet(3));
   mlp->obs_names = {"x0", "x1"};
-  mlp->training_json = R"({"note":"hand-made"})";
+  mlp->training = {{"note", "hand-made"}};
   forest::ForestOptions o;
   o.n_trees = 10;
   auto rf = FitForestDetector(Synthetic(200, 100, 22), o, 1);
-  rf->training_json = R"({"trees":10})";
+  rf->training = {{"trees", 10}};
   for (Detector* det : {mlp.get(), rf.get()}) {
     const std::string file = Path(det->Kind() + ".det");
     SaveDetector(*det, file);
@@ -373,7 +373,7 @@ TEST(DetectorFile, RoundTripOfBothKindsGivesBitExactMargins) {
     EXPECT_EQ(back->Kind(), det->Kind());
     EXPECT_EQ(back->env, "pendulum");
     EXPECT_EQ(back->obs_names, det->obs_names);
-    EXPECT_EQ(nlohmann::json::parse(back->training_json), nlohmann::json::parse(det->training_json));
+    EXPECT_EQ(back->training, det->training);
     const Vec a = det->Margins(test.obs), b = back->Margins(test.obs, 2);
     EXPECT_EQ(a, b) << det->Kind();
     EXPECT_GT((a.array() > 0).count(), 0);

@@ -529,7 +529,7 @@ std::string AttackMetricsJson(const AttackSet& set) {
                   {"draws", set.nominal.draws},
                   {"unsafe_draws", set.nominal.unsafe_draws},
                   {"reset_seed", set.nominal.reset_seed}};
-  j["settings"] = nlohmann::json::parse(set.extra_json);
+  j["settings"] = set.settings;
   return j.dump(2) + "\n";
 }
 

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "advshield/bo/bo.h"
 #include "advshield/core/bytes.h"
 #include "advshield/core/schema.h"
@@ -126,7 +128,7 @@ struct AttackSet {
   int64_t env_steps = 0;
   double wall_seconds = 0.0;
   double cpu_seconds = 0.0;
-  std::string extra_json = "{}";  ///< Method-specific settings (e.g. BO options) as JSON.
+  nlohmann::json settings = nlohmann::json::object();  ///< Method-specific settings (e.g. BO options), a JSON object.
 
   /// A set with its provenance filled in (method, env, policy, spec, box, options, nominal)
   /// and no evaluations yet.

@@ -87,7 +87,7 @@ void SaveAttackSet(const AttackSet& set, const std::string& path) {
     f.SetAttr("env_steps", set.env_steps);
     f.SetAttr("wall_seconds", set.wall_seconds);
     f.SetAttr("cpu_seconds", set.cpu_seconds);
-    f.SetAttr("settings", set.extra_json);
+    f.SetAttr("settings", set.settings.dump());
     const uint64_t d = static_cast<uint64_t>(set.box.Dim());
     f.Write("box_dims", std::vector<int32_t>(set.box.dims.begin(), set.box.dims.end()), {d});
     f.Write("box_radius", std::vector<double>(set.box.radius.data(), set.box.radius.data() + d), {d});
@@ -172,7 +172,11 @@ AttackSet LoadAttackSet(const std::string& path) {
   s.env_steps = f.GetInt("env_steps");
   s.wall_seconds = f.GetDouble("wall_seconds");
   s.cpu_seconds = f.GetDouble("cpu_seconds");
-  s.extra_json = f.GetString("settings");
+  try {
+    s.settings = nlohmann::json::parse(f.GetString("settings"));
+  } catch (const nlohmann::json::exception&) {
+    ThrowInput("'{}': attribute settings is not valid JSON (a damaged attack set; rerun the attack)", path);
+  }
   const auto dims = f.ReadInts("box_dims");
   s.box.dims.assign(dims.begin(), dims.end());
   s.box.radius = ReadVector(f, "box_radius");

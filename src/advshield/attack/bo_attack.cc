@@ -236,7 +236,7 @@ AttackSet BoAttack(const Env& env, const Policy& policy, const Spec& spec, const
     settings["turbo_perturb_dims"] = bo_options.turbo_perturb_dims;
   }
   if (bo_options.method == "hesbo") settings["embedding_dims"] = bo::EmbeddingDims(bo_options, box.Dim());
-  set.extra_json = settings.dump();
+  set.settings = std::move(settings);
   RecordUnsafeRollouts(env, policy, spec, set, searched.empty() ? nullptr : &searched);
   set.wall_seconds = clock.WallSeconds();
   set.cpu_seconds = clock.CpuSeconds();

@@ -227,7 +227,7 @@ ShieldEvaluation EvaluateShieldOnAttackSet(const Env& env, const Spec& spec, con
   schema::Validate(budget, "evaluation budget");
   std::vector<double> cs;
   if (budget.c_sweep > 0) {
-    const nlohmann::json t = nlohmann::json::parse(shield.GetDetector().training_json);
+    const nlohmann::json& t = shield.GetDetector().training;
     if (!t.contains("margin_range")) {
       ThrowInput(
           "a C sweep (--c-sweep, c_sweep) needs the detector's training margin range, which '{}' does not record; give "

@@ -76,7 +76,7 @@ struct DetectorTrainResult {
   std::vector<DetectorSearchPoint> search;  ///< Every setting, in grid order (lr-major).
 };
 
-/// The searched and chosen settings of a training run as a JSON object (training_json "settings").
+/// The searched and chosen settings of a training run as a JSON object (Detector::training "settings").
 std::string DetectorTrainSettingsJson(const DetectorTrainOptions& options, const DetectorTrainResult& result);
 
 /// Trains on `train` with one intra-op thread; the same seed gives the same detector.

@@ -659,7 +659,7 @@ class Pipeline {
                     {"states_rescued_by_the_nearest_plan", RateJson(ClopperPearson(d.first_holds, d.states))},
                     {"label_env_steps", d.env_steps},
                     {"label_wall_seconds", d.wall_seconds},
-                    {"scorer", json::parse(scorer->training_json)}};
+                    {"scorer", scorer->training}};
     WriteFileAtomic(Path("aux.json"), j.dump(2) + "\n");
     aux_.reset();
     shield_.reset();
@@ -823,7 +823,7 @@ class Pipeline {
     shield_progress.Finish();
     std::vector<SweepPoint> sweep;
     if (cfg_.evaluate.c_sweep > 0) {
-      const json t = json::parse(GetDetector()->training_json);
+      const json& t = GetDetector()->training;
       const double lo = t.at("margin_range").at(0).get<double>(), hi = t.at("margin_range").at(1).get<double>();
       sweep = SweepThreshold(*env_, shield, *spec_, Nominal(), bo_set, SweepValues(lo, hi, cfg_.evaluate.c_sweep),
                              cfg_.evaluate.c_sweep_episodes, seed, cfg_.threads, only, &journal);
@@ -876,7 +876,7 @@ class Pipeline {
     // Only the stages of this configuration count (a file left by an earlier config does not).
     const auto done = [&](const char* stage) { return skipped_.count(stage) > 0; };
     json files = {{"system", json::object()}};
-    if (done("detector")) files["detector"] = json::parse(GetDetector()->training_json);
+    if (done("detector")) files["detector"] = GetDetector()->training;
     if (done("aux")) files["aux"] = json::parse(ReadFile(Path("aux.json")));
     if (done("evaluate")) {
       const json e = json::parse(ReadFile(Path("evaluation.json")));

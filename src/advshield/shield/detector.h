@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "advshield/attack/attack.h"
 #include "advshield/core/stats.h"
 #include "advshield/core/types.h"
@@ -89,9 +91,10 @@ class Detector {
   /// One line: kind, architecture, env.
   virtual std::string Describe() const = 0;
 
-  std::string env;                   ///< Env the detector was trained for.
-  Names obs_names;                   ///< Observation names it expects.
-  std::string training_json = "{}";  ///< Training settings and held-out metrics (JSON object).
+  std::string env;  ///< Env the detector was trained for.
+  Names obs_names;  ///< Observation names it expects.
+  nlohmann::json training =
+      nlohmann::json::object();  ///< Training settings and held-out metrics (the file's training_json).
 };
 
 /// MLP detector: an MlpPolicyData with 2 outputs (logits of safe, unsafe), no squash; the
@@ -123,7 +126,7 @@ struct DetectorFitOptions {
 };
 
 /// Splits `data`, trains, measures the held-out part at C and records everything in the
-/// detector's training_json (docs/run-directory.md "detector": kind, train_size,
+/// detector's training metrics, Detector::training (docs/run-directory.md "detector": kind, train_size,
 /// train_unsafe, test_size, test (DetectorMetricsJson), threshold, margin_range = min and max
 /// margin over the training rows (the C sweep's range), settings, wall_seconds). Throws
 /// InputError when a part lacks either class, naming `data_name`.

@@ -60,7 +60,7 @@ std::unique_ptr<Detector> FitDetector(const DetectorDataset& data, const Detecto
   j["threshold"] = o.threshold;
   j["margin_range"] = {margins.minCoeff(), margins.maxCoeff()};
   j["wall_seconds"] = clock.WallSeconds();
-  det->training_json = j.dump();
+  det->training = j;
   if (test_metrics) *test_metrics = m;
   return det;
 }

@@ -87,11 +87,9 @@ void SaveDetector(const Detector& detector, const std::string& path) {
     ThrowInput("cannot save detector to '{}': it has {} observation names for {} inputs", path,
                detector.obs_names.size(), detector.ObsDim());
   }
-  nlohmann::json training;
-  try {
-    training = nlohmann::json::parse(detector.training_json);
-  } catch (const nlohmann::json::exception&) {
-    ThrowInput("cannot save detector to '{}': its training_json is not JSON", path);
+  const nlohmann::json& training = detector.training;
+  if (!training.is_object()) {
+    ThrowInput("cannot save detector to '{}': its training metrics are {}, not a JSON object", path, training.dump());
   }
   h5::WriteFileAtomic(path, [&](const h5::Node& f) {
     f.SetAttr("format", std::string(kFormat));
@@ -163,7 +161,7 @@ std::unique_ptr<Detector> LoadDetector(const std::string& path, const EnvSpec* e
   }
   det->env = env;
   det->obs_names = std::move(obs_names);
-  det->training_json = training.dump();
+  det->training = std::move(training);
   return det;
 }
 
