@@ -10,8 +10,8 @@ seconds=${1:-60}
 cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang-14 \
   -DCMAKE_CXX_COMPILER=clang++-14 -DADVSHIELD_FUZZ=ON -DADVSHIELD_WITH_TORCH=OFF -DADVSHIELD_BENCH=OFF \
   -DADVSHIELD_NATIVE=OFF > /dev/null
-cmake --build build-fuzz --target spec_fuzz values_fuzz readers_fuzz system_fuzz robot_fuzz config_fuzz
-for target in spec values readers system robot config; do
+cmake --build build-fuzz --target spec_fuzz values_fuzz readers_fuzz system_fuzz robot_fuzz config_fuzz metrics_fuzz
+for target in spec values readers system robot config metrics; do
   scratch=$(mktemp -d)
   cp fuzz/corpus/$target/* "$scratch"/
   echo "fuzz: $target for $seconds s"
