@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include <cstdlib>
 #include <filesystem>
 
 #include "advshield/cli_util.h"
@@ -31,7 +32,11 @@ int RunRun(const RunFlags& f) {
   o.force = f.force;
   o.quiet = f.quiet;
   o.stop_after = f.stop_after;
-  o.abort_aux_after_checkpoints = f.abort_aux;
+  if (f.abort_aux > 0) {
+    o.after_aux_checkpoint = [n = f.abort_aux](int written) {
+      if (written >= n) std::_Exit(3);  // a kill at a known point (resume tests)
+    };
+  }
   RunPipeline(cfg, dir, o);
   // Rank 0 wrote the files and alone prints (core/cluster.h).
   if (cluster::IsRoot() && (f.stop_after.empty() || f.stop_after == "report")) PrintRunSummary(dir);

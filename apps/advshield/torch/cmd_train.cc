@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -52,7 +53,11 @@ int RunTrain(const TrainFlags& f) {
   opt.checkpoint = f.checkpoint;
   opt.curve = f.curve;
   opt.resume = f.resume;
-  opt.abort_after_checkpoints = f.abort_after;
+  if (f.abort_after > 0) {
+    opt.after_checkpoint = [n = f.abort_after](int written) {
+      if (written >= n) std::_Exit(3);  // a kill at a known point (resume tests)
+    };
+  }
   // Which algorithms take a teacher or an initial policy is Train's to check.
   std::unique_ptr<Policy> teacher;
   if (!f.teacher.empty()) {

@@ -152,14 +152,14 @@ TrainResult Train(const Env& env, const HyperParams& hp, const TrainOptions& opt
     }
     a.write("curve", c);
     a.write("wall", torch::tensor(wall(), torch::kFloat64));
-    if (cluster::IsRoot()) {  // rank 0 alone writes (core/cluster.h)
-      const std::string tmp = ckpt + ".tmp";
+    if (cluster::IsRoot()) {                      // rank 0 alone writes (core/cluster.h)
+      const std::string tmp = TempPathFor(ckpt);  // the atomic-write protocol of io/files.h
       a.save_to(tmp);
-      std::filesystem::rename(tmp, ckpt);
+      CommitTemp(tmp, ckpt);
     }
     SaveMlpPolicy(opt.out, make_policy());
     ++checkpoints;
-    if (opt.abort_after_checkpoints > 0 && checkpoints >= opt.abort_after_checkpoints) std::_Exit(3);
+    if (opt.after_checkpoint) opt.after_checkpoint(checkpoints);
   };
 
   int64_t next_log = (runner.Steps() / log_every + 1) * log_every;

@@ -93,11 +93,13 @@ struct TrainOptions {
   std::string algo = "ppo";
   int64_t steps = 100000;  ///< Env steps in total (including earlier runs when resuming).
   uint64_t seed = 0;
-  std::string out;                  ///< Output .policy file (required).
-  std::string checkpoint;           ///< Checkpoint path; empty = out + ".ckpt".
-  std::string curve;                ///< Learning-curve CSV; empty = out + ".curve.csv".
-  bool resume = false;              ///< Continue from the checkpoint.
-  int abort_after_checkpoints = 0;  ///< Test hook: std::_Exit(3) after writing this many checkpoints.
+  std::string out;         ///< Output .policy file (required).
+  std::string checkpoint;  ///< Checkpoint path; empty = out + ".ckpt".
+  std::string curve;       ///< Learning-curve CSV; empty = out + ".curve.csv".
+  bool resume = false;     ///< Continue from the checkpoint.
+  /// Called after each checkpoint (and the policy file) is written, with the number written
+  /// so far (a test or tool hook: the CLI's --abort-after-checkpoints exits the process here).
+  std::function<void(int checkpoints)> after_checkpoint;
   /// Warm start (the RL algorithms, and DAgger's student): the actor starts as this policy
   /// instead of random weights. Its layer sizes and activations must be those of hp, its squash
   /// the algorithm's ("clip" for ppo, a2c, trpo; "tanh" for ddpg, td3, sac; either for dagger)

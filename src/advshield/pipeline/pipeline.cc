@@ -689,7 +689,7 @@ class Pipeline {
     t.out = Path("aux.policy");
     t.curve = Path("aux.curve.csv");
     const std::string key_file = UseAuxCheckpoint(t);
-    t.abort_after_checkpoints = opt_.abort_aux_after_checkpoints;
+    t.after_checkpoint = opt_.after_aux_checkpoint;
     MlpPolicyData init;
     if (!cfg_.aux.init.empty()) {
       init = LoadMlpPolicy(cfg_.aux.init, *env_)->Data();

@@ -45,8 +45,9 @@ struct PipelineOptions {
   bool quiet = false;      ///< No progress bars or stage lines.
   bool force = false;      ///< Rerun every stage.
   std::string stop_after;  ///< Stop after this stage (empty = run all).
-  /// Test hook: std::_Exit(3) after the aux trainer wrote this many checkpoints (0 = off).
-  int abort_aux_after_checkpoints = 0;
+  /// Called after each checkpoint of the aux trainer, with the number written (TrainOptions::
+  /// after_checkpoint; the CLI's --abort-aux-after-checkpoints exits there, for resume tests).
+  std::function<void(int checkpoints)> after_aux_checkpoint;
   /// Writes the report files of `dir` from its metrics.json (set by the CLI: the report module).
   std::function<void(const std::string& dir, bool figures)> write_report;
   PipelineLearners learners;  ///< Empty without libtorch (see PipelineLearners).
