@@ -78,7 +78,8 @@ TEST(CorruptFiles, PolicyWithAnArrayWhereAScalarIsExpected) {
     H5Aclose(a);
     H5Sclose(space);
   });
-  ExpectInputError([&] { ReadMlpPolicy(path); }, "attribute 'num_layers' holds 6 values where one is expected");
+  ExpectInputError([&] { ReadMlpPolicy(path); },
+                   "attribute 'num_layers' in '" + path + "' holds 6 values where one is expected");
 }
 
 TEST(CorruptFiles, PolicyWithAnEmptyLayer) {

@@ -27,6 +27,10 @@ hid_t NativeType<double>() {
   return H5T_NATIVE_DOUBLE;
 }
 template <>
+hid_t NativeType<float>() {
+  return H5T_NATIVE_FLOAT;
+}
+template <>
 hid_t NativeType<int32_t>() {
   return H5T_NATIVE_INT32;
 }
@@ -184,6 +188,12 @@ void Node::Write(const std::string& n, const std::vector<int32_t>& d, const std:
 }
 void Node::Write(const std::string& n, const std::vector<uint8_t>& d, const std::vector<uint64_t>& s) const {
   WriteImpl(*this, n, d, s);
+}
+void Node::Write(const std::string& n, const std::vector<float>& d, const std::vector<uint64_t>& s) const {
+  WriteImpl(*this, n, d, s);
+}
+std::vector<float> Node::ReadFloats(const std::string& n, std::vector<uint64_t>* d) const {
+  return ReadImpl<float>(*this, n, d);
 }
 std::vector<double> Node::ReadDoubles(const std::string& n, std::vector<uint64_t>* d) const {
   return ReadImpl<double>(*this, n, d);

@@ -41,10 +41,13 @@ class Node {
   void Write(const std::string& name, const std::vector<double>& data, const std::vector<uint64_t>& dims) const;
   void Write(const std::string& name, const std::vector<int32_t>& data, const std::vector<uint64_t>& dims) const;
   void Write(const std::string& name, const std::vector<uint8_t>& data, const std::vector<uint64_t>& dims) const;
+  void Write(const std::string& name, const std::vector<float>& data, const std::vector<uint64_t>& dims) const;
   /// Reads a dataset; `dims` receives its shape. Throws InputError if missing or of another type.
   std::vector<double> ReadDoubles(const std::string& name, std::vector<uint64_t>* dims = nullptr) const;
   std::vector<int32_t> ReadInts(const std::string& name, std::vector<uint64_t>* dims = nullptr) const;
   std::vector<uint8_t> ReadBytes(const std::string& name, std::vector<uint64_t>* dims = nullptr) const;
+  /// Any floating-point dataset, converted to float (a policy's weights).
+  std::vector<float> ReadFloats(const std::string& name, std::vector<uint64_t>* dims = nullptr) const;
 
   void SetAttr(const std::string& name, const std::string& value) const;
   void SetAttr(const std::string& name, double value) const;
