@@ -27,6 +27,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const json twice =
       json::parse(advshield::report::MetricsToJson(advshield::report::MetricsFromJson(once, "once.json")).dump());
   if (once != twice) __builtin_trap();
-  (void)advshield::report::RenderReportMarkdown(j, "fuzz.json", advshield::report::FigureSet{}, nullptr);
+  (void)advshield::report::RenderReportMarkdown(m, "fuzz.json", advshield::report::FigureSet{}, nullptr);
   return 0;
 }

@@ -205,7 +205,7 @@ TEST(ReportTable, MissingSectionsGiveDashes) {
   }
   // A report of such a run says which sections are absent.
   FigureSet none;
-  const std::string md = RenderReportMarkdown(m, "m.json", none, nullptr);
+  const std::string md = RenderReportMarkdown(MetricsFromJson(m, "m.json"), "m.json", none, nullptr);
   EXPECT_NE(md.find("## Detector\n\nNot in this run"), std::string::npos) << md;
   EXPECT_NE(md.find("## C sweep\n\nNot in this run"), std::string::npos);
   EXPECT_NE(md.find("## Features\n\nNot in this run"), std::string::npos);
@@ -302,7 +302,7 @@ TEST(ReportTable, CeilingColumnsAndSection) {
   EXPECT_EQ(c["ceiling"], "\xE2\x89\xA5 75.00% (150/200) [68.43%, 80.87%]");  // a lower bound
   EXPECT_EQ(c["defense of recoverable"], "94.00% (141/150) [88.92%, 97.23%]");
   FigureSet none;
-  const std::string md = RenderReportMarkdown(m, "m.json", none, nullptr);
+  const std::string md = RenderReportMarkdown(MetricsFromJson(m, "m.json"), "m.json", none, nullptr);
   EXPECT_NE(md.find("- Tested: 200 of 644 unsafe BO states; recoverable 150, unrecoverable 0, unknown 50"),
             std::string::npos)
       << md;
@@ -319,16 +319,17 @@ TEST(ReportTable, CeilingColumnsAndSection) {
   m["defense_states"] = "ceiling";
   c = CellsByColumn(TableRowFromMetrics(m, "m.json"));
   EXPECT_NE(c["defense succ."].find(" (ceiling's states)"), std::string::npos) << c["defense succ."];
-  EXPECT_NE(RenderReportMarkdown(m, "m.json", none, nullptr).find("replayed only on the states the ceiling tested"),
+  EXPECT_NE(RenderReportMarkdown(MetricsFromJson(m, "m.json"), "m.json", none, nullptr)
+                .find("replayed only on the states the ceiling tested"),
             std::string::npos);
   // Without a ceiling the section says the defense rate cannot be read against one.
-  const std::string plain = RenderReportMarkdown(PendulumMetrics(), "m.json", none, nullptr);
+  const std::string plain = RenderReportMarkdown(MetricsFromJson(PendulumMetrics(), "m.json"), "m.json", none, nullptr);
   EXPECT_NE(plain.find("The ceiling was not measured in this run"), std::string::npos);
 }
 
 TEST(ReportMarkdown, SectionsOfTheFixture) {
   FigureSet none;
-  const std::string md = RenderReportMarkdown(PendulumMetrics(), "m.json", none, nullptr);
+  const std::string md = RenderReportMarkdown(MetricsFromJson(PendulumMetrics(), "m.json"), "m.json", none, nullptr);
   // Stages in pipeline order although JSON objects are unordered (nlohmann sorts keys).
   const auto nominal = md.find("| nominal | 0.4 s | ran |");
   const auto random = md.find("| attack_random | 12.5 s | ran |");
@@ -358,7 +359,7 @@ TEST(ReportMarkdown, SectionsOfTheFixture) {
                  {{"name", "nominal"}, {"wall_seconds", 1.0}}};
   m["run"].erase("wall_seconds");
   m["attack_improvement"] = {{"u_original", 0}, {"u_shielded", 0}, {"value", "nan"}};
-  const std::string md2 = RenderReportMarkdown(m, "m.json", none, nullptr);
+  const std::string md2 = RenderReportMarkdown(MetricsFromJson(m, "m.json"), "m.json", none, nullptr);
   EXPECT_LT(md2.find("| detector | 2.0 s | ran |"), md2.find("| nominal | 1.0 s | \xE2\x80\x94 |"));
   const auto row = TableRowFromMetrics(m, "m.json");
   EXPECT_EQ(CellsByColumn(row)["attack improvement"], "n/a (no unsafe state on the victim)");
@@ -404,7 +405,7 @@ TEST(ReportMarkdown, DetectorSectionAsDetectorTrainWritesIt) {
   EXPECT_EQ(c["det. AUC"], kDash);  // null: one class only
   EXPECT_EQ(c["C"], "0.25");
   FigureSet none;
-  const std::string md = RenderReportMarkdown(m, "m.json", none, nullptr);
+  const std::string md = RenderReportMarkdown(MetricsFromJson(m, "m.json"), "m.json", none, nullptr);
   EXPECT_NE(md.find("| training observations | 20000 (7600 unsafe) |"), std::string::npos) << md;
   EXPECT_NE(md.find("| held-out observations | 4000 (1900 unsafe) |"), std::string::npos);
   EXPECT_NE(md.find("| held-out accuracy | 97.00% (3880/4000) [96.42%, 97.51%] |"), std::string::npos);
@@ -414,7 +415,7 @@ TEST(ReportMarkdown, DetectorSectionAsDetectorTrainWritesIt) {
   // C sweep entries with "safe" (as `advshield evaluate` writes them) get a column.
   EXPECT_EQ(md.find("| interventions | safe rollouts |"), std::string::npos);
   m["c_sweep"][0]["safe"] = RateJson(972, 1000);
-  const std::string md2 = RenderReportMarkdown(m, "m.json", none, nullptr);
+  const std::string md2 = RenderReportMarkdown(MetricsFromJson(m, "m.json"), "m.json", none, nullptr);
   EXPECT_NE(md2.find("| C | defense success | return mean \xC2\xB1 std | interventions | safe rollouts |"),
             std::string::npos);
   EXPECT_NE(md2.find("| 0.50% (1000/200000) [0.47%, 0.53%] | 97.20% (972/1000) [95.98%, 98.13%] |"), std::string::npos);

@@ -615,7 +615,6 @@ class Pipeline {
     return fit;
   }
 
-  /// The plan library of aux.teacher (a sampling ceiling's file).
   /// The plan scorer (docs/fallbacks.md "Plan scorer"): which of the teacher's plans rescue
   /// which of the states it tested, flown from their exact starts, and a classifier of that.
   std::vector<std::string> RunPlanScorer() {
@@ -847,25 +846,16 @@ class Pipeline {
   /// attacks.<kind> of metrics.json: the set's unsafe rate and the attack's own cost figures.
   report::AttackMetrics AttackMetricsOf(const std::string& name) const {
     const AttackSet& s = Set(name);
-    const json full = json::parse(AttackMetricsJson(s));
     const Rate r = ClopperPearson(s.UnsafeCount(), static_cast<int64_t>(s.evals.size()));
     report::AttackMetrics a;
     a.unsafe = {r.value, r.count, r.total, r.lo, r.hi};
-    const auto integer = [&](const char* k) -> std::optional<int64_t> {
-      return full.contains(k) ? std::optional(full[k].get<int64_t>()) : std::nullopt;
-    };
-    const auto number = [&](const char* k) -> std::optional<double> {
-      return full.contains(k) ? std::optional(full[k].get<double>()) : std::nullopt;
-    };
-    a.env_steps = integer("env_steps");
-    a.diverged = integer("diverged");
-    a.unsafe_at_start = integer("unsafe_at_start");
-    a.start_unsafe_rejected = integer("start_unsafe_rejected");
-    a.wall_seconds = number("wall_seconds");
-    a.cpu_seconds = number("cpu_seconds");
-    if (full.contains("settings") && full["settings"].contains("attacked_states")) {
-      a.attacked_states = full["settings"]["attacked_states"].get<int64_t>();
-    }
+    a.env_steps = s.env_steps;
+    a.diverged = s.DivergedCount();
+    a.unsafe_at_start = s.UnsafeAtStartCount();
+    a.start_unsafe_rejected = s.StartUnsafeCount();
+    a.wall_seconds = s.wall_seconds;
+    a.cpu_seconds = s.cpu_seconds;
+    if (s.settings.contains("attacked_states")) a.attacked_states = s.settings["attacked_states"].get<int64_t>();
     return a;
   }
 

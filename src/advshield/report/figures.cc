@@ -363,14 +363,13 @@ GnuplotInfo DetectGnuplot(const std::string& gnuplot) {
   return cache[gnuplot] = Probe(gnuplot);
 }
 
-FigureSet RenderRunFigures(const nlohmann::json& metrics, const std::string& source, const std::string& out_dir,
+FigureSet RenderRunFigures(const Metrics& m, const std::string& source, const std::string& out_dir,
                            const FigureOptions& options) {
   FigureSet set;
   GnuplotInfo info;
   std::string fig_dir;
   if (!Begin(set, out_dir, options, info, fig_dir)) return set;
   Renderer renderer(info, options, fig_dir);
-  const Metrics m = MetricsFromJson(metrics, source);
   const std::string benchmark = TableRowOf(m, source).benchmark;
 
   // (a) C sweep.

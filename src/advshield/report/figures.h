@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "advshield/report/metrics.h"
 #include "advshield/report/transfer.h"
 
 namespace advshield::report {
@@ -57,7 +58,7 @@ struct FigureSet {
 /// "c_sweep", (b) "performance" from "performance", (c) "features" from features.importance,
 /// (d) "features_sweep" from features.sweep; sections absent from the metrics give no figure.
 /// `source` names the metrics file in InputError for malformed sections.
-FigureSet RenderRunFigures(const nlohmann::json& metrics, const std::string& source, const std::string& out_dir,
+FigureSet RenderRunFigures(const Metrics& metrics, const std::string& source, const std::string& out_dir,
                            const FigureOptions& options);
 
 /// Renders the transferability heatmap OUT_DIR/figures/transfer.(png|svg), appended to `set`

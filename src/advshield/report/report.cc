@@ -425,9 +425,8 @@ void FigureSummary(const FigureSet& figures, std::string& out) {
 
 }  // namespace
 
-std::string RenderReportMarkdown(const nlohmann::json& metrics, const std::string& source, const FigureSet& figures,
+std::string RenderReportMarkdown(const Metrics& m, const std::string& source, const FigureSet& figures,
                                  const TransferMatrix* transfer) {
-  const Metrics m = MetricsFromJson(metrics, source);
   const TableRow row = TableRowOf(m, source);
   std::string out = "# advshield report: " + row.benchmark + "\n\n";
   out += fmt::format(
@@ -458,9 +457,9 @@ std::string RenderReportMarkdown(const nlohmann::json& metrics, const std::strin
 
 RunReport WriteRunReport(const std::string& run_dir, const ReportOptions& options) {
   RunReport result;
-  result.row = ReadTableRow(run_dir);
+  const Metrics metrics = ReadRunMetrics(run_dir);  // read once: the table, the figures and report.md
+  result.row = TableRowOf(metrics, run_dir);
   const std::string metrics_path = (fs::path(run_dir) / "metrics.json").string();
-  const nlohmann::json metrics = ReadMetricsFile(metrics_path);
   std::optional<TransferMatrix> transfer;
   std::string transfer_path = options.transfer_path;
   std::error_code ec;

@@ -32,7 +32,7 @@ struct RunReport {
 /// version, wall time per stage), the table row, attacks, detector, defense, performance,
 /// interventions, C sweep, features, transferability (when `transfer` is non-null), and the
 /// figures with links relative to the run directory. `source` names the metrics file.
-std::string RenderReportMarkdown(const nlohmann::json& metrics, const std::string& source, const FigureSet& figures,
+std::string RenderReportMarkdown(const Metrics& metrics, const std::string& source, const FigureSet& figures,
                                  const TransferMatrix* transfer);
 
 /// Reads RUN_DIR/metrics.json and writes RUN_DIR/{table.md, table.csv, report.md, figures/}.

@@ -206,17 +206,16 @@ TableRow TableRowOf(const Metrics& m, const std::string& source) {
   return row;
 }
 
-TableRow ReadTableRow(const std::string& run_dir) {
+Metrics ReadRunMetrics(const std::string& run_dir) {
   std::error_code ec;
   if (!std::filesystem::exists(run_dir, ec)) ThrowInput("run directory '{}' does not exist", run_dir);
   if (!std::filesystem::is_directory(run_dir, ec)) {
     ThrowInput("'{}' is not a directory; give the run directory that holds metrics.json", run_dir);
   }
-  const std::string path = (std::filesystem::path(run_dir) / "metrics.json").string();
-  TableRow row = TableRowFromMetrics(ReadMetricsFile(path), path);
-  row.source = run_dir;
-  return row;
+  return ReadMetrics((std::filesystem::path(run_dir) / "metrics.json").string());
 }
+
+TableRow ReadTableRow(const std::string& run_dir) { return TableRowOf(ReadRunMetrics(run_dir), run_dir); }
 
 std::string FormatPercent(double fraction) { return FormatPercentValue(fraction * 100.0); }
 

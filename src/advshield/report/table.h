@@ -77,6 +77,8 @@ TableRow TableRowOf(const Metrics& metrics, const std::string& source);
 /// Reads RUN_DIR/metrics.json and builds its row (InputError for a missing directory or file,
 /// invalid JSON, or no "system").
 TableRow ReadTableRow(const std::string& run_dir);
+/// RUN_DIR/metrics.json, typed (the errors of ReadTableRow).
+Metrics ReadRunMetrics(const std::string& run_dir);
 
 /// A percentage with 2 decimals: 0.0805 -> "8.05%" ("nan%" and "inf%" for non-finite).
 std::string FormatPercent(double fraction);
