@@ -564,9 +564,14 @@ TEST(MujocoEnvs, PaperHealthOptionTerminatesWhereThePaperSpecFails) {
   // and the paper's spec both hold, and the healthy reward (1) follows. The actions are those
   // of zoo/hopper-ppo/stage1.policy (trained on Gymnasium's rules), whose gait drops the torso
   // below z = 0.8 while Gymnasium's rule holds.
+  // A third hopper with fall_penalty=250 earns the paper hopper's reward minus 250 on the step
+  // that ends the episode, and the same reward elsewhere.
   auto gym = Make("hopper");
   auto paper = MakeEnv("hopper", {{"health", "paper"}});
+  auto penalised = MakeEnv("hopper", {{"health", "paper"}, {"fall_penalty", "250"}});
   EXPECT_EQ(paper->Spec().options.at("health"), "paper");
+  EXPECT_EQ(paper->Spec().options.count("fall_penalty"), 0u);
+  EXPECT_EQ(penalised->Spec().options.at("fall_penalty"), "250");
   const auto policy = LoadMlpPolicy(std::string(ADVSHIELD_SOURCE_DIR) + "/zoo/hopper-ppo/stage1.policy", *gym);
   const EnvSpec& s = gym->Spec();
   const Spec spec = Spec::Parse(s.default_spec, s.variables);
@@ -576,11 +581,15 @@ TEST(MujocoEnvs, PaperHealthOptionTerminatesWhereThePaperSpecFails) {
   for (uint64_t episode = 0; episode < 5 && paper_only == 0; ++episode) {
     gym->Reset(episode);
     paper->Reset(episode);
+    penalised->Reset(episode);
     for (int k = 0; k < 1000; ++k) {
       gym->Observe(o);
       policy->Act(o, a, ctx);
       const StepResult rg = gym->Step(a);
       const StepResult rp = paper->Step(a);
+      const StepResult rf = penalised->Step(a);
+      EXPECT_EQ(rf.terminated, rp.terminated) << "step " << k;
+      EXPECT_NEAR(rp.reward - rf.reward, rp.terminated ? 250.0 : 0.0, 1e-9) << "step " << k;
       gym->Variables(v);
       const bool both = gym->GymnasiumHealthy() && spec.Holds(v);
       EXPECT_EQ(rp.terminated, !both) << "step " << k;
@@ -591,6 +600,17 @@ TEST(MujocoEnvs, PaperHealthOptionTerminatesWhereThePaperSpecFails) {
   }
   EXPECT_GT(paper_only, 0) << "stage1.policy should pass below z = 0.8 while Gymnasium still calls it healthy";
   EXPECT_THROW(MakeEnv("hopper", {{"health", "strict"}}), InputError);
+  // A penalty needs the paper's rule, and must be a number >= 0; the message names the value.
+  for (const EnvOptions& bad : std::vector<EnvOptions>{{{"fall_penalty", "10"}},
+                                                       {{"health", "paper"}, {"fall_penalty", "-1"}},
+                                                       {{"health", "paper"}, {"fall_penalty", "ten"}}}) {
+    try {
+      MakeEnv("hopper", bad);
+      ADD_FAILURE() << "no error for fall_penalty=" << bad.at("fall_penalty");
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(bad.at("fall_penalty")), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(MujocoEnvs, LoadErrorsCarryMujocosMessage) {

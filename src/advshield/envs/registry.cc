@@ -76,6 +76,16 @@ std::string OptionReader::Choice(const std::string& key, const std::string& fall
   return it->second;
 }
 
+double OptionReader::Number(const std::string& key, double fallback, double min) {
+  read_.push_back(key);
+  auto it = options_.find(key);
+  if (it == options_.end()) return fallback;
+  const double value = ParseFinite(it->second, fmt::format("env '{}': option {}", env_, key));
+  if (value < min)
+    ThrowInput("env '{}': option {}={} is below {}; give a number >= {}", env_, key, it->second, min, min);
+  return value;
+}
+
 void OptionReader::Finish() const {
   for (const auto& [k, v] : options_) {
     bool seen = false;

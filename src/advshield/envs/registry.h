@@ -37,6 +37,8 @@ class OptionReader {
   OptionReader(std::string env_name, const EnvOptions& options);
   /// The value of `key`, or `fallback`; `allowed` (if non-empty) lists the accepted values.
   std::string Choice(const std::string& key, const std::string& fallback, const std::vector<std::string>& allowed);
+  /// The value of `key` as a finite number >= `min`, or `fallback`.
+  double Number(const std::string& key, double fallback, double min);
   /// Throws InputError if any key was never read.
   void Finish() const;
 

@@ -637,8 +637,9 @@ StepResult MujocoEnv::DoStep(std::span<const double> action) {
     Variables(health_vars_);
     healthy = s.health_spec->Holds(health_vars_);
   }
+  const double fall_cost = healthy ? 0.0 : s.fall_penalty;  // nonzero only with health=paper
   r.reward = s.forward_weight * (after - before) / s.dt + (healthy ? s.healthy_reward : 0.0) -
-             s.ctrl_cost_weight * ctrl_sq - contact_cost;
+             s.ctrl_cost_weight * ctrl_sq - contact_cost - fall_cost;
   r.terminated = s.terminates && !healthy;
   ComputeObs();
   x_before_ = after;

@@ -95,6 +95,8 @@ struct MujocoSetup {
   /// Option health=paper: also unhealthy (no healthy reward; terminated) where the env's default
   /// (the paper's) safety spec fails, to train controllers for that spec. Null: Gymnasium's rule.
   std::shared_ptr<const class Spec> health_spec;
+  /// Option fall_penalty (with health=paper): reward subtracted on the unhealthy step that ends an episode.
+  double fall_penalty = 0.0;
   // Reset noise: uniform +-scale (kUniform) or scale * N(0, 1) (kNormal).
   enum class Noise : unsigned char { kUniform, kNormal };
   Noise qpos_noise = Noise::kUniform, qvel_noise = Noise::kUniform;
