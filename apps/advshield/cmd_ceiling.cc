@@ -2,14 +2,18 @@
 // its unsafe states some admissible action sequence could still keep safe.
 #include <fmt/format.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "advshield/attack/attack.h"
 #include "advshield/ceiling/ceiling.h"
 #include "advshield/core/error.h"
 #include "advshield/core/progress.h"
 #include "advshield/io/files.h"
+#include "advshield/io/json_schema.h"
+#include "advshield/io/slot_journal.h"
 #include "cli_schema.h"
 #include "cli_util.h"
 #include "command.h"
@@ -22,7 +26,22 @@ struct CeilingFlags {
   std::string policy, attack, fallback, out;
   CeilingOptions options;
   bool json = false, quiet = false;
+  int64_t abort_after = 0;  ///< Testing: _Exit(3) once this many states are journalled.
 };
+
+// What the journal's records depend on: the code, the env and spec, the victim, the attack
+// set and the fallback (their files' contents, or the built-in name), the options and the seed.
+std::string CeilingJournalKey(const CeilingFlags& f, const EnvSpec& es, const Spec& spec) {
+  const auto content = [](const std::string& name) {
+    return std::filesystem::is_regular_file(name) ? HashFileHex(name) : name;
+  };
+  const nlohmann::json what = {{"code", kCeilingCodeVersion},     {"env", es.name},
+                               {"env_options", es.options},       {"spec", spec.Text()},
+                               {"victim", content(f.policy)},     {"attack", content(f.attack)},
+                               {"fallback", content(f.fallback)}, {"options", schema::ToJson(f.options)},
+                               {"seed", f.options.seed}};
+  return HexDigest(HashBytes(what.dump()));
+}
 
 int RunCeiling(const CeilingFlags& f) {
   ValidateFlags(f.options, "");
@@ -45,14 +64,29 @@ int RunCeiling(const CeilingFlags& f) {
 
   CeilingOptions o = f.options;
   const int64_t unsafe = set.UnsafeCount();
+  // With --out, every finished state goes to DIR/ceiling.journal, so a killed run resumes.
+  std::optional<SlotJournal> journal;
+  if (!f.out.empty()) {
+    const std::string path = (std::filesystem::path(f.out) / "ceiling.journal").string();
+    journal.emplace(path, CeilingJournalKey(f, es, spec));
+    if (journal->Loaded() > 0 && !f.json)
+      fmt::print("ceiling: resuming, {} states already in {}\n", journal->Loaded(), path);
+    o.journal = &*journal;
+  }
   Progress progress("ceiling", o.max_states > 0 ? std::min(o.max_states, unsafe) : unsafe, !f.quiet && !f.json);
-  o.on_progress = [&](int64_t n) { progress.Tick(n); };
+  int64_t finished = 0;
+  o.on_progress = [&](int64_t n) {
+    progress.Tick(n);
+    // A kill at a known point (resume tests): each state is journalled before it is counted.
+    if (f.abort_after > 0 && (finished += n) >= f.abort_after) std::_Exit(3);
+  };
   const CeilingResult r = CeilingOfAttackSet(*env, *victim, spec, set, f.attack, o, fallback.get());
   progress.Finish();
   const nlohmann::json j = CeilingJson(r);
   if (!f.out.empty()) {
     SaveCeiling(r, (std::filesystem::path(f.out) / "ceiling.h5").string());
     WriteFileAtomic((std::filesystem::path(f.out) / "ceiling.json").string(), j.dump(2) + "\n");
+    journal->Remove();
   }
   if (f.json) {
     fmt::print("{}\n", j.dump(2));
@@ -84,6 +118,7 @@ RegisterCommand reg(
       app.add_option("--out", f->out, "Directory for ceiling.h5 and ceiling.json");
       app.add_flag("--json", f->json, "Print the JSON summary");
       app.add_flag("--quiet", f->quiet, "No progress bar");
+      app.add_option("--abort-after-states", f->abort_after, "Testing: exit(3) after this many states")->group("");
       return [f] { return RunCeiling(*f); };
     });
 

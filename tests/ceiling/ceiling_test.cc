@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 
 #include "../env_fixture.h"
 #include "../temp_dir.h"
@@ -304,6 +305,80 @@ TEST(Ceiling, SubsamplesAreSeededAndFilesRoundTrip) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("not an advshield ceiling file"), std::string::npos);
   }
+}
+
+// A ceiling killed part-way resumes from its journal to the same labels, certificates and
+// plans, at any thread count; and the journal's records are what it uses.
+TEST(Ceiling, AJournalledCeilingResumesToTheSameResult) {
+  const Attacked a = AttackPlatoon(100);
+  CeilingOptions o;
+  o.method = "sampling";
+  o.seed = 9;
+  o.max_states = 12;
+  o.sampling.samples = 16;
+  o.sampling.iterations = 3;
+  o.sampling.plan_steps = 20;
+  o.threads = 1;
+  const CeilingResult whole = ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, o);
+  ASSERT_GT(whole.Count(RecoveryLabel::kRecoverable), 0);
+  testing::ScopedTempDir dir("ceiling_journal");
+  const std::string path = dir.File("ceiling.journal");
+  const auto same = [&](const CeilingResult& r) {
+    ASSERT_EQ(r.states.size(), whole.states.size());
+    for (size_t s = 0; s < r.states.size(); ++s) {
+      EXPECT_EQ(r.states[s].eval_index, whole.states[s].eval_index);
+      EXPECT_EQ(r.states[s].label, whole.states[s].label) << s;
+      EXPECT_EQ(r.states[s].margin, whole.states[s].margin) << s;
+      EXPECT_EQ(r.states[s].work, whole.states[s].work) << s;
+      EXPECT_EQ(r.certificates[s], whole.certificates[s]) << s;
+      EXPECT_EQ(r.plans[s], whole.plans[s]) << s;
+    }
+  };
+  {
+    SlotJournal journal(path, "key");
+    CeilingOptions with = o;
+    with.journal = &journal;
+    same(ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, with));
+  }
+  // Kill it after about half of the records: cut the file in the middle of a record.
+  const auto size = std::filesystem::file_size(path);
+  std::filesystem::resize_file(path, size / 2);
+  int64_t loaded = 0;
+  for (int threads : {2, 1}) {
+    SlotJournal journal(path, "key");
+    if (threads == 2) loaded = journal.Loaded();
+    CeilingOptions with = o;
+    with.journal = &journal;
+    with.threads = threads;
+    int64_t progress = 0;
+    with.on_progress = [&](int64_t n) { progress += n; };
+    same(ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, with));
+    EXPECT_EQ(progress, 12);
+  }
+  EXPECT_GT(loaded, 0);
+  EXPECT_LT(loaded, 12);
+  // Records of another computation under the same key are taken as they are: a journal is
+  // trusted for its key, which is why its key must name everything the results depend on.
+  testing::ScopedTempDir other_dir("ceiling_journal_other");
+  const std::string other_path = other_dir.File("ceiling.journal");
+  CeilingOptions other = o;
+  other.sampling.samples = 8;  // the same states, searched with another budget
+  const CeilingResult eight = ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, other);
+  bool differs = false;
+  for (size_t s = 0; s < eight.states.size(); ++s)
+    differs = differs || eight.states[s].margin != whole.states[s].margin;
+  ASSERT_TRUE(differs) << "the two budgets should search differently";
+  {
+    SlotJournal journal(other_path, "key");
+    other.journal = &journal;
+    ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, other);
+  }
+  SlotJournal journal(other_path, "key");
+  CeilingOptions reuse = o;  // 16 samples, but the journal's records are those of 8
+  reuse.journal = &journal;
+  const CeilingResult reused = ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, reuse);
+  ASSERT_EQ(reused.states.size(), eight.states.size());
+  for (size_t s = 0; s < reused.states.size(); ++s) EXPECT_EQ(reused.states[s].margin, eight.states[s].margin);
 }
 
 TEST(Ceiling, BadRequestsAreInputErrors) {

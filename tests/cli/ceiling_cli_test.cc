@@ -57,6 +57,32 @@ TEST(CeilingCli, LabelsTheUnsafeStatesOfAnAttackAndRefusesMismatchedInputs) {
   EXPECT_EQ(js["unrecoverable"], 0);  // sampling proves no negative
   EXPECT_LE(js["recoverable"].get<int64_t>(), 5);
 
+  // Killed after 4 of the 5 sampled states (each is journalled before it counts), the run
+  // leaves a journal; the rerun takes those states from it and writes what an uninterrupted
+  // run writes, then deletes the journal.
+  const std::string resumed = dir + "/resumed";
+  const std::string sampled = "ceiling --env car-platoon-4 --policy lqr --attack " + set +
+                              " --method sampling --max-states 5 --samples 8 --iterations 2 --seed 1 --out " + resumed;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/ceiling.journal"));
+  const auto killed = RunCli(sampled + " --abort-after-states 4");
+  EXPECT_EQ(killed.exit_code, 3) << killed.err;
+  EXPECT_TRUE(std::filesystem::exists(resumed + "/ceiling.journal"));
+  EXPECT_FALSE(std::filesystem::exists(resumed + "/ceiling.json"));
+  const auto again = RunCli(sampled + " --quiet");
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_NE(again.out.find("resuming, 4 states already in"), std::string::npos) << again.out;
+  EXPECT_FALSE(std::filesystem::exists(resumed + "/ceiling.journal"));
+  auto without_time = [](nlohmann::json j) {
+    j.erase("wall_seconds");
+    return j;
+  };
+  EXPECT_EQ(without_time(nlohmann::json::parse(Slurp(resumed + "/ceiling.json"))), without_time(js));
+  // Another seed is other work: the journal of a killed seed-1 run is not reused by seed 2.
+  ASSERT_EQ(RunCli(sampled + " --abort-after-states 2").exit_code, 3);
+  const auto other = RunCli(sampled.substr(0, sampled.find(" --seed 1")) + " --seed 2 --out " + resumed + " --quiet");
+  ASSERT_EQ(other.exit_code, 0) << other.err;
+  EXPECT_EQ(other.out.find("resuming"), std::string::npos) << other.out;
+
   // Bad input: exit 2, one line naming the problem, and the files of the good run untouched.
   const std::string before = Slurp(dir + "/ceiling.json");
   const std::pair<std::string, std::string> cases[] = {

@@ -168,7 +168,23 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
                                    rd.GetMatrix(result.certificates[static_cast<size_t>(j)]);
                                    rd.GetMatrix(result.plans[static_cast<size_t>(j)]);
                                  }};
+  const auto recorded = [&](int64_t j) {
+    return options.journal == nullptr ? nullptr : options.journal->Find(chosen[static_cast<size_t>(j)]);
+  };
+  const auto record = [&](int64_t j) {
+    if (options.journal == nullptr) return;
+    std::string bytes;
+    ByteWriter writer(bytes);
+    codec.save(j, writer);
+    options.journal->Record(chosen[static_cast<size_t>(j)], bytes);
+  };
   const auto test_state = [&](int w, int64_t j) {
+    if (const std::string* bytes = recorded(j)) {
+      ByteReader reader(*bytes);
+      codec.load(j, reader);
+      if (options.on_progress) options.on_progress(1);
+      return;
+    }
     const int64_t i = chosen[static_cast<size_t>(j)];
     const AttackEvaluation& e = set.evals[static_cast<size_t>(i)];
     CeilingState& st = result.states[static_cast<size_t>(j)];
@@ -205,11 +221,16 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
     }
     st.replay_robustness = cert.rows() > 0 ? ReplayCertificate(env, spec, nominal, set, i, cert)
                                            : std::numeric_limits<double>::quiet_NaN();
+    if (cluster::IsRoot()) record(j);
     if (options.on_progress) options.on_progress(1);
   };
-  cluster::DistributedFor(static_cast<int64_t>(chosen.size()), workers, test_state, codec, nullptr, [&](int64_t) {
-    if (options.on_progress) options.on_progress(1);
-  });
+  cluster::DistributedFor(
+      static_cast<int64_t>(chosen.size()), workers, test_state, codec,
+      [&](int64_t j) { return recorded(j) != nullptr; },
+      [&](int64_t j) {
+        record(j);
+        if (options.on_progress) options.on_progress(1);
+      });
   result.obs.resize(static_cast<Eigen::Index>(chosen.size()), set.perturbed_obs.cols());
   const std::unique_ptr<Env> local = env.Clone();
   SimState start;

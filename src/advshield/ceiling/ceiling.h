@@ -17,6 +17,7 @@
 #include "advshield/attack/attack.h"
 #include "advshield/ceiling/offset_search.h"
 #include "advshield/core/stats.h"
+#include "advshield/io/slot_journal.h"
 
 namespace advshield {
 
@@ -36,7 +37,16 @@ struct CeilingOptions {
   int threads = 1;                           ///< 0 = all cores; results do not depend on it.
   SamplingOptions sampling;                  ///< The search of nonlinear envs (bases: the victim, then the fallback).
   std::function<void(int64_t)> on_progress;  ///< Called with the number of finished states.
+  /// Optional: each finished state is recorded here, and a state recorded by an earlier run of
+  /// the same work (the journal's key) is taken from it instead of being computed again.
+  SlotJournal* journal = nullptr;
 };
+
+/// Bump when a change to the ceiling's code makes it label or certify a state differently for
+/// the same inputs: the pipeline stage's key and the CLI's journal key hold it, so a rerun
+/// recomputes instead of reusing (v2: labels of the first build, with GLPK's presolve, were
+/// wrong on a few states).
+inline constexpr int kCeilingCodeVersion = 2;
 
 /// The schema of the settings a run's config and the CLI share (core/schema.h): method,
 /// max_states, window, then the sampling search's fields (one flat list). Seed, threads and

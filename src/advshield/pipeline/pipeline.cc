@@ -172,8 +172,7 @@ class Pipeline {
         {"nominal", 1, &P::NoInputs, &P::NominalSettings, &P::Always, &P::RunNominal},
         {"attack_random", 1, &P::NominalInput, &P::RandomSettings, &P::RandomApplies, &P::RunRandomAttack},
         {"attack_bo", 1, &P::NominalInput, &P::BoSettings, &P::Always, &P::RunBoAttack},
-        // v2: labels of the first build (GLPK presolve) were wrong on a few states.
-        {"ceiling", 2, &P::BoInput, &P::CeilingSettings, &P::CeilingApplies, &P::RunCeiling},
+        {"ceiling", kCeilingCodeVersion, &P::BoInput, &P::CeilingSettings, &P::CeilingApplies, &P::RunCeiling},
         {"features", 1, &P::BoInput, &P::FeatureSettings, &P::FeaturesApply, &P::RunFeatures},
         {"detector_data", 1, &P::DataInputs, &P::DataSettings, &P::DefenseApplies, &P::RunDetectorData},
         {"detector", 1, &P::DetectorInputs, &P::DetectorSettings, &P::DefenseApplies, &P::RunDetector},
@@ -536,10 +535,17 @@ class Pipeline {
     const int64_t unsafe = bo_set.UnsafeCount();
     Progress progress("ceiling", o.max_states > 0 ? std::min(o.max_states, unsafe) : unsafe, !opt_.quiet);
     o.on_progress = [&](int64_t n) { progress.Tick(n); };
+    // Every finished state goes to the journal, so a killed ceiling resumes.
+    SlotJournal journal(Path("ceiling.journal"), keys_.at("ceiling"));
+    if (journal.Loaded() > 0) {
+      Say(fmt::format("ceiling: resuming, {} states already in {}", journal.Loaded(), Path("ceiling.journal")));
+    }
+    o.journal = &journal;
     const CeilingResult r = ComputeCeiling(*env_, *victim_, *spec_, Nominal(), bo_set, o);
     progress.Finish();
     SaveCeiling(r, Path("ceiling.h5"));
     WriteFileAtomic(Path("ceiling.json"), CeilingJson(r).dump(2) + "\n");
+    journal.Remove();
     const Rate c = r.Ceiling();
     Say(fmt::format("ceiling ({}): {}/{} BO unsafe states recoverable = {:.2f}% [95% CI {:.2f}%, {:.2f}%]{}", r.method,
                     c.count, c.total, 100 * c.value, 100 * c.lo, 100 * c.hi,
