@@ -26,6 +26,7 @@ struct EvaluateFlags {
   std::string plan_scorer;        ///< A plan scorer (a plan-scorer run's aux.det) for a library fallback.
   int plan_scorer_lookahead = 0;  ///< Steps each candidate is checked in the scorer's order (0: unchecked).
   MpcOptions mpc;
+  PlanSearchOptions library_search;  ///< A library's search where no stored plan holds.
   double c = 0.0;
   ShieldEvaluationOptions budget;  ///< Episodes and C sweep (the pipeline's evaluate.* defaults).
   uint64_t seed = 0;
@@ -35,19 +36,21 @@ struct EvaluateFlags {
 
 int RunEvaluate(const EvaluateFlags& f) {
   ValidateFlags(f.mpc, "mpc-");
+  ValidateFlags(f.library_search, "library-search-");
   ValidateFlags(f.budget, "");
   const auto env = MakeEnvFromFlags(f.env);
   const EnvSpec& es = env->Spec();
   const Spec spec = MakeSpecFromFlags(f.env, es);
   std::shared_ptr<const Policy> victim = ResolvePolicy(f.victim, *env);
   CheckPolicyFits(*victim, es, f.victim);
-  PlanScorerChoice choice;
+  PlanLibraryChoice choice{nullptr, 0, f.library_search};
   if (!f.plan_scorer.empty()) {
     if (f.plan_scorer_lookahead < 0) {
       ThrowInput("--plan-scorer-lookahead {} must be >= 0 (0 flies the top-scored plan unchecked)",
                  f.plan_scorer_lookahead);
     }
-    choice = {LoadDetector(f.plan_scorer), f.plan_scorer_lookahead};
+    choice.scorer = LoadDetector(f.plan_scorer);
+    choice.scorer_lookahead = f.plan_scorer_lookahead;
   }
   std::shared_ptr<const Policy> aux = ResolveFallbackPolicy(f.aux, *env, spec, f.mpc, victim, choice);
   CheckPolicyFits(*aux, es, f.aux);
@@ -104,6 +107,7 @@ RegisterCommand reg(
       app.add_option("--plan-scorer-lookahead", f->plan_scorer_lookahead,
                      "Steps each candidate is checked in the scorer's order (0: the top-scored one is flown unchecked)")
           ->capture_default_str();
+      AddSchemaFlags(app, f->library_search, "library-search-", "");
       app.add_option("--detector", f->detector, "Detector file (docs/detector.md)")->required();
       app.add_option("--attack", f->attack, "BO attack set of the victim (attack_bo.h5)")->required();
       app.add_option("--c", f->c, "Approximating constant C of the shield")->capture_default_str();

@@ -64,6 +64,23 @@ std::pair<double, double> FirstActions(const Policy& fallback, const WeakPendulu
   return {action[0], victim[0]};
 }
 
+// Flies `fallback` from the weak pendulum's start for 60 steps: its actions must be the
+// certificate's, step for step.
+void ExpectFliesTheCertificate(const Policy& fallback, const WeakPendulum& p) {
+  auto env = p.f.env->Clone();
+  env->SetState(p.start);
+  std::vector<double> obs(2), action(1);
+  ActContext ctx;
+  ctx.plant = env.get();
+  for (int t = 0; t < 60; ++t) {
+    env->Observe(obs);
+    ctx.step = t;
+    fallback.Act(obs, action, ctx);
+    ASSERT_EQ(action[0], p.certificate(t, 0)) << "step " << t;
+    env->Step(action);
+  }
+}
+
 TEST(PlanLibrary, FliesTheStoredPlanFromItsOwnStateAndGetsItsCertificate) {
   WeakPendulum p;
   PlanLibraryOptions o;
@@ -76,17 +93,41 @@ TEST(PlanLibrary, FliesTheStoredPlanFromItsOwnStateAndGetsItsCertificate) {
   ASSERT_FALSE(RunEpisode(*env, *p.weak, p.f.spec, p.Window(), weak_ctx, work).safe);
   // The victim alone fails its look-ahead, the stored plan holds: the episode is the
   // certificate, action for action.
-  env->SetState(p.start);
-  std::vector<double> obs(2), action(1);
-  ActContext ctx;
-  ctx.plant = env.get();
-  for (int t = 0; t < 60; ++t) {
-    env->Observe(obs);
-    ctx.step = t;
-    fallback->Act(obs, action, ctx);
-    ASSERT_EQ(action[0], p.certificate(t, 0)) << "step " << t;
-    env->Step(action);
-  }
+  ExpectFliesTheCertificate(*fallback, p);
+}
+
+// A library whose one plan is useless (no offsets: the weak victim itself) loses the state;
+// with a search where no plan holds, the fallback finds a plan from the plant's state and
+// keeps it safe. Where a stored plan holds, the search never runs (the certificate is flown).
+TEST(PlanLibrary, ASearchWhereNoStoredPlanHoldsSavesTheState) {
+  WeakPendulum p;
+  PlanLibrary useless = p.library;
+  useless.plans[0].setZero();
+  PlanLibraryOptions o;
+  o.lookahead = 60;
+  const auto window_safe = [&](const Policy& fallback) {
+    auto env = p.f.env->Clone();
+    RolloutWorkspace work(env->Spec());
+    ActContext ctx;
+    env->SetState(p.start);
+    return RunEpisode(*env, fallback, p.f.spec, p.Window(), ctx, work).safe;
+  };
+  EXPECT_FALSE(window_safe(*MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, useless, o)));
+  o.search_samples = 16;
+  o.search_iterations = 4;
+  const auto searching = MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, useless, o);
+  EXPECT_NE(searching->Describe().find("a search of 16 x 4 plans"), std::string::npos) << searching->Describe();
+  EXPECT_TRUE(window_safe(*searching));
+  // With the good plan stored, the search changes nothing: the episode is the certificate.
+  ExpectFliesTheCertificate(*MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, o), p);
+  // A search needs a look-ahead to check its plans, and a budget that makes sense.
+  PlanLibraryOptions bad = o;
+  bad.lookahead = 0;
+  bad.scorer = nullptr;
+  EXPECT_THROW(MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, bad), InputError);
+  bad = o;
+  bad.search_iterations = 0;
+  EXPECT_THROW(MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, bad), InputError);
 }
 
 TEST(PlanLibrary, KeepsTheVictimWhereItHoldsAndNeedsAPlant) {

@@ -160,6 +160,14 @@ TEST(PipelineWithoutLibtorch, APlanScorerLearnsWhichOfTheTeachersPlansHold) {
       testing::RunCli("evaluate --aux lqr --plan-scorer " + tmp.File("one") + "/aux.det" + shield_files);
   EXPECT_EQ(refused.exit_code, 2);
   EXPECT_NE(refused.err.find("'lqr' is not a library"), std::string::npos) << refused.err;
+  // So does a search where no stored plan holds, and its budget is checked.
+  const auto no_library = testing::RunCli("evaluate --aux lqr --library-search-samples 8" + shield_files);
+  EXPECT_EQ(no_library.exit_code, 2);
+  EXPECT_NE(no_library.err.find("'lqr' is not a library"), std::string::npos) << no_library.err;
+  const auto bad_budget =
+      testing::RunCli("evaluate --aux " + c.aux.teacher + " --library-search-iterations 0" + shield_files);
+  EXPECT_EQ(bad_budget.exit_code, 2);
+  EXPECT_NE(bad_budget.err.find("--library-search-iterations"), std::string::npos) << bad_budget.err;
 }
 
 std::string LearnerError(const std::string& yaml) {

@@ -83,6 +83,10 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
       std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {mpc_horizon: 0}\n").find("'mpc_horizon' must be >= 1"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {mpc_samples: 0}\n").find("'mpc_samples'"), std::string::npos);
+  EXPECT_NE(ErrorOf(base + "aux: {policy: mpc, library_search_samples: 8}\n").find("a plan library's search"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(base + "aux: {library_search_iterations: 0}\n").find("'library_search_iterations' must be >= 1"),
+            std::string::npos);
   EXPECT_NE(ErrorOf(base + "evaluate: {defense_states: some}\n")
                 .find("'defense_states' must be one of all, ceiling, got some"),
             std::string::npos);

@@ -188,11 +188,11 @@ nlohmann::json MpcSettingsJson(const MpcOptions& o, bool linear) {
 
 std::unique_ptr<Policy> ResolveFallbackPolicy(const std::string& arg, const Env& env, const Spec& spec,
                                               const MpcOptions& mpc, std::shared_ptr<const Policy> victim,
-                                              const PlanScorerChoice& choice) {
+                                              const PlanLibraryChoice& choice) {
   const bool library = std::filesystem::path(arg).extension() == ".h5";
-  if (choice.scorer != nullptr && !library) {
+  if ((choice.scorer != nullptr || choice.search.samples > 0) && !library) {
     ThrowInput(
-        "a plan scorer chooses among a library's plans, but the fallback '{}' is not a library; give a "
+        "a plan scorer or a plan search belongs to a plan library, but the fallback '{}' is not a library; give a "
         "sampling ceiling's ceiling.h5 as the fallback",
         arg);
   }
@@ -200,9 +200,11 @@ std::unique_ptr<Policy> ResolveFallbackPolicy(const std::string& arg, const Env&
     // A sampling ceiling's file: its certified plans as a library (docs/fallbacks.md "Plan library").
     PlanLibraryOptions o;
     o.neighbours = mpc.samples;
-    o.lookahead = choice.scorer != nullptr ? choice.lookahead : mpc.horizon;
+    o.lookahead = choice.scorer != nullptr ? choice.scorer_lookahead : mpc.horizon;
     o.margin = mpc.margin;
     o.scorer = choice.scorer;
+    o.search_samples = choice.search.samples;
+    o.search_iterations = choice.search.iterations;
     return MakePlanLibraryPolicy(env, spec, std::move(victim), PlanLibraryOfCeiling(LoadCeiling(arg), arg), o);
   }
   if (arg != "mpc") return ResolvePolicy(arg, env);

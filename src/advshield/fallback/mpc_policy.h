@@ -10,6 +10,7 @@
 #include "advshield/ceiling/offset_search.h"
 #include "advshield/core/schema.h"
 #include "advshield/envs/env.h"
+#include "advshield/fallback/plan_library.h"
 #include "advshield/policy/policy.h"
 #include "advshield/shield/detector.h"
 #include "advshield/spec/spec.h"
@@ -91,20 +92,22 @@ bool UsesLinearMpc(const Env& env, const Spec& spec);
 /// the behaviour from before they existed: off, 0 and 0).
 nlohmann::json MpcSettingsJson(const MpcOptions& options, bool linear);
 
-/// How a plan library chooses among its candidates when a plan scorer is given (plan_library.h).
-struct PlanScorerChoice {
+/// How a plan library chooses among its candidates beyond the MPC settings (plan_library.h).
+struct PlanLibraryChoice {
   std::shared_ptr<const Detector> scorer;  ///< The classifier over PlanFeatures; null: nearest first.
-  int lookahead = 0;                       ///< Steps each candidate is checked in score order (0: unchecked).
+  int scorer_lookahead = 0;  ///< With a scorer: steps each candidate is checked in score order (0: unchecked).
+  PlanSearchOptions search;  ///< The search where no candidate holds.
 };
 
 /// A fallback argument: "mpc" (the linear MPC on a linear env with an affine spec, else the
 /// sampling MPC around `victim`), a sampling ceiling's file `*.h5` (its plans as a library
 /// around `victim`: `mpc.samples` plans tried, `mpc.horizon` steps of look-ahead, `mpc.margin`;
 /// with `choice.scorer` the candidates are taken in the scorer's order and checked over
-/// `choice.lookahead` steps instead; plan_library.h), else anything ResolvePolicy takes.
-/// InputError for a scorer with an argument that is not a library.
+/// `choice.scorer_lookahead` steps instead; `choice.search` where none holds; plan_library.h),
+/// else anything ResolvePolicy takes. InputError for a scorer or a search with an argument
+/// that is not a library.
 std::unique_ptr<Policy> ResolveFallbackPolicy(const std::string& arg, const Env& env, const Spec& spec,
                                               const MpcOptions& mpc, std::shared_ptr<const Policy> victim,
-                                              const PlanScorerChoice& choice = {});
+                                              const PlanLibraryChoice& choice = {});
 
 }  // namespace advshield

@@ -27,6 +27,18 @@ SamplingOptions CheckOptions(const PlanLibrary& lib) {
   o.plan_steps = lib.plan_steps;
   return o;
 }
+
+// The search at a hand-over where no candidate holds: the ceiling's defaults but for the
+// budget, plans of the library's shape.
+SamplingOptions SearchOptions(const PlanLibrary& lib, const PlanLibraryOptions& o) {
+  SamplingOptions s;
+  s.samples = o.search_samples;
+  s.iterations = o.search_iterations;
+  s.elites = std::clamp(o.search_samples / 4, 1, s.elites);
+  s.knots = lib.knots;
+  s.plan_steps = lib.plan_steps;
+  return s;
+}
 }  // namespace
 
 PlanLibrary PlanLibraryOfCeiling(const CeilingResult& c, const std::string& where) {
@@ -276,10 +288,13 @@ class PlanLibraryPolicy final : public Policy {
     const std::string check = opt_.lookahead > 0
                                   ? fmt::format("each checked over {} steps, margin {}", opt_.lookahead, opt_.margin)
                                   : "the first flown unchecked";
+    const std::string search = opt_.search_samples > 0 ? fmt::format("; where none holds, a search of {} x {} plans",
+                                                                     opt_.search_samples, opt_.search_iterations)
+                                                       : "";
     return fmt::format(
         "plan library ({} stored plans of {} knots over {} steps around [{}]; at a hand-over the victim and the {} "
-        "nearest, {}, {})",
-        lib_.plans.size(), lib_.knots, lib_.plan_steps, victim_->Describe(), opt_.neighbours, order, check);
+        "nearest, {}, {}{})",
+        lib_.plans.size(), lib_.knots, lib_.plan_steps, victim_->Describe(), opt_.neighbours, order, check, search);
   }
   void Act(std::span<const double> obs, std::span<double> action, ActContext& ctx) const override {
     if (ctx.plant == nullptr) {
@@ -300,26 +315,31 @@ class PlanLibraryPolicy final : public Policy {
     f->last_step = ctx.step;
     victim_->Act(obs, action, f->victim);
     const int64_t t = ctx.step >= 0 ? ctx.step - f->start_step : 0;
-    AddOffsets(f->plan, t, action);
+    if (f->plan == kSearched) {
+      AddOffsets(f->searched, t, action);
+    } else if (f->plan >= 0) {
+      AddOffsets(lib_.plans[static_cast<size_t>(f->plan)], t, action);
+    }
   }
 
  private:
-  static constexpr int kNone = -2;  // no plan chosen yet (-1: the victim alone)
+  static constexpr int kNone = -2;      // no plan chosen yet (-1: the victim alone)
+  static constexpr int kSearched = -3;  // the plan of the search at the hand-over (Flight::searched)
   struct Flight final : ControllerMemory {
     explicit Flight(const void* owner) : ControllerMemory(owner) {}
     int plan = kNone;
     int64_t start_step = -1, last_step = -2;
     ActContext victim;  // the victim's stream since the choice, as in the look-ahead
+    Vec searched;       // plan kSearched's offsets
   };
   Flight* Memory(ActContext& ctx) const {
     if (ctx.memory == nullptr || ctx.memory->Owner() != this) ctx.memory = std::make_unique<Flight>(this);
     return static_cast<Flight*>(ctx.memory.get());
   }
 
-  // Adds step t's offsets of `plan` (kVictim: none) and clips.
-  void AddOffsets(int plan, int64_t t, std::span<double> action) const {
-    if (plan < 0 || t >= lib_.plan_steps) return;
-    const Vec& p = lib_.plans[static_cast<size_t>(plan)];
+  // Adds step t's offsets of plan `p` (knots x ActionDim) and clips.
+  void AddOffsets(const Vec& p, int64_t t, std::span<double> action) const {
+    if (t >= lib_.plan_steps) return;
     const int m = ActionDim();
     const auto seg = static_cast<Eigen::Index>(t * lib_.knots / lib_.plan_steps);
     for (int j = 0; j < m; ++j) {
@@ -329,13 +349,19 @@ class PlanLibraryPolicy final : public Policy {
 
   // A worker checks plans with the ceiling's own candidate rollout, on its clone of the plant.
   struct Worker {
-    Worker(const Env& plant, const Spec& spec, const Policy* victim, const PlanLibrary& lib)
+    Worker(const Env& plant, const Spec& spec, const Policy* victim, const PlanLibrary& lib,
+           const PlanLibraryOptions& o)
         : plant_type(typeid(plant)),
           search(plant, spec, {victim}, CheckOptions(lib)),
           features(static_cast<size_t>(PlanFeatureDim(lib))),
-          none(Vec::Zero(static_cast<Eigen::Index>(lib.knots) * plant.Spec().ActionDim())) {}
+          none(Vec::Zero(static_cast<Eigen::Index>(lib.knots) * plant.Spec().ActionDim())) {
+      if (o.search_samples > 0) {
+        repair = std::make_unique<OffsetSearch>(plant, spec, std::vector<const Policy*>{victim}, SearchOptions(lib, o));
+      }
+    }
     std::type_index plant_type;
     OffsetSearch search;
+    std::unique_ptr<OffsetSearch> repair;  // the search where no candidate holds (search_samples > 0)
     SimState start;
     std::vector<int> candidates;  // the victim (-1), then stored plans
     std::vector<double> distance, score;
@@ -375,17 +401,29 @@ class PlanLibraryPolicy final : public Policy {
     if (opt_.lookahead > 0) {
       ctx.plant->Save(w->start);
       double best_score = -kInf;
+      bool held = false;
       for (const size_t c : w->order) {
         const int plan = w->candidates[c];
         double robustness = 0.0;
         const double score = LookAhead(*w, plan, victim_seed, robustness);
         if (robustness > opt_.margin) {
           best = plan;
+          held = true;
           break;
         }
         if (score > best_score) {
           best_score = score;
           best = plan;
+        }
+      }
+      if (!held && w->repair != nullptr) {
+        // No candidate holds: search around the best one from the plant's state.
+        const Vec& warm = best < 0 ? w->none : lib_.plans[static_cast<size_t>(best)];
+        const OffsetSearch::Outcome& o =
+            w->repair->Run(w->start, opt_.lookahead, ctx.rng.Next(), victim_seed, opt_.margin, kInf, &warm);
+        if (o.stopped || o.best_score > best_score) {
+          f->searched = o.offsets;
+          best = kSearched;
         }
       }
     }
@@ -394,7 +432,8 @@ class PlanLibraryPolicy final : public Policy {
   }
 
   std::unique_ptr<Worker> Take(const Env& plant) const {
-    return workers_.Take(plant, [&](const Env& p) { return std::make_unique<Worker>(p, spec_, victim_.get(), lib_); });
+    return workers_.Take(plant,
+                         [&](const Env& p) { return std::make_unique<Worker>(p, spec_, victim_.get(), lib_, opt_); });
   }
   void Give(std::unique_ptr<Worker> w) const { workers_.Give(std::move(w)); }
 
@@ -417,6 +456,15 @@ std::unique_ptr<Policy> MakePlanLibraryPolicy(const Env& env, const Spec& spec, 
   if (options.neighbours < 1 || options.lookahead < 0 || !(options.margin > 0.0)) {
     ThrowInput("plan library: neighbours {} must be >= 1, lookahead {} >= 0 and margin {} > 0", options.neighbours,
                options.lookahead, options.margin);
+  }
+  if (options.search_samples < 0 || options.search_iterations < 1) {
+    ThrowInput("plan library: search samples {} must be >= 0 and search iterations {} >= 1", options.search_samples,
+               options.search_iterations);
+  }
+  if (options.search_samples > 0 && options.lookahead == 0) {
+    ThrowInput(
+        "plan library: a search where no candidate holds needs a look-ahead to check its plans; give a "
+        "look-ahead > 0 or no search");
   }
   return std::make_unique<PlanLibraryPolicy>(env, spec, std::move(victim), std::move(library), options);
 }

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "advshield/ceiling/ceiling.h"
+#include "advshield/core/schema.h"
 #include "advshield/core/types.h"
 #include "advshield/envs/env.h"
 #include "advshield/policy/policy.h"
@@ -91,15 +92,37 @@ struct PlanLibraryOptions {
   /// in the order of its margin (most likely to hold first) instead of nearest first; without
   /// look-ahead the first is flown unchecked, so a choice costs a forward pass per candidate.
   std::shared_ptr<const Detector> scorer;
+  /// When no candidate holds the margin over the look-ahead: a cross-entropy search of
+  /// `search_samples` plans per iteration for `search_iterations` iterations (offsets of the
+  /// library's shape around the victim, the ceiling's search from the plant's state over the
+  /// look-ahead), warm-started from the best candidate; its plan is flown when it holds or
+  /// scores better than every candidate. 0: no search (the best candidate is flown).
+  int search_samples = 0;
+  int search_iterations = 2;  ///< Iterations of that search.
 };
+
+/// The search settings as a schema (core/schema.h): config keys aux.library_search_NAME,
+/// flags --library-search-NAME.
+struct PlanSearchOptions {
+  int samples = 0;     ///< PlanLibraryOptions::search_samples.
+  int iterations = 2;  ///< PlanLibraryOptions::search_iterations.
+};
+template <class V>
+void VisitFields(V& v, PlanSearchOptions& o) {
+  v("samples", o.samples,
+    "plan library: plans per iteration of a search from the plant's state where no stored plan holds (0 = none)",
+    schema::AtLeast(0));
+  v("iterations", o.iterations, "plan library: iterations of that search", schema::AtLeast(1));
+}
 
 /// The plan-library fallback correcting `victim` on `env` for `spec`. Each step it acts as
 /// the victim plus the current plan's offset (clipped to the action bounds). It chooses a
 /// plan when it has none, when the last call was not the episode's previous step, or when the
 /// plan's steps are used up: the victim alone first, then the `neighbours` nearest stored
 /// plans, each simulated for `lookahead` steps on its own copy of the plant; the first whose
-/// robustness stays above `margin` is flown, else the best-scored one (steps survived, then
-/// robustness). It reads the plant from ActContext::plant, as the sampling MPC does.
+/// robustness stays above `margin` is flown, else (after the search of `search_samples`, if
+/// any) the best-scored one (steps survived, then robustness). It reads the plant from
+/// ActContext::plant, as the sampling MPC does.
 /// Thread-safe. InputError for bad options or a library of another size.
 std::unique_ptr<Policy> MakePlanLibraryPolicy(const Env& env, const Spec& spec, std::shared_ptr<const Policy> victim,
                                               PlanLibrary library, const PlanLibraryOptions& options);

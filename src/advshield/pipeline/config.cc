@@ -148,6 +148,12 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     if (!A.policy.empty()) A.policy = Resolve(A.policy, dir, where);
     if (A.teacher != "mpc") A.teacher = Resolve(A.teacher, dir, where);
     schema::ReadYaml(a, A.mpc, "mpc_");
+    schema::ReadYaml(a, A.library_search, "library_search_");
+    Check(A.library_search.samples == 0 || fs::path(A.policy).extension() == ".h5" ||
+              (A.policy.empty() && A.algo == "plan-scorer"),
+          a.Where(),
+          "'library_search_samples' is a plan library's search; set 'policy' to a sampling ceiling's ceiling.h5 or "
+          "drop it");
     if (!A.init.empty()) {
       A.init = Resolve(A.init, dir, where);
       Check(A.policy.empty(), a.Where(), "'init' starts a trained aux policy; drop it or drop 'policy'");
@@ -229,6 +235,7 @@ std::string RunConfigYaml(const RunConfig& c) {
   e << YAML::Key << "aux" << YAML::Value << YAML::BeginMap;
   schema::WriteYaml(e, A);
   schema::WriteYaml(e, A.mpc, "mpc_");
+  schema::WriteYaml(e, A.library_search, "library_search_");
   e << YAML::Key << "hyper" << YAML::Value << ParseYaml(A.hyper_yaml, "aux.hyper");
   schema::WriteYaml(e, A.reward);
   e << YAML::EndMap;

@@ -72,7 +72,8 @@ struct RunConfig {
     /// A given fallback controller instead of training one (builtin such as "lqr", "mpc" for
     /// the linear MPC, or a policy file); empty = train by RL on M' (the paper).
     std::string policy;
-    MpcOptions mpc;  ///< Settings of policy "mpc".
+    MpcOptions mpc;                    ///< Settings of policy "mpc".
+    PlanSearchOptions library_search;  ///< A plan library's search where no stored plan holds.
     /// ppo | ddpg (any trainer algorithm), dagger (distil `teacher`), or plan-scorer (a
     /// classifier that picks among the plans of the plan library `teacher`).
     std::string algo = "ddpg";
@@ -149,8 +150,8 @@ void VisitFields(V& v, RunConfig::Detector& o) {
   VisitFields(v, o.mlp);
   VisitFields(v, o.forest);
 }
-/// The aux section's own fields; its `mpc_*` keys, reward keys and `hyper` mapping are
-/// MpcOptions', AuxRewardOptions' and the trainer's.
+/// The aux section's own fields; its `mpc_*` and `library_search_*` keys, reward keys and
+/// `hyper` mapping are MpcOptions', PlanSearchOptions', AuxRewardOptions' and the trainer's.
 template <class V>
 void VisitFields(V& v, RunConfig::Aux& o) {
   v("policy", o.policy,

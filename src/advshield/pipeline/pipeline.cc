@@ -258,22 +258,25 @@ class Pipeline {
       return {{"policy", a.policy}, {"mpc", MpcSettingsJson(a.mpc, UsesLinearMpc(*env_, *spec_))}};
     }
     if (fs::path(a.policy).extension() == ".h5") {  // a plan library: its file and how it chooses
-      return {{"policy", a.policy},
-              {"policy_hash", PolicyHash(a.policy)},
-              {"library", {{"neighbours", a.mpc.samples}, {"lookahead", a.mpc.horizon}, {"margin", a.mpc.margin}}}};
+      json library = {{"neighbours", a.mpc.samples}, {"lookahead", a.mpc.horizon}, {"margin", a.mpc.margin}};
+      if (a.library_search.samples > 0)
+        library["search"] = schema::ToJson(a.library_search);  // only when on: older runs keep their keys
+      return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}, {"library", library}};
     }
     if (!a.policy.empty()) return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}};
     if (a.algo == "plan-scorer") {
-      return {{"algo", a.algo},
-              {"teacher", a.teacher},
-              {"teacher_hash", PolicyHash(a.teacher)},
-              {"neighbours", a.mpc.samples},
-              {"margin", a.mpc.margin},
-              {"scorer", a.scorer},
-              {"scorer_lookahead", a.scorer_lookahead},
-              {"scorer_flight_points", a.scorer_flight_points},
-              {"test_fraction", cfg_.detector.test_fraction},
-              {a.scorer, FitSettings(a.scorer)}};
+      json j = {{"algo", a.algo},
+                {"teacher", a.teacher},
+                {"teacher_hash", PolicyHash(a.teacher)},
+                {"neighbours", a.mpc.samples},
+                {"margin", a.mpc.margin},
+                {"scorer", a.scorer},
+                {"scorer_lookahead", a.scorer_lookahead},
+                {"scorer_flight_points", a.scorer_flight_points},
+                {"test_fraction", cfg_.detector.test_fraction},
+                {a.scorer, FitSettings(a.scorer)}};
+      if (a.library_search.samples > 0) j["search"] = schema::ToJson(a.library_search);
+      return j;
     }
     json j = schema::ToKeyJson(a.reward);
     j.update({{"algo", a.algo},
@@ -399,13 +402,14 @@ class Pipeline {
   }
   std::shared_ptr<const Policy> Aux() const {
     if (!aux_ && !cfg_.aux.policy.empty()) {
-      aux_ = ResolveFallbackPolicy(cfg_.aux.policy, *env_, *spec_, cfg_.aux.mpc, victim_);
+      aux_ = ResolveFallbackPolicy(cfg_.aux.policy, *env_, *spec_, cfg_.aux.mpc, victim_,
+                                   {nullptr, 0, cfg_.aux.library_search});
       CheckPolicyFits(*aux_, env_->Spec(), cfg_.aux.policy);
     }
     if (!aux_ && cfg_.aux.algo == "plan-scorer") {
       // The teacher's plans, picked by the scorer (checked in its order with a look-ahead > 0).
       aux_ = ResolveFallbackPolicy(cfg_.aux.teacher, *env_, *spec_, cfg_.aux.mpc, victim_,
-                                   {LoadDetector(Path("aux.det")), cfg_.aux.scorer_lookahead});
+                                   {LoadDetector(Path("aux.det")), cfg_.aux.scorer_lookahead, cfg_.aux.library_search});
     }
     if (!aux_) aux_ = LoadMlpPolicy(Path("aux.policy"), *env_);
     return aux_;
