@@ -2,6 +2,7 @@
 // its unsafe states some admissible action sequence could still keep safe.
 #include <fmt/format.h>
 
+#include <atomic>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -74,7 +75,7 @@ int RunCeiling(const CeilingFlags& f) {
     o.journal = &*journal;
   }
   Progress progress("ceiling", o.max_states > 0 ? std::min(o.max_states, unsafe) : unsafe, !f.quiet && !f.json);
-  int64_t finished = 0;
+  std::atomic<int64_t> finished = 0;  // the workers report in parallel
   o.on_progress = [&](int64_t n) {
     progress.Tick(n);
     // A kill at a known point (resume tests): each state is journalled before it is counted.
