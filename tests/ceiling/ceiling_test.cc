@@ -352,7 +352,9 @@ TEST(Ceiling, AJournalledCeilingResumesToTheSameResult) {
     with.threads = threads;
     int64_t progress = 0;
     with.on_progress = [&](int64_t n) { progress += n; };
-    same(ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, with));
+    const CeilingResult r = ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, with);
+    same(r);
+    EXPECT_EQ(r.resumed_states, journal.Loaded());
     EXPECT_EQ(progress, 12);
   }
   EXPECT_GT(loaded, 0);

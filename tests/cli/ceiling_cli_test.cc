@@ -74,9 +74,13 @@ TEST(CeilingCli, LabelsTheUnsafeStatesOfAnAttackAndRefusesMismatchedInputs) {
   EXPECT_FALSE(std::filesystem::exists(resumed + "/ceiling.journal"));
   auto without_time = [](nlohmann::json j) {
     j.erase("wall_seconds");
+    j.erase("resumed_states");
     return j;
   };
-  EXPECT_EQ(without_time(nlohmann::json::parse(Slurp(resumed + "/ceiling.json"))), without_time(js));
+  const auto resumed_json = nlohmann::json::parse(Slurp(resumed + "/ceiling.json"));
+  EXPECT_EQ(resumed_json["resumed_states"], 4);
+  EXPECT_EQ(js["resumed_states"], 0);
+  EXPECT_EQ(without_time(resumed_json), without_time(js));
   // Another seed is other work: the journal of a killed seed-1 run is not reused by seed 2.
   ASSERT_EQ(RunCli(sampled + " --abort-after-states 2").exit_code, 3);
   const auto other = RunCli(sampled.substr(0, sampled.find(" --seed 1")) + " --seed 2 --out " + resumed + " --quiet");

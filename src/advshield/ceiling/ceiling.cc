@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -168,6 +169,7 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
                                    rd.GetMatrix(result.certificates[static_cast<size_t>(j)]);
                                    rd.GetMatrix(result.plans[static_cast<size_t>(j)]);
                                  }};
+  std::atomic<int64_t> resumed = 0;  // states taken from the journal (by any worker)
   const auto recorded = [&](int64_t j) {
     return options.journal == nullptr ? nullptr : options.journal->Find(chosen[static_cast<size_t>(j)]);
   };
@@ -182,6 +184,7 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
     if (const std::string* bytes = recorded(j)) {
       ByteReader reader(*bytes);
       codec.load(j, reader);
+      ++resumed;
       if (options.on_progress) options.on_progress(1);
       return;
     }
@@ -256,6 +259,7 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
   result.settings["max_states"] = options.max_states;
   result.settings["seed"] = options.seed;
   result.wall_seconds = clock.WallSeconds();
+  result.resumed_states = resumed;
   return result;
 }
 
@@ -336,6 +340,7 @@ nlohmann::json CeilingJson(const CeilingResult& r) {
   j["exact_checked"] =
       std::count_if(r.states.begin(), r.states.end(), [](const CeilingState& s) { return s.exact_checked; });
   j["wall_seconds"] = r.wall_seconds;
+  j["resumed_states"] = r.resumed_states;
   j["settings"] = r.settings;
   return j;
 }

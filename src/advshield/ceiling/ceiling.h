@@ -94,7 +94,8 @@ struct CeilingResult {
   /// Per state (row): the simulator snapshot the window starts from (SimState::data; empty in
   /// files from before session 17).
   RowMat starts;
-  double wall_seconds = 0.0;
+  double wall_seconds = 0.0;   ///< Of the last invocation: states taken from a journal cost it nothing.
+  int64_t resumed_states = 0;  ///< States taken from a journal (ComputeCeiling's options.journal).
   nlohmann::json settings = nlohmann::json::object();  ///< Method settings.
 
   int64_t Count(RecoveryLabel label) const;
@@ -167,7 +168,7 @@ nlohmann::json DefenseAgainstCeilingJson(const CeilingResult& ceiling, const Def
 
 /// {"method", "window", "lower_bound", "unsafe_total", "tested", "recoverable",
 ///  "unrecoverable", "unknown", "ceiling": RateJson, "certificates_replayed_safe",
-///  "exact_checked", "wall_seconds", "settings"}.
+///  "exact_checked", "wall_seconds", "resumed_states", "settings"}.
 nlohmann::json CeilingJson(const CeilingResult& result);
 
 }  // namespace advshield

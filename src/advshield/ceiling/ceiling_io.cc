@@ -27,6 +27,7 @@ void SaveCeiling(const CeilingResult& r, const std::string& path) {
     f.SetAttr("unsafe_total", r.unsafe_total);
     f.SetAttr("window_option", static_cast<int64_t>(r.window_option));
     f.SetAttr("wall_seconds", r.wall_seconds);
+    f.SetAttr("resumed_states", r.resumed_states);
     f.SetAttr("settings", r.settings.dump());
     const auto n = static_cast<uint64_t>(r.states.size());
     std::vector<int32_t> index, k, window;
@@ -103,6 +104,7 @@ CeilingResult LoadCeiling(const std::string& path) {
   r.unsafe_total = f.GetInt("unsafe_total");
   r.window_option = static_cast<int>(f.GetInt("window_option"));
   r.wall_seconds = f.GetDouble("wall_seconds");
+  r.resumed_states = f.HasAttr("resumed_states") ? f.GetInt("resumed_states") : 0;  // since session 19
   try {
     r.settings = nlohmann::json::parse(f.GetString("settings"));
   } catch (const nlohmann::json::exception&) {
