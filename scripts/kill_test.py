@@ -23,7 +23,7 @@ import tempfile
 import time
 
 VOLATILE = {"wall_seconds", "cpu_seconds", "training_seconds", "seconds", "started", "finished",
-            "config_hash", "resumed_from_steps", "wall_seconds_last_invocation"}
+            "config_hash", "resumed_from_steps", "resumed_states", "wall_seconds_last_invocation"}
 
 
 def comparable(path):
