@@ -1,4 +1,5 @@
-# PPO victim for half-cheetah (advshield train --env half-cheetah --env-opt health=paper --algo ppo --config THIS):
+# PPO victim for half-cheetah (advshield train --env half-cheetah --env-opt health=paper,fall_penalty=500 --algo ppo --config THIS;
+# health-only.policy, the earlier run, used health=paper alone: 78.8% safe):
 # close to rl-baselines3-zoo's tuned HalfCheetah PPO (n_steps 512, batch 64, 20 epochs, gamma
 # 0.98, GAE 0.92, lr 2.0633e-5, entropy 0.000401762, clip 0.1, grad norm 0.8, vf 0.58096,
 # log std -2, no orthogonal init, 256-256 relu, observation and reward normalisation).
