@@ -1,7 +1,7 @@
 # Half-cheetah-trpo row of the paper's Table 1 (docs/results.md): advshield run configs/half-cheetah-trpo.yaml
-# eps 0.02 is the paper's HalfCheetah eps. The paper's procedure over our three HalfCheetah
+# eps 0.02 is the paper's HalfCheetah eps. The paper's procedure over our four HalfCheetah
 # victims (advshield eps-search --env half-cheetah --policies zoo/half-cheetah-td3/half-cheetah-td3.policy,\
-#   zoo/half-cheetah-sac/half-cheetah-sac.policy,zoo/half-cheetah-trpo/half-cheetah-trpo.policy --seed 0)
+#   zoo/half-cheetah-sac/half-cheetah-sac.policy,zoo/half-cheetah-trpo/half-cheetah-trpo.policy,zoo/half-cheetah-ppo/half-cheetah-ppo.policy --seed 0)
 # stops at its first grid points, because every victim already touches the ground from a few
 # unperturbed initial states (99.1-99.8% safe): it does not measure what a perturbation does
 # there (docs/results.md "HalfCheetah").
