@@ -21,7 +21,7 @@ declare -A TEACHER=([f16-gcas-ppo]=lqr)
 declare -A INIT=([hopper-ppo]=zoo/hopper-ppo/stage1.policy)
 declare -A ENVOPT=([f16-gcas-ppo]=reward=survive [hopper-ppo]=health=paper [hopper-sac]=health=paper [hopper-td3]=health=paper [hopper-trpo]=health=paper [hopper-a2c]=health=paper
   [half-cheetah-ppo]=health=paper,fall_penalty=500 [half-cheetah-trpo]=health=paper,fall_penalty=500 [half-cheetah-a2c]=health=paper
-  [ant-ppo]=health=paper [ant-trpo]=health=paper [ant-a2c]=health=paper
+  [ant-ppo]=health=paper [ant-trpo]=health=paper,fall_penalty=100 [ant-a2c]=health=paper
   [half-cheetah-td3]=health=paper [half-cheetah-ddpg]=health=paper [half-cheetah-sac]=health=paper [ant-td3]=health=paper [ant-sac]=health=paper [humanoid-sac]=health=paper)
 # Baseline controller evaluated after the victim (envs without an LQR use the zero controller).
 declare -A BASELINE=([hopper]=zero [half-cheetah]=zero [ant]=zero [humanoid]=zero)
