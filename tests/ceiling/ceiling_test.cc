@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdio>
 #include <filesystem>
 
@@ -350,7 +351,7 @@ TEST(Ceiling, AJournalledCeilingResumesToTheSameResult) {
     CeilingOptions with = o;
     with.journal = &journal;
     with.threads = threads;
-    int64_t progress = 0;
+    std::atomic<int64_t> progress = 0;  // called from the worker threads
     with.on_progress = [&](int64_t n) { progress += n; };
     const CeilingResult r = ComputeCeiling(*a.f.env, *a.f.policy, a.f.spec, a.nominal, a.set, with);
     same(r);

@@ -36,7 +36,7 @@ struct CeilingOptions {
   uint64_t seed = 0;                         ///< Subsample and sampling streams.
   int threads = 1;                           ///< 0 = all cores; results do not depend on it.
   SamplingOptions sampling;                  ///< The search of nonlinear envs (bases: the victim, then the fallback).
-  std::function<void(int64_t)> on_progress;  ///< Called with the number of finished states.
+  std::function<void(int64_t)> on_progress;  ///< Called with the number of finished states, from the worker threads.
   /// Optional: each finished state is recorded here, and a state recorded by an earlier run of
   /// the same work (the journal's key) is taken from it instead of being computed again.
   SlotJournal* journal = nullptr;
