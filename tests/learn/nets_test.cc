@@ -94,22 +94,6 @@ TEST(Losses, GaussianAndSquashedLogProb) {
   EXPECT_NEAR(logp.item<double>(), lp, 1e-10);
 }
 
-TEST(Losses, PolyakUpdate) {
-  torch::nn::Linear a(2, 1), b(2, 1);
-  {
-    torch::NoGradGuard g;
-    a->weight.copy_(torch::tensor({{1.0f, 2.0f}}));
-    a->bias.fill_(4.0f);
-    b->weight.copy_(torch::tensor({{3.0f, -2.0f}}));
-    b->bias.fill_(0.0f);
-  }
-  PolyakUpdate(*a, *b, 0.25);  // 0.75 target + 0.25 source
-  EXPECT_FLOAT_EQ(a->weight[0][0].item<float>(), 1.5f);
-  EXPECT_FLOAT_EQ(a->weight[0][1].item<float>(), 1.0f);
-  EXPECT_FLOAT_EQ(a->bias[0].item<float>(), 3.0f);
-  EXPECT_FLOAT_EQ(b->weight[0][0].item<float>(), 3.0f);  // source untouched
-}
-
 TEST(Losses, SacTemperatureUpdate) {
   // d loss / d log_alpha = -mean(logp + target_entropy). logp = {-0.5, 0.5, 1.5}, H* = -1:
   // mean(logp) + H* = 0.5 - 1 = -0.5, gradient +0.5; one SGD step of lr 0.1 lowers log_alpha by 0.05.

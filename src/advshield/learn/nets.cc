@@ -40,6 +40,37 @@ torch::Tensor MlpImpl::forward(torch::Tensor x) {
   return x;
 }
 
+EnsembleMlpImpl::EnsembleMlpImpl(int copies, int in, std::vector<int> hidden, int out, Activation activation)
+    : copies_(copies), activation_(activation) {
+  ADVSHIELD_CHECK(copies >= 1);
+  hidden.push_back(out);
+  int prev = in;
+  torch::NoGradGuard ng;
+  for (size_t k = 0; k < hidden.size(); ++k) {
+    const double bound = 1.0 / std::sqrt(static_cast<double>(prev));
+    std::string w = "w", b = "b";  // (not "w" + ...: a false -Wrestrict of GCC 12)
+    w += std::to_string(k);
+    b += std::to_string(k);
+    weights_.push_back(register_parameter(w, torch::empty({copies, prev, hidden[k]}).uniform_(-bound, bound)));
+    biases_.push_back(register_parameter(b, torch::empty({copies, 1, hidden[k]}).uniform_(-bound, bound)));
+    prev = hidden[k];
+  }
+}
+
+torch::Tensor EnsembleMlpImpl::forward(const torch::Tensor& x) {
+  torch::Tensor h = x.unsqueeze(0).expand({copies_, x.size(0), x.size(1)});
+  for (size_t k = 0; k < weights_.size(); ++k) {
+    h = torch::baddbmm(biases_[k], h, weights_[k]);
+    if (k + 1 == weights_.size()) break;
+    if (activation_ == Activation::kTanh) {
+      h = torch::tanh(h);
+    } else if (activation_ == Activation::kRelu) {
+      h = torch::relu(h);
+    }
+  }
+  return h;
+}
+
 void ExportMlp(const MlpImpl& net, MlpPolicyData& data, int out_rows) {
   torch::NoGradGuard no_grad;
   data.weights.clear();
@@ -119,14 +150,6 @@ torch::Tensor PpoValueLoss(const torch::Tensor& values, const torch::Tensor& old
 torch::Tensor GaussianLogProb(const torch::Tensor& x, const torch::Tensor& mean, const torch::Tensor& log_std) {
   const torch::Tensor z = (x - mean) * torch::exp(-log_std);
   return (-0.5 * z.pow(2) - log_std - 0.5 * std::log(2.0 * M_PI)).sum(-1);
-}
-
-void PolyakUpdate(torch::nn::Module& target, const torch::nn::Module& source, double tau) {
-  torch::NoGradGuard no_grad;
-  auto tp = target.parameters();
-  const auto sp = source.parameters();
-  ADVSHIELD_CHECK(tp.size() == sp.size());
-  for (size_t i = 0; i < tp.size(); ++i) tp[i].mul_(1.0 - tau).add_(sp[i], tau);
 }
 
 torch::Tensor SacAlphaLoss(const torch::Tensor& log_alpha, const torch::Tensor& logp, double target_entropy) {

@@ -27,6 +27,24 @@ class MlpImpl : public torch::nn::Module {
 };
 TORCH_MODULE(Mlp);
 
+/// `copies` independent networks of MlpImpl's shape evaluated on the same input as batched
+/// matrix products: one operation per layer for all copies (the twin critics of TD3 and SAC).
+/// Input [batch, in], output [copies, batch, out], float32. Each copy starts as a
+/// torch::nn::Linear stack does: weights and biases uniform in +-1/sqrt(fan_in).
+class EnsembleMlpImpl : public torch::nn::Module {
+ public:
+  EnsembleMlpImpl(int copies, int in, std::vector<int> hidden, int out, Activation activation);
+  torch::Tensor forward(const torch::Tensor& x);
+  int Copies() const { return copies_; }
+
+ private:
+  int copies_;
+  std::vector<torch::Tensor> weights_;  ///< [copies, fan_in, fan_out] per layer.
+  std::vector<torch::Tensor> biases_;   ///< [copies, 1, fan_out] per layer.
+  Activation activation_;
+};
+TORCH_MODULE(EnsembleMlp);
+
 /// Observation normalisation of every policy and detector file the trainers write:
 /// z = clip((o - mean) / sqrt(var + kObsEpsilon), -kObsClip, kObsClip).
 inline constexpr double kObsEpsilon = 1e-8;
@@ -59,8 +77,6 @@ torch::Tensor PpoValueLoss(const torch::Tensor& values, const torch::Tensor& old
                            double clip_range_vf);
 /// Log density of a diagonal Gaussian, summed over the last dim: [batch, dim] -> [batch].
 torch::Tensor GaussianLogProb(const torch::Tensor& x, const torch::Tensor& mean, const torch::Tensor& log_std);
-/// target <- tau * source + (1 - tau) * target for every parameter (no gradient).
-void PolyakUpdate(torch::nn::Module& target, const torch::nn::Module& source, double tau);
 /// SAC temperature loss: -mean(log_alpha * (logp + target_entropy)) with logp detached.
 torch::Tensor SacAlphaLoss(const torch::Tensor& log_alpha, const torch::Tensor& logp, double target_entropy);
 /// TD3 target policy smoothing in normalised action units:

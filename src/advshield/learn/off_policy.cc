@@ -1,7 +1,9 @@
 // DDPG, TD3 and SAC (docs/learning.md): a replay buffer, target networks with Polyak
 // averaging, and for SAC the automatic entropy temperature.
 #include <algorithm>
+#include <tuple>
 
+#include "advshield/learn/flat_params.h"
 #include "advshield/learn/replay_buffer.h"
 #include "advshield/learn/trainer.h"
 
@@ -20,20 +22,20 @@ class OffPolicy final : public Algorithm {
         seed_(seed),
         actor_(n, hp.hidden, sac_ ? 2 * m : m, ActOf(hp)),
         actor_t_(n, hp.hidden, sac_ ? 2 * m : m, ActOf(hp)),
-        q1_(n + m, hp.hidden, 1, ActOf(hp)),
-        q2_(n + m, hp.hidden, 1, ActOf(hp)),
-        q1_t_(n + m, hp.hidden, 1, ActOf(hp)),
-        q2_t_(n + m, hp.hidden, 1, ActOf(hp)),
-        buffer_(n, m, hp.buffer_size) {
-    PolyakUpdate(*actor_t_, *actor_, 1.0);
-    PolyakUpdate(*q1_t_, *q1_, 1.0);
-    PolyakUpdate(*q2_t_, *q2_, 1.0);
-    const auto opts = torch::optim::AdamOptions(hp.learning_rate).eps(hp.optimizer_eps);
-    actor_opt_ = std::make_unique<torch::optim::Adam>(actor_->parameters(), opts);
-    critic_opt_ =
-        std::make_unique<torch::optim::Adam>(twin_ ? Params({q1_.get(), q2_.get()}) : q1_->parameters(), opts);
-    log_alpha_ = torch::full({1}, std::log(hp.ent_coef_init), torch::requires_grad());
-    alpha_opt_ = std::make_unique<torch::optim::Adam>(std::vector<torch::Tensor>{log_alpha_}, opts);
+        critics_(twin_ ? 2 : 1, n + m, hp.hidden, 1, ActOf(hp)),
+        critics_t_(twin_ ? 2 : 1, n + m, hp.hidden, 1, ActOf(hp)),
+        buffer_(n, m, hp.buffer_size),
+        log_alpha_(torch::full({1}, std::log(hp.ent_coef_init), torch::requires_grad())),
+        actor_flat_(actor_->parameters()),
+        actor_t_flat_(actor_t_->parameters()),
+        critic_flat_(critics_->parameters()),
+        critic_t_flat_(critics_t_->parameters()),
+        alpha_flat_({log_alpha_}),
+        actor_adam_(actor_flat_, hp.learning_rate, hp.optimizer_eps),
+        critic_adam_(critic_flat_, hp.learning_rate, hp.optimizer_eps),
+        alpha_adam_(alpha_flat_, hp.learning_rate, hp.optimizer_eps) {
+    PolyakUpdate(actor_t_flat_, actor_flat_, 1.0);
+    PolyakUpdate(critic_t_flat_, critic_flat_, 1.0);
     target_entropy_ = hp.target_entropy != 0.0 ? hp.target_entropy : -static_cast<double>(m);
   }
 
@@ -51,8 +53,8 @@ class OffPolicy final : public Algorithm {
       if (sac_) {
         std::vector<double> eps(static_cast<size_t>(m_));
         for (auto& e : eps) e = rng.Normal();
-        auto [a, logp] = SquashedGaussianSample(out.slice(1, 0, m_), LogStd(out), RowsTensor(eps, 1, m_));
-        action = TensorStd(a);
+        // SquashedGaussianSample's action, without the log-probability that acting does not need.
+        action = TensorStd(torch::tanh(out.slice(1, 0, m_) + torch::exp(LogStd(out)) * RowsTensor(eps, 1, m_)));
       } else {
         const std::vector<double> mean = TensorStd(torch::tanh(out));
         for (int j = 0; j < m_; ++j) action[j] = std::clamp(mean[j] + hp_.action_noise * rng.Normal(), -1.0, 1.0);
@@ -71,14 +73,12 @@ class OffPolicy final : public Algorithm {
   void Save(torch::serialize::OutputArchive& a) const override {
     SaveModule(a, "actor", actor_);
     SaveModule(a, "actor_target", actor_t_);
-    SaveModule(a, "q1", q1_);
-    SaveModule(a, "q2", q2_);
-    SaveModule(a, "q1_target", q1_t_);
-    SaveModule(a, "q2_target", q2_t_);
+    SaveModule(a, "critics", critics_);
+    SaveModule(a, "critics_target", critics_t_);
     a.write("log_alpha", log_alpha_);
-    SaveOptim(a, "actor_opt", *actor_opt_);
-    SaveOptim(a, "critic_opt", *critic_opt_);
-    SaveOptim(a, "alpha_opt", *alpha_opt_);
+    actor_adam_.Save(a, "actor_adam");
+    critic_adam_.Save(a, "critic_adam");
+    alpha_adam_.Save(a, "alpha_adam");
     a.write("algo_counts", torch::tensor({grad_steps_, buffer_.Position(), buffer_.Size()}, torch::kInt64));
     const int64_t s = buffer_.Size();
     a.write("buf_obs", FromRows(buffer_.Obs(), s, n_));
@@ -88,16 +88,22 @@ class OffPolicy final : public Algorithm {
     a.write("buf_terminated", FromRows(buffer_.Terminated(), s, 1));
   }
   void Load(torch::serialize::InputArchive& a) override {
+    torch::serialize::InputArchive probe;
+    if (!a.try_read("critics", probe)) {
+      ThrowInput(
+          "the checkpoint has no 'critics' entry: it was written by an older advshield (separate critics, before the "
+          "packed optimiser); start the training afresh without --resume");
+    }
     LoadModule(a, "actor", actor_);
     LoadModule(a, "actor_target", actor_t_);
-    LoadModule(a, "q1", q1_);
-    LoadModule(a, "q2", q2_);
-    LoadModule(a, "q1_target", q1_t_);
-    LoadModule(a, "q2_target", q2_t_);
+    LoadModule(a, "critics", critics_);
+    LoadModule(a, "critics_target", critics_t_);
     a.read("log_alpha", log_alpha_);
-    LoadOptim(a, "actor_opt", *actor_opt_);
-    LoadOptim(a, "critic_opt", *critic_opt_);
-    LoadOptim(a, "alpha_opt", *alpha_opt_);
+    // Reading a module re-points its parameters to the archive's tensors: pack them again.
+    for (FlatParams* f : {&actor_flat_, &actor_t_flat_, &critic_flat_, &critic_t_flat_, &alpha_flat_}) f->Repack();
+    actor_adam_.Load(a, "actor_adam");
+    critic_adam_.Load(a, "critic_adam");
+    alpha_adam_.Load(a, "alpha_adam");
     torch::Tensor t;
     a.read("algo_counts", t);
     grad_steps_ = t[0].item<int64_t>();
@@ -143,56 +149,77 @@ class OffPolicy final : public Algorithm {
       full.weights.back().topRows(m_) = d.weights.back();
       full.biases.back().head(m_) = d.biases.back();
     }
-    ImportMlp(full, *actor_);
-    PolyakUpdate(*actor_t_, *actor_, 1.0);
+    ImportMlp(full, *actor_);  // in place: the packed parameters stay packed
+    PolyakUpdate(actor_t_flat_, actor_flat_, 1.0);
   }
 
  private:
   torch::Tensor LogStd(const torch::Tensor& out) const { return torch::clamp(out.slice(1, m_, 2 * m_), -20.0, 2.0); }
 
-  torch::Tensor Q(Mlp& q, const torch::Tensor& obs, const torch::Tensor& act) {
+  /// Every critic's value: [critics, batch, 1].
+  static torch::Tensor Q(EnsembleMlp& q, const torch::Tensor& obs, const torch::Tensor& act) {
     return q->forward(torch::cat({obs, act}, 1));
+  }
+  /// The smallest critic's value (the only one's for DDPG): [batch, 1].
+  static torch::Tensor MinQ(EnsembleMlp& q, const torch::Tensor& obs, const torch::Tensor& act) {
+    const torch::Tensor all = Q(q, obs, act);
+    return q->Copies() == 1 ? all[0] : all.amin(0);
   }
 
   void GradientStep(const Runner& runner) {
     Rng rng(StreamSeed(StreamSeed(seed_, kUpdateStream), static_cast<uint64_t>(grad_steps_)));
     const int B = hp_.batch_size;
     const std::vector<int64_t> idx = buffer_.SampleIndices(B, rng);
-    std::vector<double> obs(static_cast<size_t>(B) * n_), next(static_cast<size_t>(B) * n_),
-        act(static_cast<size_t>(B) * m_), rew(static_cast<size_t>(B)), term(static_cast<size_t>(B));
-    std::vector<double> raw(static_cast<size_t>(n_));
+    if (batch_obs_.size(0) != B) {  // the batch tensors are filled in place at every step
+      batch_obs_ = torch::empty({B, n_}, torch::kFloat32);
+      batch_next_ = torch::empty({B, n_}, torch::kFloat32);
+      batch_act_ = torch::empty({B, m_}, torch::kFloat32);
+      batch_rew_ = torch::empty({B, 1}, torch::kFloat32);
+      batch_term_ = torch::empty({B, 1}, torch::kFloat32);
+      eps_next_ = torch::empty({B, m_}, torch::kFloat32);
+      eps_now_ = torch::empty({B, m_}, torch::kFloat32);
+      raw_.resize(static_cast<size_t>(n_));
+      normalized_.resize(static_cast<size_t>(n_));
+    }
+    float *obs = batch_obs_.data_ptr<float>(), *next = batch_next_.data_ptr<float>();
+    float *act = batch_act_.data_ptr<float>(), *rew = batch_rew_.data_ptr<float>();
+    float* term = batch_term_.data_ptr<float>();
+    const auto normalize_into = [&](const std::vector<float>& rows, size_t i, float* out) {
+      for (int k = 0; k < n_; ++k) raw_[k] = rows[i * n_ + k];
+      runner.Normalize(raw_, normalized_);
+      for (int k = 0; k < n_; ++k) out[k] = static_cast<float>(normalized_[k]);
+    };
     for (int b = 0; b < B; ++b) {
       const size_t i = static_cast<size_t>(idx[b]);
-      for (int k = 0; k < n_; ++k) raw[k] = buffer_.Obs()[i * n_ + k];
-      runner.Normalize(raw, std::span<double>(&obs[static_cast<size_t>(b) * n_], static_cast<size_t>(n_)));
-      for (int k = 0; k < n_; ++k) raw[k] = buffer_.NextObs()[i * n_ + k];
-      runner.Normalize(raw, std::span<double>(&next[static_cast<size_t>(b) * n_], static_cast<size_t>(n_)));
+      normalize_into(buffer_.Obs(), i, obs + static_cast<size_t>(b) * n_);
+      normalize_into(buffer_.NextObs(), i, next + static_cast<size_t>(b) * n_);
       for (int k = 0; k < m_; ++k) act[static_cast<size_t>(b) * m_ + k] = buffer_.Actions()[i * m_ + k];
       rew[b] = buffer_.Rewards()[i];
       term[b] = buffer_.Terminated()[i];
     }
-    std::vector<double> eps_next(static_cast<size_t>(B) * m_), eps_now(static_cast<size_t>(B) * m_);
-    for (auto& e : eps_next) e = rng.Normal();
-    for (auto& e : eps_now) e = rng.Normal();
-    const torch::Tensor o = RowsTensor(obs, B, n_), o2 = RowsTensor(next, B, n_), a = RowsTensor(act, B, m_);
-    const torch::Tensor r = RowsTensor(rew, B, 1), d = RowsTensor(term, B, 1);
-    const torch::Tensor en = RowsTensor(eps_next, B, m_), ec = RowsTensor(eps_now, B, m_);
+    for (torch::Tensor* e : {&eps_next_, &eps_now_}) {
+      float* p = e->data_ptr<float>();
+      for (int64_t j = 0; j < e->numel(); ++j) p[j] = static_cast<float>(rng.Normal());
+    }
+    const torch::Tensor &o = batch_obs_, &o2 = batch_next_, &a = batch_act_, &r = batch_rew_, &d = batch_term_;
+    const torch::Tensor &en = eps_next_, &ec = eps_now_;
 
     double alpha = hp_.ent_coef;
+    // SAC: the current policy's action and log-probability on the batch, with their graph. The
+    // temperature update and the actor loss share them: the actor does not change in between.
+    torch::Tensor pi_action, pi_logp;
+    if (sac_) {
+      const torch::Tensor out = actor_->forward(o);
+      std::tie(pi_action, pi_logp) = SquashedGaussianSample(out.slice(1, 0, m_), LogStd(out), ec);
+    }
     if (sac_ && hp_.auto_entropy) {
       // The losses below use the temperature from before this step's temperature update, which
       // comes first (rl-baselines3's order), with the current policy's log-probabilities.
       alpha = std::exp(log_alpha_.item<double>());
-      torch::Tensor logp;
-      {
-        torch::NoGradGuard ng;
-        const torch::Tensor out = actor_->forward(o);
-        logp = SquashedGaussianSample(out.slice(1, 0, m_), LogStd(out), ec).second;
-      }
-      const torch::Tensor alpha_loss = SacAlphaLoss(log_alpha_, logp, target_entropy_);
-      alpha_opt_->zero_grad();
+      const torch::Tensor alpha_loss = SacAlphaLoss(log_alpha_, pi_logp, target_entropy_);  // logp detached
+      alpha_flat_.ZeroGrad();
       alpha_loss.backward();
-      alpha_opt_->step();
+      alpha_adam_.Step();
     }
 
     torch::Tensor y;
@@ -208,36 +235,33 @@ class OffPolicy final : public Algorithm {
         a2 = torch::tanh(actor_t_->forward(o2));
         if (algo_ == "td3") a2 = Td3SmoothedAction(a2, en, hp_.target_policy_noise, hp_.target_noise_clip);
       }
-      torch::Tensor qt = Q(q1_t_, o2, a2);
-      if (twin_) qt = torch::min(qt, Q(q2_t_, o2, a2));
+      torch::Tensor qt = MinQ(critics_t_, o2, a2);
       if (sac_) qt = qt - entropy_term;
       y = r + hp_.gamma * (1.0 - d) * qt;
     }
-    torch::Tensor critic_loss = (Q(q1_, o, a) - y).pow(2).mean();
-    if (twin_) critic_loss = critic_loss + (Q(q2_, o, a) - y).pow(2).mean();
-    critic_opt_->zero_grad();
+    // The sum over the critics of each one's mean squared error.
+    const torch::Tensor critic_loss = (Q(critics_, o, a) - y).pow(2).mean({1, 2}).sum();
+    critic_flat_.ZeroGrad();
     critic_loss.backward();
-    critic_opt_->step();
+    critic_adam_.Step();
     ++grad_steps_;
 
     const int delay = algo_ == "td3" ? hp_.policy_delay : 1;
     if (grad_steps_ % delay == 0) {
+      // The actor loss differentiates the critics with respect to their action input only.
+      critic_flat_.RequireGrad(false);
       torch::Tensor actor_loss;
       if (sac_) {
-        const torch::Tensor out = actor_->forward(o);
-        auto [an, logp] = SquashedGaussianSample(out.slice(1, 0, m_), LogStd(out), ec);
-        const torch::Tensor qn = torch::min(Q(q1_, o, an), Q(q2_, o, an));
-        actor_loss = (alpha * logp.unsqueeze(1) - qn).mean();
+        actor_loss = (alpha * pi_logp.unsqueeze(1) - MinQ(critics_, o, pi_action)).mean();
       } else {
-        actor_loss = -Q(q1_, o, torch::tanh(actor_->forward(o))).mean();
+        actor_loss = -Q(critics_, o, torch::tanh(actor_->forward(o)))[0].mean();  // DDPG and TD3: the first critic
       }
-      actor_opt_->zero_grad();
+      actor_flat_.ZeroGrad();
       actor_loss.backward();
-      actor_opt_->step();
-      // Critic gradients from the actor loss are cleared by the next critic zero_grad().
-      PolyakUpdate(*q1_t_, *q1_, hp_.tau);
-      if (twin_) PolyakUpdate(*q2_t_, *q2_, hp_.tau);
-      if (!sac_) PolyakUpdate(*actor_t_, *actor_, hp_.tau);
+      critic_flat_.RequireGrad(true);
+      actor_adam_.Step();
+      PolyakUpdate(critic_t_flat_, critic_flat_, hp_.tau);
+      if (!sac_) PolyakUpdate(actor_t_flat_, actor_flat_, hp_.tau);
     }
   }
 
@@ -246,11 +270,17 @@ class OffPolicy final : public Algorithm {
   HyperParams hp_;
   int n_, m_;
   uint64_t seed_;
-  Mlp actor_, actor_t_, q1_, q2_, q1_t_, q2_t_;
+  Mlp actor_, actor_t_;
+  EnsembleMlp critics_, critics_t_;  ///< Two critics (TD3, SAC) or one (DDPG), and their targets.
   ReplayBuffer buffer_;
   torch::Tensor log_alpha_;
+  // Declared after the modules and log_alpha_, which they pack.
+  FlatParams actor_flat_, actor_t_flat_, critic_flat_, critic_t_flat_, alpha_flat_;
+  FlatAdam actor_adam_, critic_adam_, alpha_adam_;
   double target_entropy_ = 0.0;
-  std::unique_ptr<torch::optim::Adam> actor_opt_, critic_opt_, alpha_opt_;
+  // GradientStep's batch (batch_size rows) and its scratch rows.
+  torch::Tensor batch_obs_ = torch::empty({0}), batch_next_, batch_act_, batch_rew_, batch_term_, eps_next_, eps_now_;
+  std::vector<double> raw_, normalized_;
   int64_t grad_steps_ = 0;
 };
 
