@@ -225,6 +225,19 @@ target_link_libraries(advshield_cli PRIVATE advshield CLI11::CLI11)
 if(TARGET advshield_learn)
   target_link_libraries(advshield_cli PRIVATE advshield_learn)
 endif()
+# tcmalloc as the program's allocator (not under the sanitizers, which bring their own; not in
+# the Python module, whose allocator is the interpreter's): libtorch allocates and frees many
+# small tensors per gradient step, and glibc's malloc spends a tenth of a SAC step on them.
+option(ADVSHIELD_TCMALLOC "Link the advshield program with tcmalloc (gperftools)" ON)
+if(ADVSHIELD_TCMALLOC AND NOT (ADVSHIELD_SANITIZE OR ADVSHIELD_TSAN OR ADVSHIELD_FUZZ))
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(TCMALLOC IMPORTED_TARGET libtcmalloc_minimal)
+  if(NOT TCMALLOC_FOUND)
+    message(FATAL_ERROR "tcmalloc not found: install libgoogle-perftools-dev (scripts/setup.sh) or configure with "
+                        "-DADVSHIELD_TCMALLOC=OFF")
+  endif()
+  target_link_libraries(advshield_cli PRIVATE PkgConfig::TCMALLOC)
+endif()
 
 # ---- Python module ---------------------------------------------------------------------------
 if(ADVSHIELD_PYTHON)

@@ -14,6 +14,9 @@ PACKAGES=(
   libmujoco-dev libqhull-dev
   # learning (libtorch for training; python3-torch to make TorchScript test fixtures)
   libtorch-dev
+  # tcmalloc, the CLI's allocator: libtorch's many small tensors make glibc's malloc a tenth of a
+  # training step (docs/benchmarks.md "Off-policy training throughput")
+  libgoogle-perftools-dev
   # io and cli
   libhdf5-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libfmt-dev
   # ODE integration for the F16 RK45 simulator

@@ -168,7 +168,11 @@ std::pair<torch::Tensor, torch::Tensor> SquashedGaussianSample(const torch::Tens
   const torch::Tensor a = torch::tanh(u);
   // log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2u))
   const torch::Tensor corr = (2.0 * (std::log(2.0) - u - torch::softplus(-2.0 * u))).sum(-1);
-  return {a, GaussianLogProb(u, mean, log_std) - corr};
+  // GaussianLogProb(u, mean, log_std) with (u - mean) / std replaced by eps, which it equals:
+  // the same value and gradients in fewer operations (the eps terms carry no gradient).
+  const torch::Tensor gauss =
+      (eps.pow(2).sum(-1) * -0.5 - 0.5 * std::log(2.0 * M_PI) * static_cast<double>(eps.size(-1))) - log_std.sum(-1);
+  return {a, gauss - corr};
 }
 
 torch::Tensor FromRows(const std::vector<float>& data, int64_t rows, int64_t cols) {

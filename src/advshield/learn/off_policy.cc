@@ -172,8 +172,8 @@ class OffPolicy final : public Algorithm {
     const std::vector<int64_t> idx = buffer_.SampleIndices(B, rng);
     if (batch_obs_.size(0) != B) {  // the batch tensors are filled in place at every step
       batch_obs_ = torch::empty({B, n_}, torch::kFloat32);
+      batch_obs_act_ = torch::empty({B, n_ + m_}, torch::kFloat32);
       batch_next_ = torch::empty({B, n_}, torch::kFloat32);
-      batch_act_ = torch::empty({B, m_}, torch::kFloat32);
       batch_rew_ = torch::empty({B, 1}, torch::kFloat32);
       batch_term_ = torch::empty({B, 1}, torch::kFloat32);
       eps_next_ = torch::empty({B, m_}, torch::kFloat32);
@@ -182,18 +182,21 @@ class OffPolicy final : public Algorithm {
       normalized_.resize(static_cast<size_t>(n_));
     }
     float *obs = batch_obs_.data_ptr<float>(), *next = batch_next_.data_ptr<float>();
-    float *act = batch_act_.data_ptr<float>(), *rew = batch_rew_.data_ptr<float>();
-    float* term = batch_term_.data_ptr<float>();
+    float *rew = batch_rew_.data_ptr<float>(), *term = batch_term_.data_ptr<float>();
     const auto normalize_into = [&](const std::vector<float>& rows, size_t i, float* out) {
       for (int k = 0; k < n_; ++k) raw_[k] = rows[i * n_ + k];
       runner.Normalize(raw_, normalized_);
       for (int k = 0; k < n_; ++k) out[k] = static_cast<float>(normalized_[k]);
     };
+    float* obs_act = batch_obs_act_.data_ptr<float>();
     for (int b = 0; b < B; ++b) {
       const size_t i = static_cast<size_t>(idx[b]);
-      normalize_into(buffer_.Obs(), i, obs + static_cast<size_t>(b) * n_);
+      float* row = obs + static_cast<size_t>(b) * n_;
+      float* joint = obs_act + static_cast<size_t>(b) * (n_ + m_);
+      normalize_into(buffer_.Obs(), i, row);
       normalize_into(buffer_.NextObs(), i, next + static_cast<size_t>(b) * n_);
-      for (int k = 0; k < m_; ++k) act[static_cast<size_t>(b) * m_ + k] = buffer_.Actions()[i * m_ + k];
+      for (int k = 0; k < n_; ++k) joint[k] = row[k];
+      for (int k = 0; k < m_; ++k) joint[n_ + k] = buffer_.Actions()[i * m_ + k];
       rew[b] = buffer_.Rewards()[i];
       term[b] = buffer_.Terminated()[i];
     }
@@ -201,7 +204,7 @@ class OffPolicy final : public Algorithm {
       float* p = e->data_ptr<float>();
       for (int64_t j = 0; j < e->numel(); ++j) p[j] = static_cast<float>(rng.Normal());
     }
-    const torch::Tensor &o = batch_obs_, &o2 = batch_next_, &a = batch_act_, &r = batch_rew_, &d = batch_term_;
+    const torch::Tensor &o = batch_obs_, &o2 = batch_next_, &r = batch_rew_, &d = batch_term_;
     const torch::Tensor &en = eps_next_, &ec = eps_now_;
 
     double alpha = hp_.ent_coef;
@@ -240,7 +243,7 @@ class OffPolicy final : public Algorithm {
       y = r + hp_.gamma * (1.0 - d) * qt;
     }
     // The sum over the critics of each one's mean squared error.
-    const torch::Tensor critic_loss = (Q(critics_, o, a) - y).pow(2).mean({1, 2}).sum();
+    const torch::Tensor critic_loss = (critics_->forward(batch_obs_act_) - y).pow(2).mean({1, 2}).sum();
     critic_flat_.ZeroGrad();
     critic_loss.backward();
     critic_adam_.Step();
@@ -279,7 +282,8 @@ class OffPolicy final : public Algorithm {
   FlatAdam actor_adam_, critic_adam_, alpha_adam_;
   double target_entropy_ = 0.0;
   // GradientStep's batch (batch_size rows) and its scratch rows.
-  torch::Tensor batch_obs_ = torch::empty({0}), batch_next_, batch_act_, batch_rew_, batch_term_, eps_next_, eps_now_;
+  torch::Tensor batch_obs_ = torch::empty({0}), batch_obs_act_, batch_next_, batch_rew_, batch_term_, eps_next_,
+                eps_now_;
   std::vector<double> raw_, normalized_;
   int64_t grad_steps_ = 0;
 };
