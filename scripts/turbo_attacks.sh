@@ -3,14 +3,27 @@
 # attack (all filtered dims, then the forest's top 20%) on each victim, same seed, same budget
 # (every 10th nominal state, or the victim's own stride, 40 calls). Rates:
 # scripts/turbo_attacks.sh --table.
-# usage: scripts/turbo_attacks.sh [--table]   (from the repo root; BIN= picks the binary)
+# usage: scripts/turbo_attacks.sh [--table] [NAME...]   (from the repo root; BIN= picks the binary;
+# NAMEs pick victims of the list below, default all)
 set -euo pipefail
 BIN=${BIN:-build/bin/advshield}
 OUT=runs/turbo-attacks
 # name:env:eps[:stride] (the Humanoid's 1000-step rollouts cost 5x Hopper's: every 25th state)
 VICTIMS="hopper-ppo:hopper:0.11 hopper-sac:hopper:0.11 hopper-td3:hopper:0.11
-half-cheetah-sac:half-cheetah:0.02 half-cheetah-td3:half-cheetah:0.02 humanoid-sac:humanoid:0.001:25"
-if [ "${1:-}" = "--table" ]; then
+half-cheetah-sac:half-cheetah:0.02 half-cheetah-td3:half-cheetah:0.02 half-cheetah-trpo:half-cheetah:0.02
+half-cheetah-ppo:half-cheetah:0.02 humanoid-sac:humanoid:0.001:25 ant-trpo:ant:0.0075"
+TABLE=""
+[ "${1:-}" = "--table" ] && { TABLE=1; shift; }
+if [ $# -gt 0 ]; then
+  picked=""
+  for name in "$@"; do
+    v=$(tr ' ' '\n' <<< "$VICTIMS" | grep "^$name:" || true)
+    [ -n "$v" ] || { echo "turbo_attacks.sh: no victim '$name' in the list (names: $(tr ' ' '\n' <<< "$VICTIMS" | cut -d: -f1 | tr '\n' ' '))" >&2; exit 2; }
+    picked="$picked $v"
+  done
+  VICTIMS=$picked
+fi
+if [ -n "$TABLE" ]; then
   /usr/bin/python3 - "$OUT" $VICTIMS <<'PY'
 import json, sys
 out, victims = sys.argv[1], sys.argv[2:]

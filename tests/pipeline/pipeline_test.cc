@@ -83,9 +83,10 @@ TEST(Pipeline, QuickPendulumRunSkipsOnRerunAndAKilledRunResumesToTheSameNumbers)
   const json after = json::parse(ReadFile(full + "/manifest.json"))["stages"];
   for (const char* s : {"nominal", "attack_bo", "detector", "aux", "evaluate"}) {
     EXPECT_EQ(before[s]["finished"], after[s]["finished"]) << s << " reran";
-    EXPECT_EQ(after[s]["code_version"], 1) << s;
   }
+  for (const char* s : {"nominal", "attack_bo", "detector", "aux"}) EXPECT_EQ(after[s]["code_version"], 1) << s;
   EXPECT_EQ(after["ceiling"]["code_version"], 2);
+  EXPECT_EQ(after["evaluate"]["code_version"], 2);
 
   // Files made by another code version of a stage are recomputed, and the run says why; the
   // stages before it are kept, and the result is the same numbers (this build made both).

@@ -44,6 +44,33 @@ TEST(Rollout, RandomPolicyEpisodesDifferButRepeat) {
   EXPECT_EQ(a[0].ret, b[0].ret);
 }
 
+// Every call sees the step it decides and the steps the episode has left (it included).
+TEST(Rollout, TheContextCountsTheStepsLeft) {
+  struct Recorder final : Policy {
+    Recorder(int n, int m) : n_(n), m_(m) {}
+    int ObsDim() const override { return n_; }
+    int ActionDim() const override { return m_; }
+    std::string Describe() const override { return "recorder"; }
+    void Act(std::span<const double>, std::span<double> action, ActContext& ctx) const override {
+      for (double& a : action) a = 0.0;
+      seen.emplace_back(ctx.step, ctx.steps_left);
+    }
+    int n_, m_;
+    mutable std::vector<std::pair<int64_t, int64_t>> seen;
+  };
+  const auto env = MakeEnv("pendulum");
+  const Spec spec = Spec::Parse(env->Spec().default_spec, env->Spec().variables);
+  Recorder policy(env->Spec().ObsDim(), env->Spec().ActionDim());
+  env->Reset(3);
+  ActContext ctx;
+  RolloutOptions ro;
+  ro.steps = 7;
+  RolloutWorkspace work(env->Spec());
+  RunEpisode(*env, policy, spec, ro, ctx, work);
+  ASSERT_EQ(policy.seen.size(), 7u);
+  for (int64_t t = 0; t < 7; ++t) EXPECT_EQ(policy.seen[static_cast<size_t>(t)], std::make_pair(t, 7 - t));
+}
+
 TEST(Rollout, StopAtViolationEndsAtFirstUnsafeState) {
   RolloutOptions ro;
   ro.stop_at_violation = true;

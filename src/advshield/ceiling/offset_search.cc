@@ -229,6 +229,7 @@ void OffsetSearch::RolloutOne(int c, const SimState& start, int window, const Po
   while (k.running) {
     env_->Observe(work_.obs);
     k.ctx.step = k.t;
+    k.ctx.steps_left = window - k.t;
     base.Act(work_.obs, work_.action, k.ctx);
     Advance(c, work_.action, window, plan, knots);
   }
@@ -275,6 +276,7 @@ void OffsetSearch::RolloutTogether(int first, int count, const SimState& start, 
       Candidate& k = candidates_[static_cast<size_t>(batch_index_[static_cast<size_t>(i)])];
       k.env->Observe(std::span<double>(batch_obs_.col(i).data(), static_cast<size_t>(obs_dim)));
       k.ctx.step = k.t;
+      k.ctx.steps_left = window - k.t;
     }
     base.ActBatch(batch_obs_, batch_actions_, batch_contexts_);
     ADVSHIELD_CHECK(batch_actions_.rows() == static_cast<Eigen::Index>(action_dim) && batch_actions_.cols() == n);

@@ -372,9 +372,9 @@ class PlanLibraryPolicy final : public Policy {
 
   // Score of flying `plan` from w.start for the look-ahead (steps survived + 0.49 x min
   // robustness clamped to [-1, 1]); `robustness` gets the min robustness.
-  double LookAhead(Worker& w, int plan, uint64_t victim_seed, double& robustness) const {
+  double LookAhead(Worker& w, int plan, int steps, uint64_t victim_seed, double& robustness) const {
     const Vec& offsets = plan < 0 ? w.none : lib_.plans[static_cast<size_t>(plan)];
-    return w.search.Fly(w.start, opt_.lookahead, offsets, victim_seed, robustness);
+    return w.search.Fly(w.start, steps, offsets, victim_seed, robustness);
   }
 
   int Choose(std::span<const double> obs, ActContext& ctx) const {
@@ -399,13 +399,16 @@ class PlanLibraryPolicy final : public Policy {
     }
     int best = w->candidates[w->order[0]];
     if (opt_.lookahead > 0) {
+      // Not past the episode's end: the spec need not hold after it.
+      const int steps =
+          ctx.steps_left > 0 ? static_cast<int>(std::min<int64_t>(opt_.lookahead, ctx.steps_left)) : opt_.lookahead;
       ctx.plant->Save(w->start);
       double best_score = -kInf;
       bool held = false;
       for (const size_t c : w->order) {
         const int plan = w->candidates[c];
         double robustness = 0.0;
-        const double score = LookAhead(*w, plan, victim_seed, robustness);
+        const double score = LookAhead(*w, plan, steps, victim_seed, robustness);
         if (robustness > opt_.margin) {
           best = plan;
           held = true;
@@ -420,7 +423,7 @@ class PlanLibraryPolicy final : public Policy {
         // No candidate holds: search around the best one from the plant's state.
         const Vec& warm = best < 0 ? w->none : lib_.plans[static_cast<size_t>(best)];
         const OffsetSearch::Outcome& o =
-            w->repair->Run(w->start, opt_.lookahead, ctx.rng.Next(), victim_seed, opt_.margin, kInf, &warm);
+            w->repair->Run(w->start, steps, ctx.rng.Next(), victim_seed, opt_.margin, kInf, &warm);
         if (o.stopped || o.best_score > best_score) {
           f->searched = o.offsets;
           best = kSearched;

@@ -91,6 +91,7 @@ EpisodeData CollectEpisode(const Collection& c, Env& env, uint64_t episode, int 
   for (int t = 0; t < max_steps; ++t) {
     env.Observe(obs);
     ctx.step = t;
+    ctx.steps_left = max_steps - t;
     const bool labelled = !c.label_here || c.label_here(obs);
     if (labelled) {
       c.teacher.Act(obs, clean, ctx);

@@ -177,8 +177,8 @@ class Pipeline {
         {"detector_data", 1, &P::DataInputs, &P::DataSettings, &P::DefenseApplies, &P::RunDetectorData},
         {"detector", 1, &P::DetectorInputs, &P::DetectorSettings, &P::DefenseApplies, &P::RunDetector},
         {"aux", 1, &P::AuxInputs, &P::AuxSettings, &P::DefenseApplies, &P::RunAux},
-        {"attack_bo_shielded", 1, &P::ShieldInputs, &P::NoSettings, &P::ReattackApplies, &P::RunShieldedAttack},
-        {"evaluate", 1, &P::EvaluateInputs, &P::EvaluateSettings, &P::DefenseApplies, &P::RunEvaluate},
+        {"attack_bo_shielded", 2, &P::ShieldInputs, &P::NoSettings, &P::ReattackApplies, &P::RunShieldedAttack},
+        {"evaluate", 2, &P::EvaluateInputs, &P::EvaluateSettings, &P::DefenseApplies, &P::RunEvaluate},
         {"report", 1, &P::NoInputs, &P::NoSettings, &P::Always, &P::RunReport, false},
     };
     return table;

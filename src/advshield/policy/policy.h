@@ -40,6 +40,10 @@ struct ActContext {
   /// Index of the env step being decided within the episode (0 = its first), set with
   /// `plant`; -1 where unknown. Lets a stateful controller tell consecutive calls apart.
   int64_t step = -1;
+  /// Steps the episode has left from the one being decided on (it included), set with `step`;
+  /// -1 where unknown. A controller that checks its plans by looking ahead need not look past
+  /// the episode's end.
+  int64_t steps_left = -1;
   /// Created by a stateful controller on its first step of the episode; one per episode
   /// (a second stateful controller in the same episode replaces it).
   std::unique_ptr<ControllerMemory> memory;

@@ -62,6 +62,7 @@ EpisodeRun::EpisodeRun(Env& env, const Spec& spec, const RolloutOptions& options
 void EpisodeRun::Observe(std::span<double> obs) {
   env_.Observe(obs);
   ctx_.step = t_;
+  ctx_.steps_left = steps_ - t_;
 }
 
 void EpisodeRun::Advance(std::span<const double> action) {
