@@ -118,6 +118,17 @@ TEST(PlanLibrary, ASearchWhereNoStoredPlanHoldsSavesTheState) {
   const auto searching = MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, useless, o);
   EXPECT_NE(searching->Describe().find("a search of 16 x 4 plans"), std::string::npos) << searching->Describe();
   EXPECT_TRUE(window_safe(*searching));
+  // An episode with fewer steps left than a plan has runs too: the look-ahead stops at the
+  // episode's end, but never gets shorter than a plan.
+  {
+    auto env = p.f.env->Clone();
+    RolloutWorkspace work(env->Spec());
+    ActContext ctx;
+    env->SetState(p.start);
+    RolloutOptions two = p.Window();
+    two.steps = 2;
+    EXPECT_EQ(RunEpisode(*env, *searching, p.f.spec, two, ctx, work).steps, 2);
+  }
   // With the good plan stored, the search changes nothing: the episode is the certificate.
   ExpectFliesTheCertificate(*MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, o), p);
   // A search needs a look-ahead to check its plans, and a budget that makes sense.

@@ -399,9 +399,12 @@ class PlanLibraryPolicy final : public Policy {
     }
     int best = w->candidates[w->order[0]];
     if (opt_.lookahead > 0) {
-      // Not past the episode's end: the spec need not hold after it.
-      const int steps =
-          ctx.steps_left > 0 ? static_cast<int>(std::min<int64_t>(opt_.lookahead, ctx.steps_left)) : opt_.lookahead;
+      // Not past the episode's end, where the spec need not hold, but never shorter than a plan:
+      // a shorter flight would lay the plan's knots over fewer steps (OffsetSearch::Fly).
+      const int steps = ctx.steps_left > 0
+                            ? static_cast<int>(std::clamp<int64_t>(
+                                  ctx.steps_left, std::min(lib_.plan_steps, opt_.lookahead), opt_.lookahead))
+                            : opt_.lookahead;
       ctx.plant->Save(w->start);
       double best_score = -kInf;
       bool held = false;
