@@ -118,6 +118,16 @@ TEST(PlanLibrary, ASearchWhereNoStoredPlanHoldsSavesTheState) {
   const auto searching = MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, useless, o);
   EXPECT_NE(searching->Describe().find("a search of 16 x 4 plans"), std::string::npos) << searching->Describe();
   EXPECT_TRUE(window_safe(*searching));
+  // Started from the victim alone (as the ceiling's search), or from both, it saves it too.
+  // Here the stored plan is the victim's zero offsets, so the starts differ only in their draws.
+  for (const char* start : {"victim", "both"}) {
+    PlanLibraryOptions from = o;
+    from.search_start = start;
+    from.search_iterations = 8;
+    const auto other = MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, useless, from);
+    EXPECT_NE(other->Describe().find("the victim)"), std::string::npos) << other->Describe();
+    EXPECT_TRUE(window_safe(*other)) << start;
+  }
   // An episode with fewer steps left than a plan has runs too: the look-ahead stops at the
   // episode's end, but never gets shorter than a plan.
   {
@@ -138,6 +148,9 @@ TEST(PlanLibrary, ASearchWhereNoStoredPlanHoldsSavesTheState) {
   EXPECT_THROW(MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, bad), InputError);
   bad = o;
   bad.search_iterations = 0;
+  EXPECT_THROW(MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, bad), InputError);
+  bad = o;
+  bad.search_start = "nearest";
   EXPECT_THROW(MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, bad), InputError);
 }
 

@@ -87,6 +87,9 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
             std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {library_search_iterations: 0}\n").find("'library_search_iterations' must be >= 1"),
             std::string::npos);
+  EXPECT_NE(ErrorOf(base + "aux: {library_search_start: nearest}\n")
+                .find("'library_search_start' must be one of best, victim, both, got nearest"),
+            std::string::npos);
   EXPECT_NE(ErrorOf(base + "evaluate: {defense_states: some}\n")
                 .find("'defense_states' must be one of all, ceiling, got some"),
             std::string::npos);

@@ -205,6 +205,7 @@ std::unique_ptr<Policy> ResolveFallbackPolicy(const std::string& arg, const Env&
     o.scorer = choice.scorer;
     o.search_samples = choice.search.samples;
     o.search_iterations = choice.search.iterations;
+    o.search_start = choice.search.start;
     return MakePlanLibraryPolicy(env, spec, std::move(victim), PlanLibraryOfCeiling(LoadCeiling(arg), arg), o);
   }
   if (arg != "mpc") return ResolvePolicy(arg, env);

@@ -288,9 +288,13 @@ class PlanLibraryPolicy final : public Policy {
     const std::string check = opt_.lookahead > 0
                                   ? fmt::format("each checked over {} steps, margin {}", opt_.lookahead, opt_.margin)
                                   : "the first flown unchecked";
-    const std::string search = opt_.search_samples > 0 ? fmt::format("; where none holds, a search of {} x {} plans",
-                                                                     opt_.search_samples, opt_.search_iterations)
-                                                       : "";
+    const std::string search = opt_.search_samples > 0
+                                   ? fmt::format("; where none holds, a search of {} x {} plans starting from {}",
+                                                 opt_.search_samples, opt_.search_iterations,
+                                                 opt_.search_start == "both"     ? "the best candidate, then the victim"
+                                                 : opt_.search_start == "victim" ? "the victim"
+                                                                                 : "the best candidate")
+                                   : "";
     return fmt::format(
         "plan library ({} stored plans of {} knots over {} steps around [{}]; at a hand-over the victim and the {} "
         "nearest, {}, {}{})",
@@ -423,14 +427,20 @@ class PlanLibraryPolicy final : public Policy {
         }
       }
       if (!held && w->repair != nullptr) {
-        // No candidate holds: search around the best one from the plant's state.
-        const Vec& warm = best < 0 ? w->none : lib_.plans[static_cast<size_t>(best)];
-        const OffsetSearch::Outcome& o =
-            w->repair->Run(w->start, steps, ctx.rng.Next(), victim_seed, opt_.margin, kInf, &warm);
-        if (o.stopped || o.best_score > best_score) {
-          f->searched = o.offsets;
-          best = kSearched;
-        }
+        // No candidate holds: search from the plant's state, around the best candidate and/or
+        // from the victim alone (no warm start, as the ceiling's search).
+        const auto search_from = [&](const Vec* warm) {
+          const OffsetSearch::Outcome& o =
+              w->repair->Run(w->start, steps, ctx.rng.Next(), victim_seed, opt_.margin, kInf, warm);
+          if (o.stopped || o.best_score > best_score) {
+            f->searched = o.offsets;
+            best = kSearched;
+            best_score = o.best_score;
+            held = o.stopped;
+          }
+        };
+        if (opt_.search_start != "victim") search_from(best < 0 ? &w->none : &lib_.plans[static_cast<size_t>(best)]);
+        if (!held && opt_.search_start != "best") search_from(nullptr);
       }
     }
     Give(std::move(w));
@@ -466,6 +476,9 @@ std::unique_ptr<Policy> MakePlanLibraryPolicy(const Env& env, const Spec& spec, 
   if (options.search_samples < 0 || options.search_iterations < 1) {
     ThrowInput("plan library: search samples {} must be >= 0 and search iterations {} >= 1", options.search_samples,
                options.search_iterations);
+  }
+  if (options.search_start != "best" && options.search_start != "victim" && options.search_start != "both") {
+    ThrowInput("plan library: search start '{}' must be one of best, victim, both", options.search_start);
   }
   if (options.search_samples > 0 && options.lookahead == 0) {
     ThrowInput(

@@ -95,17 +95,22 @@ struct PlanLibraryOptions {
   /// When no candidate holds the margin over the look-ahead: a cross-entropy search of
   /// `search_samples` plans per iteration for `search_iterations` iterations (offsets of the
   /// library's shape around the victim, the ceiling's search from the plant's state over the
-  /// look-ahead), warm-started from the best candidate; its plan is flown when it holds or
-  /// scores better than every candidate. 0: no search (the best candidate is flown).
+  /// look-ahead), started as `search_start` says; its plan is flown when it holds or scores
+  /// better than every candidate. 0: no search (the best candidate is flown).
   int search_samples = 0;
   int search_iterations = 2;  ///< Iterations of that search.
+  /// Where that search starts: "best" (warm-started from the best candidate), "victim" (from
+  /// zero offsets, as the ceiling's search starts), or "both" (from the best candidate, then,
+  /// if that search does not hold, once more from the victim).
+  std::string search_start = "best";
 };
 
 /// The search settings as a schema (core/schema.h): config keys aux.library_search_NAME,
 /// flags --library-search-NAME.
 struct PlanSearchOptions {
-  int samples = 0;     ///< PlanLibraryOptions::search_samples.
-  int iterations = 2;  ///< PlanLibraryOptions::search_iterations.
+  int samples = 0;             ///< PlanLibraryOptions::search_samples.
+  int iterations = 2;          ///< PlanLibraryOptions::search_iterations.
+  std::string start = "best";  ///< PlanLibraryOptions::search_start.
 };
 template <class V>
 void VisitFields(V& v, PlanSearchOptions& o) {
@@ -113,6 +118,10 @@ void VisitFields(V& v, PlanSearchOptions& o) {
     "plan library: plans per iteration of a search from the plant's state where no stored plan holds (0 = none)",
     schema::AtLeast(0));
   v("iterations", o.iterations, "plan library: iterations of that search", schema::AtLeast(1));
+  v("start", o.start,
+    "plan library: that search starts from the best candidate (best), from the victim alone as the ceiling's does "
+    "(victim), or from the best then the victim (both)",
+    schema::OneOf({"best", "victim", "both"}));
 }
 
 /// The plan-library fallback correcting `victim` on `env` for `spec`. Each step it acts as

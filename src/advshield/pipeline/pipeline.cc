@@ -259,8 +259,12 @@ class Pipeline {
     }
     if (fs::path(a.policy).extension() == ".h5") {  // a plan library: its file and how it chooses
       json library = {{"neighbours", a.mpc.samples}, {"lookahead", a.mpc.horizon}, {"margin", a.mpc.margin}};
-      if (a.library_search.samples > 0)
-        library["search"] = schema::ToJson(a.library_search);  // only when on: older runs keep their keys
+      // The search only when on, and its start only when not the default: older runs keep their keys.
+      if (a.library_search.samples > 0) {
+        json search = schema::ToJson(a.library_search);
+        if (a.library_search.start == "best") search.erase("start");
+        library["search"] = std::move(search);
+      }
       return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}, {"library", library}};
     }
     if (!a.policy.empty()) return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}};
