@@ -91,7 +91,8 @@ TEST(ReplayBuffer, RingOverwriteAndUniformSampling) {
   EXPECT_EQ(buf.Terminated(), (std::vector<float>{0, 1, 0, 0}));
   // 40000 draws: each slot's count is Binomial(40000, 1/4): mean 10000, std ~87.
   Rng rng(1);
-  const auto idx = buf.SampleIndices(40000, rng);
+  std::vector<int64_t> idx;
+  buf.SampleIndices(40000, rng, idx);
   int counts[4] = {0, 0, 0, 0};
   for (auto i : idx) {
     ASSERT_GE(i, 0);
@@ -100,7 +101,10 @@ TEST(ReplayBuffer, RingOverwriteAndUniformSampling) {
   }
   for (int c : counts) EXPECT_NEAR(c, 10000, 450);
   Rng a(9), b(9);
-  EXPECT_EQ(buf.SampleIndices(50, a), buf.SampleIndices(50, b));
+  std::vector<int64_t> from_a, from_b;
+  buf.SampleIndices(50, a, from_a);
+  buf.SampleIndices(50, b, from_b);
+  EXPECT_EQ(from_a, from_b);
 }
 
 std::string ErrorOf(const std::function<void()>& f) {

@@ -37,6 +37,18 @@ class OffPolicy final : public Algorithm {
     PolyakUpdate(actor_t_flat_, actor_flat_, 1.0);
     PolyakUpdate(critic_t_flat_, critic_flat_, 1.0);
     target_entropy_ = hp.target_entropy != 0.0 ? hp.target_entropy : -static_cast<double>(m);
+    // GradientStep fills these in place at every step. The observations are a view of the
+    // first n columns of the joint (observation, action) rows the critics read.
+    const int64_t b = hp.batch_size;
+    batch_obs_act_ = torch::empty({b, n + m}, torch::kFloat32);
+    batch_obs_ = batch_obs_act_.narrow(1, 0, n);
+    batch_next_ = torch::empty({b, n}, torch::kFloat32);
+    batch_rew_ = torch::empty({b, 1}, torch::kFloat32);
+    batch_term_ = torch::empty({b, 1}, torch::kFloat32);
+    eps_next_ = torch::empty({b, m}, torch::kFloat32);
+    eps_now_ = torch::empty({b, m}, torch::kFloat32);
+    raw_.resize(static_cast<size_t>(n));
+    normalized_.resize(static_cast<size_t>(n));
   }
 
   void Iterate(Runner& runner) override {
@@ -169,19 +181,8 @@ class OffPolicy final : public Algorithm {
   void GradientStep(const Runner& runner) {
     Rng rng(StreamSeed(StreamSeed(seed_, kUpdateStream), static_cast<uint64_t>(grad_steps_)));
     const int B = hp_.batch_size;
-    const std::vector<int64_t> idx = buffer_.SampleIndices(B, rng);
-    if (batch_obs_.size(0) != B) {  // the batch tensors are filled in place at every step
-      batch_obs_ = torch::empty({B, n_}, torch::kFloat32);
-      batch_obs_act_ = torch::empty({B, n_ + m_}, torch::kFloat32);
-      batch_next_ = torch::empty({B, n_}, torch::kFloat32);
-      batch_rew_ = torch::empty({B, 1}, torch::kFloat32);
-      batch_term_ = torch::empty({B, 1}, torch::kFloat32);
-      eps_next_ = torch::empty({B, m_}, torch::kFloat32);
-      eps_now_ = torch::empty({B, m_}, torch::kFloat32);
-      raw_.resize(static_cast<size_t>(n_));
-      normalized_.resize(static_cast<size_t>(n_));
-    }
-    float *obs = batch_obs_.data_ptr<float>(), *next = batch_next_.data_ptr<float>();
+    buffer_.SampleIndices(B, rng, idx_);
+    float* next = batch_next_.data_ptr<float>();
     float *rew = batch_rew_.data_ptr<float>(), *term = batch_term_.data_ptr<float>();
     const auto normalize_into = [&](const std::vector<float>& rows, size_t i, float* out) {
       for (int k = 0; k < n_; ++k) raw_[k] = rows[i * n_ + k];
@@ -190,12 +191,10 @@ class OffPolicy final : public Algorithm {
     };
     float* obs_act = batch_obs_act_.data_ptr<float>();
     for (int b = 0; b < B; ++b) {
-      const size_t i = static_cast<size_t>(idx[b]);
-      float* row = obs + static_cast<size_t>(b) * n_;
+      const size_t i = static_cast<size_t>(idx_[b]);
       float* joint = obs_act + static_cast<size_t>(b) * (n_ + m_);
-      normalize_into(buffer_.Obs(), i, row);
+      normalize_into(buffer_.Obs(), i, joint);
       normalize_into(buffer_.NextObs(), i, next + static_cast<size_t>(b) * n_);
-      for (int k = 0; k < n_; ++k) joint[k] = row[k];
       for (int k = 0; k < m_; ++k) joint[n_ + k] = buffer_.Actions()[i * m_ + k];
       rew[b] = buffer_.Rewards()[i];
       term[b] = buffer_.Terminated()[i];
@@ -281,10 +280,11 @@ class OffPolicy final : public Algorithm {
   FlatParams actor_flat_, actor_t_flat_, critic_flat_, critic_t_flat_, alpha_flat_;
   FlatAdam actor_adam_, critic_adam_, alpha_adam_;
   double target_entropy_ = 0.0;
-  // GradientStep's batch (batch_size rows) and its scratch rows.
-  torch::Tensor batch_obs_ = torch::empty({0}), batch_obs_act_, batch_next_, batch_rew_, batch_term_, eps_next_,
-                eps_now_;
+  // GradientStep's batch (batch_size rows; batch_obs_ is a view into batch_obs_act_) and its
+  // scratch rows, allocated once.
+  torch::Tensor batch_obs_act_, batch_obs_, batch_next_, batch_rew_, batch_term_, eps_next_, eps_now_;
   std::vector<double> raw_, normalized_;
+  std::vector<int64_t> idx_;  ///< The batch's buffer rows.
   int64_t grad_steps_ = 0;
 };
 

@@ -40,12 +40,12 @@ class ReplayBuffer {
   }
   /// Number of stored transitions.
   int64_t Size() const { return static_cast<int64_t>(reward_.size()); }
-  /// `batch` indices drawn uniformly with replacement from [0, Size()).
-  std::vector<int64_t> SampleIndices(int batch, Rng& rng) const {
+  /// Fills `idx` with `batch` indices drawn uniformly with replacement from [0, Size()) (it
+  /// reuses idx's storage: no allocation once it has held `batch`).
+  void SampleIndices(int batch, Rng& rng, std::vector<int64_t>& idx) const {
     ADVSHIELD_CHECK(Size() > 0);
-    std::vector<int64_t> idx(static_cast<size_t>(batch));
+    idx.resize(static_cast<size_t>(batch));
     for (auto& i : idx) i = static_cast<int64_t>(rng.Below(static_cast<uint64_t>(Size())));
-    return idx;
   }
   int ObsDim() const { return obs_dim_; }
   int ActionDim() const { return action_dim_; }
