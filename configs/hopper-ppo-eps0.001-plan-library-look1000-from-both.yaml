@@ -1,6 +1,6 @@
 # hopper-ppo-eps0.001-plan-library.yaml, but every stored plan and the search where none holds
-# is checked up to the episode's end (a 1000-step look-ahead, which stops at the horizon) and the search
-# starts from the best candidate, then from the victim (aux.library_search_start).
+# is checked up to the episode's end (a 1000-step look-ahead, which stops at the horizon), and the
+# search starts from the best candidate, then from the victim (aux.library_search_start).
 # Every other stage is that row's, so it runs on a copy of its run directory (with its manifest):
 #   cp -r runs/hopper-ppo-eps0.001-plan-library runs/hopper-ppo-eps0.001-plan-library-look1000-from-both
 #   advshield run configs/hopper-ppo-eps0.001-plan-library-look1000-from-both.yaml --out runs/hopper-ppo-eps0.001-plan-library-look1000-from-both
