@@ -85,6 +85,11 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   EXPECT_NE(ErrorOf(base + "aux: {mpc_samples: 0}\n").find("'mpc_samples'"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {policy: mpc, library_search_samples: 8}\n").find("a plan library's search"),
             std::string::npos);
+  // A DAgger student may learn from a plan library with its search; an MPC teacher has none.
+  EXPECT_EQ(ErrorOf(base + "aux: {algo: dagger, teacher: lib.h5, library_search_samples: 8}\n"), "");
+  EXPECT_NE(
+      ErrorOf(base + "aux: {algo: dagger, teacher: mpc, library_search_samples: 8}\n").find("or a dagger's 'teacher'"),
+      std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {library_search_iterations: 0}\n").find("'library_search_iterations' must be >= 1"),
             std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {library_search_start: nearest}\n")

@@ -150,10 +150,11 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     schema::ReadYaml(a, A.mpc, "mpc_");
     schema::ReadYaml(a, A.library_search, "library_search_");
     Check(A.library_search.samples == 0 || fs::path(A.policy).extension() == ".h5" ||
-              (A.policy.empty() && A.algo == "plan-scorer"),
+              (A.policy.empty() && A.algo == "plan-scorer") ||
+              (A.policy.empty() && A.algo == "dagger" && fs::path(A.teacher).extension() == ".h5"),
           a.Where(),
-          "'library_search_samples' is a plan library's search; set 'policy' to a sampling ceiling's ceiling.h5 or "
-          "drop it");
+          "'library_search_samples' is a plan library's search; set 'policy' (or a dagger's 'teacher') to a sampling "
+          "ceiling's ceiling.h5 or drop it");
     if (!A.init.empty()) {
       A.init = Resolve(A.init, dir, where);
       Check(A.policy.empty(), a.Where(), "'init' starts a trained aux policy; drop it or drop 'policy'");

@@ -252,20 +252,28 @@ class Pipeline {
   json FitSettings(const std::string& kind) const {
     return kind == "mlp" ? schema::ToKeyJson(cfg_.detector.mlp) : schema::ToKeyJson(cfg_.detector.forest);
   }
+  static bool IsPlanLibrary(const std::string& arg) { return fs::path(arg).extension() == ".h5"; }
+  /// How a plan library (the fallback or DAgger's teacher) chooses.
+  json LibrarySettings() const {
+    const auto& a = cfg_.aux;
+    json library = {{"neighbours", a.mpc.samples}, {"lookahead", a.mpc.horizon}, {"margin", a.mpc.margin}};
+    if (a.library_search.samples > 0) library["search"] = SearchSettings();
+    return library;
+  }
+  /// The search where no stored plan holds; its start only when not the default, so runs made
+  /// before the start was an option keep their keys.
+  json SearchSettings() const {
+    json search = schema::ToJson(cfg_.aux.library_search);
+    if (cfg_.aux.library_search.start == "best") search.erase("start");
+    return search;
+  }
   json AuxSettings() const {
     const auto& a = cfg_.aux;
     if (a.policy == "mpc") {
       return {{"policy", a.policy}, {"mpc", MpcSettingsJson(a.mpc, UsesLinearMpc(*env_, *spec_))}};
     }
-    if (fs::path(a.policy).extension() == ".h5") {  // a plan library: its file and how it chooses
-      json library = {{"neighbours", a.mpc.samples}, {"lookahead", a.mpc.horizon}, {"margin", a.mpc.margin}};
-      // The search only when on, and its start only when not the default: older runs keep their keys.
-      if (a.library_search.samples > 0) {
-        json search = schema::ToJson(a.library_search);
-        if (a.library_search.start == "best") search.erase("start");
-        library["search"] = std::move(search);
-      }
-      return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}, {"library", library}};
+    if (IsPlanLibrary(a.policy)) {
+      return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}, {"library", LibrarySettings()}};
     }
     if (!a.policy.empty()) return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}};
     if (a.algo == "plan-scorer") {
@@ -279,7 +287,7 @@ class Pipeline {
                 {"scorer_flight_points", a.scorer_flight_points},
                 {"test_fraction", cfg_.detector.test_fraction},
                 {a.scorer, FitSettings(a.scorer)}};
-      if (a.library_search.samples > 0) j["search"] = schema::ToJson(a.library_search);
+      if (a.library_search.samples > 0) j["search"] = SearchSettings();
       return j;
     }
     json j = schema::ToKeyJson(a.reward);
@@ -295,6 +303,7 @@ class Pipeline {
       j["dagger_rounds"] = a.dagger_rounds;
       j["dagger_version"] = 3;  // 2: per-episode streams, parallel collection, init; 3: clipped error from an init
       if (a.teacher == "mpc") j["mpc"] = MpcSettingsJson(a.mpc, UsesLinearMpc(*env_, *spec_));
+      if (IsPlanLibrary(a.teacher)) j["library"] = LibrarySettings();
     }
     return j;
   }
@@ -748,8 +757,8 @@ class Pipeline {
   /// drives collection (with the teacher, then the student, as its fallback) and the states
   /// where its detector hands over are labelled by the teacher.
   std::vector<std::string> RunDagger(const Env& aux_env, int64_t start_states) {
-    const std::shared_ptr<const Policy> teacher =
-        ResolveFallbackPolicy(cfg_.aux.teacher, *env_, *spec_, cfg_.aux.mpc, victim_);
+    const std::shared_ptr<const Policy> teacher = ResolveFallbackPolicy(cfg_.aux.teacher, *env_, *spec_, cfg_.aux.mpc,
+                                                                        victim_, {nullptr, 0, cfg_.aux.library_search});
     CheckPolicyFits(*teacher, env_->Spec(), cfg_.aux.teacher);
     const learn::HyperParams hp = learn::ParseHyperParams("bc", cfg_.aux.hyper_yaml, "aux.hyper");
     learn::TrainOptions t;
