@@ -440,6 +440,40 @@ TEST(Train, DaggerResumedAfterARoundGivesTheUninterruptedStudent) {
   }
 }
 
+// A checkpoint whose curve is longer than an HDF5 attribute holds (64 KiB; here 2000 epochs a
+// round) is written and resumed like a short one.
+TEST(Train, DaggerCheckpointKeepsACurveLongerThanAnAttributeHolds) {
+  const testing::ScopedTempDir tmp("train_test_dagger_long_curve");
+  const auto env = MakeEnv("pendulum");
+  const auto lqr = MakeBuiltinPolicy(*env, "lqr");
+  const std::shared_ptr<const Policy> weak = ResolvePolicy("0.35*lqr", *env);
+  const HyperParams hp = ParseHyperParams("bc", "hidden: [4]\nn_epochs: 2000\n", "dagger test");
+  const auto run = [&](const std::string& name, int stop_after) {
+    TrainOptions opt;
+    opt.steps = 200;
+    opt.seed = 4;
+    opt.out = tmp.File(name + ".policy");
+    opt.resume = true;
+    opt.teacher = lqr.get();
+    DaggerOptions d;
+    d.rounds = 2;
+    d.driver = [&](std::shared_ptr<const Policy> student) { return student ? student : weak; };
+    d.label_here = [](std::span<const double>) { return true; };
+    d.on_checkpoint = [&](int done) {
+      if (done == stop_after) throw std::runtime_error("stopped");
+    };
+    return DistillDagger(*env, hp, opt, d);
+  };
+  run("whole", -1);
+  EXPECT_THROW(run("cut", 1), std::runtime_error);
+  ASSERT_TRUE(std::filesystem::exists(tmp.File("cut.policy.ckpt")));
+  const TrainResult resumed = run("cut", -1);
+  EXPECT_EQ(resumed.start_steps, 200);
+  const std::string curve = ReadFile(tmp.File("whole.policy.curve.csv"));
+  EXPECT_GT(curve.size(), 65536u);
+  EXPECT_EQ(ReadFile(tmp.File("cut.policy.curve.csv")), curve);
+}
+
 TEST(Train, DaggerStudentStartsFromTheInitialPolicy) {
   const testing::ScopedTempDir tmp("train_test_dagger_init");
   const auto env = MakeEnv("pendulum");

@@ -335,7 +335,9 @@ void SaveDaggerCheckpoint(const std::string& path, const DaggerCheckpoint& c, in
     f.SetAttr("steps", c.data.steps);
     f.SetAttr("episodes", c.data.episodes);
     f.SetAttr("gradient_steps", c.gradient_steps);
-    f.SetAttr("curve", c.curve);
+    // A dataset, not an attribute: HDF5's default attributes hold at most 64 KiB, less than
+    // the curve of many rounds of hundreds of epochs.
+    f.Write("curve", std::vector<uint8_t>(c.curve.begin(), c.curve.end()), {static_cast<uint64_t>(c.curve.size())});
     const auto rows = static_cast<uint64_t>(c.data.steps);
     f.Write("obs", c.data.obs, {rows, static_cast<uint64_t>(n)});
     f.Write("target", c.data.target, {rows, static_cast<uint64_t>(m)});
@@ -352,7 +354,12 @@ DaggerCheckpoint LoadDaggerCheckpoint(const std::string& path, int n, int m) {
   c.data.steps = f.GetInt("steps");
   c.data.episodes = f.GetInt("episodes");
   c.gradient_steps = f.GetInt("gradient_steps");
-  c.curve = f.GetString("curve");
+  if (f.Has("curve")) {
+    const std::vector<uint8_t> curve = f.ReadBytes("curve");
+    c.curve.assign(curve.begin(), curve.end());
+  } else {
+    c.curve = f.GetString("curve");  // checkpoints written before session 22 keep it as an attribute
+  }
   c.data.obs = f.ReadDoubles("obs");
   c.data.target = f.ReadDoubles("target");
   c.torch_rng = f.ReadBytes("torch_rng");
