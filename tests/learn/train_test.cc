@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include "../cli/cli_test_util.h"
@@ -395,30 +396,39 @@ TEST(Train, DaggerGivesTheSameStudentAtAnyThreadCount) {
   }
 }
 
+/// DAgger on the pendulum from `out`'s checkpoint if `resume`: the LQR labels the states where
+/// `label_here`, round 0 driven by the weakened LQR; throws after the checkpoint of round
+/// `stop_after` (-1: never).
+TrainResult PendulumDagger(const HyperParams& hp, const std::string& out, int64_t steps, int rounds, bool resume,
+                           int stop_after, std::function<bool(std::span<const double>)> label_here) {
+  const auto env = MakeEnv("pendulum");
+  const auto lqr = MakeBuiltinPolicy(*env, "lqr");
+  const std::shared_ptr<const Policy> weak = ResolvePolicy("0.35*lqr", *env);
+  TrainOptions opt;
+  opt.steps = steps;
+  opt.seed = 4;
+  opt.out = out;
+  opt.resume = resume;
+  opt.teacher = lqr.get();
+  DaggerOptions d;
+  d.rounds = rounds;
+  d.driver = [&](std::shared_ptr<const Policy> student) { return student ? student : weak; };
+  d.label_here = std::move(label_here);
+  d.on_checkpoint = [&](int done) {
+    if (done == stop_after) throw std::runtime_error("stopped");
+  };
+  return DistillDagger(*env, hp, opt, d);
+}
+
 // A run stopped after a round's checkpoint and resumed ends with the files of an uninterrupted
 // run: the same labels, curve, student and counters (random initial weights each round, so
 // torch's generator must be restored too).
 TEST(Train, DaggerResumedAfterARoundGivesTheUninterruptedStudent) {
   const testing::ScopedTempDir tmp("train_test_dagger_resume");
-  const auto env = MakeEnv("pendulum");
-  const auto lqr = MakeBuiltinPolicy(*env, "lqr");
-  const std::shared_ptr<const Policy> weak = ResolvePolicy("0.35*lqr", *env);
   const HyperParams hp = ParseHyperParams("bc", "hidden: [16]\nn_epochs: 4\naction_noise: 0.2\n", "dagger test");
   const auto run = [&](const std::string& name, bool resume, int stop_after) {
-    TrainOptions opt;
-    opt.steps = 1200;
-    opt.seed = 4;
-    opt.out = tmp.File(name + ".policy");
-    opt.resume = resume;
-    opt.teacher = lqr.get();
-    DaggerOptions d;
-    d.rounds = 3;
-    d.driver = [&](std::shared_ptr<const Policy> student) { return student ? student : weak; };
-    d.label_here = [](std::span<const double> obs) { return std::abs(obs[0]) > 0.02; };
-    d.on_checkpoint = [&](int done) {
-      if (done == stop_after) throw std::runtime_error("stopped");
-    };
-    return DistillDagger(*env, hp, opt, d);
+    return PendulumDagger(hp, tmp.File(name + ".policy"), 1200, 3, resume, stop_after,
+                          [](std::span<const double> obs) { return std::abs(obs[0]) > 0.02; });
   };
   const TrainResult whole = run("whole", false, -1);
   EXPECT_FALSE(std::filesystem::exists(tmp.File("whole.policy.ckpt")));  // removed at the end
@@ -444,31 +454,15 @@ TEST(Train, DaggerResumedAfterARoundGivesTheUninterruptedStudent) {
 // round) is written and resumed like a short one.
 TEST(Train, DaggerCheckpointKeepsACurveLongerThanAnAttributeHolds) {
   const testing::ScopedTempDir tmp("train_test_dagger_long_curve");
-  const auto env = MakeEnv("pendulum");
-  const auto lqr = MakeBuiltinPolicy(*env, "lqr");
-  const std::shared_ptr<const Policy> weak = ResolvePolicy("0.35*lqr", *env);
   const HyperParams hp = ParseHyperParams("bc", "hidden: [4]\nn_epochs: 2000\n", "dagger test");
   const auto run = [&](const std::string& name, int stop_after) {
-    TrainOptions opt;
-    opt.steps = 200;
-    opt.seed = 4;
-    opt.out = tmp.File(name + ".policy");
-    opt.resume = true;
-    opt.teacher = lqr.get();
-    DaggerOptions d;
-    d.rounds = 2;
-    d.driver = [&](std::shared_ptr<const Policy> student) { return student ? student : weak; };
-    d.label_here = [](std::span<const double>) { return true; };
-    d.on_checkpoint = [&](int done) {
-      if (done == stop_after) throw std::runtime_error("stopped");
-    };
-    return DistillDagger(*env, hp, opt, d);
+    return PendulumDagger(hp, tmp.File(name + ".policy"), 200, 2, true, stop_after,
+                          [](std::span<const double>) { return true; });
   };
   run("whole", -1);
   EXPECT_THROW(run("cut", 1), std::runtime_error);
   ASSERT_TRUE(std::filesystem::exists(tmp.File("cut.policy.ckpt")));
-  const TrainResult resumed = run("cut", -1);
-  EXPECT_EQ(resumed.start_steps, 200);
+  EXPECT_EQ(run("cut", -1).start_steps, 200);
   const std::string curve = ReadFile(tmp.File("whole.policy.curve.csv"));
   EXPECT_GT(curve.size(), 65536u);
   EXPECT_EQ(ReadFile(tmp.File("cut.policy.curve.csv")), curve);
