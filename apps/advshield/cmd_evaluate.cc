@@ -4,8 +4,10 @@
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "advshield/attack/attack.h"
+#include "advshield/ceiling/ceiling.h"
 #include "advshield/core/error.h"
 #include "advshield/eval/eval_json.h"
 #include "advshield/eval/evaluate.h"
@@ -23,6 +25,7 @@ namespace {
 struct EvaluateFlags {
   EnvFlags env;
   std::string victim, aux, detector, attack, out;
+  std::string ceiling;            ///< The ceiling of `attack`: adds the defense of the recoverable.
   std::string plan_scorer;        ///< A plan scorer (a plan-scorer run's aux.det) for a library fallback.
   int plan_scorer_lookahead = 0;  ///< Steps each candidate is checked in the scorer's order (0: unchecked).
   MpcOptions mpc;
@@ -57,13 +60,24 @@ int RunEvaluate(const EvaluateFlags& f) {
   std::shared_ptr<const Detector> detector = LoadDetector(f.detector, &es);
   const AttackSet set = LoadAttackSet(f.attack);
   CheckAttackSetEnv(set, f.attack, es);
+  std::optional<CeilingResult> ceiling;
+  if (!f.ceiling.empty()) {
+    ceiling = LoadCeiling(f.ceiling);
+    CheckCeilingOfAttackSet(*ceiling, f.ceiling, set, f.attack);
+  }
   const ShieldPolicy shield(victim, aux, detector, f.c);
   const ShieldEvaluation e =
       EvaluateShieldOnAttackSet(*env, spec, shield, set, f.detector, f.budget, f.seed, f.threads);
   const ReplayResult& defense = e.defense;
   const PerformanceResult &orig = e.original, &shd = e.shielded;
   const std::vector<SweepPoint>& sweep = e.sweep;
-  const nlohmann::json j = EvaluationJson(defense, orig, shd, sweep);
+  nlohmann::json j = EvaluationJson(defense, orig, shd, sweep);
+  std::optional<DefenseAgainstCeiling> against;
+  if (ceiling) {
+    against = DefendAgainstCeiling(*ceiling, defense.eval_index, defense.stayed_safe, defense.interventions_each,
+                                   defense.steps_each);
+    j["defense_against_ceiling"] = DefenseAgainstCeilingJson(*ceiling, *against);
+  }
   if (!f.out.empty()) {
     EnsureWritableDirectory(f.out);
     WriteFileAtomic((std::filesystem::path(f.out) / "evaluation.json").string(), j.dump(2) + "\n");
@@ -75,6 +89,13 @@ int RunEvaluate(const EvaluateFlags& f) {
   fmt::print("shield on {}: C = {:.6g}, detector [{}]\n", es.name, f.c, detector->Describe());
   fmt::print("  defense success  {}{}\n", FormatRate(defense.safe.count, defense.safe.total),
              defense.diverged > 0 ? fmt::format(" ({} diverged)", defense.diverged) : "");
+  if (against) {
+    const Rate c = ceiling->Ceiling();
+    fmt::print("  ceiling          {}{}\n", FormatRate(c.count, c.total),
+               ceiling->method == "lp" ? "" : " recoverable by certificate (a lower bound)");
+    fmt::print("  defense of the recoverable  {}\n",
+               FormatRate(against->recoverable_saved.count, against->recoverable_saved.total));
+  }
   fmt::print("  return original  {:.6g} (std {:.4g}), safe {}\n", orig.ret.mean, orig.ret.std,
              FormatRate(orig.safe.count, orig.safe.total));
   fmt::print("  return shielded  {:.6g} (std {:.4g}), safe {}; relative change {:.2f}%\n", shd.ret.mean, shd.ret.std,
@@ -110,6 +131,9 @@ RegisterCommand reg(
       AddSchemaFlags(app, f->library_search, "library-search-", "");
       app.add_option("--detector", f->detector, "Detector file (docs/detector.md)")->required();
       app.add_option("--attack", f->attack, "BO attack set of the victim (attack_bo.h5)")->required();
+      app.add_option("--ceiling", f->ceiling,
+                     "The ceiling of --attack (`advshield ceiling --attack` or the run's ceiling.h5): adds the defense "
+                     "of the recoverable states");
       app.add_option("--c", f->c, "Approximating constant C of the shield")->capture_default_str();
       AddSchemaFlags(app, f->budget, "", "");
       app.add_option("--seed", f->seed, "Seed of the performance rollouts")->capture_default_str();

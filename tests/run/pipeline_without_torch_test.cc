@@ -155,6 +155,19 @@ TEST(PipelineWithoutLibtorch, APlanScorerLearnsWhichOfTheTeachersPlansHold) {
                                    "/aux.det --mpc-samples 4" + shield_files);
   ASSERT_EQ(cli.exit_code, 0) << cli.err;
   EXPECT_EQ(json::parse(cli.out)["defense"], m["defense"]);
+  // Given the run's ceiling, it also gives the run's defense of the recoverable; the ceiling of
+  // another attack set is refused.
+  const std::string aux_flags = "evaluate --aux " + c.aux.teacher + " --plan-scorer " + tmp.File("one") +
+                                "/aux.det --mpc-samples 4 --ceiling " + tmp.File("one") + "/ceiling.h5";
+  const auto against = testing::RunCli(aux_flags + shield_files);
+  ASSERT_EQ(against.exit_code, 0) << against.err;
+  EXPECT_EQ(json::parse(against.out)["defense_against_ceiling"],
+            json::parse(ReadFile(tmp.File("one") + "/evaluation.json"))["defense_against_ceiling"]);
+  std::string other_set = shield_files;
+  other_set.replace(other_set.find("attack_bo.h5"), 12, "attack_random.h5");
+  const auto mismatched = testing::RunCli(aux_flags + other_set);
+  EXPECT_EQ(mismatched.exit_code, 2);
+  EXPECT_NE(mismatched.err.find("belongs to another attack set"), std::string::npos) << mismatched.err;
   // A scorer needs a library to choose from.
   const auto refused =
       testing::RunCli("evaluate --aux lqr --plan-scorer " + tmp.File("one") + "/aux.det" + shield_files);

@@ -263,6 +263,25 @@ CeilingResult ComputeCeiling(const Env& env, const Policy& victim, const Spec& s
   return result;
 }
 
+void CheckCeilingOfAttackSet(const CeilingResult& ceiling, const std::string& ceiling_path, const AttackSet& set,
+                             const std::string& set_path) {
+  if (ceiling.env != set.env) {
+    ThrowInput("{} is a ceiling on env '{}' but the attack set {} is of env '{}': give the ceiling of this attack set",
+               ceiling_path, ceiling.env, set_path, set.env);
+  }
+  const auto evaluations = static_cast<int64_t>(set.evals.size());
+  for (size_t s = 0; s < ceiling.states.size(); ++s) {
+    const int64_t e = ceiling.states[s].eval_index;
+    if (e < 0 || e >= evaluations || ceiling.obs.cols() != set.perturbed_obs.cols() ||
+        ceiling.obs.row(static_cast<Eigen::Index>(s)) != set.perturbed_obs.row(static_cast<Eigen::Index>(e))) {
+      ThrowInput(
+          "{} tested evaluation {}, which is not the same state in the attack set {} ({} evaluations): the ceiling "
+          "belongs to another attack set (advshield ceiling --attack {} makes this one's)",
+          ceiling_path, e, set_path, evaluations, set_path);
+    }
+  }
+}
+
 DefenseAgainstCeiling DefendAgainstCeiling(const CeilingResult& ceiling, const std::vector<int64_t>& eval_index,
                                            const std::vector<uint8_t>& stayed_safe,
                                            const std::vector<int64_t>& interventions,

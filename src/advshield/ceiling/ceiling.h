@@ -151,6 +151,10 @@ struct DefenseAgainstCeiling {
   };
   std::vector<Lost> lost;
 };
+/// InputError unless `ceiling` (read from `ceiling_path`) was computed on `set` (read from
+/// `set_path`): the same env, and at each tested evaluation the same perturbed observation.
+void CheckCeilingOfAttackSet(const CeilingResult& ceiling, const std::string& ceiling_path, const AttackSet& set,
+                             const std::string& set_path);
 /// Matches the replays (parallel arrays over increasing eval_index, as in ReplayResult) to the
 /// ceiling's states.
 DefenseAgainstCeiling DefendAgainstCeiling(const CeilingResult& ceiling, const std::vector<int64_t>& eval_index,
