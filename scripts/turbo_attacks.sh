@@ -12,12 +12,12 @@ OUT=runs/turbo-attacks
 # state). A name VICTIM@TAG runs zoo/VICTIM at another eps. dims 'all' attacks all filtered dims
 # only (one stage), instead of all dims and then the forest's top 20%.
 # ant-trpo@0.15: the Ant victim is hardly attackable at the paper's 0.0075 (docs/results.md
-# "Ant"); 0.15 is where its random attack rate rises (3.1%); all dims, every 20th state, to fit
-# one core for about an hour per method.
+# "Ant"); 0.15 is where its random attack rate rises (3.1%): all dims, every 20th state (the
+# first run), and ant-trpo@0.15-s10 as the other victims (every 10th, all dims then top 20%).
 VICTIMS="hopper-ppo:hopper:0.11 hopper-sac:hopper:0.11 hopper-td3:hopper:0.11
 half-cheetah-sac:half-cheetah:0.02 half-cheetah-td3:half-cheetah:0.02 half-cheetah-trpo:half-cheetah:0.02
 half-cheetah-ppo:half-cheetah:0.02 humanoid-sac:humanoid:0.001:25 ant-trpo:ant:0.0075
-ant-trpo@0.15:ant:0.15:20:all"
+ant-trpo@0.15:ant:0.15:20:all ant-trpo@0.15-s10:ant:0.15"
 TABLE=""
 [ "${1:-}" = "--table" ] && { TABLE=1; shift; }
 if [ $# -gt 0 ]; then
