@@ -270,9 +270,10 @@ void CheckCeilingOfAttackSet(const CeilingResult& ceiling, const std::string& ce
                ceiling_path, ceiling.env, set_path, set.env);
   }
   const auto evaluations = static_cast<int64_t>(set.evals.size());
+  const bool same_obs_dim = ceiling.obs.cols() == set.perturbed_obs.cols();
   for (size_t s = 0; s < ceiling.states.size(); ++s) {
     const int64_t e = ceiling.states[s].eval_index;
-    if (e < 0 || e >= evaluations || ceiling.obs.cols() != set.perturbed_obs.cols() ||
+    if (e < 0 || e >= evaluations || !same_obs_dim ||
         ceiling.obs.row(static_cast<Eigen::Index>(s)) != set.perturbed_obs.row(static_cast<Eigen::Index>(e))) {
       ThrowInput(
           "{} tested evaluation {}, which is not the same state in the attack set {} ({} evaluations): the ceiling "

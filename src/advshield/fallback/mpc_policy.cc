@@ -186,10 +186,12 @@ nlohmann::json MpcSettingsJson(const MpcOptions& o, bool linear) {
   return j;
 }
 
+bool IsPlanLibraryArg(const std::string& arg) { return std::filesystem::path(arg).extension() == ".h5"; }
+
 std::unique_ptr<Policy> ResolveFallbackPolicy(const std::string& arg, const Env& env, const Spec& spec,
                                               const MpcOptions& mpc, std::shared_ptr<const Policy> victim,
                                               const PlanLibraryChoice& choice) {
-  const bool library = std::filesystem::path(arg).extension() == ".h5";
+  const bool library = IsPlanLibraryArg(arg);
   if ((choice.scorer != nullptr || choice.search.samples > 0) && !library) {
     ThrowInput(
         "a plan scorer or a plan search belongs to a plan library, but the fallback '{}' is not a library; give a "

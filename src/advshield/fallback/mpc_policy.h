@@ -99,6 +99,9 @@ struct PlanLibraryChoice {
   PlanSearchOptions search;  ///< The search where no candidate holds.
 };
 
+/// Whether a fallback argument names a plan library (a sampling ceiling's `*.h5` file).
+bool IsPlanLibraryArg(const std::string& arg);
+
 /// A fallback argument: "mpc" (the linear MPC on a linear env with an affine spec, else the
 /// sampling MPC around `victim`), a sampling ceiling's file `*.h5` (its plans as a library
 /// around `victim`: `mpc.samples` plans tried, `mpc.horizon` steps of look-ahead, `mpc.margin`;

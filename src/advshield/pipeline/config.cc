@@ -8,6 +8,7 @@
 
 #include "advshield/core/error.h"
 #include "advshield/envs/system_file.h"
+#include "advshield/fallback/mpc_policy.h"
 #include "advshield/io/files.h"
 #include "advshield/io/yaml_map.h"
 #include "advshield/io/yaml_schema.h"
@@ -149,9 +150,9 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     if (A.teacher != "mpc") A.teacher = Resolve(A.teacher, dir, where);
     schema::ReadYaml(a, A.mpc, "mpc_");
     schema::ReadYaml(a, A.library_search, "library_search_");
-    Check(A.library_search.samples == 0 || fs::path(A.policy).extension() == ".h5" ||
+    Check(A.library_search.samples == 0 || IsPlanLibraryArg(A.policy) ||
               (A.policy.empty() && A.algo == "plan-scorer") ||
-              (A.policy.empty() && A.algo == "dagger" && fs::path(A.teacher).extension() == ".h5"),
+              (A.policy.empty() && A.algo == "dagger" && IsPlanLibraryArg(A.teacher)),
           a.Where(),
           "'library_search_samples' is a plan library's search; set 'policy' (or a dagger's 'teacher') to a sampling "
           "ceiling's ceiling.h5 or drop it");
@@ -160,7 +161,7 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
       Check(A.policy.empty(), a.Where(), "'init' starts a trained aux policy; drop it or drop 'policy'");
     }
     if (A.policy.empty() && A.algo == "plan-scorer") {
-      Check(fs::path(A.teacher).extension() == ".h5", a.Where(),
+      Check(IsPlanLibraryArg(A.teacher), a.Where(),
             fmt::format("'algo: plan-scorer' picks among the plans of a sampling ceiling; set 'teacher' to its "
                         "ceiling.h5 (it is '{}')",
                         A.teacher));

@@ -252,7 +252,6 @@ class Pipeline {
   json FitSettings(const std::string& kind) const {
     return kind == "mlp" ? schema::ToKeyJson(cfg_.detector.mlp) : schema::ToKeyJson(cfg_.detector.forest);
   }
-  static bool IsPlanLibrary(const std::string& arg) { return fs::path(arg).extension() == ".h5"; }
   /// How a plan library (the fallback or DAgger's teacher) chooses.
   json LibrarySettings() const {
     const auto& a = cfg_.aux;
@@ -272,7 +271,7 @@ class Pipeline {
     if (a.policy == "mpc") {
       return {{"policy", a.policy}, {"mpc", MpcSettingsJson(a.mpc, UsesLinearMpc(*env_, *spec_))}};
     }
-    if (IsPlanLibrary(a.policy)) {
+    if (IsPlanLibraryArg(a.policy)) {
       return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}, {"library", LibrarySettings()}};
     }
     if (!a.policy.empty()) return {{"policy", a.policy}, {"policy_hash", PolicyHash(a.policy)}};
@@ -303,7 +302,7 @@ class Pipeline {
       j["dagger_rounds"] = a.dagger_rounds;
       j["dagger_version"] = 3;  // 2: per-episode streams, parallel collection, init; 3: clipped error from an init
       if (a.teacher == "mpc") j["mpc"] = MpcSettingsJson(a.mpc, UsesLinearMpc(*env_, *spec_));
-      if (IsPlanLibrary(a.teacher)) j["library"] = LibrarySettings();
+      if (IsPlanLibraryArg(a.teacher)) j["library"] = LibrarySettings();
     }
     return j;
   }
