@@ -154,6 +154,38 @@ TEST(PlanLibrary, ASearchWhereNoStoredPlanHoldsSavesTheState) {
   EXPECT_THROW(MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, bad), InputError);
 }
 
+// Re-planning at every step, the action at each state of a flight is the one a library with no
+// plan in flight takes there: the first step of a fresh choice from that state. It starts as
+// the certificate and then departs from it, which flies each knot of its plan in turn.
+TEST(PlanLibrary, ReplanningAtEveryStepActsAsAFreshChoiceAtEachState) {
+  WeakPendulum p;
+  PlanLibraryOptions o;
+  o.lookahead = 60;
+  const auto holding = MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, o);
+  o.replan_every_step = true;
+  const auto replanning = MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, o);
+  EXPECT_NE(replanning->Describe().find("at every step"), std::string::npos) << replanning->Describe();
+  auto env = p.f.env->Clone();
+  env->SetState(p.start);
+  std::vector<double> obs(2), state(2), action(1);
+  ActContext ctx;
+  ctx.plant = env.get();
+  int departs = 0;
+  for (int t = 0; t < 60; ++t) {
+    env->Observe(obs);
+    env->GetState(state);
+    ctx.step = t;
+    replanning->Act(obs, action, ctx);
+    ASSERT_EQ(action[0], FirstActions(*holding, p, state).first) << "step " << t;
+    if (t == 0) {
+      EXPECT_EQ(action[0], p.certificate(0, 0));
+    }
+    departs += action[0] != p.certificate(t, 0) ? 1 : 0;
+    env->Step(action);
+  }
+  EXPECT_GT(departs, 0);
+}
+
 TEST(PlanLibrary, KeepsTheVictimWhereItHoldsAndNeedsAPlant) {
   WeakPendulum p;
   const auto fallback = MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, PlanLibraryOptions{});

@@ -177,6 +177,9 @@ TEST(PipelineWithoutLibtorch, APlanScorerLearnsWhichOfTheTeachersPlansHold) {
   const auto no_library = testing::RunCli("evaluate --aux lqr --library-search-samples 8" + shield_files);
   EXPECT_EQ(no_library.exit_code, 2);
   EXPECT_NE(no_library.err.find("'lqr' is not a library"), std::string::npos) << no_library.err;
+  const auto no_replanning = testing::RunCli("evaluate --aux lqr --library-search-replan every-step" + shield_files);
+  EXPECT_EQ(no_replanning.exit_code, 2);
+  EXPECT_NE(no_replanning.err.find("'lqr' is not a library"), std::string::npos) << no_replanning.err;
   const auto bad_budget =
       testing::RunCli("evaluate --aux " + c.aux.teacher + " --library-search-iterations 0" + shield_files);
   EXPECT_EQ(bad_budget.exit_code, 2);

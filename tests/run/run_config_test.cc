@@ -90,6 +90,14 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   EXPECT_NE(
       ErrorOf(base + "aux: {algo: dagger, teacher: mpc, library_search_samples: 8}\n").find("or a dagger's 'teacher'"),
       std::string::npos);
+  // Re-planning at every step is a library's too, and only those two values mean something.
+  EXPECT_EQ(ErrorOf(base + "aux: {algo: dagger, teacher: lib.h5, library_search_replan: every-step}\n"), "");
+  EXPECT_NE(ErrorOf(base + "aux: {policy: lqr, library_search_replan: every-step}\n")
+                .find("'library_search_replan' says when a plan library chooses"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(base + "aux: {library_search_replan: always}\n")
+                .find("'library_search_replan' must be one of hand-over, every-step, got always"),
+            std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {library_search_iterations: 0}\n").find("'library_search_iterations' must be >= 1"),
             std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {library_search_start: nearest}\n")

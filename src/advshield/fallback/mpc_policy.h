@@ -96,7 +96,7 @@ nlohmann::json MpcSettingsJson(const MpcOptions& options, bool linear);
 struct PlanLibraryChoice {
   std::shared_ptr<const Detector> scorer;  ///< The classifier over PlanFeatures; null: nearest first.
   int scorer_lookahead = 0;  ///< With a scorer: steps each candidate is checked in score order (0: unchecked).
-  PlanSearchOptions search;  ///< The search where no candidate holds.
+  PlanSearchOptions search;  ///< The search where no candidate holds, and when it chooses.
 };
 
 /// Whether a fallback argument names a plan library (a sampling ceiling's `*.h5` file).
@@ -106,9 +106,9 @@ bool IsPlanLibraryArg(const std::string& arg);
 /// sampling MPC around `victim`), a sampling ceiling's file `*.h5` (its plans as a library
 /// around `victim`: `mpc.samples` plans tried, `mpc.horizon` steps of look-ahead, `mpc.margin`;
 /// with `choice.scorer` the candidates are taken in the scorer's order and checked over
-/// `choice.scorer_lookahead` steps instead; `choice.search` where none holds; plan_library.h),
-/// else anything ResolvePolicy takes. InputError for a scorer or a search with an argument
-/// that is not a library.
+/// `choice.scorer_lookahead` steps instead; `choice.search` where none holds and for when it
+/// chooses; plan_library.h), else anything ResolvePolicy takes. InputError for a scorer, a
+/// search or re-planning at every step with an argument that is not a library.
 std::unique_ptr<Policy> ResolveFallbackPolicy(const std::string& arg, const Env& env, const Spec& spec,
                                               const MpcOptions& mpc, std::shared_ptr<const Policy> victim,
                                               const PlanLibraryChoice& choice = {});

@@ -296,9 +296,11 @@ class PlanLibraryPolicy final : public Policy {
                                                                                  : "the best candidate")
                                    : "";
     return fmt::format(
-        "plan library ({} stored plans of {} knots over {} steps around [{}]; at a hand-over the victim and the {} "
+        "plan library ({} stored plans of {} knots over {} steps around [{}]; {} the victim and the {} "
         "nearest, {}, {}{})",
-        lib_.plans.size(), lib_.knots, lib_.plan_steps, victim_->Describe(), opt_.neighbours, order, check, search);
+        lib_.plans.size(), lib_.knots, lib_.plan_steps, victim_->Describe(),
+        opt_.replan_every_step ? "at every step (the first step of the choice flown)" : "at a hand-over",
+        opt_.neighbours, order, check, search);
   }
   void Act(std::span<const double> obs, std::span<double> action, ActContext& ctx) const override {
     if (ctx.plant == nullptr) {
@@ -310,8 +312,8 @@ class PlanLibraryPolicy final : public Policy {
       ThrowInput("the plan library was built for env '{}' but controls '{}'", env_name_, ctx.plant->Spec().name);
     }
     Flight* f = Memory(ctx);
-    const bool continues =
-        f->plan != kNone && ctx.step >= 0 && ctx.step == f->last_step + 1 && ctx.step - f->start_step < lib_.plan_steps;
+    const bool continues = !opt_.replan_every_step && f->plan != kNone && ctx.step >= 0 &&
+                           ctx.step == f->last_step + 1 && ctx.step - f->start_step < lib_.plan_steps;
     if (!continues) {
       f->plan = Choose(obs, ctx);
       f->start_step = ctx.step;

@@ -103,14 +103,19 @@ struct PlanLibraryOptions {
   /// zero offsets, as the ceiling's search starts), or "both" (from the best candidate, then,
   /// if that search does not hold, once more from the victim).
   std::string search_start = "best";
+  /// Choose again at every step (a receding horizon: the first step of the plan chosen from
+  /// here is flown, so the action depends on the state alone) instead of flying a chosen plan
+  /// until its steps are used up.
+  bool replan_every_step = false;
 };
 
-/// The search settings as a schema (core/schema.h): config keys aux.library_search_NAME,
-/// flags --library-search-NAME.
+/// How a library searches and when it chooses, as a schema (core/schema.h): config keys
+/// aux.library_search_NAME, flags --library-search-NAME.
 struct PlanSearchOptions {
-  int samples = 0;             ///< PlanLibraryOptions::search_samples.
-  int iterations = 2;          ///< PlanLibraryOptions::search_iterations.
-  std::string start = "best";  ///< PlanLibraryOptions::search_start.
+  int samples = 0;                   ///< PlanLibraryOptions::search_samples.
+  int iterations = 2;                ///< PlanLibraryOptions::search_iterations.
+  std::string start = "best";        ///< PlanLibraryOptions::search_start.
+  std::string replan = "hand-over";  ///< "every-step": PlanLibraryOptions::replan_every_step.
 };
 template <class V>
 void VisitFields(V& v, PlanSearchOptions& o) {
@@ -122,17 +127,20 @@ void VisitFields(V& v, PlanSearchOptions& o) {
     "plan library: that search starts from the best candidate (best), from the victim alone as the ceiling's does "
     "(victim), or from the best then the victim (both)",
     schema::OneOf({"best", "victim", "both"}));
+  v("replan", o.replan,
+    "plan library: choose at a hand-over and fly the plan (hand-over), or choose again at every step and fly the "
+    "first step of the choice (every-step: the action depends on the state alone, as a DAgger label should)",
+    schema::OneOf({"hand-over", "every-step"}));
 }
 
 /// The plan-library fallback correcting `victim` on `env` for `spec`. Each step it acts as
 /// the victim plus the current plan's offset (clipped to the action bounds). It chooses a
-/// plan when it has none, when the last call was not the episode's previous step, or when the
-/// plan's steps are used up: the victim alone first, then the `neighbours` nearest stored
-/// plans, each simulated for `lookahead` steps on its own copy of the plant; the first whose
-/// robustness stays above `margin` is flown, else (after the search of `search_samples`, if
-/// any) the best-scored one (steps survived, then robustness). It reads the plant from
-/// ActContext::plant, as the sampling MPC does.
-/// Thread-safe. InputError for bad options or a library of another size.
+/// plan when it has none, when the last call was not the episode's previous step, when the
+/// plan's steps are used up, or at every step with `replan_every_step`: the victim alone first, then the `neighbours`
+/// nearest stored plans, each simulated for `lookahead` steps on its own copy of the plant; the first whose robustness
+/// stays above `margin` is flown, else (after the search of `search_samples`, if any) the best-scored one (steps
+/// survived, then robustness). It reads the plant from ActContext::plant, as the sampling MPC does. Thread-safe.
+/// InputError for bad options or a library of another size.
 std::unique_ptr<Policy> MakePlanLibraryPolicy(const Env& env, const Spec& spec, std::shared_ptr<const Policy> victim,
                                               PlanLibrary library, const PlanLibraryOptions& options);
 

@@ -150,12 +150,14 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     if (A.teacher != "mpc") A.teacher = Resolve(A.teacher, dir, where);
     schema::ReadYaml(a, A.mpc, "mpc_");
     schema::ReadYaml(a, A.library_search, "library_search_");
-    Check(A.library_search.samples == 0 || IsPlanLibraryArg(A.policy) ||
-              (A.policy.empty() && A.algo == "plan-scorer") ||
-              (A.policy.empty() && A.algo == "dagger" && IsPlanLibraryArg(A.teacher)),
-          a.Where(),
+    const bool library = IsPlanLibraryArg(A.policy) || (A.policy.empty() && A.algo == "plan-scorer") ||
+                         (A.policy.empty() && A.algo == "dagger" && IsPlanLibraryArg(A.teacher));
+    Check(A.library_search.samples == 0 || library, a.Where(),
           "'library_search_samples' is a plan library's search; set 'policy' (or a dagger's 'teacher') to a sampling "
           "ceiling's ceiling.h5 or drop it");
+    Check(A.library_search.replan == "hand-over" || library, a.Where(),
+          "'library_search_replan' says when a plan library chooses; set 'policy' (or a dagger's 'teacher') to a "
+          "sampling ceiling's ceiling.h5 or drop it");
     if (!A.init.empty()) {
       A.init = Resolve(A.init, dir, where);
       Check(A.policy.empty(), a.Where(), "'init' starts a trained aux policy; drop it or drop 'policy'");

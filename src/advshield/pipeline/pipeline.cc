@@ -257,13 +257,15 @@ class Pipeline {
     const auto& a = cfg_.aux;
     json library = {{"neighbours", a.mpc.samples}, {"lookahead", a.mpc.horizon}, {"margin", a.mpc.margin}};
     if (a.library_search.samples > 0) library["search"] = SearchSettings();
+    if (a.library_search.replan != "hand-over") library["replan"] = a.library_search.replan;
     return library;
   }
   /// The search where no stored plan holds; its start only when not the default, so runs made
-  /// before the start was an option keep their keys.
+  /// before the start was an option keep their keys (when the library chooses is LibrarySettings').
   json SearchSettings() const {
     json search = schema::ToJson(cfg_.aux.library_search);
     if (cfg_.aux.library_search.start == "best") search.erase("start");
+    search.erase("replan");
     return search;
   }
   json AuxSettings() const {
@@ -287,6 +289,7 @@ class Pipeline {
                 {"test_fraction", cfg_.detector.test_fraction},
                 {a.scorer, FitSettings(a.scorer)}};
       if (a.library_search.samples > 0) j["search"] = SearchSettings();
+      if (a.library_search.replan != "hand-over") j["replan"] = a.library_search.replan;
       return j;
     }
     json j = schema::ToKeyJson(a.reward);
