@@ -2,7 +2,7 @@
 # (aux.library_search_replan: every-step), so that a label depends on the state alone, not on
 # where the flown plan began. Otherwise the r10 row: 10 rounds of 30,000 steps, but the teacher
 # has no search where no stored plan holds: with the 32 x 5 search a choice at every label made
-# round 0 alone take over 30 minutes on one core (-replan.yaml, stopped), and without it a choice
+# round 0 alone take over 17 minutes on one core (-replan.yaml, stopped), and without it a choice
 # costs at most 17 look-aheads of 250 steps. At a hand-over this teacher keeps 25 of 31
 # (hopper-td3-plan-library).
 # A network fallback distilled by DAgger (docs/fallbacks.md "DAgger"): the teacher is the plan

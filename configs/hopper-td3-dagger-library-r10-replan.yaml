@@ -1,7 +1,7 @@
 # hopper-td3-dagger-library-r10.yaml with a teacher that chooses afresh at every labelled state
 # (aux.library_search_replan: every-step), so that a label depends on the state alone, not on
 # where the flown plan began. Otherwise the r10 row: 10 rounds of 30,000 steps. Session 24
-# stopped it before its first round ended (over 30 minutes on one core): with the 32 x 5 search,
+# stopped it before its first round ended (17 minutes on one core): with the 32 x 5 search,
 # a choice at every label costs up to about 45,000 simulated steps. The -nosearch variant runs.
 # A network fallback distilled from the best Hopper TD3 fallback (docs/fallbacks.md "DAgger"):
 # the teacher is hopper-td3-plan-library-search32x5-from-victim's plan library (the victim,
