@@ -337,9 +337,12 @@ TEST(Train, DaggerDistilsTheTeacherOnTheStatesItLabels) {
     return student ? student : weak;  // round 0 is driven by a weak controller, round 1 by the student
   };
   d.label_here = [](std::span<const double> obs) { return std::abs(obs[0]) > 0.02; };
+  int64_t shown = 0;  // the progress display's count: every env step, batch by batch
+  d.on_steps = [&shown](int64_t n) { shown += n; };
   const TrainResult r = DistillDagger(*env, hp, opt, d);
   EXPECT_EQ(had_student, (std::vector<bool>{false, true}));
-  EXPECT_EQ(r.steps, 12000);                    // env steps over both rounds
+  EXPECT_EQ(r.steps, 12000);  // env steps over both rounds
+  EXPECT_EQ(shown, r.steps);
   EXPECT_LT(r.policy.training_steps, r.steps);  // only the states with |theta| > 0.02 are labelled
   EXPECT_GT(r.policy.training_steps, 1000);
   const auto student = LoadMlpPolicy(opt.out, *env);

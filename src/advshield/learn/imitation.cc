@@ -429,7 +429,7 @@ TrainResult DistillDagger(const Env& env, const HyperParams& hp, const TrainOpti
     Collect(
         env,
         {*opt.teacher, drive, dagger.label_here, teacher_acts, hp, StreamSeed(opt.seed, static_cast<uint64_t>(round))},
-        opt.steps, dagger.threads, data);
+        opt.steps, dagger.threads, data, dagger.on_steps);
     std::string round_curve;
     res.policy = Fit(env, hp, opt, data, round_curve, res);
     for (size_t a = 0, b; a < round_curve.size(); a = b + 1) {  // prefix each "epoch,train,val" line with the round
