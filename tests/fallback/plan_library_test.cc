@@ -186,6 +186,39 @@ TEST(PlanLibrary, ReplanningAtEveryStepActsAsAFreshChoiceAtEachState) {
   EXPECT_GT(departs, 0);
 }
 
+// Of two stored plans at the same key that both hold, the first in the order (ties by index)
+// is flown by default; with pick_smallest the one with the smaller offsets, though it comes
+// second.
+TEST(PlanLibrary, PickingTheSmallestFliesTheSmallerOfTwoHoldingPlans) {
+  WeakPendulum p;
+  PlanLibraryOptions o;
+  o.lookahead = 60;
+  PlanLibrary larger = p.library;
+  larger.plans[0] *= 1.1;
+  PlanLibrary two = p.library;
+  two.keys = RowMat(2, 2);
+  two.keys.row(0) = p.library.keys.row(0);
+  two.keys.row(1) = p.library.keys.row(0);
+  two.plans = {larger.plans[0], p.library.plans[0]};
+  // The larger plan holds on its own, and its first action is not the certificate's.
+  auto env = p.f.env->Clone();
+  RolloutWorkspace work(env->Spec());
+  ActContext ctx;
+  env->SetState(p.start);
+  const auto larger_alone = MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, larger, o);
+  ASSERT_TRUE(RunEpisode(*env, *larger_alone, p.f.spec, p.Window(), ctx, work).safe);
+  const double larger_first = FirstActions(*larger_alone, p, p.start).first;
+  ASSERT_NE(larger_first, p.certificate(0, 0));
+  EXPECT_EQ(FirstActions(*MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, two, o), p, p.start).first, larger_first);
+  o.pick_smallest = true;
+  const auto smallest = MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, two, o);
+  EXPECT_NE(smallest->Describe().find("smallest offsets"), std::string::npos) << smallest->Describe();
+  ExpectFliesTheCertificate(*smallest, p);
+  // Where the victim alone holds, it is still flown: it has no offsets at all.
+  const auto [action, victim] = FirstActions(*smallest, p, {0.05, 0.0});
+  EXPECT_EQ(action, victim);
+}
+
 TEST(PlanLibrary, KeepsTheVictimWhereItHoldsAndNeedsAPlant) {
   WeakPendulum p;
   const auto fallback = MakePlanLibraryPolicy(*p.f.env, p.f.spec, p.weak, p.library, PlanLibraryOptions{});

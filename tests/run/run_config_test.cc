@@ -93,7 +93,12 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
   // Re-planning at every step is a library's too, and only those two values mean something.
   EXPECT_EQ(ErrorOf(base + "aux: {algo: dagger, teacher: lib.h5, library_search_replan: every-step}\n"), "");
   EXPECT_NE(ErrorOf(base + "aux: {policy: lqr, library_search_replan: every-step}\n")
-                .find("'library_search_replan' says when a plan library chooses"),
+                .find("'library_search_replan' and 'library_search_pick' say when and what a plan library chooses"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(base + "aux: {policy: mpc, library_search_pick: smallest}\n").find("'library_search_pick'"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(base + "aux: {library_search_pick: least}\n")
+                .find("'library_search_pick' must be one of first, smallest, got least"),
             std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {library_search_replan: always}\n")
                 .find("'library_search_replan' must be one of hand-over, every-step, got always"),

@@ -192,9 +192,12 @@ std::unique_ptr<Policy> ResolveFallbackPolicy(const std::string& arg, const Env&
                                               const MpcOptions& mpc, std::shared_ptr<const Policy> victim,
                                               const PlanLibraryChoice& choice) {
   const bool library = IsPlanLibraryArg(arg);
-  if ((choice.scorer != nullptr || choice.search.samples > 0 || choice.search.replan != "hand-over") && !library) {
+  if ((choice.scorer != nullptr || choice.search.samples > 0 || choice.search.replan != "hand-over" ||
+       choice.search.pick != "first") &&
+      !library) {
     ThrowInput(
-        "a plan scorer, a plan search or re-planning at every step belongs to a plan library, but the fallback '{}' is "
+        "a plan scorer, a plan search, re-planning at every step or picking the smallest plan belongs to a plan "
+        "library, but the fallback '{}' is "
         "not a library; give a sampling ceiling's ceiling.h5 as the fallback",
         arg);
   }
@@ -209,6 +212,7 @@ std::unique_ptr<Policy> ResolveFallbackPolicy(const std::string& arg, const Env&
     o.search_iterations = choice.search.iterations;
     o.search_start = choice.search.start;
     o.replan_every_step = choice.search.replan == "every-step";
+    o.pick_smallest = choice.search.pick == "smallest";
     return MakePlanLibraryPolicy(env, spec, std::move(victim), PlanLibraryOfCeiling(LoadCeiling(arg), arg), o);
   }
   if (arg != "mpc") return ResolvePolicy(arg, env);

@@ -300,7 +300,8 @@ class PlanLibraryPolicy final : public Policy {
         "nearest, {}, {}{})",
         lib_.plans.size(), lib_.knots, lib_.plan_steps, victim_->Describe(),
         opt_.replan_every_step ? "at every step (the first step of the choice flown)" : "at a hand-over",
-        opt_.neighbours, order, check, search);
+        opt_.neighbours, order,
+        check + (opt_.pick_smallest ? ", the holding plan with the smallest offsets flown" : ""), search);
   }
   void Act(std::span<const double> obs, std::span<double> action, ActContext& ctx) const override {
     if (ctx.plant == nullptr) {
@@ -412,18 +413,22 @@ class PlanLibraryPolicy final : public Policy {
                                   ctx.steps_left, std::min(lib_.plan_steps, opt_.lookahead), opt_.lookahead))
                             : opt_.lookahead;
       ctx.plant->Save(w->start);
-      double best_score = -kInf;
+      double best_score = -kInf, best_size = kInf;
       bool held = false;
       for (const size_t c : w->order) {
         const int plan = w->candidates[c];
         double robustness = 0.0;
         const double score = LookAhead(*w, plan, steps, victim_seed, robustness);
         if (robustness > opt_.margin) {
-          best = plan;
+          // The victim alone has no offsets: nothing smaller can follow it.
+          const double size = plan < 0 ? 0.0 : lib_.plans[static_cast<size_t>(plan)].squaredNorm();
+          if (!held || size < best_size) {
+            best = plan;
+            best_size = size;
+          }
           held = true;
-          break;
-        }
-        if (score > best_score) {
+          if (!opt_.pick_smallest || plan < 0) break;
+        } else if (!held && score > best_score) {
           best_score = score;
           best = plan;
         }

@@ -107,6 +107,11 @@ struct PlanLibraryOptions {
   /// here is flown, so the action depends on the state alone) instead of flying a chosen plan
   /// until its steps are used up.
   bool replan_every_step = false;
+  /// Among the stored plans that hold the margin, fly the one with the smallest offsets (sum of
+  /// squares) instead of the first in the order: nearby states then get similar corrections.
+  /// The victim alone (no offsets) is still tried first and flown where it holds; every other
+  /// candidate is then checked, not only up to the first that holds.
+  bool pick_smallest = false;
 };
 
 /// How a library searches and when it chooses, as a schema (core/schema.h): config keys
@@ -116,6 +121,7 @@ struct PlanSearchOptions {
   int iterations = 2;                ///< PlanLibraryOptions::search_iterations.
   std::string start = "best";        ///< PlanLibraryOptions::search_start.
   std::string replan = "hand-over";  ///< "every-step": PlanLibraryOptions::replan_every_step.
+  std::string pick = "first";        ///< "smallest": PlanLibraryOptions::pick_smallest.
 };
 template <class V>
 void VisitFields(V& v, PlanSearchOptions& o) {
@@ -131,6 +137,10 @@ void VisitFields(V& v, PlanSearchOptions& o) {
     "plan library: choose at a hand-over and fly the plan (hand-over), or choose again at every step and fly the "
     "first step of the choice (every-step: the action depends on the state alone, as a DAgger label should)",
     schema::OneOf({"hand-over", "every-step"}));
+  v("pick", o.pick,
+    "plan library: of the stored plans that hold, fly the first in the order (first) or the one with the smallest "
+    "offsets (smallest: similar corrections at nearby states; every candidate is checked)",
+    schema::OneOf({"first", "smallest"}));
 }
 
 /// The plan-library fallback correcting `victim` on `env` for `spec`. Each step it acts as

@@ -155,9 +155,9 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     Check(A.library_search.samples == 0 || library, a.Where(),
           "'library_search_samples' is a plan library's search; set 'policy' (or a dagger's 'teacher') to a sampling "
           "ceiling's ceiling.h5 or drop it");
-    Check(A.library_search.replan == "hand-over" || library, a.Where(),
-          "'library_search_replan' says when a plan library chooses; set 'policy' (or a dagger's 'teacher') to a "
-          "sampling ceiling's ceiling.h5 or drop it");
+    Check((A.library_search.replan == "hand-over" && A.library_search.pick == "first") || library, a.Where(),
+          "'library_search_replan' and 'library_search_pick' say when and what a plan library chooses; set 'policy' "
+          "(or a dagger's 'teacher') to a sampling ceiling's ceiling.h5 or drop them");
     if (!A.init.empty()) {
       A.init = Resolve(A.init, dir, where);
       Check(A.policy.empty(), a.Where(), "'init' starts a trained aux policy; drop it or drop 'policy'");

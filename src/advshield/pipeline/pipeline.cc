@@ -258,14 +258,16 @@ class Pipeline {
     json library = {{"neighbours", a.mpc.samples}, {"lookahead", a.mpc.horizon}, {"margin", a.mpc.margin}};
     if (a.library_search.samples > 0) library["search"] = SearchSettings();
     if (a.library_search.replan != "hand-over") library["replan"] = a.library_search.replan;
+    if (a.library_search.pick != "first") library["pick"] = a.library_search.pick;
     return library;
   }
   /// The search where no stored plan holds; its start only when not the default, so runs made
-  /// before the start was an option keep their keys (when the library chooses is LibrarySettings').
+  /// before the start was an option keep their keys (when and what the library picks are LibrarySettings').
   json SearchSettings() const {
     json search = schema::ToJson(cfg_.aux.library_search);
     if (cfg_.aux.library_search.start == "best") search.erase("start");
     search.erase("replan");
+    search.erase("pick");
     return search;
   }
   json AuxSettings() const {
@@ -290,6 +292,7 @@ class Pipeline {
                 {a.scorer, FitSettings(a.scorer)}};
       if (a.library_search.samples > 0) j["search"] = SearchSettings();
       if (a.library_search.replan != "hand-over") j["replan"] = a.library_search.replan;
+      if (a.library_search.pick != "first") j["pick"] = a.library_search.pick;
       return j;
     }
     json j = schema::ToKeyJson(a.reward);
