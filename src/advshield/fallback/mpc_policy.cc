@@ -196,9 +196,8 @@ std::unique_ptr<Policy> ResolveFallbackPolicy(const std::string& arg, const Env&
        choice.search.pick != "first") &&
       !library) {
     ThrowInput(
-        "a plan scorer, a plan search, re-planning at every step or picking the smallest plan belongs to a plan "
-        "library, but the fallback '{}' is "
-        "not a library; give a sampling ceiling's ceiling.h5 as the fallback",
+        "a plan scorer, a plan search, re-planning at every step and picking the smallest plan belong to a plan "
+        "library, but the fallback '{}' is not a library; give a sampling ceiling's ceiling.h5 as the fallback",
         arg);
   }
   if (library) {

@@ -96,7 +96,7 @@ nlohmann::json MpcSettingsJson(const MpcOptions& options, bool linear);
 struct PlanLibraryChoice {
   std::shared_ptr<const Detector> scorer;  ///< The classifier over PlanFeatures; null: nearest first.
   int scorer_lookahead = 0;  ///< With a scorer: steps each candidate is checked in score order (0: unchecked).
-  PlanSearchOptions search;  ///< The search where no candidate holds, and when it chooses.
+  PlanSearchOptions search;  ///< The search where no candidate holds, and when and what it picks.
 };
 
 /// Whether a fallback argument names a plan library (a sampling ceiling's `*.h5` file).
@@ -108,7 +108,8 @@ bool IsPlanLibraryArg(const std::string& arg);
 /// with `choice.scorer` the candidates are taken in the scorer's order and checked over
 /// `choice.scorer_lookahead` steps instead; `choice.search` where none holds and for when it
 /// chooses; plan_library.h), else anything ResolvePolicy takes. InputError for a scorer, a
-/// search or re-planning at every step with an argument that is not a library.
+/// search, re-planning at every step or picking the smallest plan with an argument that is not
+/// a library.
 std::unique_ptr<Policy> ResolveFallbackPolicy(const std::string& arg, const Env& env, const Spec& spec,
                                               const MpcOptions& mpc, std::shared_ptr<const Policy> victim,
                                               const PlanLibraryChoice& choice = {});

@@ -146,11 +146,13 @@ void VisitFields(V& v, PlanSearchOptions& o) {
 /// The plan-library fallback correcting `victim` on `env` for `spec`. Each step it acts as
 /// the victim plus the current plan's offset (clipped to the action bounds). It chooses a
 /// plan when it has none, when the last call was not the episode's previous step, when the
-/// plan's steps are used up, or at every step with `replan_every_step`: the victim alone first, then the `neighbours`
-/// nearest stored plans, each simulated for `lookahead` steps on its own copy of the plant; the first whose robustness
-/// stays above `margin` is flown, else (after the search of `search_samples`, if any) the best-scored one (steps
-/// survived, then robustness). It reads the plant from ActContext::plant, as the sampling MPC does. Thread-safe.
-/// InputError for bad options or a library of another size.
+/// plan's steps are used up, or at every step with `replan_every_step`: the victim alone
+/// first, then the `neighbours` nearest stored plans, each simulated for `lookahead` steps on
+/// its own copy of the plant; the first whose robustness stays above `margin` is flown (with
+/// `pick_smallest`, the holding plan with the smallest offsets), else (after the search of
+/// `search_samples`, if any) the best-scored one (steps survived, then robustness). It reads
+/// the plant from ActContext::plant, as the sampling MPC does.
+/// Thread-safe. InputError for bad options or a library of another size.
 std::unique_ptr<Policy> MakePlanLibraryPolicy(const Env& env, const Spec& spec, std::shared_ptr<const Policy> victim,
                                               PlanLibrary library, const PlanLibraryOptions& options);
 

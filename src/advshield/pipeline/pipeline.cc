@@ -257,12 +257,18 @@ class Pipeline {
     const auto& a = cfg_.aux;
     json library = {{"neighbours", a.mpc.samples}, {"lookahead", a.mpc.horizon}, {"margin", a.mpc.margin}};
     if (a.library_search.samples > 0) library["search"] = SearchSettings();
-    if (a.library_search.replan != "hand-over") library["replan"] = a.library_search.replan;
-    if (a.library_search.pick != "first") library["pick"] = a.library_search.pick;
+    AddPickSettings(library);
     return library;
   }
+  /// When and what a library picks, each only when not the default, so runs made before they
+  /// were options keep their keys.
+  void AddPickSettings(json& j) const {
+    const PlanSearchOptions& o = cfg_.aux.library_search;
+    if (o.replan != "hand-over") j["replan"] = o.replan;
+    if (o.pick != "first") j["pick"] = o.pick;
+  }
   /// The search where no stored plan holds; its start only when not the default, so runs made
-  /// before the start was an option keep their keys (when and what the library picks are LibrarySettings').
+  /// before the start was an option keep their keys (when and what the library picks: AddPickSettings).
   json SearchSettings() const {
     json search = schema::ToJson(cfg_.aux.library_search);
     if (cfg_.aux.library_search.start == "best") search.erase("start");
@@ -291,8 +297,7 @@ class Pipeline {
                 {"test_fraction", cfg_.detector.test_fraction},
                 {a.scorer, FitSettings(a.scorer)}};
       if (a.library_search.samples > 0) j["search"] = SearchSettings();
-      if (a.library_search.replan != "hand-over") j["replan"] = a.library_search.replan;
-      if (a.library_search.pick != "first") j["pick"] = a.library_search.pick;
+      AddPickSettings(j);
       return j;
     }
     json j = schema::ToKeyJson(a.reward);
