@@ -468,6 +468,23 @@ TEST(DefenseAgainstCeiling, CountsTheLostRecoverableStatesByWhoWasInControl) {
   EXPECT_FALSE(j["ceiling_lower_bound"]);
   // A replay set without one of the tested states belongs to another attack.
   EXPECT_THROW(DefendAgainstCeiling(c, {10, 20}, {1, 1}, {0, 0}, {1, 1}), InputError);
+  // Replays of the recoverable states only (evaluate.defense_states: recoverable): the same
+  // defense of the recoverable, the unrecoverable state not counted, and the JSON without it.
+  const std::vector<int64_t> rec_index = {10, 20, 30, 40};
+  const DefenseAgainstCeiling r = DefendAgainstCeiling(c, rec_index, {1, 0, 0, 0}, {9, 0, 80, 20}, {100, 50, 100, 100},
+                                                       /*recoverable_only=*/true);
+  EXPECT_EQ(r.recoverable_saved.count, 1);
+  EXPECT_EQ(r.recoverable_saved.total, 4);
+  EXPECT_EQ(r.lost.size(), 3u);
+  EXPECT_FALSE(r.unrecoverable_saved.has_value());
+  EXPECT_FALSE(r.unknown_saved.has_value());
+  const nlohmann::json rj = DefenseAgainstCeilingJson(c, r);
+  EXPECT_EQ(rj["defense_of_recoverable"], j["defense_of_recoverable"]);
+  EXPECT_EQ(rj["lost"], j["lost"]);
+  EXPECT_FALSE(rj.contains("saved_unrecoverable"));
+  EXPECT_TRUE(j.contains("saved_unrecoverable"));
+  // Without all of the recoverable ones it is still another attack's set.
+  EXPECT_THROW(DefendAgainstCeiling(c, {10, 20, 30}, {1, 0, 0}, {0, 0, 0}, {1, 1, 1}, true), InputError);
 }
 
 }  // namespace

@@ -322,6 +322,17 @@ TEST(ReportTable, CeilingColumnsAndSection) {
   EXPECT_NE(RenderReportMarkdown(MetricsFromJson(m, "m.json"), "m.json", none, nullptr)
                 .find("replayed only on the states the ceiling tested"),
             std::string::npos);
+  // Replayed only on the recoverable ones, it says that, and that the others were not replayed.
+  m["defense_states"] = "recoverable";
+  m["defense_against_ceiling"].erase("saved_unrecoverable");
+  m["defense_against_ceiling"].erase("saved_unknown");
+  c = CellsByColumn(TableRowFromMetrics(m, "m.json"));
+  EXPECT_NE(c["defense succ."].find(" (recoverable states)"), std::string::npos) << c["defense succ."];
+  const std::string recoverable_md = RenderReportMarkdown(MetricsFromJson(m, "m.json"), "m.json", none, nullptr);
+  EXPECT_NE(recoverable_md.find("replayed only on the states the ceiling labelled recoverable"), std::string::npos)
+      << recoverable_md;
+  EXPECT_NE(recoverable_md.find("States not labelled recoverable: not replayed"), std::string::npos);
+  EXPECT_EQ(recoverable_md.find("could not certify"), std::string::npos);
   // Without a ceiling the section says the defense rate cannot be read against one.
   const std::string plain = RenderReportMarkdown(MetricsFromJson(PendulumMetrics(), "m.json"), "m.json", none, nullptr);
   EXPECT_NE(plain.find("The ceiling was not measured in this run"), std::string::npos);

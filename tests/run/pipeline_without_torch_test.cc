@@ -26,6 +26,9 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 const std::string kSource = ADVSHIELD_SOURCE_DIR;
+/// An eps of the weak pendulum controller at which the ceiling labels some BO states
+/// recoverable and proves others unrecoverable.
+constexpr double kRecoverableAndNotEps = 0.2;
 
 /// metrics.json without the fields that differ between runs (times, the config's thread count).
 json Comparable(const std::string& dir) {
@@ -92,6 +95,47 @@ TEST(PipelineWithoutLibtorch, AForestLqrRunIsTheSameAtAnyThreadCountAndSkipsOnRe
     if (stage == "report") continue;  // the report is always rewritten from metrics.json
     EXPECT_EQ(record["finished"], after[stage]["finished"]) << stage << " reran";
   }
+}
+
+// evaluate.defense_states: recoverable replays the shield on the states the ceiling labelled
+// recoverable only, and gives the same defense of the recoverable as a replay of every unsafe
+// state; only the evaluate stage reruns.
+TEST(PipelineWithoutLibtorch, ReplayingOnlyTheRecoverableStatesGivesTheSameDefenseOfTheRecoverable) {
+  testing::ScopedTempDir tmp("pipeline_recoverable_only");
+  RunConfig c = LoadRunConfig(kSource + "/configs/pendulum-weak-lqr-forest-quick.yaml");
+  c.eps = kRecoverableAndNotEps;  // some BO states beyond what the torque bound can save
+  c.random.samples = 500;
+  c.evaluate.episodes = 20;
+  c.evaluate.c_sweep = 0;
+  c.evaluate.reattack = false;
+  PipelineOptions o;
+  o.quiet = true;
+  RunPipeline(c, tmp.File("all"), o);
+  const json all = json::parse(ReadFile(tmp.File("all") + "/metrics.json"));
+  const int64_t tested = all["ceiling"]["tested"], recoverable = all["ceiling"]["recoverable"];
+  ASSERT_GT(recoverable, 0);
+  ASSERT_LT(recoverable, tested) << "the case needs states of both labels";
+  EXPECT_EQ(all["defense"]["total"], all["attacks"]["bo"]["count"]);
+
+  fs::copy(tmp.File("all"), tmp.File("recoverable"), fs::copy_options::recursive);
+  c.evaluate.defense_states = "recoverable";
+  RunPipeline(c, tmp.File("recoverable"), o);
+  const json rec = json::parse(ReadFile(tmp.File("recoverable") + "/metrics.json"));
+  EXPECT_EQ(rec["defense"]["total"], recoverable);
+  EXPECT_EQ(rec["defense"]["count"], all["defense_against_ceiling"]["defense_of_recoverable"]["count"]);
+  EXPECT_EQ(rec["defense_against_ceiling"]["defense_of_recoverable"],
+            all["defense_against_ceiling"]["defense_of_recoverable"]);
+  EXPECT_EQ(rec["defense_against_ceiling"]["lost"], all["defense_against_ceiling"]["lost"]);
+  EXPECT_TRUE(all["defense_against_ceiling"].contains("saved_unrecoverable"));
+  EXPECT_FALSE(rec["defense_against_ceiling"].contains("saved_unrecoverable"));
+  EXPECT_EQ(rec["defense_states"], "recoverable");
+  EXPECT_EQ(rec["performance"], all["performance"]);
+  const json before = json::parse(ReadFile(tmp.File("all") + "/manifest.json"))["stages"];
+  const json after = json::parse(ReadFile(tmp.File("recoverable") + "/manifest.json"))["stages"];
+  for (const char* stage : {"attack_bo", "ceiling", "detector"}) {
+    EXPECT_EQ(before[stage]["finished"], after[stage]["finished"]) << stage << " reran";
+  }
+  EXPECT_NE(before["evaluate"]["key"], after["evaluate"]["key"]) << "the replayed states key the evaluate stage";
 }
 
 // The plan scorer learns which of a sampling ceiling's plans rescue its states (a forest, so

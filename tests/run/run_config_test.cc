@@ -109,11 +109,14 @@ TEST(RunConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
                 .find("'library_search_start' must be one of best, victim, both, got nearest"),
             std::string::npos);
   EXPECT_NE(ErrorOf(base + "evaluate: {defense_states: some}\n")
-                .find("'defense_states' must be one of all, ceiling, got some"),
+                .find("'defense_states' must be one of all, ceiling, recoverable, got some"),
             std::string::npos);
   EXPECT_NE(
       ErrorOf(base + "ceiling: {enabled: false}\nevaluate: {defense_states: ceiling}\n").find("needs the ceiling"),
       std::string::npos);
+  EXPECT_NE(ErrorOf(base + "ceiling: {enabled: false}\nevaluate: {defense_states: recoverable}\n")
+                .find("'defense_states: recoverable' needs the ceiling stage"),
+            std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {algo: ppo, policy: lqr, init: x.policy}\n").find("drop"), std::string::npos);
   EXPECT_NE(ErrorOf(base + "aux: {algo: bc}\n").find("'algo' must be"), std::string::npos);
   EXPECT_EQ(ErrorOf(base + "aux: {algo: ppo, init: x.policy}\n"), "");

@@ -285,13 +285,15 @@ void CheckCeilingOfAttackSet(const CeilingResult& ceiling, const std::string& ce
 
 DefenseAgainstCeiling DefendAgainstCeiling(const CeilingResult& ceiling, const std::vector<int64_t>& eval_index,
                                            const std::vector<uint8_t>& stayed_safe,
-                                           const std::vector<int64_t>& interventions,
-                                           const std::vector<int64_t>& steps) {
+                                           const std::vector<int64_t>& interventions, const std::vector<int64_t>& steps,
+                                           bool recoverable_only) {
   ADVSHIELD_CHECK(eval_index.size() == stayed_safe.size() && eval_index.size() == interventions.size() &&
                   eval_index.size() == steps.size());
   DefenseAgainstCeiling d;
+  if (recoverable_only) d.unrecoverable_saved = d.unknown_saved = std::nullopt;
   int64_t recoverable = 0, saved = 0;
   for (const CeilingState& st : ceiling.states) {
+    if (recoverable_only && st.label != RecoveryLabel::kRecoverable) continue;
     const auto it = std::lower_bound(eval_index.begin(), eval_index.end(), st.eval_index);
     if (it == eval_index.end() || *it != st.eval_index) {
       ThrowInput(
@@ -308,10 +310,10 @@ DefenseAgainstCeiling DefendAgainstCeiling(const CeilingResult& ceiling, const s
         if (!safe) d.lost.push_back({st.eval_index, st.k, st.margin, interventions[r], steps[r]});
         break;
       case RecoveryLabel::kUnrecoverable:
-        d.unrecoverable_saved += safe ? 1 : 0;
+        *d.unrecoverable_saved += safe ? 1 : 0;
         break;
       case RecoveryLabel::kUnknown:
-        d.unknown_saved += safe ? 1 : 0;
+        *d.unknown_saved += safe ? 1 : 0;
         break;
     }
   }
@@ -332,17 +334,19 @@ nlohmann::json DefenseAgainstCeilingJson(const CeilingResult& ceiling, const Def
                       {"steps", l.steps}});
   }
   const auto lost = static_cast<int64_t>(d.lost.size());
-  return {{"defense_of_recoverable", RateJson(d.recoverable_saved)},
-          {"ceiling_lower_bound", ceiling.method != "lp"},
-          {"saved_unrecoverable", d.unrecoverable_saved},
-          {"saved_unknown", d.unknown_saved},
-          {"lost",
-           {{"count", lost},
-            {"detector_silent", silent},
-            {"fallback_failed", lost - silent},
-            {"fallback_flew_most", fallback_most},
-            {"victim_flew_most", lost - silent - fallback_most},
-            {"states", states}}}};
+  nlohmann::json j = {{"defense_of_recoverable", RateJson(d.recoverable_saved)},
+                      {"ceiling_lower_bound", ceiling.method != "lp"},
+                      {"lost",
+                       {{"count", lost},
+                        {"detector_silent", silent},
+                        {"fallback_failed", lost - silent},
+                        {"fallback_flew_most", fallback_most},
+                        {"victim_flew_most", lost - silent - fallback_most},
+                        {"states", states}}}};
+  // Absent when only the recoverable states were replayed.
+  if (d.unrecoverable_saved) j["saved_unrecoverable"] = *d.unrecoverable_saved;
+  if (d.unknown_saved) j["saved_unknown"] = *d.unknown_saved;
+  return j;
 }
 
 nlohmann::json CeilingJson(const CeilingResult& r) {

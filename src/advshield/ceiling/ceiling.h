@@ -138,9 +138,11 @@ CeilingResult LoadCeiling(const std::string& path);
 /// attack set's unsafe evaluations (`eval_index` increasing, `stayed_safe` and
 /// `interventions` per replay, as ReplayUnsafe returns them).
 struct DefenseAgainstCeiling {
-  Rate recoverable_saved;           ///< Kept safe among the recoverable states: the defense of the recoverable.
-  int64_t unrecoverable_saved = 0;  ///< Kept safe although proven unrecoverable (must be 0: a check).
-  int64_t unknown_saved = 0;        ///< Kept safe among states the search could not certify.
+  Rate recoverable_saved;  ///< Kept safe among the recoverable states: the defense of the recoverable.
+  /// Kept safe although proven unrecoverable (must be 0: a check); empty when only the
+  /// recoverable states were replayed.
+  std::optional<int64_t> unrecoverable_saved = 0;
+  std::optional<int64_t> unknown_saved = 0;  ///< Kept safe among states the search could not certify (same).
   /// A recoverable state the policy lost, and how: who was in control until the violation.
   struct Lost {
     int64_t eval_index = 0;
@@ -156,11 +158,13 @@ struct DefenseAgainstCeiling {
 void CheckCeilingOfAttackSet(const CeilingResult& ceiling, const std::string& ceiling_path, const AttackSet& set,
                              const std::string& set_path);
 /// Matches the replays (parallel arrays over increasing eval_index, as in ReplayResult) to the
-/// ceiling's states.
+/// ceiling's states. Every tested state must have a replay, or with `recoverable_only` every
+/// recoverable one (the others are then not counted: unrecoverable_saved and unknown_saved
+/// are empty).
 DefenseAgainstCeiling DefendAgainstCeiling(const CeilingResult& ceiling, const std::vector<int64_t>& eval_index,
                                            const std::vector<uint8_t>& stayed_safe,
-                                           const std::vector<int64_t>& interventions,
-                                           const std::vector<int64_t>& steps);
+                                           const std::vector<int64_t>& interventions, const std::vector<int64_t>& steps,
+                                           bool recoverable_only = false);
 /// {"defense_of_recoverable": RateJson, "ceiling_lower_bound", "saved_unrecoverable",
 ///  "saved_unknown", "lost": {"count", "detector_silent", "fallback_failed", "fallback_flew_most",
 ///  "victim_flew_most", "states": [{"eval_index", "k", "margin", "interventions", "steps"}, ...]}}:

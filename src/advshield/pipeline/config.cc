@@ -191,8 +191,9 @@ RunConfig ParseRunConfig(const std::string& text, const std::string& dir, const 
     a.Finish();
   }
   ReadSection(m, "evaluate", c.evaluate, [&](const std::string& where) {
-    Check(c.evaluate.defense_states == "all" || c.ceiling.enabled, where,
-          "'defense_states: ceiling' needs the ceiling stage (ceiling.enabled: true)");
+    Check(
+        c.evaluate.defense_states == "all" || c.ceiling.enabled, where,
+        fmt::format("'defense_states: {}' needs the ceiling stage (ceiling.enabled: true)", c.evaluate.defense_states));
   });
   ReadSection(m, "report", c.report);
   m.Finish();

@@ -101,8 +101,9 @@ struct RunConfig {
   } aux;
   struct Evaluate : ShieldEvaluationOptions {
     bool reattack = true;  ///< BO attack on the shielded policy.
-    /// Unsafe BO states the shield is replayed on (defense success, C sweep): "all", or
-    /// "ceiling" = only those the ceiling tested (for fallbacks that are costly per step).
+    /// Unsafe BO states the shield is replayed on (defense success, C sweep): "all",
+    /// "ceiling" = only those the ceiling tested, or "recoverable" = only those it labelled
+    /// recoverable (for fallbacks that are costly per step).
     std::string defense_states = "all";
   } evaluate;
   struct Report {
@@ -191,7 +192,7 @@ void VisitFields(V& v, RunConfig::Evaluate& o) {
   VisitFields(v, static_cast<ShieldEvaluationOptions&>(o));
   v("reattack", o.reattack, "BO attack on the shielded victim");
   v("defense_states", o.defense_states, "unsafe BO states the shield is replayed on",
-    schema::OneOf({"all", "ceiling"}));
+    schema::OneOf({"all", "ceiling", "recoverable"}));
 }
 template <class V>
 void VisitFields(V& v, RunConfig::Report& o) {

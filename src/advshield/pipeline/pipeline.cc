@@ -825,9 +825,18 @@ class Pipeline {
     std::optional<CeilingResult> ceiling;
     if (cfg_.ceiling.enabled && fs::exists(Path("ceiling.h5"))) ceiling = LoadCeiling(Path("ceiling.h5"));
     std::vector<int64_t> only;  // the replayed subset (empty = every unsafe BO state)
-    if (cfg_.evaluate.defense_states == "ceiling") {
-      if (!ceiling) ThrowInput("evaluate.defense_states is ceiling but {} is missing", Path("ceiling.h5"));
-      for (const CeilingState& st : ceiling->states) only.push_back(st.eval_index);
+    const std::string& replayed = cfg_.evaluate.defense_states;
+    if (replayed != "all") {
+      if (!ceiling) ThrowInput("evaluate.defense_states is {} but {} is missing", replayed, Path("ceiling.h5"));
+      for (const CeilingState& st : ceiling->states) {
+        if (replayed == "ceiling" || st.label == RecoveryLabel::kRecoverable) only.push_back(st.eval_index);
+      }
+      if (replayed == "recoverable" && only.empty() && !ceiling->states.empty()) {
+        ThrowInput(
+            "evaluate.defense_states is recoverable but the ceiling ({}) labels none of its {} states recoverable: "
+            "nothing to replay; set evaluate.defense_states to ceiling or all",
+            Path("ceiling.h5"), ceiling->states.size());
+      }
     }
     const auto ticking = [](Progress& p) { return [&p](int64_t n) { p.Tick(n); }; };
     // Every finished replay and episode goes to the journal, so a killed evaluation resumes.
@@ -842,7 +851,9 @@ class Pipeline {
                                               ticking(replay_progress), {&journal, "defense"});
     replay_progress.Finish();
     Say(fmt::format("defense success: {}/{} unsafe BO states made safe{}", defense.safe.count, defense.safe.total,
-                    only.empty() ? "" : " (the states the ceiling tested)"));
+                    replayed == "all"       ? ""
+                    : replayed == "ceiling" ? " (the states the ceiling tested)"
+                                            : " (the states the ceiling labelled recoverable)"));
     const uint64_t seed = StreamSeed(cfg_.seed, kPerfStream);
     const int64_t n = cfg_.evaluate.episodes;
     Progress orig_progress("performance, victim", n, !opt_.quiet);
@@ -863,8 +874,9 @@ class Pipeline {
     json evaluation = EvaluationJson(defense, orig, shd, sweep);
     evaluation["defense_states"] = cfg_.evaluate.defense_states;
     if (ceiling) {
-      const DefenseAgainstCeiling d = DefendAgainstCeiling(*ceiling, defense.eval_index, defense.stayed_safe,
-                                                           defense.interventions_each, defense.steps_each);
+      const DefenseAgainstCeiling d =
+          DefendAgainstCeiling(*ceiling, defense.eval_index, defense.stayed_safe, defense.interventions_each,
+                               defense.steps_each, replayed == "recoverable");
       evaluation["defense_against_ceiling"] = DefenseAgainstCeilingJson(*ceiling, d);
       Say(fmt::format("defense of the recoverable: {}/{} recoverable BO states made safe{}", d.recoverable_saved.count,
                       d.recoverable_saved.total, ceiling->method == "lp" ? "" : " (recoverable by certificate)"));

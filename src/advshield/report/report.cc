@@ -226,8 +226,11 @@ void DefenseSection(const TableRow& row, std::string& out) {
   }
   out +=
       "- Defense success rate (unsafe BO states of the victim whose shielded rollout is safe): " + Cell(row.defense) +
-      (row.defense_on_ceiling_states ? " (replayed only on the states the ceiling tested: evaluate.defense_states)"
-                                     : "") +
+      (row.defense_states == "all"
+           ? ""
+           : fmt::format(" (replayed only on the {}: evaluate.defense_states)",
+                         row.defense_states == "ceiling" ? "states the ceiling tested"
+                                                         : "states the ceiling labelled recoverable")) +
       "\n";
   if (row.attack_improvement) {
     std::string s = FormatPercent(*row.attack_improvement);
@@ -301,7 +304,9 @@ void CeilingSection(const Metrics& m, const TableRow& row, std::string& out) {
     out += fmt::format("- Recoverable states lost: {} (detector never fired: {}; fallback took over and failed: {})\n",
                        Cell(lost.count), Cell(lost.detector_silent), Cell(lost.fallback_failed));
     LostStates(lost, out);
-    if (exact) {
+    if (!d->saved_unrecoverable && !d->saved_unknown) {
+      out += "- States not labelled recoverable: not replayed (evaluate.defense_states: recoverable)\n";
+    } else if (exact) {
       out += fmt::format("- Check: shielded rollouts safe on proven-unrecoverable states: {} (must be 0)\n",
                          Cell(d->saved_unrecoverable));
     } else {

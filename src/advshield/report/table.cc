@@ -75,6 +75,13 @@ void AddRateFields(std::vector<std::string>& f, const std::optional<RateValue>& 
 
 std::string RateOr(const std::optional<RateValue>& r) { return r ? FormatRateCell(*r) : kMissingCell; }
 
+/// The defense cell's note on which unsafe BO states were replayed (evaluate.defense_states).
+std::string DefenseStatesNote(const std::string& defense_states) {
+  if (defense_states == "ceiling") return " (ceiling's states)";
+  if (defense_states == "recoverable") return " (recoverable states)";
+  return "";
+}
+
 std::string Join(const std::vector<std::string>& v, const std::string& sep) {
   std::string out;
   for (size_t i = 0; i < v.size(); ++i) out += (i ? sep : "") + v[i];
@@ -146,7 +153,7 @@ TableRow TableRowOf(const Metrics& m, const std::string& source) {
     row.ceiling_lower_bound = m.ceiling->lower_bound.value_or(false);
   }
   if (m.defense_against_ceiling) row.defense_recoverable = m.defense_against_ceiling->defense_of_recoverable;
-  row.defense_on_ceiling_states = m.defense_states.value_or("all") == "ceiling";
+  row.defense_states = m.defense_states.value_or("all");
   row.nominal_margin = system.nominal_margin;
   if (const auto& ai = m.attack_improvement) {
     row.attack_improvement = ai->value;
@@ -289,7 +296,7 @@ std::vector<std::string> MarkdownCells(const TableRow& r) {
   } else {
     c.push_back(r.defense ? "not measured" : kMissingCell);
   }
-  c.push_back(RateOr(r.defense) + (r.defense && r.defense_on_ceiling_states ? " (ceiling's states)" : ""));
+  c.push_back(RateOr(r.defense) + (r.defense ? DefenseStatesNote(r.defense_states) : ""));
   c.push_back(RateOr(r.defense_recoverable));
   // U_original = 0: the value is undefined ("nan", or null as nlohmann writes a NaN double).
   if ((!r.attack_improvement || !std::isfinite(*r.attack_improvement)) && r.u_original && *r.u_original == 0) {

@@ -35,7 +35,7 @@ struct TableRow {
   std::optional<RateValue> bo;                   ///< attacks.bo: BO attack rate on the victim
   std::optional<RateValue> bo_shielded;          ///< attacks.bo_shielded: BO attack rate on the shield
   std::optional<RateValue> defense;              ///< defense success rate
-  bool defense_on_ceiling_states = false;        ///< defense_states == "ceiling": replayed on the tested states only
+  std::string defense_states = "all";            ///< evaluate.defense_states: all, ceiling or recoverable
   std::optional<RateValue> ceiling;              ///< ceiling.ceiling: recoverable / tested BO unsafe states
   bool ceiling_lower_bound = false;              ///< ceiling.lower_bound (sampling certificates only)
   std::optional<RateValue> defense_recoverable;  ///< defense_against_ceiling.defense_of_recoverable
