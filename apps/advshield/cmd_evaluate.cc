@@ -31,6 +31,7 @@ struct EvaluateFlags {
   MpcOptions mpc;
   PlanSearchOptions library_search;  ///< A library's search where no stored plan holds.
   double c = 0.0;
+  int flight_steps = 0;            ///< Steps the fallback flies per hand-over (0 = no limit).
   ShieldEvaluationOptions budget;  ///< Episodes and C sweep (the pipeline's evaluate.* defaults).
   uint64_t seed = 0;
   int threads = 0;
@@ -65,7 +66,7 @@ int RunEvaluate(const EvaluateFlags& f) {
     ceiling = LoadCeiling(f.ceiling);
     CheckCeilingOfAttackSet(*ceiling, f.ceiling, set, f.attack);
   }
-  const ShieldPolicy shield(victim, aux, detector, f.c);
+  const ShieldPolicy shield(victim, aux, detector, f.c, f.flight_steps);
   const ShieldEvaluation e =
       EvaluateShieldOnAttackSet(*env, spec, shield, set, f.detector, f.budget, f.seed, f.threads);
   const ReplayResult& defense = e.defense;
@@ -135,6 +136,10 @@ RegisterCommand reg(
                      "The ceiling of --attack (`advshield ceiling --attack` or the run's ceiling.h5): adds the defense "
                      "of the recoverable states");
       app.add_option("--c", f->c, "Approximating constant C of the shield")->capture_default_str();
+      app.add_option("--flight-steps", f->flight_steps,
+                     "Steps the auxiliary policy flies per hand-over before the victim takes back over while the "
+                     "detector still fires (0 = no limit; aux.flight_steps)")
+          ->capture_default_str();
       AddSchemaFlags(app, f->budget, "", "");
       app.add_option("--seed", f->seed, "Seed of the performance rollouts")->capture_default_str();
       app.add_option("--threads", f->threads, "Worker threads (0 = all cores)")->capture_default_str();

@@ -336,7 +336,7 @@ TEST(Train, DaggerDistilsTheTeacherOnTheStatesItLabels) {
     had_student.push_back(student != nullptr);
     return student ? student : weak;  // round 0 is driven by a weak controller, round 1 by the student
   };
-  d.label_here = [](std::span<const double> obs) { return std::abs(obs[0]) > 0.02; };
+  d.label_here = [](std::span<const double> obs, ActContext&) { return std::abs(obs[0]) > 0.02; };
   int64_t shown = 0;  // the progress display's count: every env step, batch by batch
   d.on_steps = [&shown](int64_t n) { shown += n; };
   const TrainResult r = DistillDagger(*env, hp, opt, d);
@@ -363,8 +363,14 @@ TEST(Train, DaggerDistilsTheTeacherOnTheStatesItLabels) {
     worst = std::max(worst, std::abs(a - b) / half);
   }
   EXPECT_LT(worst, 0.05);
+  // The filter sees the episode's context with its step (a shield's flight limit counts in it):
+  // labelling the first 5 steps of each episode labels 5 states per episode.
+  d.label_here = [](std::span<const double>, ActContext& ctx) { return ctx.step >= 0 && ctx.step < 5; };
+  const TrainResult first5 = DistillDagger(*env, hp, opt, d);
+  EXPECT_GT(first5.episodes, 12000 / 200);  // more than 200-step episodes would be: the weak driver falls
+  EXPECT_EQ(first5.policy.training_steps, 5 * first5.episodes);
   // A filter that labels nothing leaves nothing to fit: an input error, not a crash.
-  d.label_here = [](std::span<const double>) { return false; };
+  d.label_here = [](std::span<const double>, ActContext&) { return false; };
   EXPECT_THROW(DistillDagger(*env, hp, opt, d), InputError);
 }
 
@@ -386,7 +392,7 @@ TEST(Train, DaggerGivesTheSameStudentAtAnyThreadCount) {
     d.rounds = 2;
     d.threads = threads;
     d.driver = [&](std::shared_ptr<const Policy> student) { return student ? student : weak; };
-    d.label_here = [](std::span<const double> obs) { return std::abs(obs[0]) > 0.02; };
+    d.label_here = [](std::span<const double> obs, ActContext&) { return std::abs(obs[0]) > 0.02; };
     const TrainResult r = DistillDagger(*env, hp, opt, d);
     EXPECT_EQ(r.steps, 3000);
     students.push_back(LoadMlpPolicy(opt.out, *env)->Data());
@@ -403,7 +409,7 @@ TEST(Train, DaggerGivesTheSameStudentAtAnyThreadCount) {
 /// `label_here`, round 0 driven by the weakened LQR; throws after the checkpoint of round
 /// `stop_after` (-1: never).
 TrainResult PendulumDagger(const HyperParams& hp, const std::string& out, int64_t steps, int rounds, bool resume,
-                           int stop_after, std::function<bool(std::span<const double>)> label_here) {
+                           int stop_after, std::function<bool(std::span<const double>, ActContext&)> label_here) {
   const auto env = MakeEnv("pendulum");
   const auto lqr = MakeBuiltinPolicy(*env, "lqr");
   const std::shared_ptr<const Policy> weak = ResolvePolicy("0.35*lqr", *env);
@@ -431,7 +437,7 @@ TEST(Train, DaggerResumedAfterARoundGivesTheUninterruptedStudent) {
   const HyperParams hp = ParseHyperParams("bc", "hidden: [16]\nn_epochs: 4\naction_noise: 0.2\n", "dagger test");
   const auto run = [&](const std::string& name, bool resume, int stop_after) {
     return PendulumDagger(hp, tmp.File(name + ".policy"), 1200, 3, resume, stop_after,
-                          [](std::span<const double> obs) { return std::abs(obs[0]) > 0.02; });
+                          [](std::span<const double> obs, ActContext&) { return std::abs(obs[0]) > 0.02; });
   };
   const TrainResult whole = run("whole", false, -1);
   EXPECT_FALSE(std::filesystem::exists(tmp.File("whole.policy.ckpt")));  // removed at the end
@@ -460,7 +466,7 @@ TEST(Train, DaggerCheckpointKeepsACurveLongerThanAnAttributeHolds) {
   const HyperParams hp = ParseHyperParams("bc", "hidden: [4]\nn_epochs: 2000\n", "dagger test");
   const auto run = [&](const std::string& name, int stop_after) {
     return PendulumDagger(hp, tmp.File(name + ".policy"), 200, 2, true, stop_after,
-                          [](std::span<const double>) { return true; });
+                          [](std::span<const double>, ActContext&) { return true; });
   };
   run("whole", -1);
   EXPECT_THROW(run("cut", 1), std::runtime_error);

@@ -94,6 +94,38 @@ TEST(Shield, ExtremeThresholdsReproduceVictimAndAuxExactly) {
   EXPECT_EQ(Returns(*s.env, *shield.WithThreshold(-1.5), *s.spec, 20), Returns(*s.env, *s.victim, *s.spec, 20));
 }
 
+// With a flight limit of 3 steps the fallback flies the first 3 steps of each unbroken run of
+// firing steps and the victim the rest; a quiet step starts a new hand-over. Act, ActBatch and
+// FallbackFlies agree, and asking twice at one step does not move the count.
+TEST(Shield, AFlightLimitGivesTheVictimBackAfterThatManyStepsOfEachHandOver) {
+  const PendulumParts s = Pendulum("zero");
+  const ShieldPolicy shield(s.victim, s.aux, s.detector, 0.0, 3);
+  EXPECT_EQ(shield.FlightSteps(), 3);
+  EXPECT_EQ(shield.WithThreshold(0.5)->FlightSteps(), 3);
+  // |o_0| = 0.2 fires, 0 does not: steps 0-6 fire, 7 is quiet, 8-11 fire again.
+  const std::vector<double> angle = {0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0, 0.2, 0.2, 0.2, 0.2};
+  const std::vector<bool> aux_flies = {true, true, true, false, false, false, false, false, true, true, true, false};
+  ActContext one, batched;
+  std::vector<double> action(1);
+  Mat batch_actions;
+  for (size_t t = 0; t < angle.size(); ++t) {
+    const std::vector<double> obs = {angle[t], 0.0};
+    one.step = batched.step = static_cast<int64_t>(t);
+    EXPECT_EQ(shield.FallbackFlies(obs, one), aux_flies[t]) << "step " << t;
+    EXPECT_EQ(shield.FallbackFlies(obs, one), aux_flies[t]) << "asked twice at step " << t;
+    shield.Act(obs, action, one);
+    EXPECT_EQ(action[0] != 0.0, aux_flies[t]) << "the victim (zero) or the LQR at step " << t;
+    Mat o(2, 1);
+    o << angle[t], 0.0;
+    ActContext* contexts[] = {&batched};
+    shield.ActBatch(o, batch_actions, contexts);
+    EXPECT_EQ(batch_actions(0, 0), action[0]) << "step " << t;
+  }
+  EXPECT_EQ(one.interventions, 6);
+  EXPECT_EQ(batched.interventions, 6);
+  EXPECT_THROW(ShieldPolicy(s.victim, s.aux, s.detector, 0.0, -1), InputError);
+}
+
 TEST(Shield, RejectsMismatchedParts) {
   const PendulumParts s = Pendulum();
   auto platoon = MakeEnv("car-platoon-4");

@@ -65,7 +65,7 @@ struct EpisodeData {
 struct Collection {
   const Policy& teacher;
   const Policy& driver;
-  const std::function<bool(std::span<const double>)>& label_here;
+  const std::function<bool(std::span<const double>, ActContext&)>& label_here;
   bool teacher_acts_when_labelled;
   const HyperParams& hp;
   uint64_t seed;
@@ -92,7 +92,7 @@ EpisodeData CollectEpisode(const Collection& c, Env& env, uint64_t episode, int 
     env.Observe(obs);
     ctx.step = t;
     ctx.steps_left = max_steps - t;
-    const bool labelled = !c.label_here || c.label_here(obs);
+    const bool labelled = !c.label_here || c.label_here(obs, ctx);
     if (labelled) {
       c.teacher.Act(obs, clean, ctx);
       e.obs.insert(e.obs.end(), obs.begin(), obs.end());
@@ -295,7 +295,7 @@ TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptio
   torch::manual_seed(opt.seed);
   const auto t0 = std::chrono::steady_clock::now();
   Dataset data;
-  const std::function<bool(std::span<const double>)> label_all;
+  const std::function<bool(std::span<const double>, ActContext&)> label_all;
   Collect(env, {*opt.teacher, *opt.teacher, label_all, false, hp, opt.seed}, opt.steps, 1, data);
   TrainResult res;
   std::string curve = "epoch,train_mse,validation_mse\n";

@@ -39,7 +39,9 @@ TrainResult CloneTeacher(const Env& env, const HyperParams& hp, const TrainOptio
 struct DaggerOptions {
   int rounds = 3;
   std::function<std::shared_ptr<const Policy>(std::shared_ptr<const Policy> student)> driver;
-  std::function<bool(std::span<const double> obs)> label_here;
+  /// Whether to label the observation; ctx is the episode's, with the step set (a shield's
+  /// flight limit counts in it: ShieldPolicy::FallbackFlies).
+  std::function<bool(std::span<const double> obs, ActContext& ctx)> label_here;
   /// The caller's promise that round 0's driver acts as the teacher wherever label_here is
   /// true (a shield whose detector is label_here and whose fallback is the teacher): the label
   /// is then applied as the action, which saves a second teacher call per labelled state.

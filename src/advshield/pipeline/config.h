@@ -98,6 +98,10 @@ struct RunConfig {
     /// Where M' episodes from the attack start: "rollouts" (the unsafe BO states and the states
     /// of their rollouts before the violation) or "perturbed" (exactly the unsafe BO states).
     std::string start_states = "rollouts";
+    /// Steps the fallback flies per hand-over: of an unbroken run of steps on which the
+    /// detector fires, the first flight_steps go to the fallback and the rest to the victim;
+    /// 0 = no limit (ShieldPolicy). Applies to every shield of the run, DAgger's too.
+    int flight_steps = 0;
   } aux;
   struct Evaluate : ShieldEvaluationOptions {
     bool reattack = true;  ///< BO attack on the shielded policy.
@@ -186,6 +190,10 @@ void VisitFields(V& v, RunConfig::Aux& o) {
   v("init", o.init, "warm start: the .policy file the RL actor or the DAgger student starts from");
   v("start_states", o.start_states, "where M' episodes from the attack start",
     schema::OneOf({"rollouts", "perturbed"}));
+  v("flight_steps", o.flight_steps,
+    "steps the fallback flies per hand-over before the victim takes back over while the detector still fires (0 = no "
+    "limit)",
+    schema::AtLeast(0));
 }
 template <class V>
 void VisitFields(V& v, RunConfig::Evaluate& o) {

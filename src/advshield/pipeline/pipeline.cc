@@ -276,7 +276,14 @@ class Pipeline {
     search.erase("pick");
     return search;
   }
+  /// The aux stage's settings, with the flight limit only when there is one, so runs made before
+  /// it was an option keep their keys.
   json AuxSettings() const {
+    json j = FallbackSettings();
+    if (cfg_.aux.flight_steps > 0) j["flight_steps"] = cfg_.aux.flight_steps;
+    return j;
+  }
+  json FallbackSettings() const {
     const auto& a = cfg_.aux;
     if (a.policy == "mpc") {
       return {{"policy", a.policy}, {"mpc", MpcSettingsJson(a.mpc, UsesLinearMpc(*env_, *spec_))}};
@@ -438,7 +445,10 @@ class Pipeline {
     return aux_;
   }
   std::shared_ptr<const ShieldPolicy> Shield() const {
-    if (!shield_) shield_ = std::make_shared<ShieldPolicy>(victim_, Aux(), GetDetector(), cfg_.detector.threshold);
+    if (!shield_) {
+      shield_ =
+          std::make_shared<ShieldPolicy>(victim_, Aux(), GetDetector(), cfg_.detector.threshold, cfg_.aux.flight_steps);
+    }
     return shield_;
   }
   void SaveSet(const std::string& name, AttackSet set) {
@@ -783,10 +793,13 @@ class Pipeline {
     const double c = cfg_.detector.threshold;
     learn::DaggerOptions d;
     d.rounds = cfg_.aux.dagger_rounds;
+    const int flight = cfg_.aux.flight_steps;
     d.driver = [&](const std::shared_ptr<const Policy>& student) -> std::shared_ptr<const Policy> {
-      return std::make_shared<ShieldPolicy>(victim_, student ? student : teacher, detector, c);
+      return std::make_shared<ShieldPolicy>(victim_, student ? student : teacher, detector, c, flight);
     };
-    d.label_here = [&](std::span<const double> obs) { return detector->Fires(obs, c); };
+    // Labelled: where the shield's fallback flies (the detector fires, within the flight limit).
+    const ShieldPolicy where(victim_, teacher, detector, c, flight);
+    d.label_here = [&](std::span<const double> obs, ActContext& ctx) { return where.FallbackFlies(obs, ctx); };
     d.teacher_acts_when_labelled_in_round0 = true;  // round 0's shield hands exactly those states to the teacher
     d.threads = cfg_.threads;
     MlpPolicyData init;

@@ -44,6 +44,9 @@ struct ActContext {
   /// -1 where unknown. A controller that checks its plans by looking ahead need not look past
   /// the episode's end.
   int64_t steps_left = -1;
+  /// A shield's flight limit (ShieldPolicy's flight_steps) counts here: the first step of the
+  /// current unbroken run of steps on which its detector fired, and the last such step.
+  int64_t shield_run_start = -1, shield_run_last = -2;
   /// Created by a stateful controller on its first step of the episode; one per episode
   /// (a second stateful controller in the same episode replaces it).
   std::unique_ptr<ControllerMemory> memory;

@@ -7,10 +7,15 @@
 namespace advshield {
 
 ShieldPolicy::ShieldPolicy(std::shared_ptr<const Policy> victim, std::shared_ptr<const Policy> aux,
-                           std::shared_ptr<const Detector> detector, double threshold)
-    : victim_(std::move(victim)), aux_(std::move(aux)), detector_(std::move(detector)), threshold_(threshold) {
+                           std::shared_ptr<const Detector> detector, double threshold, int flight_steps)
+    : victim_(std::move(victim)),
+      aux_(std::move(aux)),
+      detector_(std::move(detector)),
+      threshold_(threshold),
+      flight_steps_(flight_steps) {
   ADVSHIELD_CHECK(victim_ && aux_ && detector_);
   if (!std::isfinite(threshold_)) ThrowInput("shield threshold C = {} must be finite", threshold_);
+  if (flight_steps_ < 0) ThrowInput("shield flight limit {} must be >= 0 steps (0 = no limit)", flight_steps_);
   if (aux_->ObsDim() != victim_->ObsDim() || aux_->ActionDim() != victim_->ActionDim()) {
     ThrowInput(
         "shield: the auxiliary policy has obs/action dims {}/{} but the victim has {}/{}; train the "
@@ -24,12 +29,24 @@ ShieldPolicy::ShieldPolicy(std::shared_ptr<const Policy> victim, std::shared_ptr
 }
 
 std::string ShieldPolicy::Describe() const {
-  return fmt::format("shield(C = {:.6g}, detector = [{}], victim = [{}], aux = [{}])", threshold_,
+  return fmt::format("shield(C = {:.6g}{}, detector = [{}], victim = [{}], aux = [{}])", threshold_,
+                     flight_steps_ > 0 ? fmt::format(", aux flies <= {} steps per hand-over", flight_steps_) : "",
                      detector_->Describe(), victim_->Describe(), aux_->Describe());
 }
 
+bool ShieldPolicy::FallbackFlies(std::span<const double> obs, ActContext& ctx) const {
+  if (!detector_->Fires(obs, threshold_)) return false;
+  if (flight_steps_ == 0) return true;
+  ADVSHIELD_CHECK(ctx.step >= 0);                                              // every episode loop sets it
+  if (ctx.step != ctx.shield_run_last) {                                       // the step's first call
+    if (ctx.step != ctx.shield_run_last + 1) ctx.shield_run_start = ctx.step;  // a new hand-over
+    ctx.shield_run_last = ctx.step;
+  }
+  return ctx.step - ctx.shield_run_start < flight_steps_;
+}
+
 void ShieldPolicy::Act(std::span<const double> obs, std::span<double> action, ActContext& ctx) const {
-  if (detector_->Fires(obs, threshold_)) {
+  if (FallbackFlies(obs, ctx)) {
     ++ctx.interventions;
     aux_->Act(obs, action, ctx);
   } else {
@@ -46,7 +63,8 @@ void ShieldPolicy::ActBatch(const Mat& obs, Mat& actions, std::span<ActContext* 
   Mat part_obs, part_actions;
   actions.resize(ActionDim(), obs.cols());
   for (Eigen::Index j = 0; j < obs.cols(); ++j) {
-    const bool fires = detector_->Fires(std::span<const double>(obs.col(j).data(), obs.rows()), threshold_);
+    const bool fires =
+        FallbackFlies(std::span<const double>(obs.col(j).data(), obs.rows()), *contexts[static_cast<size_t>(j)]);
     if (fires) ++contexts[static_cast<size_t>(j)]->interventions;
     columns[fires ? 1 : 0].push_back(j);
   }
@@ -74,7 +92,7 @@ void ShieldPolicy::ActBatch(const Mat& obs, Mat& actions, std::span<ActContext* 
 }
 
 std::unique_ptr<ShieldPolicy> ShieldPolicy::WithThreshold(double threshold) const {
-  return std::make_unique<ShieldPolicy>(victim_, aux_, detector_, threshold);
+  return std::make_unique<ShieldPolicy>(victim_, aux_, detector_, threshold, flight_steps_);
 }
 
 }  // namespace advshield

@@ -14,8 +14,11 @@ namespace advshield {
 class ShieldPolicy final : public Policy {
  public:
   /// victim and aux must have the detector's obs dim and equal action dims (InputError).
+  /// flight_steps > 0 limits each hand-over: of an unbroken run of steps on which the detector
+  /// fires, the auxiliary policy flies the first flight_steps and the victim the rest (the
+  /// episode loop must set ActContext::step); 0 = the auxiliary policy flies every such step.
   ShieldPolicy(std::shared_ptr<const Policy> victim, std::shared_ptr<const Policy> aux,
-               std::shared_ptr<const Detector> detector, double threshold);
+               std::shared_ptr<const Detector> detector, double threshold, int flight_steps = 0);
   int ObsDim() const override { return victim_->ObsDim(); }
   int ActionDim() const override { return victim_->ActionDim(); }
   std::string Describe() const override;
@@ -31,17 +34,22 @@ class ShieldPolicy final : public Policy {
     return victim_->BatchesAcrossEpisodes() || aux_->BatchesAcrossEpisodes();
   }
 
+  /// Whether the auxiliary policy flies this step: the detector fires, within the flight limit
+  /// (which it counts in ctx; calls at the same step give the same answer).
+  bool FallbackFlies(std::span<const double> obs, ActContext& ctx) const;
   double Threshold() const { return threshold_; }
+  int FlightSteps() const { return flight_steps_; }
   const Policy& Victim() const { return *victim_; }
   const Policy& Aux() const { return *aux_; }
   const Detector& GetDetector() const { return *detector_; }
-  /// The same shield with another threshold C (shares the policies and the detector).
+  /// The same shield with another threshold C (shares the policies, the detector and the flight limit).
   std::unique_ptr<ShieldPolicy> WithThreshold(double threshold) const;
 
  private:
   std::shared_ptr<const Policy> victim_, aux_;
   std::shared_ptr<const Detector> detector_;
   double threshold_;
+  int flight_steps_;
 };
 
 }  // namespace advshield
