@@ -2,11 +2,11 @@
 # (docs/fallbacks.md "Plan library"): at a hand-over the shield checks the victim, then the 16
 # nearest stored plans, each for 250 steps on a copy of the plant, and flies the first that
 # holds; where none holds, the ceiling's own 32 x 5 search from the victim. The library is a
-# sampling ceiling of every unsafe state of this run's random attack (the defense is replayed
+# sampling ceiling of 1000 seeded unsafe states of this run's random attack (the defense is replayed
 # on the ceiling's 200 BO states). Made in three steps:
 #   advshield run configs/hopper-trpo-plan-library-search32x5-from-victim.yaml --stop-after detector
 #   advshield ceiling --env hopper --policy zoo/hopper-trpo/hopper-trpo.policy \
-#     --attack runs/hopper-trpo-plan-library-search32x5-from-victim/attack_random.h5 --seed 5 \
+#     --attack runs/hopper-trpo-plan-library-search32x5-from-victim/attack_random.h5 --seed 5 --max-states 1000 \
 #     --out runs/hopper-trpo-random-ceiling-all
 #   advshield run configs/hopper-trpo-plan-library-search32x5-from-victim.yaml
 name: hopper-trpo-plan-library-search32x5-from-victim
