@@ -16,6 +16,9 @@ def rate(r, lower_bound=False):
     return f"{'≥ ' if lower_bound else ''}{100 * r['count'] / r['total']:.2f}% ({r['count']}/{r['total']}) [{100 * lo:.2f}%, {100 * hi:.2f}%]" if r["total"] else "n/a (0/0)"
 
 
+REPLAYED = {"ceiling": " (ceiling's states)", "recoverable": " (recoverable states)"}
+
+
 def fallback(m):
     aux = m.get("aux", {})
     if aux.get("algo") == "dagger":
@@ -43,7 +46,7 @@ for d in sys.argv[1:]:
         f"{margin:.4g}" if isinstance(margin, (int, float)) else "—",
         rate(m["attacks"].get("bo")),
         rate(c.get("ceiling"), c.get("lower_bound", False)) if c else "not measured",
-        rate(m.get("defense")) + (" (ceiling's states)" if m.get("defense_states") == "ceiling" else ""),
+        rate(m.get("defense")) + REPLAYED.get(m.get("defense_states", "all"), ""),
         rate(dc.get("defense_of_recoverable")),
         f"{100 * ai['value']:.2f}% ({ai['u_original']} → {ai['u_shielded']})" if ai.get("value") is not None else "—",
         f"{100 * perf['relative_change']:+.2f}%" if "relative_change" in perf else "—",
