@@ -27,6 +27,7 @@
 #include "advshield/io/files.h"
 #include "advshield/io/json_schema.h"
 #include "advshield/report/metrics.h"
+#include "advshield/report/table.h"
 #include "advshield/shield/aux_env.h"
 #include "advshield/shield/detector.h"
 #include "advshield/shield/shield_policy.h"
@@ -794,12 +795,15 @@ class Pipeline {
     learn::DaggerOptions d;
     d.rounds = cfg_.aux.dagger_rounds;
     const int flight = cfg_.aux.flight_steps;
+    const auto teacher_shield = std::make_shared<const ShieldPolicy>(victim_, teacher, detector, c, flight);
     d.driver = [&](const std::shared_ptr<const Policy>& student) -> std::shared_ptr<const Policy> {
-      return std::make_shared<ShieldPolicy>(victim_, student ? student : teacher, detector, c, flight);
+      if (!student) return teacher_shield;
+      return std::make_shared<ShieldPolicy>(victim_, student, detector, c, flight);
     };
     // Labelled: where the shield's fallback flies (the detector fires, within the flight limit).
-    const ShieldPolicy where(victim_, teacher, detector, c, flight);
-    d.label_here = [&](std::span<const double> obs, ActContext& ctx) { return where.FallbackFlies(obs, ctx); };
+    d.label_here = [&](std::span<const double> obs, ActContext& ctx) {
+      return teacher_shield->FallbackFlies(obs, ctx);
+    };
     d.teacher_acts_when_labelled_in_round0 = true;  // round 0's shield hands exactly those states to the teacher
     d.threads = cfg_.threads;
     MlpPolicyData init;
@@ -864,9 +868,7 @@ class Pipeline {
                                               ticking(replay_progress), {&journal, "defense"});
     replay_progress.Finish();
     Say(fmt::format("defense success: {}/{} unsafe BO states made safe{}", defense.safe.count, defense.safe.total,
-                    replayed == "all"       ? ""
-                    : replayed == "ceiling" ? " (the states the ceiling tested)"
-                                            : " (the states the ceiling labelled recoverable)"));
+                    replayed == "all" ? "" : fmt::format(" ({})", report::ReplayedStates(replayed))));
     const uint64_t seed = StreamSeed(cfg_.seed, kPerfStream);
     const int64_t n = cfg_.evaluate.episodes;
     Progress orig_progress("performance, victim", n, !opt_.quiet);

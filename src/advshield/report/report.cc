@@ -228,9 +228,7 @@ void DefenseSection(const TableRow& row, std::string& out) {
       "- Defense success rate (unsafe BO states of the victim whose shielded rollout is safe): " + Cell(row.defense) +
       (row.defense_states == "all"
            ? ""
-           : fmt::format(" (replayed only on the {}: evaluate.defense_states)",
-                         row.defense_states == "ceiling" ? "states the ceiling tested"
-                                                         : "states the ceiling labelled recoverable")) +
+           : fmt::format(" (replayed only on {}: evaluate.defense_states)", ReplayedStates(row.defense_states))) +
       "\n";
   if (row.attack_improvement) {
     std::string s = FormatPercent(*row.attack_improvement);

@@ -90,6 +90,12 @@ std::string Join(const std::vector<std::string>& v, const std::string& sep) {
 
 }  // namespace
 
+std::string ReplayedStates(const std::string& defense_states) {
+  if (defense_states == "ceiling") return "the states the ceiling tested";
+  if (defense_states == "recoverable") return "the states the ceiling labelled recoverable";
+  return "";
+}
+
 std::string VictimName(const std::string& victim) {
   std::string prefix, rest = victim;
   if (const auto star = victim.rfind('*'); star != std::string::npos) {

@@ -80,6 +80,10 @@ TableRow ReadTableRow(const std::string& run_dir);
 /// RUN_DIR/metrics.json, typed (the errors of ReadTableRow).
 Metrics ReadRunMetrics(const std::string& run_dir);
 
+/// Which unsafe BO states a defense was replayed on, for evaluate.defense_states "ceiling" and
+/// "recoverable" ("the states the ceiling tested", "... labelled recoverable"); "" for "all".
+std::string ReplayedStates(const std::string& defense_states);
+
 /// A percentage with 2 decimals: 0.0805 -> "8.05%" ("nan%" and "inf%" for non-finite).
 std::string FormatPercent(double fraction);
 
