@@ -35,7 +35,7 @@ with open(f"{out}/sweep.dat", "w") as f:
             a = j["attack_random" if m == "random" else "attack_bo"]
             if m == "random":
                 row.append(str(len(a["filter"])))
-            row += [f"{100 * a['rate']:.4f}", f"{100 * a['rate_ci95'][0]:.4f}", f"{100 * a['rate_ci95'][1]:.4f}"]
+            row += [f"{100 * a['rate']:.4f}", f"{100 * a['ci95'][0]:.4f}", f"{100 * a['ci95'][1]:.4f}"]
         f.write(" ".join(row) + "\n")
 PY
 cat > "$out/sweep.gp" <<GP
