@@ -4,7 +4,9 @@
 # docs/results.md "Attacks in high dimensions". Each point is an `advshield attack --features
 # top-pct:P` run with the same seed; P = 100 is the plain attack.
 # usage: scripts/dims_sweep.sh NAME ENV EPS [STRIDE] [SAMPLES]   (from the repo root; BIN= picks
-#        the binary, PCTS= the percentages, default "10 20 30 50 75 100"). Writes
+#        the binary, PCTS= the percentages, default "10 20 30 50 75 100", METHODS= the methods run,
+#        default "random bo turbo": two runs with disjoint METHODS use both cores, and the one
+#        that finishes last writes the summary). Writes
 #        runs/dims-sweep/NAME/{METHOD-P/, sweep.dat, sweep.gp, sweep.png}.
 set -euo pipefail
 BIN=${BIN:-build/bin/advshield}
@@ -12,7 +14,7 @@ name=$1 env=$2 eps=$3 stride=${4:-10} samples=${5:-10000}
 PCTS=${PCTS:-10 20 30 50 75 100}
 out=runs/dims-sweep/$name
 mkdir -p "$out"
-for m in random bo turbo; do
+for m in ${METHODS:-random bo turbo}; do
   for p in $PCTS; do
     dir=$out/$m-$p
     [ -f "$dir/metrics.json" ] && continue
@@ -21,6 +23,11 @@ for m in random bo turbo; do
     $BIN attack --env "$env" --env-opt health=paper --policy "zoo/$name/$name.policy" --method "$m" --eps "$eps" \
       --stride "$stride" --samples "$samples" "${features[@]}" --seed 0 --threads 1 --quiet --out "$dir.tmp" > /dev/null
     mv "$dir.tmp" "$dir"
+  done
+done
+for m in random bo turbo; do
+  for p in $PCTS; do
+    [ -f "$out/$m-$p/metrics.json" ] || { echo "dims_sweep.sh: $out/$m-$p not done yet; the summary waits for every method"; exit 0; }
   done
 done
 /usr/bin/python3 - "$out" $PCTS <<'PY'
