@@ -65,6 +65,10 @@ def main():
     ap.add_argument("--candidates", type=int, default=16, help="nearest library plans flown per training state")
     ap.add_argument("--hidden", type=int, nargs="+", default=[128, 128], help="MLP widths")
     ap.add_argument("--epochs", type=int, default=400, help="MLP training iterations per fit")
+    ap.add_argument("--alpha", type=float, default=1e-4, help="MLP weight decay (L2)")
+    ap.add_argument("--tol", type=float, default=1e-4, help="MLP stopping tolerance (scikit-learn's default)")
+    ap.add_argument("--patience", type=int, default=10,
+                    help="MLP iterations without tol improvement before stopping (scikit-learn's default)")
     ap.add_argument("--wta-rounds", type=int, default=8, help="winner-take-all refits")
     args = ap.parse_args()
 
@@ -106,8 +110,9 @@ def main():
     report("the nearest library state's plan", plans[np.linalg.norm(z_test[:, None] - z[None], axis=2).argmin(1)])
 
     def mlp():
-        return MLPRegressor(hidden_layer_sizes=tuple(args.hidden), activation="tanh", alpha=1e-4,
-                            learning_rate_init=1e-3, max_iter=args.epochs, random_state=0, warm_start=True)
+        return MLPRegressor(hidden_layer_sizes=tuple(args.hidden), activation="tanh", alpha=args.alpha,
+                            learning_rate_init=1e-3, max_iter=args.epochs, tol=args.tol,
+                            n_iter_no_change=args.patience, random_state=0, warm_start=True)
 
     lsq = mlp().fit(z, plans)
     report("least squares on the own plan", lsq.predict(z_test), lsq)
