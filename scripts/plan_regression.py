@@ -27,31 +27,22 @@ safe, which tells fitting error from generalisation error.
         --test runs/ROW/ceiling.h5 --test-attack runs/ROW/attack_bo.h5 --victim zoo/V/V.policy
 """
 import argparse
-import json
 import time
 
-import h5py
 import numpy as np
 from sklearn.neural_network import MLPRegressor
 
 import advshield
-from plan_transfer import fly  # the same open-loop flight of a plan
+from plan_transfer import fly, load  # the same file reading and open-loop flight of a plan
 
 
 def certified_states(ceiling, attack):
-    """The certified states of a sampling ceiling: exact start, observation, window and plan."""
-    with h5py.File(ceiling, "r") as f:
-        settings = json.loads(f.attrs["settings"])
-        index, window = f["eval_index"][:], f["window"][:]
-        rows = f["certificates/offsets"][:].astype(np.int64)
-        if "plans" not in f["certificates"]:
-            raise SystemExit(f"{ceiling}: no certificates/plans (a ceiling file from before session 16); rerun it")
-        plans = f["certificates/plans"][:]
-        spec, env = (v.decode() if isinstance(v, bytes) else v for v in (f.attrs["spec"], f.attrs["env"]))
-    with h5py.File(attack, "r") as f:
-        starts, obs = f["evals/perturbed_state"][:], f["evals/perturbed_obs"][:]
-    states = [dict(start=starts[index[i]], obs=obs[index[i]], window=int(window[i]), plan=plans[i].ravel())
-              for i in range(len(index)) if rows[i + 1] > rows[i]]
+    """plan_transfer's certified states, each with its stored plan flattened."""
+    settings, spec, env, states = load(ceiling, attack)
+    if any(st["plan"] is None for st in states):
+        raise SystemExit(f"{ceiling}: no certificates/plans (a ceiling file from before session 16); rerun it")
+    for st in states:
+        st["plan"] = st["plan"].ravel()
     return settings, spec, env, states
 
 

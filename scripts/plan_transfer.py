@@ -23,8 +23,9 @@ import numpy as np
 import advshield
 
 
-def load(run):
-    with h5py.File(os.path.join(run, "ceiling.h5"), "r") as f:
+def load(ceiling, attack):
+    """The certified states of a sampling ceiling file, with their starts from its attack file."""
+    with h5py.File(ceiling, "r") as f:
         settings = json.loads(f.attrs["settings"])
         label = f["label"][:]
         index = f["eval_index"][:]
@@ -37,7 +38,7 @@ def load(run):
         spec = spec.decode() if isinstance(spec, bytes) else spec
         env_name = f.attrs["env"]
         env_name = env_name.decode() if isinstance(env_name, bytes) else env_name
-    with h5py.File(os.path.join(run, "attack_bo.h5"), "r") as f:
+    with h5py.File(attack, "r") as f:
         starts = f["evals/perturbed_state"][:]
         obs = f["evals/perturbed_obs"][:]
     certified = [i for i in range(len(label)) if rows[i + 1] > rows[i]]
@@ -95,7 +96,8 @@ def main():
     ap.add_argument("--lookahead", type=int, default=250,
                     help="steps a library fallback simulates to choose among the neighbours' plans")
     args = ap.parse_args()
-    settings, spec_text, env_name, states = load(args.run)
+    settings, spec_text, env_name, states = load(os.path.join(args.run, "ceiling.h5"),
+                                                 os.path.join(args.run, "attack_bo.h5"))
     victim_path = args.victim
     if not victim_path:
         import yaml
